@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+add_executable(bench_core bench_core.cpp)
+target_link_libraries(bench_core PRIVATE hdmnet_core benchmark::benchmark)
+target_compile_options(bench_core PRIVATE ${HDMNET_WARNINGS})
+target_compile_definitions(bench_core PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")

@@ -1,0 +1,37 @@
+// Preprocessing of HDMNET_SPEC.md s1: voxel downsampling, then random sampling to a fixed N (padding when short).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "hdmnet/core/point_cloud.h"
+
+namespace hdmnet {
+
+enum class VoxelMode {
+  kFirstPoint,  ///< keep one original point per voxel, the first in input order (the paper's way)
+  kCentroid,    ///< replace each voxel's points by their mean (intensity averaged; ring of the first point)
+};
+VoxelMode parse_voxel_mode(const std::string& name);  ///< "first" or "centroid"
+
+/// Voxel grid downsampling with cubic voxels of `voxel_size_m` (> 0). Output points come in order of their voxel's
+/// first point in the input, so the result is deterministic. Non-finite points must have been removed.
+PointCloud voxel_downsample(const PointCloud& cloud, double voxel_size_m, VoxelMode mode = VoxelMode::kFirstPoint);
+
+/// Exactly `n` points: without replacement when the cloud has at least n (a uniformly random subset, in random
+/// order); otherwise every point once plus n - size() duplicates drawn uniformly (padding, spec s1). Seeded,
+/// deterministic. Throws Error when the cloud is empty or n == 0.
+PointCloud random_sample(const PointCloud& cloud, std::size_t n, uint64_t seed);
+/// The indices random_sample would take.
+std::vector<std::size_t> random_sample_indices(std::size_t size, std::size_t n, uint64_t seed);
+
+struct PreprocessOptions {
+  double voxel_size_m = 0.3;           ///< <= 0 disables voxelisation
+  VoxelMode voxel_mode = VoxelMode::kFirstPoint;
+  std::size_t num_points = 16384;      ///< 16384 KITTI, 8192 nuScenes; 0 disables sampling
+  uint64_t seed = 0;
+};
+/// voxel_downsample then random_sample; throws Error when nothing is left after voxelisation.
+PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options);
+
+}  // namespace hdmnet

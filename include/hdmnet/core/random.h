@@ -1,0 +1,34 @@
+// A seeded generator whose output is the same on every platform and standard library (std::uniform_*_distribution
+// is implementation-defined, so it is not used where results must be reproducible byte for byte).
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+namespace hdmnet {
+
+class Rng {
+ public:
+  explicit Rng(uint64_t seed) : engine_(seed) {}
+  uint64_t next_u64() { return engine_(); }
+  /// Uniform integer in [0, n), n > 0 (Lemire's multiply-and-reject; unbiased).
+  uint64_t uniform_index(uint64_t n) {
+    while (true) {
+      const unsigned __int128 m = static_cast<unsigned __int128>(engine_()) * n;
+      const uint64_t low = static_cast<uint64_t>(m);
+      if (low >= n || low >= (-n) % n) return static_cast<uint64_t>(m >> 64);
+    }
+  }
+  /// Uniform double in [0, 1) with 53 random bits.
+  double uniform01() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform01(); }
+  /// Standard normal (Box-Muller on uniform01, so reproducible everywhere).
+  double normal();
+
+ private:
+  std::mt19937_64 engine_;
+  bool has_spare_ = false;
+  double spare_ = 0.0;
+};
+
+}  // namespace hdmnet

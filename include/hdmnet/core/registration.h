@@ -1,0 +1,39 @@
+// The one interface every registration method implements (identity, ICP, FGR, RANSAC, HDMNet), and the one result
+// type they return, so that the evaluator, the CLI and the benchmarks treat them alike.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+
+#include "hdmnet/core/point_cloud.h"
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/transform.h"
+
+namespace hdmnet {
+
+struct RegistrationResult {
+  Transform T_target_source = Transform::Identity();
+  /// Method-specific confidence in [0, 1] where the method has one (ICP: fitness; RANSAC: inlier ratio; HDMNet:
+  /// mean correspondence confidence); NaN when it has none.
+  double confidence = 0.0;
+  bool valid = false;          ///< false when the method failed or declined (T is then not an estimate)
+  std::string message;         ///< why it is not valid, or notes
+  std::size_t inliers = 0;     ///< correspondences supporting the estimate, where the method counts them
+  double method_time_ms = 0;   ///< time inside register_pair
+  std::map<std::string, double> stage_times_ms;  ///< optional breakdown (features, matching, ...)
+};
+
+class RegistrationMethod {
+ public:
+  virtual ~RegistrationMethod() = default;
+  /// Short stable name used by --methods and in reports: "icp_p2p", "hdmnet", ...
+  virtual std::string name() const = 0;
+  /// How the harness prepares this method's input from a raw scan (voxel size, sample count). The time of this
+  /// step counts in the end-to-end time, not in method_time_ms.
+  virtual PreprocessOptions preprocessing() const = 0;
+  /// Estimates T_target_source from two preprocessed clouds. Throws hdmnet::Error on invalid input.
+  virtual RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) = 0;
+};
+
+}  // namespace hdmnet

@@ -1,0 +1,32 @@
+#include "cli_util.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <vector>
+
+namespace hdmnet::cli {
+
+namespace fs = std::filesystem;
+
+std::string find_shared_dir() {
+  std::vector<fs::path> candidates;
+  if (const char* env = std::getenv("HDMNET_SHARED_DIR")) candidates.emplace_back(env);
+  candidates.push_back(fs::current_path() / ".." / "shared");
+  candidates.push_back(fs::current_path() / "shared");
+  std::error_code ec;
+  // build/bin/hdmnet -> <checkout>/../shared
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) candidates.push_back(exe.parent_path() / ".." / ".." / ".." / "shared");
+  for (const auto& c : candidates)
+    if (fs::exists(c / "data" / "kitti00", ec)) return fs::weakly_canonical(c, ec).string();
+  return {};
+}
+
+double now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace hdmnet::cli

@@ -1,0 +1,44 @@
+// hdmnet: register, simulate, evaluate and train LiDAR registration from the command line.
+#include <malloc.h>
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <vector>
+
+#include "commands.h"
+#include "hdmnet/core/error.h"
+#include "hdmnet/version.h"
+
+int main(int argc, char** argv) {
+  // Fresh pages cost ~3.5 ms/MB to touch on this class of machine: keep freed memory in the heap for reuse
+  // instead of returning it to the kernel (HDMNET_SPEC.md s10).
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+
+  CLI::App app{"hdmnet: large-scale outdoor LiDAR registration with HDMNet (Xue, Lu, Chen, WACV 2024)"};
+  app.set_version_flag("--version", std::string("hdmnet ") + HDMNET_VERSION);
+  app.require_subcommand(1);
+
+  const std::vector<hdmnet::cli::Command> commands = {
+      hdmnet::cli::add_info_command(app),
+      hdmnet::cli::add_convert_command(app),
+      hdmnet::cli::add_demo_command(app),
+  };
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    for (const auto& command : commands)
+      if (command.app->parsed()) return command.run();
+  } catch (const hdmnet::Error& e) {
+    std::cerr << "hdmnet: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "hdmnet: internal error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

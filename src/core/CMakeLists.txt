@@ -1,0 +1,21 @@
+# hdmnet_core: point clouds, transforms, I/O, preprocessing, kNN, Kabsch, metrics. Eigen + nanoflann + liblzf only.
+add_library(hdmnet_core
+  point_cloud.cpp
+  random.cpp
+  progress.cpp
+  transform.cpp
+  atomic_file.cpp
+  io.cpp
+  io_pcd.cpp
+  io_ply.cpp
+  kitti.cpp
+  preprocess.cpp
+  knn.cpp
+  kabsch.cpp
+  metrics.cpp
+)
+target_include_directories(hdmnet_core
+  PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated
+  SYSTEM PUBLIC ${NANOFLANN_INCLUDE_DIR})
+target_link_libraries(hdmnet_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE liblzf::liblzf)
+target_compile_options(hdmnet_core PRIVATE ${HDMNET_WARNINGS})

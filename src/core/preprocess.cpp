@@ -1,0 +1,105 @@
+#include "hdmnet/core/preprocess.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/random.h"
+
+namespace hdmnet {
+
+VoxelMode parse_voxel_mode(const std::string& name) {
+  if (name == "first") return VoxelMode::kFirstPoint;
+  if (name == "centroid") return VoxelMode::kCentroid;
+  throw Error("unknown voxel mode '" + name + "' (expected first or centroid)");
+}
+
+PointCloud voxel_downsample(const PointCloud& cloud, double voxel_size_m, VoxelMode mode) {
+  if (!(voxel_size_m > 0.0)) throw Error("voxel size must be positive, got " + std::to_string(voxel_size_m));
+  cloud.check_consistent("voxel_downsample");
+  const std::size_t n = cloud.size();
+  // Sort (voxel key, index) pairs: a stable order that groups each voxel's points with the first one leading.
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  const double inv = 1.0 / voxel_size_m;
+  constexpr int64_t kOffset = int64_t{1} << 20;  // 21 bits per axis: +-1M voxels, 300 km at 0.3 m
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& p = cloud.xyz[i];
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
+      throw Error("voxel_downsample: point " + std::to_string(i) + " has a non-finite coordinate");
+    uint64_t key = 0;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t c = static_cast<int64_t>(std::floor(p[a] * inv)) + kOffset;
+      if (c < 0 || c >= 2 * kOffset)
+        throw Error("voxel_downsample: point " + std::to_string(i) + " lies beyond the voxel grid's range");
+      key = (key << 21) | static_cast<uint64_t>(c);
+    }
+    keyed[i] = {key, static_cast<uint32_t>(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+
+  // One group per voxel; emitted in the order of each group's first (smallest) index.
+  struct Group {
+    uint32_t first;
+    uint32_t begin, end;
+  };
+  std::vector<Group> groups;
+  for (std::size_t b = 0; b < n;) {
+    std::size_t e = b + 1;
+    while (e < n && keyed[e].first == keyed[b].first) ++e;
+    groups.push_back({keyed[b].second, static_cast<uint32_t>(b), static_cast<uint32_t>(e)});
+    b = e;
+  }
+  std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) { return a.first < b.first; });
+
+  PointCloud out;
+  out.reserve(groups.size(), cloud.has_intensity(), cloud.has_ring());
+  for (const auto& g : groups) {
+    out.push_back_from(cloud, g.first);
+    if (mode == VoxelMode::kCentroid) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      double isum = 0.0;
+      for (uint32_t k = g.begin; k < g.end; ++k) {
+        sum += cloud.xyz[keyed[k].second].cast<double>();
+        if (cloud.has_intensity()) isum += cloud.intensity[keyed[k].second];
+      }
+      const double count = g.end - g.begin;
+      out.xyz.back() = (sum / count).cast<float>();
+      if (cloud.has_intensity()) out.intensity.back() = static_cast<float>(isum / count);
+    }
+  }
+  return out;
+}
+
+std::vector<std::size_t> random_sample_indices(std::size_t size, std::size_t n, uint64_t seed) {
+  if (size == 0) throw Error("random_sample: the cloud is empty");
+  if (n == 0) throw Error("random_sample: the number of points must be positive");
+  Rng rng(seed);
+  std::vector<std::size_t> idx(size);
+  std::iota(idx.begin(), idx.end(), std::size_t{0});
+  if (size >= n) {
+    // Partial Fisher-Yates: the first n entries become a uniform random subset in random order.
+    for (std::size_t i = 0; i < n; ++i) std::swap(idx[i], idx[i + rng.uniform_index(size - i)]);
+    idx.resize(n);
+    return idx;
+  }
+  // Short cloud: every point once, then duplicates of uniformly drawn points, then one shuffle so that duplicates
+  // are not all at the end (the network's FPS starts at index 0).
+  idx.reserve(n);
+  while (idx.size() < n) idx.push_back(rng.uniform_index(size));
+  for (std::size_t i = n - 1; i > 0; --i) std::swap(idx[i], idx[rng.uniform_index(i + 1)]);
+  return idx;
+}
+
+PointCloud random_sample(const PointCloud& cloud, std::size_t n, uint64_t seed) {
+  return cloud.select(random_sample_indices(cloud.size(), n, seed));
+}
+
+PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options) {
+  PointCloud out = options.voxel_size_m > 0 ? voxel_downsample(cloud, options.voxel_size_m, options.voxel_mode) : cloud;
+  if (out.empty()) throw Error("preprocess: the cloud is empty after voxelisation");
+  if (options.num_points > 0) out = random_sample(out, options.num_points, options.seed);
+  return out;
+}
+
+}  // namespace hdmnet

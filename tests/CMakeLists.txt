@@ -1,0 +1,33 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(HDMNET_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+# hdmnet_add_test(NAME SOURCES... LIBS ...): one GoogleTest executable, its tests registered with ctest.
+function(hdmnet_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${HDMNET_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    HDMNET_SHARED_DIR="${HDMNET_SHARED_DIR}"
+    HDMNET_TEST_DATA_DIR="${HDMNET_TESTS_DIR}/data")
+  target_include_directories(${name} PRIVATE ${HDMNET_TESTS_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+hdmnet_add_test(test_core
+  SOURCES
+    core/test_point_cloud.cpp
+    core/test_io.cpp
+    core/test_kitti.cpp
+    core/test_preprocess.cpp
+    core/test_knn.cpp
+    core/test_kabsch.cpp
+    core/test_metrics.cpp
+    core/test_real_kitti.cpp
+  LIBS hdmnet_core)
+
+add_subdirectory(cli)
+
+add_test(NAME RealKitti.Sha256Sums COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_sha256.sh ${HDMNET_SHARED_DIR})
+set_tests_properties(RealKitti.Sha256Sums PROPERTIES SKIP_RETURN_CODE 77)

@@ -1,0 +1,4 @@
+# The CLI as a user runs it: the real binary, its output and exit codes.
+hdmnet_add_test(test_cli SOURCES test_cli.cpp LIBS hdmnet_core)
+target_compile_definitions(test_cli PRIVATE HDMNET_CLI="$<TARGET_FILE:hdmnet>")
+add_dependencies(test_cli hdmnet)

@@ -1,0 +1,123 @@
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+
+#include "hdmnet/core/io.h"
+#include "test_util.h"
+
+using namespace hdmnet;
+using hdmnet::test::read_bytes;
+using hdmnet::test::TempDir;
+using hdmnet::test::write_bytes;
+namespace fs = std::filesystem;
+
+namespace {
+struct CliRun {
+  int exit_code;
+  std::string output;  // stdout and stderr together
+};
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(HDMNET_CLI) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+std::string kitti_bin(std::initializer_list<float> values) {
+  std::string b;
+  for (float v : values) hdmnet::test::append_le(b, v);
+  return b;
+}
+}  // namespace
+
+TEST(Cli, VersionAndHelp) {
+  const CliRun v = run("--version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_TRUE(contains(v.output, "hdmnet ")) << v.output;
+  for (const char* sub : {"info", "convert", "demo"}) {
+    const CliRun h = run(std::string(sub) + " --help");
+    EXPECT_EQ(h.exit_code, 0) << sub;
+    EXPECT_TRUE(contains(h.output, "Usage")) << h.output;
+  }
+  EXPECT_NE(run("").exit_code, 0);  // a subcommand is required
+  EXPECT_NE(run("no-such-command").exit_code, 0);
+}
+
+TEST(Cli, InfoOnAHandWrittenScan) {
+  TempDir dir;
+  write_bytes(dir.file("a.bin"), kitti_bin({1, 2, 3, 0.5f, -4, 5, -6, 0.25f}));
+  const CliRun r = run("info " + dir.file("a.bin"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "points:      2")) << r.output;
+  EXPECT_TRUE(contains(r.output, "kitti")) << r.output;
+  EXPECT_TRUE(contains(r.output, "-4.000 2.000 -6.000")) << r.output;
+  const CliRun j = run("info --json " + dir.file("a.bin"));
+  EXPECT_TRUE(contains(j.output, "\"points\": 2")) << j.output;
+}
+
+TEST(Cli, InfoCountsNonFinitePoints) {
+  TempDir dir;
+  write_bytes(dir.file("n.bin"), kitti_bin({1, 2, 3, 0, NAN, 0, 0, 0, 1, 1, 1, 0}));
+  const CliRun r = run("info " + dir.file("n.bin"));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "non-finite:  1")) << r.output;
+}
+
+TEST(Cli, TruncatedBinIsAClearErrorWithNonZeroExit) {
+  TempDir dir;
+  std::string bytes = kitti_bin({1, 2, 3, 0.5f, 4, 5, 6, 0.25f});
+  bytes.resize(bytes.size() - 3);
+  write_bytes(dir.file("t.bin"), bytes);
+  const CliRun r = run("info " + dir.file("t.bin"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_TRUE(contains(r.output, dir.file("t.bin"))) << r.output;
+  EXPECT_TRUE(contains(r.output, "multiple of 16")) << r.output;
+  const CliRun missing = run("info " + dir.file("none.bin"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_TRUE(contains(missing.output, "no such file")) << missing.output;
+}
+
+TEST(Cli, ConvertVoxelisesSamplesAndWritesEveryFormat) {
+  TempDir dir;
+  std::string bytes;
+  for (int i = 0; i < 200; ++i)
+    for (float v : {static_cast<float>(i), 0.f, 0.f, 0.1f}) hdmnet::test::append_le(bytes, v);
+  write_bytes(dir.file("in.bin"), bytes);
+  for (const char* ext : {"pcd", "ply", "bin", "pcd.bin"}) {
+    const std::string out = dir.file(std::string("out.") + ext);
+    const CliRun r = run("convert " + dir.file("in.bin") + " " + out + " --voxel 2 --sample 64 --seed 3");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(read_point_cloud(out).size(), 64u) << ext;  // 100 voxels of 2 m, sampled to 64
+  }
+}
+
+TEST(Cli, FailedConvertLeavesTheExistingOutputUntouched) {
+  TempDir dir;
+  write_bytes(dir.file("bad.bin"), "0123456");  // 7 bytes: not a KITTI scan
+  write_bytes(dir.file("keep.ply"), "precious");
+  const CliRun r = run("convert " + dir.file("bad.bin") + " " + dir.file("keep.ply"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(read_bytes(dir.file("keep.ply")), "precious");
+  for (const auto& entry : fs::directory_iterator(dir.path()))  // no temporary left behind
+    EXPECT_FALSE(contains(entry.path().filename().string(), ".tmp-")) << entry.path();
+}
+
+TEST(Cli, InfoOnRealKittiScan) {
+  HDMNET_REQUIRE_SHARED(shared);
+  const CliRun r = run("info " + shared + "/data/kitti00/sequences/00/velodyne/000000.bin");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "points:      124668")) << r.output;
+}
+
+TEST(Cli, DemoRuns) {
+  const CliRun r = run("demo");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "hdmnet demo")) << r.output;
+}
