@@ -32,6 +32,7 @@ set(HDMNET_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The project's 
 configure_file(include/hdmnet/version.h.in ${CMAKE_BINARY_DIR}/generated/hdmnet/version.h @ONLY)
 
 add_subdirectory(src/core)
+add_subdirectory(src/data)
 add_subdirectory(src/cli)
 
 if(HDMNET_BUILD_TESTS)

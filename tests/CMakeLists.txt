@@ -10,7 +10,7 @@ function(hdmnet_add_test name)
   target_compile_options(${name} PRIVATE ${HDMNET_WARNINGS})
   target_compile_definitions(${name} PRIVATE
     HDMNET_SHARED_DIR="${HDMNET_SHARED_DIR}"
-    HDMNET_TEST_DATA_DIR="${HDMNET_TESTS_DIR}/data")
+    HDMNET_TEST_FIXTURES_DIR="${HDMNET_TESTS_DIR}/fixtures")
   target_include_directories(${name} PRIVATE ${HDMNET_TESTS_DIR})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
@@ -25,7 +25,9 @@ hdmnet_add_test(test_core
     core/test_kabsch.cpp
     core/test_metrics.cpp
     core/test_real_kitti.cpp
-  LIBS hdmnet_core)
+  LIBS hdmnet_core liblzf::liblzf)
+
+hdmnet_add_test(test_data SOURCES data/test_kitti_dataset.cpp LIBS hdmnet_data)
 
 add_subdirectory(cli)
 

@@ -1,0 +1,79 @@
+#include "hdmnet/data/kitti_dataset.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/kitti.h"
+
+namespace hdmnet {
+
+namespace fs = std::filesystem;
+
+std::vector<int> kitti_split(const std::string& split) {
+  if (split == "train") return {0, 1, 2, 3, 4, 5};
+  if (split == "val") return {6, 7};
+  if (split == "test") return {8, 9, 10};
+  throw Error("unknown KITTI split '" + split + "' (expected train, val or test)");
+}
+
+std::string KittiSequence::scan_path(int frame) const {
+  return (fs::path(velodyne_dir) / (frame_name(frame) + ".bin")).string();
+}
+
+Transform KittiSequence::T_velo0_velo(int frame) const {
+  return T_cam0_velo.inverse() * T_world_cam0.at(static_cast<std::size_t>(frame)) * T_cam0_velo;
+}
+
+KittiSequence load_kitti_sequence(const std::string& root, int sequence) {
+  const fs::path seq_dir = fs::path(root) / "sequences" / sequence_name(sequence);
+  const std::string poses_path = (fs::path(root) / "poses" / (sequence_name(sequence) + ".txt")).string();
+  if (!fs::is_directory(seq_dir)) throw FileError(seq_dir.string(), "no such sequence folder");
+  KittiSequence s;
+  s.sequence = sequence;
+  s.velodyne_dir = (seq_dir / "velodyne").string();
+  s.T_world_cam0 = read_kitti_poses(poses_path);
+  s.T_cam0_velo = read_kitti_calib((seq_dir / "calib.txt").string()).T_cam0_velo;
+  for (std::size_t f = 0; f < s.num_frames(); ++f)
+    if (!fs::exists(s.scan_path(static_cast<int>(f))))
+      throw FileError(s.scan_path(static_cast<int>(f)),
+                      "missing scan: " + poses_path + " has " + std::to_string(s.num_frames()) + " poses");
+  return s;
+}
+
+std::vector<ScanPair> kitti_pairs_from_poses(const std::string& root, const std::vector<int>& sequences, int gap) {
+  if (gap <= 0) throw Error("pair gap must be positive, got " + std::to_string(gap));
+  std::vector<ScanPair> pairs;
+  for (int seq : sequences) {
+    const KittiSequence s = load_kitti_sequence(root, seq);
+    for (int i = 0; i + gap < static_cast<int>(s.num_frames()); ++i) {
+      const int j = i + gap;
+      pairs.push_back({sequence_name(seq) + "/" + frame_name(i) + "-" + frame_name(j), s.scan_path(i), s.scan_path(j),
+                       kitti_relative_pose(s.T_world_cam0[static_cast<std::size_t>(i)],
+                                           s.T_world_cam0[static_cast<std::size_t>(j)], s.T_cam0_velo)});
+    }
+  }
+  return pairs;
+}
+
+std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std::string& pairs_dir,
+                                             const std::vector<int>& sequences) {
+  std::vector<ScanPair> pairs;
+  for (int seq : sequences) {
+    const std::string list = (fs::path(pairs_dir) / (sequence_name(seq) + ".txt")).string();
+    const fs::path velo = fs::path(root) / "sequences" / sequence_name(seq) / "velodyne";
+    const auto entries = read_pair_list(list);
+    for (std::size_t k = 0; k < entries.size(); ++k) {
+      const auto& e = entries[k];
+      ScanPair p{sequence_name(seq) + "/" + e.source + "-" + e.target, (velo / (e.source + ".bin")).string(),
+                 (velo / (e.target + ".bin")).string(), e.T_target_source};
+      for (const auto* path : {&p.source_path, &p.target_path})
+        if (!fs::exists(*path))
+          throw FileError(list, "names a frame whose scan is missing: " + *path, static_cast<int>(k + 1));
+      pairs.push_back(std::move(p));
+    }
+  }
+  return pairs;
+}
+
+}  // namespace hdmnet
