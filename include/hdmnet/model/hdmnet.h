@@ -1,0 +1,48 @@
+// The whole network (HDMNET_SPEC.md s1): siamese feature pyramid, coarse registration at layer 3, fine
+// registration at layers 2 and 1. Returns every layer's cumulative transform and confidences.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <array>
+
+#include "hdmnet/model/modules/coarse_registration.h"
+#include "hdmnet/model/modules/feature_pyramid.h"
+#include "hdmnet/model/modules/fine_registration.h"
+#include "hdmnet/model/options.h"
+
+namespace hdmnet::model {
+
+struct HDMNetOutput {
+  PyramidOutput source;  ///< feature pyramid of the source cloud
+  PyramidOutput target;
+  /// steps[0] = layer 1 (final estimate), steps[1] = layer 2, steps[2] = layer 3 (coarse).
+  std::array<RegistrationStep, 3> steps;
+  const torch::Tensor& R() const { return steps[0].R; }
+  const torch::Tensor& t() const { return steps[0].t; }
+};
+
+class HDMNetImpl : public torch::nn::Module {
+ public:
+  explicit HDMNetImpl(const HDMNetOptions& options);
+  /// source, target [B, N, 3] float on the module's device -> every layer's T_target_source.
+  HDMNetOutput forward(const torch::Tensor& source, const torch::Tensor& target);
+  /// Only the feature pyramid of both clouds (training stages 1a and 1b).
+  std::pair<PyramidOutput, PyramidOutput> features(const torch::Tensor& source, const torch::Tensor& target);
+
+  const HDMNetOptions& options() const { return options_; }
+  FeaturePyramid& pyramid() { return pyramid_; }
+
+ private:
+  HDMNetOptions options_;
+  FeaturePyramid pyramid_{nullptr};
+  CoarseRegistration coarse_{nullptr};
+  FineRegistration fine2_{nullptr};
+  FineRegistration fine1_{nullptr};
+};
+TORCH_MODULE(HDMNet);
+
+/// channels-last view of a pyramid level, as the matching consumes it.
+PointSet point_set(const PyramidLevel& level);
+
+}  // namespace hdmnet::model

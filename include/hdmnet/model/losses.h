@@ -1,0 +1,42 @@
+// Training losses of HDMNET_SPEC.md s5.
+#pragma once
+
+#include <torch/types.h>
+
+#include "hdmnet/model/hdmnet.h"
+
+namespace hdmnet::model {
+
+/// Registration loss of one layer (eq. 5-6): mean over the batch of |t_hat - t|_2 + alpha |R_hat^T R - I|_F.
+torch::Tensor registration_loss(const torch::Tensor& R_pred, const torch::Tensor& t_pred, const torch::Tensor& R_gt,
+                                const torch::Tensor& t_gt, double alpha);
+/// Averaged over the three layers of a forward pass.
+torch::Tensor registration_loss(const HDMNetOutput& out, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                                double alpha);
+
+/// Probabilistic chamfer loss of one layer (detector): source keypoints moved by the ground truth; d_ij =
+/// |x'_i - y_j| (not squared); for each i its nearest j*, sigma_bar = (sigma_i + sigma_j*) / 2; term =
+/// mean_i[log sigma_bar + d_ij* / sigma_bar]; plus the symmetric term from target to source.
+torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,
+                                         const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_sigma,
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+
+struct MatchingLossOptions {
+  double temperature = 0.1;  ///< T in S_ij = 1 / ((|d_i - d_j| + 1e-3) T)
+  double sigma_max = 3.0;    ///< w = clamp(sigma_max - sigma, min 0.01)
+};
+/// Matching loss of one layer (descriptor): softmax over j of S_ij gives y_hat_i = sum_j p_ij y_j, softmax over i
+/// gives x_hat_j; L = mean(w^S |x' - y_hat|) + mean(w^T |y - x_hat|), w normalised by its mean and detached.
+/// desc [B, C, M].
+torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                            const torch::Tensor& src_sigma, const torch::Tensor& tgt_xyz,
+                            const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma, const torch::Tensor& R_gt,
+                            const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
+
+/// Sums over the three pyramid layers.
+torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& source, const PyramidOutput& target,
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+torch::Tensor matching_loss(const PyramidOutput& source, const PyramidOutput& target, const torch::Tensor& R_gt,
+                            const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
+
+}  // namespace hdmnet::model

@@ -1,0 +1,27 @@
+# hdmnet_model: the HDMNet network on LibTorch, the only target that links it.
+add_library(hdmnet_model
+  options.cpp
+  ops/sampling.cpp
+  ops/cpu/sampling_cpu.cpp
+  ops/knn.cpp
+  ops/cpu/knn_cpu.cpp
+  ops/gather.cpp
+  ops/interpolate.cpp
+  ops/kabsch.cpp
+  modules/shared_mlp.cpp
+  modules/keypoint_detector.cpp
+  modules/descriptor.cpp
+  modules/feature_pyramid.cpp
+  modules/soft_matching.cpp
+  modules/coarse_registration.cpp
+  modules/fine_registration.cpp
+  hdmnet.cpp
+  losses.cpp
+  checkpoint.cpp
+  hdmnet_registration.cpp
+)
+target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+target_compile_options(hdmnet_model PRIVATE ${HDMNET_WARNINGS})
+target_compile_definitions(hdmnet_model PRIVATE HDMNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# LibTorch's headers dominate compile time (~15 s a file): parse them once.
+target_precompile_headers(hdmnet_model PRIVATE <torch/torch.h>)

@@ -1,0 +1,90 @@
+#include "hdmnet/model/checkpoint.h"
+
+#include <filesystem>
+
+#include "hdmnet/core/atomic_file.h"
+#include "hdmnet/core/error.h"
+
+namespace hdmnet::model {
+
+void save_checkpoint(const std::string& path, HDMNet& model, const nlohmann::json& metadata,
+                     const std::function<void(torch::serialize::OutputArchive&)>& extra) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(static_cast<int64_t>(kCheckpointFormatVersion)));
+  archive.write("options", c10::IValue(model->options().to_json().dump()));
+  archive.write("metadata", c10::IValue(metadata.dump()));
+  torch::serialize::OutputArchive weights;
+  model->save(weights);
+  archive.write("model", weights);
+  if (extra) extra(archive);
+  AtomicFile file(path);
+  archive.save_to(file.stream());
+  file.commit();
+}
+
+namespace {
+torch::serialize::InputArchive open_archive(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw FileError(path, "no such file");
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path);
+  } catch (const c10::Error& e) {
+    throw FileError(path, "not an hdmnet checkpoint (torch archive could not be read)");
+  }
+  return archive;
+}
+
+CheckpointInfo read_info(torch::serialize::InputArchive& archive, const std::string& path) {
+  c10::IValue version, options, metadata;
+  if (!archive.try_read("format_version", version) || !version.isInt())
+    throw FileError(path, "not an hdmnet checkpoint (no format_version)");
+  if (version.toInt() != kCheckpointFormatVersion)
+    throw FileError(path, "checkpoint format version " + std::to_string(version.toInt()) + ", this build reads " +
+                              std::to_string(kCheckpointFormatVersion));
+  if (!archive.try_read("options", options) || !options.isString())
+    throw FileError(path, "checkpoint has no options");
+  CheckpointInfo info;
+  try {
+    info.options = HDMNetOptions::from_json(nlohmann::json::parse(options.toStringRef()));
+    if (archive.try_read("metadata", metadata) && metadata.isString())
+      info.metadata = nlohmann::json::parse(metadata.toStringRef());
+  } catch (const std::exception& e) {
+    throw FileError(path, std::string("checkpoint options unreadable: ") + e.what());
+  }
+  return info;
+}
+}  // namespace
+
+CheckpointInfo read_checkpoint_info(const std::string& path) {
+  auto archive = open_archive(path);
+  return read_info(archive, path);
+}
+
+HDMNet load_checkpoint(const std::string& path, const torch::Device& device, CheckpointInfo* info_out,
+                       const HDMNetOptions* expected,
+                       const std::function<void(torch::serialize::InputArchive&)>& extra) {
+  auto archive = open_archive(path);
+  const CheckpointInfo info = read_info(archive, path);
+  if (expected) {
+    const auto diff = expected->differences(info.options);
+    if (!diff.empty()) {
+      std::string msg = "checkpoint was trained with other options (expected vs checkpoint):";
+      for (const auto& d : diff) msg += "\n  " + d;
+      throw FileError(path, msg);
+    }
+  }
+  HDMNet model(info.options);
+  torch::serialize::InputArchive weights;
+  if (!archive.try_read("model", weights)) throw FileError(path, "checkpoint has no weights");
+  try {
+    model->load(weights);
+  } catch (const c10::Error& e) {
+    throw FileError(path, std::string("weights do not fit the checkpoint's options: ") + e.what_without_backtrace());
+  }
+  if (extra) extra(archive);
+  model->to(device);
+  if (info_out) *info_out = info;
+  return model;
+}
+
+}  // namespace hdmnet::model

@@ -1,0 +1,46 @@
+#include "hdmnet/model/hdmnet.h"
+
+namespace hdmnet::model {
+
+PointSet point_set(const PyramidLevel& level) {
+  return {level.keypoints, level.descriptors.transpose(1, 2), level.sigma};
+}
+
+HDMNetImpl::HDMNetImpl(const HDMNetOptions& options) : options_(options) {
+  options_.validate();
+  pyramid_ = register_module("pyramid", FeaturePyramid(options_));
+  coarse_ = register_module("coarse", CoarseRegistration(options_));
+  fine2_ = register_module("fine2", FineRegistration(options_, 1));
+  fine1_ = register_module("fine1", FineRegistration(options_, 0));
+}
+
+std::pair<PyramidOutput, PyramidOutput> HDMNetImpl::features(const torch::Tensor& source, const torch::Tensor& target) {
+  TORCH_CHECK(source.dim() == 3 && source.size(2) == 3 && target.sizes() == source.sizes(),
+              "HDMNet: source and target should both be [B, N, 3], got ", source.sizes(), " and ", target.sizes());
+  // Siamese: one pass over the stacked clouds (shared weights; larger batched products).
+  const int64_t B = source.size(0);
+  const PyramidOutput both = pyramid_->forward(torch::cat({source, target}, 0));
+  PyramidOutput s, t;
+  for (std::size_t l = 0; l < 3; ++l) {
+    auto split = [&](const torch::Tensor& x, PyramidLevel& a, PyramidLevel& b, torch::Tensor PyramidLevel::*f) {
+      a.*f = x.slice(0, 0, B);
+      b.*f = x.slice(0, B);
+    };
+    split(both[l].keypoints, s[l], t[l], &PyramidLevel::keypoints);
+    split(both[l].sigma, s[l], t[l], &PyramidLevel::sigma);
+    split(both[l].descriptors, s[l], t[l], &PyramidLevel::descriptors);
+    split(both[l].features, s[l], t[l], &PyramidLevel::features);
+  }
+  return {s, t};
+}
+
+HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tensor& target) {
+  HDMNetOutput out;
+  std::tie(out.source, out.target) = features(source, target);
+  out.steps[2] = coarse_->forward(point_set(out.source[2]), point_set(out.target[2]));
+  out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), out.steps[2]);
+  out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
+  return out;
+}
+
+}  // namespace hdmnet::model

@@ -1,0 +1,79 @@
+#include "hdmnet/model/losses.h"
+
+#include <torch/torch.h>
+
+namespace hdmnet::model {
+
+namespace {
+torch::Tensor apply(const torch::Tensor& xyz, const torch::Tensor& R, const torch::Tensor& t) {
+  return torch::matmul(xyz, R.transpose(1, 2)) + t.unsqueeze(1);
+}
+torch::Tensor pairwise_distances(const torch::Tensor& a, const torch::Tensor& b) {
+  // Exact differences rather than the |a|^2 + |b|^2 - 2ab expansion: keypoint sets are small, and the expansion
+  // loses precision (and a clean gradient) near zero distance.
+  return (a.unsqueeze(2) - b.unsqueeze(1)).pow(2).sum(-1).clamp_min(1e-12).sqrt();  // [B, M, N]
+}
+}  // namespace
+
+torch::Tensor registration_loss(const torch::Tensor& R_pred, const torch::Tensor& t_pred, const torch::Tensor& R_gt,
+                                const torch::Tensor& t_gt, double alpha) {
+  const auto eye = torch::eye(3, R_pred.options()).unsqueeze(0);
+  const auto t_err = (t_pred - t_gt).norm(2, -1);
+  const auto R_err = (torch::matmul(R_pred.transpose(1, 2), R_gt) - eye).flatten(1).norm(2, -1);
+  return (t_err + alpha * R_err).mean();
+}
+
+torch::Tensor registration_loss(const HDMNetOutput& out, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                                double alpha) {
+  auto sum = torch::zeros({}, R_gt.options());
+  for (const auto& s : out.steps) sum = sum + registration_loss(s.R, s.t, R_gt, t_gt, alpha);
+  return sum / 3.0;
+}
+
+torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,
+                                         const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_sigma,
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt) {
+  const auto d = pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
+  auto term = [](const torch::Tensor& dist, const torch::Tensor& sigma_a, const torch::Tensor& sigma_b) {
+    auto [d_min, j] = dist.min(-1);                                          // nearest neighbour of each point
+    const auto sigma_bar = (sigma_a + torch::gather(sigma_b, 1, j)) / 2.0;
+    return (sigma_bar.log() + d_min / sigma_bar).mean();
+  };
+  return term(d, src_sigma, tgt_sigma) + term(d.transpose(1, 2), tgt_sigma, src_sigma);
+}
+
+torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                            const torch::Tensor& src_sigma, const torch::Tensor& tgt_xyz,
+                            const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma, const torch::Tensor& R_gt,
+                            const torch::Tensor& t_gt, const MatchingLossOptions& o) {
+  const auto x = apply(src_xyz, R_gt, t_gt);
+  const auto dd = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
+  const auto S = 1.0 / ((dd + 1e-3) * o.temperature);
+  const auto y_hat = torch::matmul(torch::softmax(S, 2), tgt_xyz);                 // [B, M, 3]
+  const auto x_hat = torch::matmul(torch::softmax(S, 1).transpose(1, 2), x);       // [B, N, 3]
+  auto weight = [&](const torch::Tensor& sigma) {
+    auto w = (o.sigma_max - sigma.detach()).clamp_min(0.01);
+    return w / w.mean(1, true);
+  };
+  return (weight(src_sigma) * (x - y_hat).norm(2, -1)).mean() +
+         (weight(tgt_sigma) * (tgt_xyz - x_hat).norm(2, -1)).mean();
+}
+
+torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
+                                         const torch::Tensor& t_gt) {
+  auto sum = torch::zeros({}, R_gt.options());
+  for (std::size_t l = 0; l < 3; ++l)
+    sum = sum + probabilistic_chamfer_loss(s[l].keypoints, s[l].sigma, t[l].keypoints, t[l].sigma, R_gt, t_gt);
+  return sum;
+}
+
+torch::Tensor matching_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
+                            const torch::Tensor& t_gt, const MatchingLossOptions& o) {
+  auto sum = torch::zeros({}, R_gt.options());
+  for (std::size_t l = 0; l < 3; ++l)
+    sum = sum + matching_loss(s[l].keypoints, s[l].descriptors, s[l].sigma, t[l].keypoints, t[l].descriptors,
+                              t[l].sigma, R_gt, t_gt, o);
+  return sum;
+}
+
+}  // namespace hdmnet::model

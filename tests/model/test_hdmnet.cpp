@@ -1,0 +1,195 @@
+// The network: shapes of the paper preset, gradients, ablation switches, determinism, checkpoints.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <set>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/model/checkpoint.h"
+#include "hdmnet/model/hdmnet.h"
+#include "hdmnet/model/losses.h"
+#include "hdmnet/model/modules/coarse_registration.h"
+#include "model_test_util.h"
+#include "test_util.h"
+
+using namespace hdmnet::model;
+
+namespace {
+// A tiny configuration: fast enough for many forward passes in a test.
+HDMNetOptions tiny() {
+  HDMNetOptions o;
+  o.num_points = 512;
+  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
+  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
+  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
+  o.coarse_width = 32;
+  o.mask_hidden = 8;
+  return o;
+}
+std::pair<torch::Tensor, torch::Tensor> pair(int64_t B, int64_t N, uint64_t seed) {
+  torch::manual_seed(seed);
+  auto src = torch::randn({B, N, 3}) * torch::tensor({20.f, 20.f, 2.f});
+  auto R = hdmnet::model::test::random_rotations(B).to(torch::kFloat);
+  auto tgt = torch::matmul(src, R.transpose(1, 2)) + torch::randn({B, 1, 3});
+  return {src, tgt};
+}
+std::set<std::string> names(HDMNet& net) {
+  std::set<std::string> s;
+  for (const auto& p : net->named_parameters()) s.insert(p.key());
+  return s;
+}
+bool any_name_contains(const std::set<std::string>& s, const std::string& part) {
+  for (const auto& n : s)
+    if (n.find(part) != std::string::npos) return true;
+  return false;
+}
+}  // namespace
+
+TEST(HDMNet, PaperPresetShapes) {
+  torch::manual_seed(0);
+  HDMNet net(HDMNetOptions::paper());
+  net->eval();
+  auto [src, tgt] = pair(1, 16384, 1);
+  torch::InferenceMode guard;
+  const HDMNetOutput out = net->forward(src, tgt);
+  const std::vector<int64_t> M = {1024, 512, 256}, D = {64, 128, 256};
+  for (std::size_t l = 0; l < 3; ++l) {
+    EXPECT_EQ(out.source[l].keypoints.sizes(), (std::vector<int64_t>{1, M[l], 3}));
+    EXPECT_EQ(out.source[l].descriptors.sizes(), (std::vector<int64_t>{1, D[l], M[l]}));
+    EXPECT_EQ(out.target[l].sigma.sizes(), (std::vector<int64_t>{1, M[l]}));
+    EXPECT_EQ(out.steps[l].R.sizes(), (std::vector<int64_t>{1, 3, 3}));
+    EXPECT_EQ(out.steps[l].confidence.sizes(), (std::vector<int64_t>{1, M[l]}));
+    EXPECT_TRUE(torch::isfinite(out.steps[l].R).all().item<bool>());
+    EXPECT_GT(out.source[l].sigma.min().item<float>(), 0.001f - 1e-7f);
+    EXPECT_GE(out.source[l].descriptors.min().item<float>(), 0.f);  // post-ReLU
+  }
+  EXPECT_NEAR(torch::linalg_det(out.R()).item<float>(), 1.f, 1e-4);
+}
+
+TEST(HDMNet, EveryParameterGetsAGradient) {
+  torch::manual_seed(0);
+  HDMNet net(tiny());
+  net->train();
+  auto [src, tgt] = pair(2, 512, 2);
+  const HDMNetOutput out = net->forward(src, tgt);
+  const auto R_gt = torch::eye(3).unsqueeze(0).repeat({2, 1, 1});
+  const auto t_gt = torch::zeros({2, 3});
+  auto loss = registration_loss(out, R_gt, t_gt, 1.8) + probabilistic_chamfer_loss(out.source, out.target, R_gt, t_gt) +
+              matching_loss(out.source, out.target, R_gt, t_gt);
+  loss.backward();
+  for (const auto& p : net->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key() << " has no gradient";
+    EXPECT_TRUE(torch::isfinite(p.value().grad()).all().item<bool>()) << p.key();
+    EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.f) << p.key() << " has a zero gradient";
+  }
+}
+
+TEST(HDMNet, AblationSwitchesChangeWhatTheyName) {
+  const auto full = [] {
+    HDMNet n(tiny());
+    return names(n);
+  }();
+  EXPECT_TRUE(any_name_contains(full, "coarse.first"));
+  EXPECT_TRUE(any_name_contains(full, "fine1.matching.mask"));
+
+  HDMNetOptions no_dm = tiny();
+  no_dm.double_matching = false;
+  HDMNet a(no_dm);
+  EXPECT_FALSE(any_name_contains(names(a), "coarse.first"));  // one soft matching only
+
+  HDMNetOptions no_mask = tiny();
+  no_mask.mask = false;
+  HDMNet b(no_mask);
+  EXPECT_FALSE(any_name_contains(names(b), ".mask."));
+
+  // f_s and STD change the matching's input and candidate set: same weights elsewhere, different outputs.
+  auto [src, tgt] = pair(1, 512, 3);
+  auto run = [&](HDMNetOptions o) {
+    torch::manual_seed(5);
+    HDMNet n(o);
+    n->eval();
+    torch::NoGradGuard g;
+    return n->forward(src, tgt);
+  };
+  const auto base = run(tiny());
+  HDMNetOptions no_std = tiny();
+  no_std.sparse_to_denser = false;
+  const auto s = run(no_std);  // identical parameters (STD adds none), different candidates
+  EXPECT_FALSE(torch::allclose(s.steps[2].correspondence, base.steps[2].correspondence));
+  EXPECT_TRUE(torch::allclose(s.source[2].descriptors, base.source[2].descriptors));  // pyramid untouched
+
+  HDMNetOptions no_fs = tiny();
+  no_fs.feature_similarity = false;
+  HDMNet c(no_fs);
+  const auto full_net = HDMNet(tiny());
+  // The first matching MLP loses the similarity input channel.
+  EXPECT_EQ(c->named_parameters()["coarse.first.mlp.layers.0.weight"].size(1) + 1,
+            full_net->named_parameters()["coarse.first.mlp.layers.0.weight"].size(1));
+
+  HDMNetOptions hreg = tiny();
+  hreg.hregnet_mode = true;
+  const auto h = run(hreg);
+  EXPECT_TRUE(torch::isfinite(h.R()).all().item<bool>());
+}
+
+TEST(HDMNet, SimilarityFeaturesByHand) {
+  // d_i = (1, 0); candidates (1, 0), (1, 1), (0, 1): cos = 1, 1/sqrt2, 0; max = 1.
+  const auto src = torch::tensor({1.f, 0.f}).view({1, 1, 2});
+  const auto cand = torch::tensor({1.f, 0.f, 1.f, 1.f, 0.f, 1.f}).view({1, 1, 3, 2});
+  const auto fs = feature_consistency_similarity(src, cand).flatten();
+  EXPECT_NEAR(fs[0].item<float>(), 1.f, 1e-5);
+  EXPECT_NEAR(fs[1].item<float>(), 1.f / std::sqrt(2.f), 1e-5);
+  EXPECT_NEAR(fs[2].item<float>(), 0.f, 1e-5);
+  // Bilateral: two sources (1,0), (0,1); candidates (1,0), (1,1). Source 0 picks candidate 1 (idx).
+  const auto s2 = torch::tensor({1.f, 0.f, 0.f, 1.f}).view({1, 2, 2});
+  const auto c2 = torch::tensor({1.f, 0.f, 1.f, 1.f}).view({1, 2, 2});
+  const auto idx = torch::tensor({1L, 1L}).view({1, 2, 1});
+  const auto bc = bilateral_consensus(s2, c2, idx);  // [1, 2, 1, 2]
+  // Source 0 vs candidate 1: cos 1/sqrt2; row max (source 0) 1; column max (candidate 1) 1/sqrt2.
+  EXPECT_NEAR(bc[0][0][0][0].item<float>(), 1.f / std::sqrt(2.f), 1e-5);
+  EXPECT_NEAR(bc[0][0][0][1].item<float>(), 1.f, 1e-5);
+}
+
+TEST(HDMNet, InferenceIsDeterministicForAFixedSeed) {
+  auto [src, tgt] = pair(1, 512, 4);
+  auto run = [&] {
+    torch::manual_seed(11);
+    HDMNet n(tiny());
+    n->eval();
+    torch::InferenceMode g;
+    const auto out = n->forward(src, tgt);
+    return torch::cat({out.R().flatten(), out.t().flatten()});
+  };
+  EXPECT_TRUE(torch::equal(run(), run()));
+}
+
+TEST(HDMNet, CheckpointRoundTripAndMismatchMessage) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(12);
+  HDMNet net(tiny());
+  net->eval();
+  save_checkpoint(dir.file("m.pt"), net, {{"trained", true}, {"note", "test"}});
+  CheckpointInfo info;
+  HDMNet back = load_checkpoint(dir.file("m.pt"), torch::kCPU, &info);
+  EXPECT_TRUE(info.trained());
+  EXPECT_EQ(info.metadata["note"], "test");
+  back->eval();
+  auto [src, tgt] = pair(1, 512, 5);
+  torch::NoGradGuard g;
+  EXPECT_TRUE(torch::equal(net->forward(src, tgt).R(), back->forward(src, tgt).R()));
+
+  HDMNetOptions other = tiny();
+  other.layers[0].k = 12;
+  other.mask = false;
+  try {
+    load_checkpoint(dir.file("m.pt"), torch::kCPU, nullptr, &other);
+    FAIL() << "expected a mismatch error";
+  } catch (const hdmnet::FileError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("layers/0/k: 12 vs 16"), std::string::npos) << m;
+    EXPECT_NE(m.find("mask: false vs true"), std::string::npos) << m;
+  }
+  hdmnet::test::write_bytes(dir.file("junk.pt"), "not a checkpoint");
+  EXPECT_THROW(load_checkpoint(dir.file("junk.pt"), torch::kCPU), hdmnet::FileError);
+  EXPECT_THROW(load_checkpoint(dir.file("none.pt"), torch::kCPU), hdmnet::FileError);
+}

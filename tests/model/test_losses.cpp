@@ -1,0 +1,73 @@
+// Losses of spec s5 on hand-made inputs.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "hdmnet/model/losses.h"
+
+using namespace hdmnet::model;
+
+namespace {
+torch::Tensor yaw(double a) {
+  return torch::tensor({std::cos(a), -std::sin(a), 0.0, std::sin(a), std::cos(a), 0.0, 0.0, 0.0, 1.0},
+                       torch::kDouble)
+      .view({1, 3, 3});
+}
+}  // namespace
+
+TEST(Losses, RegistrationLossByHand) {
+  // t off by (3, 4, 0) -> 5; R off by a yaw a: |R^T R_gt - I|_F = sqrt(2 (2 - 2 cos a)^... ) computed below.
+  const double a = 0.1;
+  const auto R_gt = yaw(0.0), t_gt = torch::zeros({1, 3}, torch::kDouble);
+  const auto R = yaw(a), t = torch::tensor({3.0, 4.0, 0.0}, torch::kDouble).view({1, 3});
+  // R^T - I for a yaw has entries cos a - 1 (twice) and +-sin a: Frobenius norm sqrt(2 (1 - cos a)^2 + 2 sin^2 a).
+  const double fro = std::sqrt(2 * std::pow(1 - std::cos(a), 2) + 2 * std::pow(std::sin(a), 2));
+  EXPECT_NEAR(registration_loss(R, t, R_gt, t_gt, 1.8).item<double>(), 5.0 + 1.8 * fro, 1e-12);
+  EXPECT_NEAR(registration_loss(R_gt, t_gt, R_gt, t_gt, 1.8).item<double>(), 0.0, 1e-12);
+}
+
+TEST(Losses, ProbabilisticChamferByHand) {
+  // Two source points, two target points; ground truth = identity. Distances to the nearest: 1 and 2 both ways.
+  const auto src = torch::tensor({0.0, 0.0, 0.0, 10.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto tgt = torch::tensor({1.0, 0.0, 0.0, 12.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto s_sigma = torch::tensor({0.5, 1.0}, torch::kDouble).view({1, 2});
+  const auto t_sigma = torch::tensor({1.5, 3.0}, torch::kDouble).view({1, 2});
+  const auto I = torch::eye(3, torch::kDouble).unsqueeze(0), z = torch::zeros({1, 3}, torch::kDouble);
+  // sigma_bar = 1.0 and 2.0 for both directions (pairs 0-0 and 1-1).
+  const double term = 0.5 * ((std::log(1.0) + 1.0 / 1.0) + (std::log(2.0) + 2.0 / 2.0));
+  EXPECT_NEAR(probabilistic_chamfer_loss(src, s_sigma, tgt, t_sigma, I, z).item<double>(), 2 * term, 1e-9);
+  // The ground truth moves the source: shifting the target by t and passing t gives the same value.
+  const auto shift = torch::tensor({5.0, -1.0, 2.0}, torch::kDouble).view({1, 3});
+  EXPECT_NEAR(probabilistic_chamfer_loss(src, s_sigma, tgt + shift.unsqueeze(1), t_sigma, I, shift).item<double>(),
+              2 * term, 1e-9);
+}
+
+TEST(Losses, MatchingLossIsSmallForMatchingDescriptorsAndLargeOtherwise) {
+  torch::manual_seed(1);
+  const auto xyz = torch::randn({1, 32, 3}, torch::kDouble) * 10;
+  const auto desc = torch::eye(32, torch::kDouble).unsqueeze(0) * 5;  // distinct one-hot descriptors [1, C, M]
+  const auto sigma = torch::full({1, 32}, 0.5, torch::kDouble);
+  const auto I = torch::eye(3, torch::kDouble).unsqueeze(0), z = torch::zeros({1, 3}, torch::kDouble);
+  const double good = matching_loss(xyz, desc, sigma, xyz, desc, sigma, I, z).item<double>();
+  EXPECT_LT(good, 1e-6);  // softmax over S with |d_i - d_i| = 0 picks the true point
+  const auto shuffled = desc.index_select(2, torch::randperm(32));
+  const double bad = matching_loss(xyz, desc, sigma, xyz, shuffled, sigma, I, z).item<double>();
+  EXPECT_GT(bad, 1.0);
+}
+
+TEST(Losses, MatchingLossWeightsByHand) {
+  // One source point, two targets, descriptors at distance 0 and 1 -> p = softmax(1/(1e-3 T), 1/(1.001 T)).
+  const auto src = torch::zeros({1, 1, 3}, torch::kDouble);
+  const auto tgt = torch::tensor({0.0, 0.0, 0.0, 2.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto d_src = torch::zeros({1, 1, 1}, torch::kDouble);
+  const auto d_tgt = torch::tensor({0.0, 1.0}, torch::kDouble).view({1, 1, 2});
+  const auto sigma1 = torch::full({1, 1}, 1.0, torch::kDouble), sigma2 = torch::full({1, 2}, 1.0, torch::kDouble);
+  const auto I = torch::eye(3, torch::kDouble).unsqueeze(0), z = torch::zeros({1, 3}, torch::kDouble);
+  const double T = 0.1;
+  const double s0 = 1.0 / (1e-3 * T), s1 = 1.0 / (1.001 * T);
+  const double p1 = 1.0 / (1.0 + std::exp(s0 - s1));  // weight of target 1
+  // Source side: |x - y_hat| = 2 p1. Target side: one source, so x_hat_j = x = 0 for both: |y_j| = 0 and 2 -> mean 1.
+  const double expected = 2 * p1 + 1.0;
+  EXPECT_NEAR(matching_loss(src, d_src, sigma1, tgt, d_tgt, sigma2, I, z).item<double>(), expected, 1e-9);
+}
