@@ -14,8 +14,7 @@ add_library(hdmnet_core
   kabsch.cpp
   metrics.cpp
 )
-target_include_directories(hdmnet_core
-  PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated
-  SYSTEM PUBLIC ${NANOFLANN_INCLUDE_DIR})
+target_include_directories(hdmnet_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(hdmnet_core SYSTEM PUBLIC ${NANOFLANN_INCLUDE_DIR})
 target_link_libraries(hdmnet_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE liblzf::liblzf)
 target_compile_options(hdmnet_core PRIVATE ${HDMNET_WARNINGS})

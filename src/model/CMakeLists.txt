@@ -20,7 +20,9 @@ add_library(hdmnet_model
   checkpoint.cpp
   hdmnet_registration.cpp
 )
-target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
+# OpenMP: at::parallel_for is a header template; without -fopenmp in our own files it silently runs serially.
+find_package(OpenMP REQUIRED)
+target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 target_compile_options(hdmnet_model PRIVATE ${HDMNET_WARNINGS})
 target_compile_definitions(hdmnet_model PRIVATE HDMNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # LibTorch's headers dominate compile time (~15 s a file): parse them once.

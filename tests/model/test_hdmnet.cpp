@@ -123,8 +123,8 @@ TEST(HDMNet, AblationSwitchesChangeWhatTheyName) {
   HDMNet c(no_fs);
   const auto full_net = HDMNet(tiny());
   // The first matching MLP loses the similarity input channel.
-  EXPECT_EQ(c->named_parameters()["coarse.first.mlp.layers.0.weight"].size(1) + 1,
-            full_net->named_parameters()["coarse.first.mlp.layers.0.weight"].size(1));
+  EXPECT_EQ(c->named_parameters()["coarse.first.mlp.conv0.weight"].size(1) + 1,
+            full_net->named_parameters()["coarse.first.mlp.conv0.weight"].size(1));
 
   HDMNetOptions hreg = tiny();
   hreg.hregnet_mode = true;
@@ -192,4 +192,56 @@ TEST(HDMNet, CheckpointRoundTripAndMismatchMessage) {
   hdmnet::test::write_bytes(dir.file("junk.pt"), "not a checkpoint");
   EXPECT_THROW(load_checkpoint(dir.file("junk.pt"), torch::kCPU), hdmnet::FileError);
   EXPECT_THROW(load_checkpoint(dir.file("none.pt"), torch::kCPU), hdmnet::FileError);
+}
+
+TEST(HDMNet, FoldedBatchNormInEvalEqualsTheUnfoldedLayers) {
+  torch::manual_seed(13);
+  SharedMLP mlp(SharedMLPOptions{5, {8, 6}, false, true});
+  mlp->train();
+  for (int i = 0; i < 3; ++i) mlp->forward(torch::randn({2, 5, 40}) * 3 + 1);  // move the running statistics
+  mlp->eval();
+  const auto x = torch::randn({2, 5, 7, 3});
+  // Reference: conv, then BatchNorm with the running statistics, then ReLU, written out.
+  auto y = x.reshape({2, 5, -1});
+  auto params = mlp->named_parameters();
+  auto buffers = mlp->named_buffers();
+  for (int i = 0; i < 2; ++i) {
+    const std::string n = std::to_string(i);
+    y = torch::conv1d(y, params["conv" + n + ".weight"]);
+    y = (y - buffers["norm" + n + ".running_mean"].view({1, -1, 1})) /
+            (buffers["norm" + n + ".running_var"].view({1, -1, 1}) + 1e-5).sqrt() *
+            params["norm" + n + ".weight"].view({1, -1, 1}) +
+        params["norm" + n + ".bias"].view({1, -1, 1});
+    y = torch::relu(y);
+  }
+  EXPECT_TRUE(torch::allclose(mlp->forward(x), y.view({2, 6, 7, 3}), 1e-5, 1e-5));
+}
+
+TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
+  // The piecewise first layer must equal the MLP applied to [max_k(x1) broadcast, x1, E * a] (spec s2).
+  torch::manual_seed(14);
+  PyramidLayerOptions L{16, 8, {8, 8, 12}, {10, 14}};
+  Descriptor desc(L, 5);
+  const auto grouped = torch::randn({2, 9, 16, 8});
+  const auto E = torch::relu(torch::randn({2, 12, 16, 8})).requires_grad_(true);
+  const auto a = torch::softmax(torch::randn({2, 16, 8}), -1).requires_grad_(true);
+  for (bool training : {true, false}) {
+    desc->train(training);
+    auto params = desc->named_parameters();
+    auto children = desc->named_children();
+    const auto x1 = children["grouping"]->as<SharedMLPImpl>()->forward(grouped);
+    const auto cat = torch::cat({std::get<0>(x1.max(-1, true)).expand_as(x1), x1, E * a.unsqueeze(1)}, 1);
+    auto y = torch::conv1d(cat.view({2, 36, -1}), params["first.weight"]);
+    y = children["first_norm"]->as<torch::nn::BatchNorm1dImpl>()->forward(y).relu().view({2, 10, 16, 8});
+    y = children["rest"]->as<SharedMLPImpl>()->forward(y);
+    const auto expected = std::get<0>(y.max(-1));
+    const auto got = desc->forward(grouped, E, a);
+    EXPECT_TRUE(torch::allclose(got, expected, 1e-4, 1e-5)) << "training " << training;
+    // And the same gradients with respect to the detector's E and a.
+    const auto w = torch::randn_like(got);
+    const auto g1 = torch::autograd::grad({(got * w).sum()}, {E, a});
+    const auto g2 = torch::autograd::grad({(expected * w).sum()}, {E, a});
+    EXPECT_TRUE(torch::allclose(g1[0], g2[0], 1e-4, 1e-5));
+    EXPECT_TRUE(torch::allclose(g1[1], g2[1], 1e-4, 1e-5));
+  }
 }

@@ -20,7 +20,7 @@ PyramidOutput FeaturePyramidImpl::forward(const torch::Tensor& xyz) {
     out[l].keypoints = d.keypoints;
     out[l].sigma = d.sigma;
     out[l].features = d.attentive_feature;
-    out[l].descriptors = descriptors_[l]->forward(d.grouped, d.attentive_map);
+    out[l].descriptors = descriptors_[l]->forward(d.grouped, d.embedding, d.attention);
     points = d.keypoints;
     features = d.attentive_feature;
     sigma = d.sigma;

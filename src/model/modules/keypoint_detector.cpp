@@ -40,8 +40,9 @@ DetectorOutput KeypointDetectorImpl::forward(const torch::Tensor& xyz, const tor
   const auto a = torch::softmax(std::get<0>(E.max(1)), -1);                       // [B, M, k]
   DetectorOutput out;
   out.keypoints = (a.unsqueeze(-1) * neighbors).sum(2);                           // step 5
-  out.attentive_map = E * a.unsqueeze(1);                                         // step 6
-  out.attentive_feature = out.attentive_map.sum(-1);
+  out.attentive_feature = (E * a.unsqueeze(1)).sum(-1);                           // step 6
+  out.embedding = E;
+  out.attention = a;
   out.sigma = torch::softplus(sigma_head_->forward(out.attentive_feature)).squeeze(1) + 0.001;  // step 7
   out.grouped = grouped;
   return out;

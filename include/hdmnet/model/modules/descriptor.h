@@ -11,12 +11,17 @@ namespace hdmnet::model {
 class DescriptorImpl : public torch::nn::Module {
  public:
   DescriptorImpl(const PyramidLayerOptions& layer, int in_features);
-  /// grouped [B, C_in + 4, M, k], attentive_map [B, C, M, k] -> descriptors [B, D, M] (non-negative, not normalised).
-  torch::Tensor forward(const torch::Tensor& grouped, const torch::Tensor& attentive_map);
+  /// grouped [B, C_in + 4, M, k], the detector's embedding E [B, C, M, k] and attention a [B, M, k] ->
+  /// descriptors [B, D, M] (non-negative, not normalised).
+  torch::Tensor forward(const torch::Tensor& grouped, const torch::Tensor& embedding, const torch::Tensor& attention);
 
  private:
   SharedMLP grouping_{nullptr};
-  SharedMLP mlp_{nullptr};
+  // The MLP over [max_k(x1), x1, E * a] (3C channels): its first layer is applied piecewise (see forward), the
+  // rest is a plain SharedMLP.
+  torch::nn::Conv1d first_{nullptr};
+  torch::nn::BatchNorm1d first_norm_{nullptr};
+  SharedMLP rest_{nullptr};
 };
 TORCH_MODULE(Descriptor);
 

@@ -12,7 +12,8 @@ struct DetectorOutput {
   torch::Tensor keypoints;          ///< [B, M, 3] virtual points: attention-weighted sums of the neighbours
   torch::Tensor sigma;              ///< [B, M] uncertainty, > 0.001
   torch::Tensor attentive_feature;  ///< [B, C, M] next layer's input feature
-  torch::Tensor attentive_map;      ///< [B, C, M, k] E * a, reused by the descriptor
+  torch::Tensor embedding;          ///< [B, C, M, k] E, reused by the descriptor (its attentive map is E * a)
+  torch::Tensor attention;          ///< [B, M, k] a
   torch::Tensor grouped;            ///< [B, C_in + 4, M, k] the grouped input, reused by the descriptor
 };
 

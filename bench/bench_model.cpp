@@ -1,0 +1,172 @@
+// Google Benchmark of the network's ops and of the whole forward pass at the paper preset (16384 points per cloud,
+// batch 1), with the analytic MAC count of its 1x1-conv MLPs beside the time.
+// Threads: HDMNET_THREADS (default: all cores). Allocations are kept for reuse (mallopt) as in `hdmnet`.
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "hdmnet/core/io.h"
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/model/hdmnet.h"
+#include "hdmnet/model/ops/kabsch.h"
+#include "hdmnet/model/ops/knn.h"
+#include "hdmnet/model/ops/sampling.h"
+
+using namespace hdmnet;
+using namespace hdmnet::model;
+
+namespace {
+
+const std::string kScan = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/000000.bin";
+const std::string kScan2 = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/000005.bin";
+
+torch::Tensor cloud_tensor(const std::string& path, uint64_t seed) {
+  PointCloud c;
+  if (std::filesystem::exists(path)) {
+    c = preprocess(read_point_cloud(path), PreprocessOptions{});
+  } else {
+    torch::manual_seed(seed);
+    return torch::randn({1, 16384, 3}) * torch::tensor({30.f, 30.f, 2.f});
+  }
+  (void)seed;
+  return torch::from_blob(c.xyz.data(), {1, 16384, 3}, torch::kFloat).clone();
+}
+
+// MACs of a shared MLP applied at `positions` positions.
+double mlp_macs(int in, const std::vector<int>& widths, double positions) {
+  double m = 0;
+  for (int w : widths) {
+    m += static_cast<double>(in) * w * positions;
+    in = w;
+  }
+  return m;
+}
+
+// The 1x1 convolutions dominate the arithmetic (spec s10); kNN, softmax and Kabsch are small beside them.
+double network_macs(const HDMNetOptions& o) {
+  double pyramid = 0;
+  int in = 0;
+  for (const auto& L : o.layers) {
+    const double pos = static_cast<double>(L.num_keypoints) * L.k;
+    const int C = L.feature_dim();
+    pyramid += 2 * mlp_macs(in + 4, L.grouping_mlp, pos);          // detector + descriptor grouping
+    pyramid += mlp_macs(3 * C, L.descriptor_mlp, pos);             // descriptor MLP
+    pyramid += mlp_macs(C, {C, C, 1}, L.num_keypoints);            // sigma head
+    in = C;
+  }
+  const int C3 = o.layers[2].descriptor_dim(), W = o.coarse_width;
+  const double n3 = o.layers[2].num_keypoints;
+  double matching = mlp_macs(12 + 2 * C3 + 1, {W, W, W}, n3 * o.coarse_k1);
+  matching += mlp_macs(12 + 2 * C3 + 3, {W, W, W}, n3 * o.coarse_k2) + mlp_macs(W, {W, W, 1}, n3);
+  for (int l = 0; l < 2; ++l) {
+    const int C = o.layers[static_cast<std::size_t>(l)].descriptor_dim();
+    const double n = o.layers[static_cast<std::size_t>(l)].num_keypoints;
+    matching += mlp_macs(2 * C + 12, {2 * C, 2 * C, 2 * C}, n * o.fine_k) + mlp_macs(2 * C, {2 * C, 2 * C, 1}, n);
+    matching += mlp_macs(1, {o.mask_hidden, 2 * C}, n);
+  }
+  return 2 * pyramid + matching;  // two clouds through the pyramid
+}
+
+}  // namespace
+
+static void BM_FPS_16384_to_1024(benchmark::State& state) {
+  const auto xyz = cloud_tensor(kScan, 1);
+  for (auto _ : state) benchmark::DoNotOptimize(ops::farthest_point_sample(xyz, 1024));
+}
+BENCHMARK(BM_FPS_16384_to_1024)->Unit(benchmark::kMillisecond);
+
+static void BM_WFPS_1024_to_512(benchmark::State& state) {
+  const auto xyz = cloud_tensor(kScan, 1).slice(1, 0, 1024).contiguous();
+  const auto sigma = torch::rand({1, 1024});
+  for (auto _ : state) benchmark::DoNotOptimize(ops::weighted_farthest_point_sample(xyz, sigma, 512));
+}
+BENCHMARK(BM_WFPS_1024_to_512)->Unit(benchmark::kMillisecond);
+
+static void BM_KnnKdTree_1024x64_in_16384(benchmark::State& state) {
+  const auto xyz = cloud_tensor(kScan, 1);
+  const auto q = xyz.slice(1, 0, 1024).contiguous();
+  for (auto _ : state) benchmark::DoNotOptimize(ops::knn_kdtree(q, xyz, 64));
+}
+BENCHMARK(BM_KnnKdTree_1024x64_in_16384)->Unit(benchmark::kMillisecond);
+
+static void BM_KnnBruteForce_1024x64_in_16384(benchmark::State& state) {
+  const auto xyz = cloud_tensor(kScan, 1);
+  const auto q = xyz.slice(1, 0, 1024).contiguous();
+  for (auto _ : state) benchmark::DoNotOptimize(ops::knn_brute_force(q, xyz, 64));
+}
+BENCHMARK(BM_KnnBruteForce_1024x64_in_16384)->Unit(benchmark::kMillisecond);
+
+static void BM_KnnDescriptor_256x8_in_512_d256(benchmark::State& state) {
+  const auto q = torch::rand({1, 256, 256}), r = torch::rand({1, 512, 256});
+  for (auto _ : state) benchmark::DoNotOptimize(ops::knn_brute_force(q, r, 8));
+}
+BENCHMARK(BM_KnnDescriptor_256x8_in_512_d256)->Unit(benchmark::kMicrosecond);
+
+static void BM_WeightedKabsch_1024(benchmark::State& state) {
+  const auto x = torch::randn({1, 1024, 3}), y = torch::randn({1, 1024, 3}), w = torch::rand({1, 1024});
+  for (auto _ : state) benchmark::DoNotOptimize(ops::weighted_kabsch(x, y, w));
+}
+BENCHMARK(BM_WeightedKabsch_1024)->Unit(benchmark::kMicrosecond);
+
+static void BM_FeaturePyramid_Paper_TwoClouds(benchmark::State& state) {
+  torch::manual_seed(0);
+  HDMNet net(HDMNetOptions::paper());
+  net->eval();
+  const auto both = torch::cat({cloud_tensor(kScan, 1), cloud_tensor(kScan2, 2)}, 0);
+  torch::InferenceMode guard;
+  for (auto _ : state) benchmark::DoNotOptimize(net->pyramid()->forward(both));
+}
+BENCHMARK(BM_FeaturePyramid_Paper_TwoClouds)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+
+static void BM_HDMNetForward_Paper(benchmark::State& state) {
+  torch::manual_seed(0);
+  const auto options = HDMNetOptions::paper();
+  HDMNet net(options);
+  net->eval();
+  const auto src = cloud_tensor(kScan, 1), tgt = cloud_tensor(kScan2, 2);
+  torch::InferenceMode guard;
+  for (auto _ : state) benchmark::DoNotOptimize(net->forward(src, tgt));
+  const double flops = 2 * network_macs(options);
+  state.counters["GFLOP"] = flops / 1e9;
+  state.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_HDMNetForward_Paper)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+// End to end as the paper times it: read two scans + voxelise + sample + network.
+static void BM_EndToEnd_Paper(benchmark::State& state) {
+  if (!std::filesystem::exists(kScan)) {
+    state.SkipWithError("../shared absent: no real scans");
+    return;
+  }
+  torch::manual_seed(0);
+  HDMNet net(HDMNetOptions::paper());
+  net->eval();
+  for (auto _ : state) {
+    PreprocessOptions p;
+    PointCloud s = preprocess(read_point_cloud(kScan), p);
+    p.seed = 1;
+    PointCloud t = preprocess(read_point_cloud(kScan2), p);
+    torch::InferenceMode guard;
+    const auto S = torch::from_blob(s.xyz.data(), {1, 16384, 3}, torch::kFloat);
+    const auto T = torch::from_blob(t.xyz.data(), {1, 16384, 3}, torch::kFloat);
+    benchmark::DoNotOptimize(net->forward(S, T));
+  }
+}
+BENCHMARK(BM_EndToEnd_Paper)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  const char* env = std::getenv("HDMNET_THREADS");
+  const int threads = env ? std::atoi(env) : static_cast<int>(std::thread::hardware_concurrency());
+  torch::set_num_threads(threads);
+  benchmark::AddCustomContext("torch_threads", std::to_string(threads));
+  benchmark::AddCustomContext("paper_preset_GFLOP", std::to_string(2 * network_macs(HDMNetOptions::paper()) / 1e9));
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
