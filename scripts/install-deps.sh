@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config ninja-build
   libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev
   libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libtorch-dev libopen3d-dev libcairo2-dev libembree-dev liblzf-dev
+  libtorch-dev libgloo-dev libopen3d-dev libcairo2-dev libembree-dev liblzf-dev
   # libtorch-dev only *recommends* a BLAS; without OpenBLAS its matrix products run ~20x slower.
   libopenblas0-openmp libopenblas-openmp-dev
 )

@@ -1,0 +1,92 @@
+// hdmnet train: the three training stages of HDMNET_SPEC.md s5, on one process or several (torchrun variables).
+#include <cstdio>
+
+#include "commands.h"
+#include "hdmnet/core/kitti.h"
+#include "hdmnet/model/runtime.h"
+#include "hdmnet/train/trainer.h"
+
+namespace hdmnet::cli {
+
+Command add_train_command(CLI::App& app) {
+  struct Args {
+    train::TrainOptions o;
+    std::string stage = "full", dataset = "kitti", root, val_root, pairs_dir, preset = "small";
+    std::string train_sequences = "00-05", val_sequences = "06-07";
+    int gap = 0, threads = 0;
+    bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("train", "Train HDMNet (stages: detector, descriptor, full); distributed when "
+                                              "WORLD_SIZE/RANK/MASTER_ADDR/MASTER_PORT are set");
+  sub->add_option("--stage", a->stage, "detector (1a), descriptor (1b) or full (2)")->capture_default_str();
+  sub->add_option("--dataset", a->dataset, "kitti or nuscenes (layout of --root)")->capture_default_str();
+  sub->add_option("--root", a->root, "Dataset root (KITTI odometry layout, real or simulated)")->required();
+  sub->add_option("--val-root", a->val_root, "Validation dataset root (default: --root)");
+  sub->add_option("--pairs-dir", a->pairs_dir, "HRegNet pair lists instead of pairs from the poses");
+  sub->add_option("--train-sequences", a->train_sequences, "e.g. 00-05")->capture_default_str();
+  sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
+  sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
+  sub->add_option("--out", a->o.out_dir, "Run folder: last.pt, best.pt, train_log.jsonl, curves.png")->required();
+  sub->add_option("--preset", a->preset, "Model configuration: small (trainable on a 2-core CPU) or paper")
+      ->capture_default_str();
+  sub->add_option("--init", a->o.init_checkpoint, "The previous stage's checkpoint (its options are used)");
+  sub->add_flag("--resume", a->o.resume, "Continue OUT/last.pt exactly where it stopped");
+  sub->add_option("--epochs", a->o.epochs)->capture_default_str();
+  sub->add_option("--batch-size", a->o.batch_size, "Pairs per step (per process)")->capture_default_str();
+  sub->add_option("--lr", a->o.lr, "Adam learning rate")->capture_default_str();
+  sub->add_option("--lr-step-epochs", a->o.lr_step_epochs, "StepLR period (epochs)")->capture_default_str();
+  sub->add_option("--lr-gamma", a->o.lr_gamma, "StepLR factor")->capture_default_str();
+  sub->add_option("--alpha", a->o.alpha, "Rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)")
+      ->capture_default_str();
+  sub->add_option("--grad-clip", a->o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();
+  sub->add_flag("--freeze-bn", a->o.freeze_batch_norm, "BatchNorm on running statistics");
+  sub->add_option("--seed", a->o.seed)->capture_default_str();
+  sub->add_option("--checkpoint-every", a->o.checkpoint_every_steps, "Steps between checkpoints")
+      ->capture_default_str();
+  sub->add_option("--log-every", a->o.log_every_steps, "Steps between log lines")->capture_default_str();
+  sub->add_option("--augment-yaw-deg", a->o.augment_yaw_deg, "Source yaw augmentation +-deg (0 = off)")
+      ->capture_default_str();
+  sub->add_option("--augment-tilt-deg", a->o.augment_tilt_deg, "Source pitch/roll augmentation +-deg")
+      ->capture_default_str();
+  sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
+  sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();
+  sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();
+  sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair")->capture_default_str();
+  sub->add_option("--max-steps", a->o.max_total_steps, "Stop after this many steps (checkpointed); 0 = no limit");
+  sub->add_option("--max-hours", a->o.max_hours, "Stop after this wall time (checkpointed); 0 = no limit");
+  sub->add_flag("--no-double-matching", a->no_dm, "Ablation: one soft matching");
+  sub->add_flag("--no-sparse-to-denser", a->no_std, "Ablation: stage 2 over the updated points only");
+  sub->add_flag("--no-feature-similarity", a->no_fs, "Ablation: without eq. 2-3");
+  sub->add_flag("--no-mask", a->no_mask, "Ablation: fine layers without the hierarchical mask");
+  sub->add_flag("--hregnet", a->hregnet, "HRegNet's coarse layer (bilateral + neighbourhood consensus)");
+
+  return {sub, [a] {
+            model::configure_runtime(a->threads);
+            train::TrainOptions o = a->o;
+            o.stage = train::parse_stage(a->stage);
+            o.model = model::HDMNetOptions::preset(a->preset);
+            o.model.double_matching = !a->no_dm;
+            o.model.sparse_to_denser = !a->no_std;
+            o.model.feature_similarity = !a->no_fs;
+            o.model.mask = !a->no_mask;
+            o.model.hregnet_mode = a->hregnet;
+            auto spec = [&](const std::string& root, const std::string& sequences) {
+              DatasetSpec d;
+              d.format = parse_dataset_format(a->dataset);
+              d.root = root;
+              if (d.format == DatasetFormat::kKitti) d.sequences = parse_sequence_list(sequences);
+              d.pair_lists = a->pairs_dir;
+              d.gap = a->gap;
+              return d;
+            };
+            o.train_data = spec(a->root, a->train_sequences);
+            if (a->val_sequences != "none") o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
+            train::Trainer trainer(o, train::Distributed::from_environment());
+            trainer.run();
+            std::printf("training run in %s (last.pt, best.pt, train_log.jsonl, curves.png)\n", o.out_dir.c_str());
+            return 0;
+          }};
+}
+
+}  // namespace hdmnet::cli

@@ -1,0 +1,9 @@
+# hdmnet_train: the three training stages, checkpoints and resume, data-parallel training over c10d Gloo.
+add_library(hdmnet_train
+  trainer.cpp
+  distributed.cpp
+  training_curves.cpp
+)
+target_link_libraries(hdmnet_train PUBLIC hdmnet_model hdmnet_data PRIVATE hdmnet_viz)
+target_compile_options(hdmnet_train PRIVATE ${HDMNET_WARNINGS})
+target_precompile_headers(hdmnet_train PRIVATE <torch/torch.h>)

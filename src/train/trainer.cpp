@@ -1,0 +1,475 @@
+#include "hdmnet/train/trainer.h"
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "hdmnet/core/atomic_file.h"
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/metrics.h"
+#include "hdmnet/core/progress.h"
+#include "hdmnet/core/random.h"
+#include "hdmnet/model/checkpoint.h"
+#include "hdmnet/model/losses.h"
+#include "hdmnet/train/training_curves.h"
+
+namespace hdmnet::train {
+
+namespace fs = std::filesystem;
+using model::HDMNet;
+using model::HDMNetOutput;
+
+Stage parse_stage(const std::string& name) {
+  if (name == "detector") return Stage::kDetector;
+  if (name == "descriptor") return Stage::kDescriptor;
+  if (name == "full") return Stage::kFull;
+  throw Error("unknown training stage '" + name + "' (expected detector, descriptor or full)");
+}
+
+const char* stage_name(Stage s) {
+  switch (s) {
+    case Stage::kDetector: return "detector";
+    case Stage::kDescriptor: return "descriptor";
+    case Stage::kFull: return "full";
+  }
+  return "?";
+}
+
+nlohmann::json TrainOptions::to_json() const {
+  auto data = [](const DatasetSpec& d) {
+    return nlohmann::json{{"format", d.format == DatasetFormat::kKitti ? "kitti" : "nuscenes"},
+                          {"root", d.root},
+                          {"sequences", d.sequences},
+                          {"pair_lists", d.pair_lists},
+                          {"gap", d.gap}};
+  };
+  return {{"stage", stage_name(stage)},
+          {"model", model.to_json()},
+          {"init_checkpoint", init_checkpoint},
+          {"train_data", data(train_data)},
+          {"val_data", data(val_data)},
+          {"epochs", epochs},
+          {"batch_size", batch_size},
+          {"lr", lr},
+          {"lr_step_epochs", lr_step_epochs},
+          {"lr_gamma", lr_gamma},
+          {"alpha", alpha},
+          {"grad_clip_norm", grad_clip_norm},
+          {"freeze_batch_norm", freeze_batch_norm},
+          {"seed", seed},
+          {"checkpoint_every_steps", checkpoint_every_steps},
+          {"augment_yaw_deg", augment_yaw_deg},
+          {"augment_tilt_deg", augment_tilt_deg},
+          {"max_steps_per_epoch", max_steps_per_epoch},
+          {"max_val_pairs", max_val_pairs}};
+}
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Batch {
+  torch::Tensor source, target;  // [B, N, 3]
+  torch::Tensor R, t;            // [B, 3, 3], [B, 3]
+  std::vector<std::string> ids;
+};
+
+torch::Tensor cloud_tensor(const PointCloud& c) {
+  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {static_cast<int64_t>(c.size()), 3},
+                          torch::kFloat)
+      .clone();
+}
+
+// Spec s5 augmentation: the source rotated about its origin by a random yaw (and small pitch / roll); the ground
+// truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so that a resumed run repeats it.
+void augment(PairSample& s, const TrainOptions& o, int epoch) {
+  if (o.augment_yaw_deg <= 0 && o.augment_tilt_deg <= 0) return;
+  Rng rng(pair_seed(o.seed ^ 0xA5A5A5A5ull, epoch, s.pair_index, 2));
+  const double d2r = M_PI / 180.0;
+  Transform A = Transform::Identity();
+  A.linear() = rotation_from_ypr(rng.uniform(-o.augment_yaw_deg, o.augment_yaw_deg) * d2r,
+                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r,
+                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r);
+  s.source = transformed(s.source, A);
+  s.T_target_source = s.T_target_source * A.inverse();
+}
+
+Batch make_batch(std::vector<PairSample>& samples) {
+  Batch b;
+  std::vector<torch::Tensor> src, tgt, R, t;
+  for (auto& s : samples) {
+    src.push_back(cloud_tensor(s.source));
+    tgt.push_back(cloud_tensor(s.target));
+    Eigen::Matrix<float, 3, 3, Eigen::RowMajor> Rm = s.T_target_source.linear().cast<float>();
+    R.push_back(torch::from_blob(Rm.data(), {3, 3}, torch::kFloat).clone());
+    const Eigen::Vector3f tv = s.T_target_source.translation().cast<float>();
+    t.push_back(torch::tensor({tv.x(), tv.y(), tv.z()}));
+    b.ids.push_back(s.id);
+  }
+  b.source = torch::stack(src);
+  b.target = torch::stack(tgt);
+  b.R = torch::stack(R);
+  b.t = torch::stack(t);
+  return b;
+}
+
+// LibTorch's CPU generator (weight initialisation, any torch random op): saved so that --resume continues its stream.
+torch::Tensor cpu_rng_state() {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return gen.get_state();
+}
+void set_cpu_rng_state(const torch::Tensor& state) {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(state);
+}
+
+Transform to_transform(const torch::Tensor& R, const torch::Tensor& t) {
+  const auto Rc = R.to(torch::kDouble).contiguous(), tc = t.to(torch::kDouble).contiguous();
+  Transform T = Transform::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) T.linear()(i, j) = Rc[i][j].item<double>();
+    T.translation()(i) = tc[i].item<double>();
+  }
+  return T;
+}
+
+}  // namespace
+
+struct Trainer::State {
+  TrainOptions o;
+  std::unique_ptr<Distributed> dist;
+  bool is_root = true;
+  HDMNet net{nullptr};
+  std::unique_ptr<torch::optim::Adam> optimizer;
+  std::vector<torch::Tensor> trainable;
+  std::unique_ptr<PairLoader> train_loader;
+  std::vector<ScanPair> val_pairs;
+  // Position (what --resume restores).
+  int epoch = 0;
+  std::size_t position = 0;  // samples of this rank already consumed in `epoch`
+  int64_t step = 0;
+  double best_val_loss = std::numeric_limits<double>::infinity();
+  std::ofstream log;
+  TrainingCurves curves;
+
+  void log_line(const nlohmann::json& j) {
+    if (!is_root) return;
+    log << j.dump() << "\n";
+    log.flush();
+  }
+
+  double lr_for_epoch(int e) const {
+    return o.lr * std::pow(o.lr_gamma, o.lr_step_epochs > 0 ? e / o.lr_step_epochs : 0);
+  }
+
+  void set_lr(double lr) {
+    for (auto& g : optimizer->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+  }
+
+  // Which modules learn in this stage, and in which mode they run.
+  void set_modes() {
+    net->train();
+    if (o.freeze_batch_norm) {
+      for (auto& m : net->modules(/*include_self=*/false))
+        if (dynamic_cast<torch::nn::BatchNorm1dImpl*>(m.get())) m->eval();
+    }
+    if (o.stage != Stage::kDetector)  // spec s5: the detector is frozen in stages 1b and 2
+      for (auto& m : net->pyramid()->named_children())
+        if (m.key().rfind("detector", 0) == 0) m.value()->eval();
+  }
+
+  torch::Tensor loss_of(const Batch& b, HDMNetOutput* out_full) {
+    if (o.stage == Stage::kFull) {
+      *out_full = net->forward(b.source, b.target);
+      return model::registration_loss(*out_full, b.R, b.t, o.alpha);
+    }
+    auto [s, t] = net->features(b.source, b.target);
+    auto loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t);
+    if (o.stage == Stage::kDescriptor) loss = loss + model::matching_loss(s, t, b.R, b.t);
+    return loss;
+  }
+
+  void save(const std::string& name) {
+    if (!is_root) return;
+    nlohmann::json state = {{"epoch", epoch}, {"position", position}, {"step", step},
+                            {"best_val_loss", best_val_loss}, {"stage", stage_name(o.stage)},
+                            {"world_size", dist ? dist->world_size() : 1}};
+    nlohmann::json meta = {{"trained", true}, {"stage", stage_name(o.stage)}, {"step", step}, {"epoch", epoch},
+                           {"train_data", o.train_data.root}, {"seed", o.seed}};
+    model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta,
+                           [&](torch::serialize::OutputArchive& a) {
+                             torch::serialize::OutputArchive opt;
+                             optimizer->save(opt);
+                             a.write("optimizer", opt);
+                             a.write("train_state", c10::IValue(state.dump()));
+                             a.write("rng", cpu_rng_state());
+                             a.write("curves", c10::IValue(curves.to_json().dump()));
+                           });
+  }
+
+  EpochValidation validate() {
+    EpochValidation v;
+    if (val_pairs.empty()) return v;
+    net->eval();
+    torch::NoGradGuard no_grad;
+    LoaderOptions lo;
+    lo.preprocess.voxel_size_m = o.model.voxel_size_m;
+    lo.preprocess.num_points = static_cast<std::size_t>(o.model.num_points);
+    lo.num_threads = o.loader_threads;
+    lo.seed = o.seed + 1;
+    std::vector<ScanPair> pairs = val_pairs;
+    if (o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(o.max_val_pairs))
+      pairs.resize(static_cast<std::size_t>(o.max_val_pairs));
+    lo.rank = dist ? dist->rank() : 0;
+    lo.world_size = dist ? dist->world_size() : 1;
+    PairLoader loader(pairs, lo);
+    std::vector<PairError> errors;
+    double loss_sum = 0;
+    std::size_t n = 0;
+    while (auto sample = loader.next()) {
+      std::vector<PairSample> one;
+      one.push_back(std::move(*sample));
+      const Batch b = make_batch(one);
+      HDMNetOutput out;
+      const double l = loss_of(b, &out).item<double>();
+      loss_sum += l;
+      ++n;
+      if (o.stage == Stage::kFull) {
+        const Transform T_gt = to_transform(b.R[0], b.t[0]);
+        errors.push_back(evaluate_pair(to_transform(out.R()[0], out.t()[0]), T_gt));
+      }
+    }
+    double total = loss_sum, count = static_cast<double>(n);
+    double succ = 0, rte = 0, rre = 0;
+    for (const auto& e : errors)
+      if (e.success) succ += 1, rte += e.rte_m, rre += e.rre_deg;
+    if (dist) {
+      total = dist->all_reduce_sum(total);
+      count = dist->all_reduce_sum(count);
+      succ = dist->all_reduce_sum(succ);
+      rte = dist->all_reduce_sum(rte);
+      rre = dist->all_reduce_sum(rre);
+    }
+    v.pairs = static_cast<std::size_t>(count);
+    v.loss = count > 0 ? total / count : NAN;
+    if (o.stage == Stage::kFull && count > 0) {
+      v.recall = succ / count;
+      v.rte_mean_m = succ > 0 ? rte / succ : NAN;
+      v.rre_mean_deg = succ > 0 ? rre / succ : NAN;
+    }
+    set_modes();
+    return v;
+  }
+};
+
+Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed) : s_(std::make_unique<State>()) {
+  State& s = *s_;
+  s.o = std::move(options);
+  s.dist = std::move(distributed);
+  s.is_root = !s.dist || s.dist->rank() == 0;
+  if (s.o.out_dir.empty()) throw Error("train: --out is required");
+  if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
+  fs::create_directories(s.o.out_dir);
+  torch::manual_seed(s.o.seed);
+
+  const std::string last = (fs::path(s.o.out_dir) / "last.pt").string();
+  if (s.o.resume && !fs::exists(last)) throw FileError(last, "--resume: no checkpoint to resume from");
+  if (!s.o.resume && s.is_root && fs::exists(last))
+    throw FileError(last, "the output folder already holds a run: pass --resume to continue it, or another --out");
+  if (!s.o.resume && !s.o.init_checkpoint.empty() && s.o.stage == Stage::kDetector)
+    throw Error("train: stage detector starts from scratch; --init is for the descriptor and full stages");
+
+  // Weights: from the run being resumed, from the previous stage, or fresh.
+  torch::serialize::InputArchive optimizer_state;
+  if (s.o.resume) {
+    s.net = model::load_checkpoint(last, torch::kCPU, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
+      c10::IValue state, curves;
+      if (!a.try_read("train_state", state)) throw FileError(last, "not a training checkpoint (no train_state)");
+      const auto j = nlohmann::json::parse(state.toStringRef());
+      if (j.at("stage") != stage_name(s.o.stage))
+        throw FileError(last, std::string("checkpoint is of stage ") + j.at("stage").get<std::string>() +
+                                  ", this run is stage " + stage_name(s.o.stage));
+      s.epoch = j.at("epoch");
+      s.position = j.at("position");
+      s.step = j.at("step");
+      s.best_val_loss = j.at("best_val_loss");
+      torch::Tensor rng;
+      a.read("rng", rng);
+      set_cpu_rng_state(rng);
+      if (a.try_read("curves", curves))
+        s.curves = TrainingCurves::from_json(nlohmann::json::parse(curves.toStringRef()));
+      a.read("optimizer", optimizer_state);
+    });
+  } else if (!s.o.init_checkpoint.empty()) {
+    s.net = model::load_checkpoint(s.o.init_checkpoint, torch::kCPU);
+  } else {
+    s.net = HDMNet(s.o.model);
+  }
+  s.o.model = s.net->options();
+
+  // What learns in this stage (spec s5): the detector alone in 1a; everything but the detector in 1b and 2.
+  std::set<const void*> detector;
+  for (const auto& p : s.net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
+  for (auto& p : s.net->parameters()) {
+    const bool is_detector = detector.count(p.unsafeGetTensorImpl()) > 0;
+    const bool learn = s.o.stage == Stage::kDetector ? is_detector : !is_detector;
+    p.set_requires_grad(learn);
+    if (learn) s.trainable.push_back(p);
+  }
+  s.optimizer = std::make_unique<torch::optim::Adam>(s.trainable, torch::optim::AdamOptions(s.o.lr));
+  if (s.o.resume) s.optimizer->load(optimizer_state);
+
+  // Every rank starts from rank 0's weights.
+  if (s.dist) {
+    std::vector<torch::Tensor> all;
+    for (auto& p : s.net->parameters()) all.push_back(p);
+    for (auto& b : s.net->buffers()) all.push_back(b);
+    torch::NoGradGuard g;
+    s.dist->broadcast_from_rank0(all);
+  }
+
+  LoaderOptions lo;
+  lo.preprocess.voxel_size_m = s.o.model.voxel_size_m;
+  lo.preprocess.num_points = static_cast<std::size_t>(s.o.model.num_points);
+  lo.num_threads = s.o.loader_threads;
+  lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));
+  lo.shuffle = true;
+  lo.seed = s.o.seed;
+  lo.rank = s.dist ? s.dist->rank() : 0;
+  lo.world_size = s.dist ? s.dist->world_size() : 1;
+  s.train_loader = std::make_unique<PairLoader>(load_scan_pairs(s.o.train_data), lo);
+  if (!s.o.val_data.root.empty()) s.val_pairs = load_scan_pairs(s.o.val_data);
+
+  if (s.is_root) {
+    write_file_atomically((fs::path(s.o.out_dir) / "options.json").string(), s.o.to_json().dump(2) + "\n");
+    s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
+    if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
+  }
+}
+
+Trainer::~Trainer() = default;
+
+void Trainer::run() {
+  State& s = *s_;
+  const auto t_start = std::chrono::steady_clock::now();
+  const std::size_t per_epoch = s.o.max_steps_per_epoch > 0
+                                    ? std::min(s.train_loader->samples_per_epoch(),
+                                               static_cast<std::size_t>(s.o.max_steps_per_epoch) * s.o.batch_size)
+                                    : s.train_loader->samples_per_epoch();
+  const std::size_t steps_per_epoch = (per_epoch + s.o.batch_size - 1) / s.o.batch_size;
+  const std::size_t total_steps = steps_per_epoch * static_cast<std::size_t>(s.o.epochs);
+  ProgressBar bar(std::string("train ") + stage_name(s.o.stage), total_steps);
+  int64_t steps_this_run = 0;
+  bool stop = false;
+  std::vector<torch::Tensor> buffers;
+  for (auto& b : s.net->buffers()) buffers.push_back(b);
+
+  while (s.epoch < s.o.epochs && !stop) {
+    s.set_lr(s.lr_for_epoch(s.epoch));
+    s.set_modes();
+    s.train_loader->start_epoch(s.epoch, s.position);
+    double window_loss = 0;
+    int window_n = 0;
+    auto t_window = std::chrono::steady_clock::now();
+    while (s.position < per_epoch) {
+      std::vector<PairSample> samples;
+      while (samples.size() < static_cast<std::size_t>(s.o.batch_size) && s.position + samples.size() < per_epoch) {
+        auto sample = s.train_loader->next();
+        if (!sample) break;
+        augment(*sample, s.o, s.epoch);
+        samples.push_back(std::move(*sample));
+      }
+      if (samples.empty()) break;
+      const Batch b = make_batch(samples);
+      if (s.dist) s.dist->broadcast_from_rank0(buffers);  // BN statistics as rank 0's, as PyTorch DDP does
+      s.optimizer->zero_grad();
+      HDMNetOutput out;
+      auto loss = s.loss_of(b, &out);
+      loss.backward();
+      if (s.dist) {
+        std::vector<torch::Tensor> grads;
+        for (auto& p : s.trainable)
+          if (p.grad().defined()) grads.push_back(p.grad());
+        s.dist->all_reduce_mean(grads);
+      }
+      double grad_norm = 0;
+      if (s.o.grad_clip_norm > 0)
+        grad_norm = torch::nn::utils::clip_grad_norm_(s.trainable, s.o.grad_clip_norm);
+      s.optimizer->step();
+      s.position += samples.size();
+      ++s.step;
+      ++steps_this_run;
+      const double l = loss.item<double>();
+      window_loss += l;
+      ++window_n;
+      char status[160];
+      std::snprintf(status, sizeof status, "epoch %d loss %.4f lr %.2g", s.epoch, l, s.lr_for_epoch(s.epoch));
+      bar.update(static_cast<std::size_t>(s.epoch) * steps_per_epoch + (s.position + s.o.batch_size - 1) / s.o.batch_size,
+                 status);
+      if (s.step % s.o.log_every_steps == 0) {
+        const double secs = seconds_since(t_window);
+        const double pairs_per_s = window_n * s.o.batch_size * (s.dist ? s.dist->world_size() : 1) / secs;
+        s.log_line({{"type", "train"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", window_loss / window_n},
+                    {"lr", s.lr_for_epoch(s.epoch)}, {"grad_norm", grad_norm}, {"pairs_per_s", pairs_per_s},
+                    {"elapsed_s", seconds_since(t_start)}});
+        s.curves.add_train(s.step, window_loss / window_n);
+        window_loss = 0;
+        window_n = 0;
+        t_window = std::chrono::steady_clock::now();
+      }
+      if (s.o.checkpoint_every_steps > 0 && s.step % s.o.checkpoint_every_steps == 0) s.save("last.pt");
+      if ((s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps) ||
+          (s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600)) {
+        stop = true;
+        break;
+      }
+    }
+    if (stop) break;
+    // Epoch end: validate, keep the best, checkpoint.
+    const EpochValidation v = s.validate();
+    s.log_line({{"type", "val"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", v.loss}, {"pairs", v.pairs},
+                {"recall", v.recall}, {"rte_mean_m", v.rte_mean_m}, {"rre_mean_deg", v.rre_mean_deg},
+                {"elapsed_s", seconds_since(t_start)}});
+    s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
+    ++s.epoch;
+    s.position = 0;
+    if (v.pairs > 0 && v.loss < s.best_val_loss) {
+      s.best_val_loss = v.loss;
+      s.save("best.pt");
+    }
+    s.save("last.pt");
+    if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
+  }
+  if (stop) {
+    s.save("last.pt");
+    if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
+  }
+  bar.finish();
+  if (s.dist) {
+    // Replicas must hold identical parameters: compare with rank 0's.
+    double diff = 0;
+    {
+      torch::NoGradGuard g;
+      std::vector<torch::Tensor> copies;
+      for (auto& p : s.net->parameters()) copies.push_back(p.detach().clone());
+      s.dist->broadcast_from_rank0(copies);
+      std::size_t i = 0;
+      for (auto& p : s.net->parameters()) diff = std::max(diff, (p.detach() - copies[i++]).abs().max().item<double>());
+    }
+    diff = s.dist->all_reduce_max(diff);
+    s.log_line({{"type", "replicas"}, {"world_size", s.dist->world_size()}, {"max_parameter_difference", diff}});
+  }
+  s.log_line({{"type", "end"}, {"step", s.step}, {"epoch", s.epoch}, {"stopped_early", stop},
+              {"elapsed_s", seconds_since(t_start)}});
+}
+
+}  // namespace hdmnet::train

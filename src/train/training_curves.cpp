@@ -1,0 +1,102 @@
+#include "hdmnet/train/training_curves.h"
+
+#include <cmath>
+
+#include "hdmnet/viz/plot.h"
+
+namespace hdmnet::train {
+
+void TrainingCurves::add_train(int64_t step, double loss) {
+  train_step_.push_back(static_cast<double>(step));
+  train_loss_.push_back(loss);
+}
+
+void TrainingCurves::add_val(int64_t step, double loss, double recall, double rte, double rre) {
+  val_step_.push_back(static_cast<double>(step));
+  val_loss_.push_back(loss);
+  val_recall_.push_back(recall);
+  val_rte_.push_back(rte);
+  val_rre_.push_back(rre);
+}
+
+nlohmann::json TrainingCurves::to_json() const {
+  // NaN is not JSON: store as null.
+  auto arr = [](const std::vector<double>& v) {
+    nlohmann::json a = nlohmann::json::array();
+    for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json());
+    return a;
+  };
+  return {{"train_step", arr(train_step_)}, {"train_loss", arr(train_loss_)}, {"val_step", arr(val_step_)},
+          {"val_loss", arr(val_loss_)},     {"val_recall", arr(val_recall_)}, {"val_rte", arr(val_rte_)},
+          {"val_rre", arr(val_rre_)}};
+}
+
+TrainingCurves TrainingCurves::from_json(const nlohmann::json& j) {
+  auto vec = [&](const char* key) {
+    std::vector<double> v;
+    for (const auto& x : j.at(key)) v.push_back(x.is_null() ? NAN : x.get<double>());
+    return v;
+  };
+  TrainingCurves c;
+  c.train_step_ = vec("train_step");
+  c.train_loss_ = vec("train_loss");
+  c.val_step_ = vec("val_step");
+  c.val_loss_ = vec("val_loss");
+  c.val_recall_ = vec("val_recall");
+  c.val_rte_ = vec("val_rte");
+  c.val_rre_ = vec("val_rre");
+  return c;
+}
+
+void TrainingCurves::write_png(const std::string& path) const {
+  using namespace hdmnet::viz;
+  Plot loss;
+  loss.title = "loss";
+  loss.x.label = "step";
+  loss.y.label = "loss";
+  loss.y.log_scale = true;
+  loss.legend = LegendPosition::kTopRight;
+  loss.series.push_back({"train", train_step_, train_loss_});
+  Series val{"validation", val_step_, val_loss_};
+  val.style = val_step_.size() < 2 ? SeriesStyle::kPoints : SeriesStyle::kLine;
+  val.point_radius_px = 4;
+  loss.series.push_back(val);
+
+  Plot recall;
+  recall.title = "validation recall (RTE < 2 m, RRE < 5 deg)";
+  recall.x.label = "step";
+  recall.y.label = "recall %";
+  recall.y.min = 0;
+  recall.y.max = 1;
+  recall.y.tick_label_scale = 100;
+  recall.legend = LegendPosition::kNone;
+  Series r{"recall", val_step_, val_recall_};
+  r.style = val.style;
+  r.point_radius_px = 4;
+  recall.series.push_back(r);
+
+  Plot errors;
+  errors.title = "validation errors of successful pairs";
+  errors.x.label = "step";
+  errors.y.label = "RTE m / RRE deg";
+  errors.legend = LegendPosition::kTopRight;
+  Series rte{"RTE (m)", val_step_, val_rte_}, rre{"RRE (deg)", val_step_, val_rre_};
+  rte.style = rre.style = val.style;
+  rte.point_radius_px = rre.point_radius_px = 4;
+  errors.series = {rte, rre};
+
+  // A log axis needs positive values: drop the series entries that are not (e.g. an empty validation).
+  for (auto& s : loss.series) {
+    Series kept{s.label, {}, {}, s.style};
+    kept.point_radius_px = s.point_radius_px;
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+      if (std::isfinite(s.y[i]) && s.y[i] > 0) kept.x.push_back(s.x[i]), kept.y.push_back(s.y[i]);
+    s = kept;
+  }
+  ImageOptions io;
+  io.width_px = 640;
+  io.height_px = 420;
+  write_png_grid(path, {loss, recall, errors}, 3, io);
+}
+
+}  // namespace hdmnet::train
