@@ -83,8 +83,12 @@ Command add_train_command(CLI::App& app) {
             o.train_data = spec(a->root, a->train_sequences);
             if (a->val_sequences != "none") o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             train::Trainer trainer(o, train::Distributed::from_environment());
-            trainer.run();
+            const bool finished = trainer.run();
             std::printf("training run in %s (last.pt, best.pt, train_log.jsonl, curves.png)\n", o.out_dir.c_str());
+            if (!finished) {
+              std::printf("stopped before the last epoch: continue with the same command and --resume\n");
+              return 75;  // EX_TEMPFAIL: scripts tell an interrupted run from a finished one
+            }
             return 0;
           }};
 }

@@ -218,6 +218,7 @@ struct Trainer::State {
 
   EpochValidation validate() {
     EpochValidation v;
+    if (o.stage != Stage::kFull) v.recall = v.rte_mean_m = v.rre_mean_deg = NAN;  // no registration before stage 2
     if (val_pairs.empty()) return v;
     net->eval();
     torch::NoGradGuard no_grad;
@@ -301,7 +302,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       s.epoch = j.at("epoch");
       s.position = j.at("position");
       s.step = j.at("step");
-      s.best_val_loss = j.at("best_val_loss");
+      // JSON has no infinity: "no validation yet" is stored as null.
+      s.best_val_loss = j.at("best_val_loss").is_null() ? std::numeric_limits<double>::infinity()
+                                                        : j.at("best_val_loss").get<double>();
       torch::Tensor rng;
       a.read("rng", rng);
       set_cpu_rng_state(rng);
@@ -358,7 +361,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
 
 Trainer::~Trainer() = default;
 
-void Trainer::run() {
+bool Trainer::run() {
   State& s = *s_;
   const auto t_start = std::chrono::steady_clock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0
@@ -470,6 +473,7 @@ void Trainer::run() {
   }
   s.log_line({{"type", "end"}, {"step", s.step}, {"epoch", s.epoch}, {"stopped_early", stop},
               {"elapsed_s", seconds_since(t_start)}});
+  return !stop;
 }
 
 }  // namespace hdmnet::train

@@ -64,7 +64,8 @@ class Trainer {
  public:
   explicit Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed = nullptr);
   ~Trainer();
-  void run();
+  /// True when every epoch ran; false when --max-steps / --max-hours stopped it first (resume with --resume).
+  bool run();
 
  private:
   struct State;

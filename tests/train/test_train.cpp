@@ -1,0 +1,174 @@
+// Training: an interrupted run resumes exactly; 2-process data-parallel training equals one process on the
+// combined batch, and leaves both replicas identical.
+#include <gtest/gtest.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/model/checkpoint.h"
+#include "hdmnet/sim/simulate.h"
+#include "hdmnet/train/trainer.h"
+#include "test_util.h"
+
+extern char** environ;
+
+using namespace hdmnet;
+namespace fs = std::filesystem;
+
+namespace {
+
+// One simulated dataset for the whole suite: sequence 00 for training, 01 for validation.
+const std::string& dataset() {
+  static hdmnet::test::TempDir dir;
+  static const std::string root = [] {
+    sim::SimulateOptions o;
+    o.out_dir = dir.file("sim");
+    o.sequences = {0, 1};
+    o.frames = 12;
+    o.seed = 5;
+    o.threads = 2;
+    sim::simulate_dataset(o);
+    return o.out_dir;
+  }();
+  return root;
+}
+
+model::HDMNetOptions tiny_model() {
+  model::HDMNetOptions m;
+  m.num_points = 512;
+  m.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
+  m.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
+  m.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
+  m.coarse_width = 32;
+  m.mask_hidden = 8;
+  return m;
+}
+
+train::TrainOptions options(const std::string& out, int batch) {
+  train::TrainOptions o;
+  o.stage = train::Stage::kFull;
+  o.model = tiny_model();
+  o.train_data.root = dataset();
+  o.train_data.sequences = {0};
+  o.train_data.gap = 4;
+  o.out_dir = out;
+  o.epochs = 1;
+  o.batch_size = batch;
+  o.max_steps_per_epoch = 4;
+  o.checkpoint_every_steps = 1;
+  o.log_every_steps = 1;
+  o.loader_threads = 1;
+  o.seed = 3;
+  return o;
+}
+
+std::vector<torch::Tensor> weights(const std::string& checkpoint) {
+  auto net = model::load_checkpoint(checkpoint, torch::kCPU);
+  std::vector<torch::Tensor> w;
+  for (auto& p : net->parameters()) w.push_back(p.detach().clone());
+  for (auto& b : net->buffers()) w.push_back(b.detach().clone().to(torch::kDouble));
+  return w;
+}
+
+double max_difference(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    d = std::max(d, (a[i].to(torch::kDouble) - b[i].to(torch::kDouble)).abs().max().item<double>());
+  return d;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST(Train, InterruptedRunResumesExactly) {
+  hdmnet::test::TempDir dir;
+  // A: four steps in one go. B: two steps, stop, resume for the rest.
+  {
+    train::Trainer a(options(dir.file("a"), 2));
+    EXPECT_TRUE(a.run());
+  }
+  {
+    auto o = options(dir.file("b"), 2);
+    o.max_total_steps = 2;
+    train::Trainer b(o);
+    EXPECT_FALSE(b.run());  // stopped early
+  }
+  {
+    auto o = options(dir.file("b"), 2);
+    o.resume = true;
+    train::Trainer b(o);
+    EXPECT_TRUE(b.run());
+  }
+  const auto wa = weights(dir.file("a/last.pt")), wb = weights(dir.file("b/last.pt"));
+  EXPECT_LT(max_difference(wa, wb), 1e-6);
+  // Training moved the weights away from their initialisation (same seed, same init).
+  torch::manual_seed(3);
+  model::HDMNet fresh(tiny_model());
+  std::vector<torch::Tensor> w0;
+  for (auto& p : fresh->parameters()) w0.push_back(p.detach().clone());
+  std::vector<torch::Tensor> wa_params(wa.begin(), wa.begin() + static_cast<long>(w0.size()));
+  EXPECT_GT(max_difference(w0, wa_params), 1e-4);
+  // The log records both runs of B.
+  const std::string log = read_text(dir.file("b/train_log.jsonl"));
+  EXPECT_NE(log.find("\"stopped_early\":true"), std::string::npos);
+  EXPECT_NE(log.find("\"stopped_early\":false"), std::string::npos);
+  // A run folder is not overwritten by a new run.
+  EXPECT_THROW({ train::Trainer again(options(dir.file("a"), 2)); }, FileError);
+}
+
+// The worker of the distributed test (run as a child process with RANK / WORLD_SIZE set).
+TEST(TrainDistributed, DISABLED_Worker) {
+  const char* out = std::getenv("HDMNET_TEST_DDP_OUT");
+  ASSERT_NE(out, nullptr);
+  auto o = options(out, 1);  // one pair per rank and step
+  o.freeze_batch_norm = true;
+  train::Trainer t(o, train::Distributed::from_environment());
+  EXPECT_TRUE(t.run());
+}
+
+TEST(TrainDistributed, TwoProcessesEqualOneOnTheCombinedBatch) {
+  hdmnet::test::TempDir dir;
+  dataset();  // simulate before the children start
+  {
+    auto o = options(dir.file("single"), 2);
+    o.freeze_batch_norm = true;  // BatchNorm on batch statistics differs between 2 x 1 and 1 x 2 pairs
+    train::Trainer t(o);
+    ASSERT_TRUE(t.run());
+  }
+  std::random_device rd;
+  const std::string port = std::to_string(20000 + rd() % 30000);
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  std::vector<pid_t> children;
+  for (int rank = 0; rank < 2; ++rank) {
+    std::vector<std::string> env = {"RANK=" + std::to_string(rank), "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1",
+                                    "MASTER_PORT=" + port, "HDMNET_TEST_DDP_OUT=" + dir.file("ddp"),
+                                    "HDMNET_SHARED_DIR=" + hdmnet::test::shared_dir()};
+    for (char** e = environ; *e; ++e) env.emplace_back(*e);
+    std::vector<char*> envp;
+    for (auto& e : env) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    std::string a0 = self, a1 = "--gtest_filter=TrainDistributed.DISABLED_Worker", a2 = "--gtest_also_run_disabled_tests";
+    char* argv[] = {a0.data(), a1.data(), a2.data(), nullptr};
+    pid_t pid;
+    ASSERT_EQ(posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv, envp.data()), 0);
+    children.push_back(pid);
+  }
+  for (pid_t pid : children) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "a rank failed";
+  }
+  const std::string log = read_text(dir.file("ddp/train_log.jsonl"));
+  EXPECT_NE(log.find("\"max_parameter_difference\":0.0"), std::string::npos) << log;  // identical replicas
+  EXPECT_LT(max_difference(weights(dir.file("single/last.pt")), weights(dir.file("ddp/last.pt"))), 1e-5);
+}
