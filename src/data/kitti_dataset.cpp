@@ -1,5 +1,6 @@
 #include "hdmnet/data/kitti_dataset.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -34,10 +35,33 @@ KittiSequence load_kitti_sequence(const std::string& root, int sequence) {
   s.velodyne_dir = (seq_dir / "velodyne").string();
   s.T_world_cam0 = read_kitti_poses(poses_path);
   s.T_cam0_velo = read_kitti_calib((seq_dir / "calib.txt").string()).T_cam0_velo;
-  for (std::size_t f = 0; f < s.num_frames(); ++f)
-    if (!fs::exists(s.scan_path(static_cast<int>(f))))
-      throw FileError(s.scan_path(static_cast<int>(f)),
-                      "missing scan: " + poses_path + " has " + std::to_string(s.num_frames()) + " poses");
+  // The frame numbers present in velodyne/: a gap (or surplus scans) means scans and poses do not match.
+  std::vector<bool> present(s.num_frames(), false);
+  int surplus = -1;
+  std::error_code ec;
+  if (fs::is_directory(s.velodyne_dir, ec))
+    for (const auto& e : fs::directory_iterator(s.velodyne_dir, ec)) {
+      const std::string stem = e.path().stem().string();
+      if (e.path().extension() != ".bin" || stem.size() != 6 || stem.find_first_not_of("0123456789") != std::string::npos)
+        continue;
+      const int f = std::stoi(stem);
+      if (static_cast<std::size_t>(f) < present.size()) present[static_cast<std::size_t>(f)] = true;
+      else surplus = std::max(surplus, f);
+    }
+  for (std::size_t f = 0; f < s.num_frames(); ++f) {
+    if (present[f] || fs::exists(s.scan_path(static_cast<int>(f)))) continue;
+    std::size_t later = f + 1;
+    while (later < present.size() && !present[later]) ++later;
+    std::string why = "missing scan: " + poses_path + " has " + std::to_string(s.num_frames()) + " poses";
+    if (later < present.size())
+      why += "; the frame numbers have a gap (" + frame_name(static_cast<int>(f)) + ".bin missing, " +
+             frame_name(static_cast<int>(later)) + ".bin present)";
+    throw FileError(s.scan_path(static_cast<int>(f)), why);
+  }
+  if (surplus >= 0)
+    throw FileError(s.scan_path(surplus), "scan without a pose: " + poses_path + " has only " +
+                                              std::to_string(s.num_frames()) + " poses (frames 0-" +
+                                              std::to_string(s.num_frames() - 1) + ")");
   return s;
 }
 
@@ -56,6 +80,19 @@ std::vector<ScanPair> kitti_pairs_from_poses(const std::string& root, const std:
   return pairs;
 }
 
+std::vector<int> pair_list_lines(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw FileError(path, fs::exists(path) ? "cannot open" : "no such file");
+  std::vector<int> lines;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.find_first_not_of(" \t\r") != std::string::npos) lines.push_back(n);
+  }
+  return lines;
+}
+
 std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std::string& pairs_dir,
                                              const std::vector<int>& sequences) {
   std::vector<ScanPair> pairs;
@@ -63,13 +100,15 @@ std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std:
     const std::string list = (fs::path(pairs_dir) / (sequence_name(seq) + ".txt")).string();
     const fs::path velo = fs::path(root) / "sequences" / sequence_name(seq) / "velodyne";
     const auto entries = read_pair_list(list);
+    const auto lines = pair_list_lines(list);
     for (std::size_t k = 0; k < entries.size(); ++k) {
       const auto& e = entries[k];
+      const int line = k < lines.size() ? lines[k] : static_cast<int>(k + 1);
       ScanPair p{sequence_name(seq) + "/" + e.source + "-" + e.target, (velo / (e.source + ".bin")).string(),
                  (velo / (e.target + ".bin")).string(), e.T_target_source};
       for (const auto* path : {&p.source_path, &p.target_path})
         if (!fs::exists(*path))
-          throw FileError(list, "names a frame whose scan is missing: " + *path, static_cast<int>(k + 1));
+          throw FileError(list, "names a frame whose scan is missing: " + *path, line);
       pairs.push_back(std::move(p));
     }
   }

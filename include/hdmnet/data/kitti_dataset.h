@@ -31,8 +31,9 @@ struct KittiSequence {
   Transform T_velo0_velo(int frame) const;
 };
 
-/// Loads poses and calib of one sequence and checks that every frame named by the poses has its scan file.
-/// Throws FileError naming the missing file or the malformed line.
+/// Loads poses and calib of one sequence and checks that every frame named by the poses has its scan file, and
+/// that the velodyne folder holds no scans beyond the poses. Throws FileError naming the missing file (and the gap
+/// in the frame numbers), the surplus scan or the malformed line.
 KittiSequence load_kitti_sequence(const std::string& root, int sequence);
 
 /// Pairs (i, i + gap) for every i with both frames present, source i and target i + gap, as HRegNet's lists
@@ -43,5 +44,8 @@ std::vector<ScanPair> kitti_pairs_from_poses(const std::string& root, const std:
 /// the list names a frame whose scan is missing (naming list file and line).
 std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std::string& pairs_dir,
                                              const std::vector<int>& sequences);
+
+/// The 1-based line number of each entry that read_pair_list returns for `path` (it skips blank lines).
+std::vector<int> pair_list_lines(const std::string& path);
 
 }  // namespace hdmnet

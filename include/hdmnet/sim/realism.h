@@ -1,0 +1,48 @@
+// Statistics that put simulated and real scans side by side (the realism measure of the simulator): points per
+// scan, range histogram, points per beam, share of ground points, nearest-neighbour spacing after voxelisation.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hdmnet/core/point_cloud.h"
+
+namespace hdmnet::sim {
+
+struct RealismOptions {
+  int num_beams = 64;
+  /// Ground: points below this height in the sensor frame (KITTI's sensor is 1.73 m above the road, so
+  /// -1.4 m keeps a 0.33 m band over a flat road; the same rule for both sides of the comparison).
+  double ground_z_max_m = -1.4;
+  std::vector<double> range_edges_m = {0, 5, 10, 15, 20, 30, 40, 50, 60, 80, 120};
+  double voxel_size_m = 0.3;
+};
+
+/// Beam index of every point of a scan stored ring by ring (KITTI's .bin order, also the simulator's): each ring
+/// runs counter-clockwise from azimuth 0, so the azimuth (in [0, 2 pi)) drops by more than pi where a ring
+/// starts. When fewer than `num_beams` such segments show (rings without any return), the segments are matched,
+/// in order, to increasing beams by their median elevation against `elevations_deg`. Uses `cloud.ring` when the
+/// cloud has it. Throws hdmnet::Error when the segments cannot be matched.
+std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg);
+
+struct ScanStats {
+  std::size_t points = 0;
+  std::vector<double> range_share;      ///< share of points per range bin (RealismOptions::range_edges_m)
+  std::vector<double> points_per_beam;  ///< num_beams entries, index 0 = highest beam
+  double ground_share = 0.0;
+  std::size_t voxels = 0;               ///< points left after voxelisation
+  double nn_mean_m = 0.0, nn_median_m = 0.0;  ///< nearest-neighbour distance after voxelisation
+  double intensity_mean = 0.0;
+  double min_range_m = 0.0, median_range_m = 0.0;
+};
+
+ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>& elevations_deg,
+                             const RealismOptions& options);
+/// Element-wise mean over scans.
+ScanStats mean_stats(const std::vector<ScanStats>& scans);
+
+/// A Markdown table of two sets side by side (e.g. "simulated" and "real KITTI 00").
+std::string format_realism_report(const ScanStats& a, const std::string& a_name, const ScanStats& b,
+                                  const std::string& b_name, const RealismOptions& options);
+
+}  // namespace hdmnet::sim

@@ -1,0 +1,53 @@
+// Spinning multi-beam LiDAR sensors and the vehicles that carry them: beam elevations, firing pattern, mounting,
+// and the ego-vehicle body that occludes the lowest beams.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hdmnet/core/transform.h"
+
+namespace hdmnet::sim {
+
+/// An axis-aligned box in the ego-vehicle frame (x forward, y left, z up, origin on the road).
+struct EgoBox {
+  Eigen::Vector3d min_m;
+  Eigen::Vector3d max_m;
+};
+
+struct SensorModel {
+  std::string name;
+  /// One elevation per beam, index 0 the highest: the order in which KITTI's .bin files store their rings.
+  std::vector<double> elevations_deg;
+  /// Height of each beam's emitter above the sensor-frame origin. On the HDL-64E the upper block of lasers sits
+  /// ~0.2 m above the lower one; a per-ring line fit z = d tan(el) + h on the real KITTI scans gives h = 0.20 m
+  /// for the upper and ~0.13 m for the lower block (docs/realism.md).
+  std::vector<double> beam_height_offsets_m;
+  int azimuth_columns = 2048;   ///< firings per revolution (per beam)
+  double rotation_hz = 10.0;    ///< revolutions per second; one sweep lasts 1 / rotation_hz
+  double min_range_m = 2.0;
+  double max_range_m = 120.0;
+  /// T_ego_sensor: the sensor frame in the ego-vehicle frame (KITTI: 1.73 m above the road, axes aligned).
+  Transform T_ego_sensor = Transform::Identity();
+  /// The vehicle body, whose returns the sensor never reports (self-occlusion).
+  std::vector<EgoBox> ego_body;
+
+  int num_beams() const { return static_cast<int>(elevations_deg.size()); }
+  double sweep_duration_s() const { return 1.0 / rotation_hz; }
+  double azimuth_step_deg() const { return 360.0 / azimuth_columns; }
+  /// Throws hdmnet::Error when the model is inconsistent (no beams, offsets of the wrong size, bad ranges).
+  void validate() const;
+};
+
+/// Velodyne HDL-64E S2 as mounted on the KITTI car: the published vertical angles (upper block +2.0 to -8.33 deg
+/// in 1/3 deg steps, lower block -8.83 to -24.9 deg in ~1/2 deg steps: uneven spacing), 1.73 m above the road,
+/// 10 Hz. The azimuth step is 0.173 deg (2083 firings per beam): the real KITTI scans' rings hold up to ~2130
+/// points and their consecutive points are mostly 0.17-0.18 deg apart, not the 0.09 deg of the datasheet.
+SensorModel hdl64e_kitti();
+/// Velodyne HDL-32E as mounted on the nuScenes car: 32 beams evenly from +10.67 to -30.67 deg, 20 Hz with
+/// 1085 firings per beam (0.33 deg), the LIDAR_TOP mounting of nuScenes (1.84 m, x to the right of the car).
+SensorModel hdl32e_nuscenes();
+/// "hdl64e" or "hdl32e"; throws hdmnet::Error otherwise.
+SensorModel sensor_by_name(const std::string& name);
+
+}  // namespace hdmnet::sim

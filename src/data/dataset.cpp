@@ -1,0 +1,158 @@
+#include "hdmnet/data/dataset.h"
+
+#include <filesystem>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/random.h"
+#include "hdmnet/data/nuscenes_dataset.h"
+
+namespace hdmnet {
+
+namespace fs = std::filesystem;
+
+DatasetFormat parse_dataset_format(const std::string& name) {
+  if (name == "kitti") return DatasetFormat::kKitti;
+  if (name == "nuscenes") return DatasetFormat::kNuscenes;
+  throw Error("unknown dataset format '" + name + "' (expected kitti or nuscenes)");
+}
+
+std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
+  if (spec.root.empty()) throw Error("dataset: no root folder");
+  if (spec.format == DatasetFormat::kKitti) {
+    if (spec.sequences.empty()) throw Error("dataset " + spec.root + ": no KITTI sequences given");
+    if (!spec.pair_lists.empty()) return kitti_pairs_from_lists(spec.root, spec.pair_lists, spec.sequences);
+    return kitti_pairs_from_poses(spec.root, spec.sequences, spec.gap > 0 ? spec.gap : 10);
+  }
+  if (!spec.pair_lists.empty()) return nuscenes_pairs_from_list(spec.root, spec.pair_lists);
+  return nuscenes_pairs(load_nuscenes(spec.root, spec.nuscenes_version), spec.gap > 0 ? spec.gap : 2);
+}
+
+uint64_t pair_seed(uint64_t seed, int epoch, std::size_t pair_index, int which) {
+  uint64_t x = seed ^ 0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(epoch) + 1);
+  x ^= (static_cast<uint64_t>(pair_index) << 1) | static_cast<uint64_t>(which & 1);
+  // splitmix64 finaliser
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+PairLoader::PairLoader(std::vector<ScanPair> pairs, LoaderOptions options)
+    : pairs_(std::move(pairs)), options_(std::move(options)) {
+  if (options_.num_threads < 1) throw Error("PairLoader: num_threads must be >= 1, got " + std::to_string(options_.num_threads));
+  if (options_.prefetch < 1) throw Error("PairLoader: prefetch must be >= 1");
+  if (options_.world_size < 1 || options_.rank < 0 || options_.rank >= options_.world_size)
+    throw Error("PairLoader: need 0 <= rank < world_size, got rank " + std::to_string(options_.rank) + " of " +
+                std::to_string(options_.world_size));
+}
+
+PairLoader::~PairLoader() { stop(); }
+
+std::size_t PairLoader::samples_per_epoch() const {
+  const std::size_t n = pairs_.size(), w = static_cast<std::size_t>(options_.world_size);
+  return (n + w - 1) / w;
+}
+
+std::vector<std::size_t> PairLoader::epoch_order(int epoch) const {
+  const std::size_t n = pairs_.size();
+  std::vector<std::size_t> perm(n);
+  for (std::size_t i = 0; i < n; ++i) perm[i] = i;
+  if (options_.shuffle) {
+    Rng rng(pair_seed(options_.seed, epoch, 0x5EEDull, 0));
+    for (std::size_t i = n; i > 1; --i) std::swap(perm[i - 1], perm[rng.uniform_index(i)]);
+  }
+  std::vector<std::size_t> order;
+  if (n == 0) return order;
+  const std::size_t per_rank = samples_per_epoch(), w = static_cast<std::size_t>(options_.world_size);
+  for (std::size_t k = 0; k < per_rank; ++k) order.push_back(perm[(k * w + static_cast<std::size_t>(options_.rank)) % n]);
+  return order;
+}
+
+void PairLoader::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+}
+
+void PairLoader::start_epoch(int epoch, std::size_t first_position) {
+  stop();
+  epoch_ = epoch;
+  started_ = true;
+  order_ = epoch_order(epoch);
+  ready_.clear();
+  next_claim_ = next_yield_ = std::min(first_position, order_.size());
+  stopping_ = false;
+  for (int t = 0; t < options_.num_threads; ++t) threads_.emplace_back([this] { work(); });
+}
+
+PairSample PairLoader::load(std::size_t position) const {
+  const std::size_t index = order_[position];
+  const ScanPair& p = pairs_[index];
+  PairSample s;
+  s.pair_index = index;
+  s.id = p.id;
+  s.T_target_source = p.T_target_source;
+  for (int which = 0; which < 2; ++which) {
+    const std::string& path = which == 0 ? p.source_path : p.target_path;
+    PreprocessOptions po = options_.preprocess;
+    po.seed = pair_seed(options_.seed, epoch_, index, which);
+    PointCloud cloud = read_point_cloud(path, options_.read);
+    try {
+      cloud = preprocess(cloud, po);
+    } catch (const FileError&) {
+      throw;
+    } catch (const Error& e) {
+      throw FileError(path, std::string("preprocessing failed: ") + e.what());
+    }
+    (which == 0 ? s.source : s.target) = std::move(cloud);
+  }
+  return s;
+}
+
+void PairLoader::work() {
+  while (true) {
+    std::size_t position;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      // Bounded prefetch: never more than `prefetch` samples between the consumer and the loaders.
+      cv_.wait(lock, [&] { return stopping_ || next_claim_ >= order_.size() || next_claim_ < next_yield_ + options_.prefetch; });
+      if (stopping_ || next_claim_ >= order_.size()) return;
+      position = next_claim_++;
+    }
+    Slot slot;
+    try {
+      slot.sample = load(position);
+    } catch (...) {
+      slot.error = std::current_exception();
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ready_[position] = std::move(slot);
+    }
+    cv_.notify_all();
+  }
+}
+
+std::optional<PairSample> PairLoader::next() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!started_) {
+    lock.unlock();
+    start_epoch(0);
+    lock.lock();
+  }
+  if (next_yield_ >= order_.size()) return std::nullopt;
+  cv_.wait(lock, [&] { return ready_.count(next_yield_) > 0; });
+  Slot slot = std::move(ready_[next_yield_]);
+  ready_.erase(next_yield_);
+  ++next_yield_;
+  lock.unlock();
+  cv_.notify_all();
+  if (slot.error) std::rethrow_exception(slot.error);
+  return std::move(slot.sample);
+}
+
+}  // namespace hdmnet

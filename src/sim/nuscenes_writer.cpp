@@ -1,0 +1,138 @@
+#include "nuscenes_writer.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "hdmnet/core/atomic_file.h"
+#include "hdmnet/core/error.h"
+
+namespace hdmnet::sim::detail {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+uint64_t splitmix(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+uint64_t fnv1a(const std::string& s) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+// nuScenes stores quaternions as [w, x, y, z] and translations in metres.
+json rotation_json(const Transform& T) {
+  Eigen::Quaterniond q(T.linear());
+  q.normalize();
+  if (q.w() < 0) q.coeffs() *= -1.0;
+  return json::array({q.w(), q.x(), q.y(), q.z()});
+}
+json translation_json(const Transform& T) {
+  return json::array({T.translation().x(), T.translation().y(), T.translation().z()});
+}
+
+void write_table(const fs::path& dir, const std::string& name, const json& rows) {
+  write_file_atomically((dir / (name + ".json")).string(), rows.dump(1, '\t') + "\n");
+}
+
+}  // namespace
+
+std::string nuscenes_token(uint64_t seed, const std::string& kind, int64_t a, int64_t b) {
+  const uint64_t h1 = splitmix(seed ^ fnv1a(kind) ^ splitmix(static_cast<uint64_t>(a)) ^ (splitmix(static_cast<uint64_t>(b)) << 1));
+  const uint64_t h2 = splitmix(h1 ^ 0x5EED5EED5EED5EEDull);
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(h1), static_cast<unsigned long long>(h2));
+  return buf;
+}
+
+void write_nuscenes_tables(const std::string& root, const std::string& version, uint64_t seed,
+                           const std::vector<NuscenesScene>& scenes) {
+  const fs::path dir = fs::path(root) / version;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw FileError(dir.string(), "cannot create the tables folder: " + ec.message());
+  const std::string sensor_token = nuscenes_token(seed, "sensor", 0);
+  json log = json::array(), sensor = json::array(), calibrated = json::array(), scene_t = json::array(),
+       sample = json::array(), sample_data = json::array(), ego_pose = json::array();
+  sensor.push_back({{"token", sensor_token}, {"channel", "LIDAR_TOP"}, {"modality", "lidar"}});
+  for (std::size_t si = 0; si < scenes.size(); ++si) {
+    const NuscenesScene& sc = scenes[si];
+    const auto s = static_cast<int64_t>(si);
+    const std::string log_token = nuscenes_token(seed, "log", s), cs_token = nuscenes_token(seed, "calibrated_sensor", s),
+                      scene_token = nuscenes_token(seed, "scene", s);
+    log.push_back({{"token", log_token},
+                   {"logfile", sc.log_name},
+                   {"vehicle", "hdmnet-sim"},
+                   {"date_captured", "2018-08-01"},
+                   {"location", sc.location}});
+    calibrated.push_back({{"token", cs_token},
+                          {"sensor_token", sensor_token},
+                          {"translation", translation_json(sc.T_ego_lidar)},
+                          {"rotation", rotation_json(sc.T_ego_lidar)},
+                          {"camera_intrinsic", json::array()}});
+    // Samples: the key frames, chained by prev / next.
+    std::vector<std::size_t> keys;
+    for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
+      if (sc.sweeps[k].key_frame) keys.push_back(k);
+    if (keys.empty()) throw Error("write_nuscenes_tables: scene " + sc.name + " has no key frames");
+    std::vector<std::string> sample_tokens(keys.size());
+    for (std::size_t k = 0; k < keys.size(); ++k) sample_tokens[k] = nuscenes_token(seed, "sample", s, static_cast<int64_t>(k));
+    for (std::size_t k = 0; k < keys.size(); ++k)
+      sample.push_back({{"token", sample_tokens[k]},
+                        {"timestamp", sc.sweeps[keys[k]].timestamp_us},
+                        {"prev", k > 0 ? sample_tokens[k - 1] : ""},
+                        {"next", k + 1 < keys.size() ? sample_tokens[k + 1] : ""},
+                        {"scene_token", scene_token}});
+    // Sample data: every sweep, chained; a non-key sweep belongs to the key frame closest in time.
+    std::vector<std::string> sd_tokens(sc.sweeps.size());
+    for (std::size_t k = 0; k < sc.sweeps.size(); ++k) sd_tokens[k] = nuscenes_token(seed, "sample_data", s, static_cast<int64_t>(k));
+    for (std::size_t k = 0; k < sc.sweeps.size(); ++k) {
+      const NuscenesSweep& sw = sc.sweeps[k];
+      std::size_t nearest = 0;
+      for (std::size_t q = 1; q < keys.size(); ++q)
+        if (std::llabs(sc.sweeps[keys[q]].timestamp_us - sw.timestamp_us) <
+            std::llabs(sc.sweeps[keys[nearest]].timestamp_us - sw.timestamp_us))
+          nearest = q;
+      const std::string ep_token = nuscenes_token(seed, "ego_pose", s, static_cast<int64_t>(k));
+      ego_pose.push_back({{"token", ep_token},
+                          {"timestamp", sw.timestamp_us},
+                          {"rotation", rotation_json(sw.T_global_ego)},
+                          {"translation", translation_json(sw.T_global_ego)}});
+      sample_data.push_back({{"token", sd_tokens[k]},
+                             {"sample_token", sample_tokens[nearest]},
+                             {"ego_pose_token", ep_token},
+                             {"calibrated_sensor_token", cs_token},
+                             {"timestamp", sw.timestamp_us},
+                             {"fileformat", "pcd"},
+                             {"is_key_frame", sw.key_frame},
+                             {"height", 0},
+                             {"width", 0},
+                             {"filename", sw.filename},
+                             {"prev", k > 0 ? sd_tokens[k - 1] : ""},
+                             {"next", k + 1 < sc.sweeps.size() ? sd_tokens[k + 1] : ""}});
+    }
+    scene_t.push_back({{"token", scene_token},
+                       {"log_token", log_token},
+                       {"nbr_samples", keys.size()},
+                       {"first_sample_token", sample_tokens.front()},
+                       {"last_sample_token", sample_tokens.back()},
+                       {"name", sc.name},
+                       {"description", sc.description}});
+  }
+  write_table(dir, "log", log);
+  write_table(dir, "sensor", sensor);
+  write_table(dir, "calibrated_sensor", calibrated);
+  write_table(dir, "ego_pose", ego_pose);
+  write_table(dir, "sample_data", sample_data);
+  write_table(dir, "sample", sample);
+  write_table(dir, "scene", scene_t);
+}
+
+}  // namespace hdmnet::sim::detail

@@ -1,0 +1,205 @@
+#include "hdmnet/sim/scan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "hdmnet/core/error.h"
+
+namespace hdmnet::sim {
+
+Transform sensor_pose(const World& world, const SensorModel& sensor, double t) {
+  return world.ego_pose(t) * sensor.T_ego_sensor;
+}
+
+namespace {
+
+// Entry distance of the ray o + t d into the box, or infinity when it misses (or starts inside).
+double ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const EgoBox& b) {
+  double t0 = 0.0, t1 = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (o[k] < b.min_m[k] || o[k] > b.max_m[k]) return std::numeric_limits<double>::infinity();
+      continue;
+    }
+    double a = (b.min_m[k] - o[k]) / d[k], c = (b.max_m[k] - o[k]) / d[k];
+    if (a > c) std::swap(a, c);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, c);
+    if (t0 > t1) return std::numeric_limits<double>::infinity();
+  }
+  return t0 > 0.0 ? t0 : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor,
+                         const ScanEffects& fx, double t_ref, uint64_t seed) {
+  sensor.validate();
+  if (!(fx.range_noise_m >= 0.0 && fx.random_dropout >= 0.0 && fx.random_dropout <= 1.0 &&
+        fx.detection_range_m > 0.0 && fx.detection_softness > 0.0))
+    throw Error("simulate_scan: invalid effect parameters");
+  Rng rng(seed);
+  const int B = sensor.num_beams(), C = sensor.azimuth_columns;
+  const double T = sensor.sweep_duration_s();
+  const double phase = rng.uniform01();  // firing azimuths are not aligned from sweep to sweep
+
+  // Column times and sensor poses. The scanner turns counter-clockwise seen from above (azimuth increasing),
+  // starting behind the car, so it faces forward (azimuth 0) at the middle of the sweep, t_ref (KITTI's cameras
+  // are triggered then). The direction is the real scans': static structure behind the car is nearer on the
+  // right of the seam than on its left, by speed x sweep time (docs/realism.md).
+  std::vector<double> tau(C);
+  std::vector<Transform> pose(C);
+  for (int c = 0; c < C; ++c) {
+    tau[c] = (c + phase) / C;
+    const double t = fx.motion_distortion ? t_ref + (tau[c] - 0.5) * T : t_ref;
+    pose[c] = sensor_pose(world, sensor, t);
+  }
+  ScanResult out;
+  out.T_world_sensor = sensor_pose(world, sensor, t_ref);
+
+  // Moving agents near the sensor, at the start and the end of the sweep (linear motion in between).
+  std::unique_ptr<DynamicScene> dynamic;
+  if (fx.moving_agents && !world.agents.empty()) {
+    const double t0 = fx.motion_distortion ? t_ref - T / 2 : t_ref, t1 = fx.motion_distortion ? t_ref + T / 2 : t_ref;
+    const double s_ego0 = world.drive.s_at(t0), s_ego1 = world.drive.s_at(t1);
+    TriangleMesh m0, m1;
+    const Eigen::Vector3d centre = out.T_world_sensor.translation();
+    for (const auto& a : world.agents) {
+      const double s = agent_arc_length(a, t_ref, world.drive.s_at(t_ref));
+      if (s < 0.0 || s > world.route.length_m()) continue;
+      const Transform P0 = agent_pose(a, world.route, t0, s_ego0);
+      if ((P0.translation() - centre).norm() > sensor.max_range_m + 10.0) continue;
+      TriangleMesh a0 = a.mesh, a1 = a.mesh;
+      a0.transform(P0);
+      a1.transform(agent_pose(a, world.route, t1, s_ego1));
+      m0.append(a0);
+      m1.append(a1);
+    }
+    if (!m0.triangles.empty()) dynamic = caster.build_dynamic(m0, m1);
+  }
+
+  std::vector<double> sin_el(B), cos_el(B);
+  for (int b = 0; b < B; ++b) {
+    sin_el[b] = std::sin(sensor.elevations_deg[b] * M_PI / 180.0);
+    cos_el[b] = std::cos(sensor.elevations_deg[b] * M_PI / 180.0);
+  }
+  const Eigen::Matrix3d R_es = sensor.T_ego_sensor.linear();
+  const Eigen::Vector3d t_es = sensor.T_ego_sensor.translation();
+
+  // Rays, column by column (one stream per column is coherent for Embree).
+  const std::size_t n = static_cast<std::size_t>(B) * C;
+  std::vector<Ray> rays;
+  rays.reserve(n);
+  std::vector<uint32_t> ray_slot;  // b * C + c of each cast ray
+  ray_slot.reserve(n);
+  std::vector<Eigen::Vector3f> dir_local(n);
+  const double jitter = fx.azimuth_jitter_deg * M_PI / 180.0;
+  for (int c = 0; c < C; ++c) {
+    const double az0 = -M_PI + 2.0 * M_PI * tau[c];
+    const Eigen::Matrix3d R = pose[c].linear();
+    const Eigen::Vector3d t = pose[c].translation();
+    for (int b = 0; b < B; ++b) {
+      const double az = az0 + jitter * rng.normal();
+      const Eigen::Vector3d d(cos_el[b] * std::cos(az), cos_el[b] * std::sin(az), sin_el[b]);
+      const Eigen::Vector3d o(0.0, 0.0, sensor.beam_height_offsets_m[b]);
+      const std::size_t slot = static_cast<std::size_t>(b) * C + c;
+      dir_local[slot] = d.cast<float>();
+      ++out.rays;
+      if (fx.self_occlusion) {
+        const Eigen::Vector3d oe = R_es * o + t_es, de = R_es * d;
+        bool blocked = false;
+        for (const auto& box : sensor.ego_body) blocked = blocked || ray_box(oe, de, box) < sensor.max_range_m;
+        if (blocked) {
+          ++out.blocked_by_ego;
+          continue;
+        }
+      }
+      Ray r;
+      r.origin = (R * o + t).cast<float>();
+      r.direction = (R * d).normalized().cast<float>();
+      r.tfar_m = static_cast<float>(sensor.max_range_m);
+      r.time = static_cast<float>(fx.motion_distortion ? tau[c] : 0.5);
+      rays.push_back(r);
+      ray_slot.push_back(static_cast<uint32_t>(slot));
+    }
+  }
+  std::vector<Hit> hits;
+  caster.intersect(rays, hits, dynamic.get());
+
+  // Effects, in ray order (a fixed number of random draws per ray keeps the stream reproducible).
+  struct Return {
+    float range = -1.0f, intensity = 0.0f;
+    Material material = Material::kAsphalt;
+    bool dynamic = false;
+  };
+  std::vector<Return> returns(n);
+  const double log_p50 = std::log(0.1 / (fx.detection_range_m * fx.detection_range_m));
+  for (std::size_t k = 0; k < rays.size(); ++k) {
+    const double u_detect = rng.uniform01(), u_drop = rng.uniform01(), u_pass = rng.uniform01(), u_depth = rng.uniform01();
+    const double noise = rng.normal(), inoise = rng.normal();
+    const Hit& h = hits[k];
+    if (!h.valid()) {
+      ++out.no_hit;  // sky, or nothing within the maximum range
+      continue;
+    }
+    const MaterialOptics optics = material_optics(h.material);
+    double r = h.distance_m;
+    double cos_i = std::abs(static_cast<double>(h.normal.dot(rays[k].direction)));
+    double rho = std::clamp(optics.reflectivity * h.albedo_scale, 0.01, 1.0);
+    const bool interior = u_pass >= optics.pass_probability && u_pass < optics.pass_probability + optics.interior_probability;
+    if (interior) {
+      // Through the glazing onto something indoors: a diffuse surface some way behind the pane.
+      r += optics.interior_depth_m * (0.1 + 0.9 * u_depth);
+      rho = 0.3;
+      cos_i = 0.7;
+    }
+    if (optics.retro_reflective) cos_i = std::max(cos_i, 0.8);
+    bool keep = r >= sensor.min_range_m && cos_i >= fx.min_cos_incidence && u_drop >= fx.random_dropout &&
+                u_pass >= optics.pass_probability;
+    if (keep) {
+      const double log_p = std::log(rho * std::pow(cos_i, fx.incidence_exponent) / (r * r));
+      const double p_detect = 1.0 / (1.0 + std::exp(-(log_p - log_p50) / fx.detection_softness));
+      keep = u_detect < p_detect;
+    }
+    if (!keep) {
+      ++out.dropped;
+      continue;
+    }
+    Return& ret = returns[ray_slot[k]];
+    ret.range = static_cast<float>(r + fx.range_noise_m * noise);
+    // Reported intensity: compressed in reflectivity and mildly weakened at oblique incidence (KITTI's dark
+    // asphalt still reads ~0.2-0.25); retro-reflectors near saturation.
+    const double base = optics.retro_reflective ? 0.7 + 0.25 * rho
+                                                : 0.1 + 0.6 * std::pow(rho, 0.6) * (0.6 + 0.4 * cos_i);
+    ret.intensity = static_cast<float>(std::clamp(base + fx.intensity_noise * inoise, 0.0, 0.99));
+    ret.material = h.material;
+    ret.dynamic = h.dynamic;
+  }
+
+  // Output order: ring by ring from the highest beam, each ring counter-clockwise from azimuth 0.
+  std::vector<int> columns(C);
+  std::iota(columns.begin(), columns.end(), 0);
+  auto az_ccw = [&](int c) {
+    double a = std::fmod(-M_PI + 2.0 * M_PI * tau[c], 2.0 * M_PI);
+    return a < 0 ? a + 2.0 * M_PI : a;
+  };
+  std::sort(columns.begin(), columns.end(), [&](int a, int b) { return az_ccw(a) < az_ccw(b); });
+  out.cloud.reserve(n / 2, true, true);
+  for (int b = 0; b < B; ++b) {
+    const Eigen::Vector3f o(0.0f, 0.0f, static_cast<float>(sensor.beam_height_offsets_m[b]));
+    for (int c : columns) {
+      const std::size_t slot = static_cast<std::size_t>(b) * C + c;
+      const Return& ret = returns[slot];
+      if (ret.range <= 0.0f) continue;
+      out.cloud.xyz.push_back(o + ret.range * dir_local[slot]);
+      out.cloud.intensity.push_back(ret.intensity);
+      out.cloud.ring.push_back(static_cast<uint16_t>(b));
+      out.labels.material.push_back(ret.material);
+      out.labels.dynamic.push_back(ret.dynamic ? 1 : 0);
+    }
+  }
+  return out;
+}
+
+}  // namespace hdmnet::sim

@@ -1,0 +1,257 @@
+// Sensor models, routes and drives, and single sweeps: geometry, effects, motion distortion, point counts.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/sim/realism.h"
+#include "hdmnet/sim/scan.h"
+#include "sim_test_util.h"
+
+using namespace hdmnet;
+using namespace hdmnet::sim;
+
+TEST(Sensor, Hdl64eHasKittisUnevenBeamElevations) {
+  const SensorModel s = hdl64e_kitti();
+  ASSERT_EQ(s.num_beams(), 64);
+  EXPECT_DOUBLE_EQ(s.elevations_deg.front(), 2.0);
+  EXPECT_NEAR(s.elevations_deg.back(), -24.9, 1e-9);
+  for (int b = 1; b < 64; ++b) EXPECT_LT(s.elevations_deg[b], s.elevations_deg[b - 1]) << b;
+  // Upper block in 1/3 deg steps, lower block in ~0.52 deg steps, 0.5 deg between the blocks.
+  for (int b = 1; b < 32; ++b) EXPECT_NEAR(s.elevations_deg[b - 1] - s.elevations_deg[b], 1.0 / 3.0, 1e-9);
+  EXPECT_NEAR(s.elevations_deg[31] - s.elevations_deg[32], 0.5, 1e-2);
+  for (int b = 33; b < 64; ++b) EXPECT_NEAR(s.elevations_deg[b - 1] - s.elevations_deg[b], 16.07 / 31.0, 1e-9);
+  EXPECT_NEAR(s.T_ego_sensor.translation().z(), 1.73, 1e-12);
+  EXPECT_NEAR(s.azimuth_step_deg(), 0.1728, 1e-3);
+  EXPECT_DOUBLE_EQ(s.sweep_duration_s(), 0.1);
+  EXPECT_NO_THROW(s.validate());
+}
+
+TEST(Sensor, Hdl32eSpansItsFieldEvenly) {
+  const SensorModel s = hdl32e_nuscenes();
+  ASSERT_EQ(s.num_beams(), 32);
+  EXPECT_NEAR(s.elevations_deg.front(), 10.67, 1e-9);
+  EXPECT_NEAR(s.elevations_deg.back(), -30.67, 1e-9);
+  for (int b = 1; b < 32; ++b) EXPECT_NEAR(s.elevations_deg[b - 1] - s.elevations_deg[b], 41.34 / 31.0, 1e-9);
+  EXPECT_NEAR(s.T_ego_sensor.translation().z(), 1.84, 0.01);
+  EXPECT_DOUBLE_EQ(s.sweep_duration_s(), 0.05);
+  EXPECT_THROW(sensor_by_name("vlp16"), Error);
+}
+
+TEST(Route, PiecesAreEvaluatedExactly) {
+  // 10 m straight, a left quarter circle of radius 10, 10 m straight: ends at (20, 20) heading north.
+  const Route r({0.0, 0.0}, 0.0, 5.0, {{10.0, 0.0}, {5.0 * M_PI, 0.1}, {10.0, 0.0}}, {{2.0, 100.0, 0.3}});
+  EXPECT_NEAR(r.length_m(), 20.0 + 5.0 * M_PI, 1e-12);
+  const RoutePoint mid = r.at(10.0 + 2.5 * M_PI);  // half way round the arc
+  EXPECT_NEAR(mid.xy.x(), 10.0 + 10.0 * std::sin(M_PI / 4), 1e-9);
+  EXPECT_NEAR(mid.xy.y(), 10.0 - 10.0 * std::cos(M_PI / 4), 1e-9);
+  EXPECT_NEAR(mid.heading_rad, M_PI / 4, 1e-12);
+  EXPECT_NEAR(mid.curvature_1pm, 0.1, 1e-12);
+  const RoutePoint end = r.at(r.length_m());
+  EXPECT_NEAR(end.xy.x(), 20.0, 1e-9);
+  EXPECT_NEAR(end.xy.y(), 20.0, 1e-9);
+  EXPECT_NEAR(end.heading_rad, M_PI / 2, 1e-12);
+  EXPECT_NEAR(r.at(0.0).z_m, 5.0, 1e-12);
+  // grade is dz/ds.
+  const double s = 13.0, h = 1e-5;
+  EXPECT_NEAR(r.at(s).grade, (r.at(s + h).z_m - r.at(s - h).z_m) / (2 * h), 1e-6);
+}
+
+TEST(Route, DrivesStayWithinSpeedAndAccelerationLimits) {
+  const Route r({0.0, 0.0}, 0.0, 0.0, {{300.0, 0.0}, {20.0 * M_PI / 2, 1.0 / 20}, {1500.0, 0.0}}, {});
+  DriveOptions o;
+  Rng rng(3);
+  const Drive d(r, 50.0, 120.0, o, rng);
+  double prev_s = d.s_at(0.0), max_v = 0, min_v = 1e9;
+  bool stopped = false;
+  for (double t = 0.0; t <= 120.0; t += 0.05) {
+    const double s = d.s_at(t), v = d.speed_at(t), a = d.accel_at(t);
+    EXPECT_GE(s, prev_s - 1e-12);
+    EXPECT_GE(v, 0.0);
+    EXPECT_LE(v, o.max_speed_mps + 1e-9);
+    EXPECT_LE(a, o.max_accel_mps2 + 1e-9);
+    EXPECT_GE(a, -o.max_decel_mps2 - 1e-9);
+    // In the curve (radius 20 m) the car is slower than sqrt(a_lat R).
+    if (s > 305.0 && s < 300.0 + 10.0 * M_PI - 5.0) {
+      EXPECT_LE(v, std::sqrt(o.max_lateral_accel_mps2 * 20.0) + 0.5);
+    }
+    max_v = std::max(max_v, v);
+    min_v = std::min(min_v, v);
+    stopped = stopped || v < 0.05;
+    prev_s = s;
+  }
+  EXPECT_GT(max_v, 8.0);  // it accelerates
+  EXPECT_LT(min_v, max_v - 3.0);
+  // s(t) is the integral of v(t).
+  double integral = 0.0;
+  for (double t = 10.0; t < 20.0; t += 1e-3) integral += d.speed_at(t + 5e-4) * 1e-3;
+  EXPECT_NEAR(d.s_at(20.0) - d.s_at(10.0), integral, 1e-3);
+}
+
+TEST(Scan, PointsLieOnTheBeamsOfTheElevationTable) {
+  const double t_ref = 2.0;
+  const World w = test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  const ScanResult r = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 11);
+  ASSERT_GT(r.cloud.size(), 50000u);
+  ASSERT_TRUE(r.cloud.has_ring());
+  std::vector<int> per_beam(64, 0);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    const int b = r.cloud.ring[i];
+    const Eigen::Vector3d p = r.cloud.xyz[i].cast<double>() - Eigen::Vector3d(0, 0, s.beam_height_offsets_m[b]);
+    const double el = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
+    ASSERT_NEAR(el, s.elevations_deg[b], 2e-3) << "point " << i << " beam " << b;
+    ++per_beam[b];
+  }
+  for (int b = 0; b < 64; ++b) EXPECT_GT(per_beam[b], 0) << b;
+  // Stored ring by ring from the highest beam, each ring counter-clockwise from azimuth 0: the order the realism
+  // statistics rely on to recover beams from files without a ring field.
+  PointCloud no_ring = r.cloud;
+  no_ring.ring.clear();
+  const auto rec = recover_beams(no_ring, 64, s.elevations_deg);
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < rec.size(); ++i) same += rec[i] == r.cloud.ring[i];
+  EXPECT_GT(static_cast<double>(same) / static_cast<double>(rec.size()), 0.99);
+}
+
+TEST(Scan, OnlySurfacesReturnNoSkyNoFartherThanMaxRange) {
+  const double t_ref = 2.0;
+  const World w = test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  const ScanResult r = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 5);
+  EXPECT_GT(r.no_hit, 10000u);  // the beams above the walls and beyond the ground's edge see sky
+  EXPECT_EQ(r.rays, static_cast<std::size_t>(64 * s.azimuth_columns));
+  EXPECT_EQ(r.cloud.size() + r.no_hit + r.dropped + r.blocked_by_ego, r.rays);
+  const double x_ref = w.drive.s_at(t_ref);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    const Eigen::Vector3d p = r.T_world_sensor * r.cloud.xyz[i].cast<double>();
+    const bool on_ground = std::abs(p.z()) < 1e-3 && std::abs(p.y()) <= 30.0 + 1e-3;
+    const bool on_wall = std::abs(std::abs(p.x() - x_ref) - 20.0) < 1e-3;
+    ASSERT_TRUE(on_ground || on_wall) << p.transpose();
+    ASSERT_LE(r.cloud.xyz[i].norm(), s.max_range_m + 0.5);
+  }
+}
+
+TEST(Scan, MotionDistortionShowsAsTheSeamBehindTheCar) {
+  // At 10 m/s a 0.1 s sweep starts 0.5 m behind and ends 0.5 m ahead of the pose at its middle: the wall behind
+  // the car appears 0.5 m nearer on the right (start of the counter-clockwise sweep) and 0.5 m farther on the
+  // left (its end).
+  const double v = 10.0, t_ref = 2.0;
+  const World w = test::corridor_world(v, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  for (bool distortion : {true, false}) {
+    ScanEffects fx = test::exact_effects();
+    fx.motion_distortion = distortion;
+    const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 9);
+    double front = 0, left_rear = 0, right_rear = 0;
+    int nf = 0, nl = 0, nr = 0;
+    for (const auto& p : r.cloud.xyz) {
+      if (p.z() < -1.0 || std::abs(p.y()) > 0.5) continue;
+      if (p.x() > 10) front += p.x(), ++nf;
+      if (p.x() < -10 && p.y() > 0) left_rear += p.x(), ++nl;
+      if (p.x() < -10 && p.y() < 0) right_rear += p.x(), ++nr;
+    }
+    ASSERT_GT(nf, 20);
+    ASSERT_GT(nl, 10);
+    ASSERT_GT(nr, 10);
+    const double shift = distortion ? 0.5 * v * s.sweep_duration_s() : 0.0;
+    EXPECT_NEAR(front / nf, 20.0, 0.02) << "distortion " << distortion;
+    EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "distortion " << distortion;
+    EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "distortion " << distortion;
+  }
+}
+
+TEST(Scan, RangeNoiseAndRandomDropout) {
+  const double t_ref = 2.0;
+  const World w = test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  ScanEffects fx = test::exact_effects();
+  fx.range_noise_m = 0.02;
+  const ScanResult noisy = simulate_scan(w, rc, s, fx, t_ref, 21);
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (const auto& p : noisy.cloud.xyz)
+    if (p.x() > 10 && std::abs(p.y()) < 2.0 && std::abs(p.z()) < 1.0) {
+      const double e = p.x() - 20.0;
+      sum += e;
+      sum2 += e * e;
+      ++n;
+    }
+  ASSERT_GT(n, 200);
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_NEAR(mean, 0.0, 0.005);
+  EXPECT_NEAR(sd, 0.02, 0.004);
+
+  const ScanResult all = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 21);
+  fx = test::exact_effects();
+  fx.random_dropout = 0.5;
+  const ScanResult half = simulate_scan(w, rc, s, fx, t_ref, 21);
+  EXPECT_NEAR(static_cast<double>(half.cloud.size()) / static_cast<double>(all.cloud.size()), 0.5, 0.02);
+}
+
+TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
+  const double t_ref = 2.0;
+  const World w = test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  ScanEffects fx = test::exact_effects();
+  fx.self_occlusion = true;
+  const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 2);
+  EXPECT_GT(r.blocked_by_ego, 0u);
+  std::vector<int> per_beam(64, 0);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    ++per_beam[r.cloud.ring[i]];
+    EXPECT_GE(r.cloud.xyz[i].norm(), s.min_range_m);
+  }
+  // The real KITTI scans lose ~40% of the lowest ring and nothing above -18 deg (docs/realism.md).
+  const double lowest = static_cast<double>(per_beam[63]) / s.azimuth_columns;
+  EXPECT_GT(lowest, 0.5);
+  EXPECT_LT(lowest, 0.75);
+  EXPECT_EQ(per_beam[40], s.azimuth_columns);
+}
+
+TEST(Scan, MovingCarsAppearOnlyWithAgents) {
+  WorldOptions o;
+  o.type = SceneType::kHighway;
+  o.duration_s = 8.0;
+  const World w = generate_world(o, 42);
+  ASSERT_FALSE(w.agents.empty());
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  ScanEffects fx;
+  std::size_t dynamic_points = 0;
+  for (double t : {2.0, 4.0, 6.0}) {
+    const ScanResult r = simulate_scan(w, rc, s, fx, t, 1);
+    for (uint8_t d : r.labels.dynamic) dynamic_points += d;
+  }
+  EXPECT_GT(dynamic_points, 0u);
+  fx.moving_agents = false;
+  const ScanResult r = simulate_scan(w, rc, s, fx, 4.0, 1);
+  for (uint8_t d : r.labels.dynamic) EXPECT_EQ(d, 0);
+}
+
+class ScanPointCount : public ::testing::TestWithParam<SceneType> {};
+
+TEST_P(ScanPointCount, A64BeamScanHasAbout120kPoints) {
+  WorldOptions o;
+  o.type = GetParam();
+  o.duration_s = 12.0;
+  const World w = generate_world(o, 100 + static_cast<uint64_t>(GetParam()));
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  for (double t : {1.0, 9.0}) {
+    const ScanResult r = simulate_scan(w, rc, s, ScanEffects{}, t, 3);
+    EXPECT_GE(r.cloud.size(), 100000u) << scene_type_name(GetParam()) << " at t = " << t;
+    EXPECT_LE(r.cloud.size(), 130000u) << scene_type_name(GetParam()) << " at t = " << t;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(SceneTypes, ScanPointCount,
+                         ::testing::Values(SceneType::kUrban, SceneType::kResidential, SceneType::kHighway,
+                                           SceneType::kRural),
+                         [](const auto& info) { return std::string(scene_type_name(info.param)); });
