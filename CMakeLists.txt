@@ -33,6 +33,14 @@ configure_file(include/hdmnet/version.h.in ${CMAKE_BINARY_DIR}/generated/hdmnet/
 
 add_subdirectory(src/core)
 add_subdirectory(src/data)
+add_subdirectory(src/sim)
+# The network: the only part that needs LibTorch (libtorch-dev, or PyTorch's LibTorch via CMAKE_PREFIX_PATH).
+find_package(Torch REQUIRED)
+add_subdirectory(src/model)
+add_subdirectory(src/train)
+add_subdirectory(src/classical)
+add_subdirectory(src/viz)
+add_subdirectory(src/eval)
 add_subdirectory(src/cli)
 
 if(HDMNET_BUILD_TESTS)

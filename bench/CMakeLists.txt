@@ -3,3 +3,18 @@ add_executable(bench_core bench_core.cpp)
 target_link_libraries(bench_core PRIVATE hdmnet_core benchmark::benchmark)
 target_compile_options(bench_core PRIVATE ${HDMNET_WARNINGS})
 target_compile_definitions(bench_core PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
+
+add_executable(bench_model bench_model.cpp)
+target_link_libraries(bench_model PRIVATE hdmnet_model benchmark::benchmark)
+target_compile_options(bench_model PRIVATE ${HDMNET_WARNINGS})
+target_compile_definitions(bench_model PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
+target_precompile_headers(bench_model PRIVATE <torch/torch.h>)
+
+add_executable(bench_sim bench_sim.cpp)
+target_link_libraries(bench_sim PRIVATE hdmnet_sim benchmark::benchmark)
+target_compile_options(bench_sim PRIVATE ${HDMNET_WARNINGS})
+
+add_executable(bench_classical bench_classical.cpp)
+target_link_libraries(bench_classical PRIVATE hdmnet_classical benchmark::benchmark)
+target_compile_options(bench_classical PRIVATE ${HDMNET_WARNINGS})
+target_compile_definitions(bench_classical PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")

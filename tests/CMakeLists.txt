@@ -28,8 +28,23 @@ hdmnet_add_test(test_core
   LIBS hdmnet_core liblzf::liblzf)
 
 hdmnet_add_test(test_data SOURCES data/test_kitti_dataset.cpp LIBS hdmnet_data)
+hdmnet_add_test(test_datasets
+  SOURCES data/test_kitti_input.cpp data/test_nuscenes_dataset.cpp data/test_pair_loader.cpp
+  LIBS hdmnet_data nlohmann_json::nlohmann_json)
+hdmnet_add_test(test_sim
+  SOURCES sim/test_raycaster.cpp sim/test_scan.cpp sim/test_simulate.cpp
+  LIBS hdmnet_sim hdmnet_data)
+hdmnet_add_test(test_sim_cli SOURCES sim/test_simulate_cli.cpp LIBS hdmnet_data)
+target_compile_definitions(test_sim_cli PRIVATE HDMNET_CLI="$<TARGET_FILE:hdmnet>")
+add_dependencies(test_sim_cli hdmnet)
 
 add_subdirectory(cli)
 
 add_test(NAME RealKitti.Sha256Sums COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_sha256.sh ${HDMNET_SHARED_DIR})
 set_tests_properties(RealKitti.Sha256Sums PROPERTIES SKIP_RETURN_CODE 77)
+
+add_subdirectory(classical)
+add_subdirectory(viz)
+add_subdirectory(eval)
+add_subdirectory(model)
+add_subdirectory(train)

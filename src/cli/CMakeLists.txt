@@ -4,8 +4,15 @@ add_library(hdmnet_cli_commands STATIC
   cmd_info.cpp
   cmd_convert.cpp
   cmd_demo.cpp
+  cmd_register.cpp
+  cmd_train.cpp
+  cmd_simulate.cpp
+  cmd_pairs.cpp
+  cmd_eval.cpp
 )
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_model hdmnet_train CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_eval)
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_sim hdmnet_data hdmnet_classical)
 target_compile_options(hdmnet_cli_commands PRIVATE ${HDMNET_WARNINGS})
 
 add_executable(hdmnet main.cpp)

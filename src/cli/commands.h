@@ -15,5 +15,11 @@ struct Command {
 Command add_info_command(CLI::App& app);
 Command add_convert_command(CLI::App& app);
 Command add_demo_command(CLI::App& app);
+Command add_register_command(CLI::App& app);
+Command add_train_command(CLI::App& app);
+Command add_simulate_command(CLI::App& app);
+Command add_pairs_command(CLI::App& app);
+Command add_eval_command(CLI::App& app);
+Command add_eval_merge_command(CLI::App& app);
 
 }  // namespace hdmnet::cli

@@ -1,6 +1,9 @@
 // HDMNet in the evaluator's method registry (include/hdmnet/eval/method_registry.h).
+#include <cstdio>
+
 #include "hdmnet/eval/method_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
 
 namespace hdmnet {
 
@@ -10,7 +13,10 @@ void add_model_methods(MethodRegistry& registry) {
     o.model_path = c.get_string("model", "");  // `hdmnet eval --model PATH` sets hdmnet.model
     o.device = c.get_string("device", "cpu");
     o.seed = c.seed;
-    return std::make_unique<model::HDMNetRegistration>(o);
+    model::configure_runtime(c.num_threads);
+    auto method = std::make_unique<model::HDMNetRegistration>(o);
+    if (!method->trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", method->describe().c_str());
+    return method;
   });
 }
 

@@ -1,0 +1,53 @@
+#include "open3d_util.h"
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+
+#include <open3d/geometry/KDTreeSearchParam.h>
+
+#include "hdmnet/core/error.h"
+
+namespace hdmnet::classical_detail {
+
+std::shared_ptr<open3d::geometry::PointCloud> to_open3d(const PointCloud& cloud, const std::string& what) {
+  if (cloud.empty()) throw Error(what + " is empty: registration needs at least one point");
+  auto out = std::make_shared<open3d::geometry::PointCloud>();
+  out->points_.reserve(cloud.size());
+  for (const auto& p : cloud.xyz) out->points_.push_back(p.cast<double>());
+  return out;
+}
+
+void estimate_normals(open3d::geometry::PointCloud& cloud, double radius_m, int max_nn) {
+  cloud.EstimateNormals(open3d::geometry::KDTreeSearchParamHybrid(radius_m, max_nn));
+  cloud.OrientNormalsTowardsCameraLocation(Eigen::Vector3d::Zero());
+}
+
+ScopedOpen3DSettings::ScopedOpen3DSettings(int num_threads)
+    : previous_threads_(omp_get_max_threads()), previous_verbosity_(open3d::utility::GetVerbosityLevel()) {
+  if (num_threads > 0) omp_set_num_threads(num_threads);
+  open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
+}
+
+ScopedOpen3DSettings::~ScopedOpen3DSettings() {
+  omp_set_num_threads(previous_threads_);
+  open3d::utility::SetVerbosityLevel(previous_verbosity_);
+}
+
+int content_seed(const PointCloud& source, const PointCloud& target, uint64_t seed) {
+  uint64_t h = 1469598103934665603ull ^ seed;  // FNV-1a over the coordinates' bytes
+  for (const PointCloud* c : {&source, &target}) {
+    const auto* bytes = reinterpret_cast<const unsigned char*>(c->xyz.data());
+    const std::size_t n = c->xyz.size() * sizeof(Eigen::Vector3f);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ bytes[i]) * 1099511628211ull;
+  }
+  return static_cast<int>((h ^ (h >> 32)) & 0x7fffffff);
+}
+
+void check_positive(double value, const char* name) {
+  if (!(value > 0) || !std::isfinite(value))
+    throw Error(std::string(name) + " must be a positive number, got " + std::to_string(value));
+}
+
+}  // namespace hdmnet::classical_detail

@@ -1,0 +1,149 @@
+// hdmnet eval: every method on every pair of a dataset, scored alike (paper Table 1 and Fig. 3);
+// hdmnet eval-merge: shard outputs into one summary.
+#include <cstdio>
+#include <thread>
+
+#include "commands.h"
+#include "hdmnet/core/error.h"
+#include "hdmnet/eval/evaluate.h"
+
+namespace hdmnet::cli {
+
+namespace {
+
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t end = std::min(s.find(',', start), s.size());
+    const std::string item = s.substr(start, end - start);
+    if (!item.empty()) out.push_back(item);
+    start = end + 1;
+  }
+  return out;
+}
+
+void print_outputs(const std::string& out, const EvalReport& r) {
+  std::printf("\n%s\n", r.table_markdown.c_str());
+  std::printf("wrote %s/{pairs.csv, summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
+              "recall_curves.png}\n",
+              out.c_str());
+  if (!r.complete) std::printf("note: the run is incomplete (not every pair has a record for every method)\n");
+}
+
+}  // namespace
+
+Command add_eval_command(CLI::App& app) {
+  struct Args {
+    EvalOptions o;
+    std::string methods = "icp_p2p,icp_p2pl,fgr,ransac";
+    std::string shard = "0/1";
+    std::vector<std::string> method_options;
+    std::string model;
+    std::size_t num_points = 0;
+    std::string voxel_mode = "first";
+    bool no_progress = false;
+    bool list_methods = false;
+  };
+  auto a = std::make_shared<Args>();
+  a->o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  CLI::App* sub = app.add_subcommand(
+      "eval", "Evaluate registration methods on a dataset: pairs.csv, summary.json, Table 1 and recall curves");
+  sub->add_option("--dataset", a->o.data.dataset, "kitti or nuscenes")
+      ->check(CLI::IsMember({"kitti", "nuscenes"}))
+      ->capture_default_str();
+  sub->add_option("--root", a->o.data.root, "Dataset root (KITTI: sequences/ and poses/; nuScenes: samples/)");
+  sub->add_option("--pairs-dir", a->o.data.pairs_dir,
+                  "HRegNet-format pair lists (KITTI: DIR/NN.txt; nuScenes: DIR/<split>.txt). Without it: pairs "
+                  "(i, i+gap) from the KITTI poses or the nuScenes tables");
+  sub->add_option("--sequences", a->o.data.sequences, "KITTI sequences, e.g. 08-10 or 08,09,10")->capture_default_str();
+  sub->add_option("--gap", a->o.data.gap,
+                  "Pairs from poses (KITTI) or tables (nuScenes): i with i+gap (0 = 10 KITTI, 2 nuScenes)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--split", a->o.data.split, "nuScenes pair list name: PAIRS_DIR/<split>.txt")->capture_default_str();
+  sub->add_option("--nuscenes-version", a->o.data.nuscenes_version,
+                  "nuScenes tables folder under --root, used without --pairs-dir")
+      ->capture_default_str();
+  sub->add_option("--methods", a->methods, "Comma-separated methods (see --list-methods)")->capture_default_str();
+  sub->add_option("--method-option", a->method_options,
+                  "METHOD.KEY=VALUE, repeatable, e.g. ransac.max_iterations=50000 (keys: docs/baselines.md)");
+  sub->add_option("--model", a->model, "HDMNet checkpoint for --methods hdmnet (same as --method-option "
+                                       "hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");
+  sub->add_option("--out", a->o.out_dir, "Output folder (resumed when it holds the same run)");
+  sub->add_option("--limit", a->o.limit, "Evaluate the first N pairs only (0 = all)")->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "Threads inside each method (pairs run one after another)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--shard", a->shard, "I/N: evaluate pairs k with k % N == I (0-based), merge with eval-merge")
+      ->capture_default_str();
+  sub->add_option("--voxel", a->o.preprocess.voxel_size_m, "Voxel size in metres")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--voxel-mode", a->voxel_mode, "first (one original point per voxel) or centroid")
+      ->capture_default_str();
+  sub->add_option("--num-points", a->num_points, "Points per cloud after sampling (0 = 16384 KITTI, 8192 nuScenes)")
+      ->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "Seed of the random sampling (mixed with each pair's id)")->capture_default_str();
+  sub->add_option("--max-rte", a->o.criteria.max_rte_m, "Success threshold on RTE, metres")->capture_default_str();
+  sub->add_option("--max-rre", a->o.criteria.max_rre_deg, "Success threshold on RRE, degrees")->capture_default_str();
+  sub->add_option("--title", a->o.title, "Name of the data in the table caption and plot titles (default: KITTI "
+                                         "08-10, nuScenes test, ...)");
+  sub->add_flag("--drop-non-finite", a->o.drop_non_finite, "Drop NaN / inf points instead of failing the pair");
+  sub->add_flag("--overwrite", a->o.overwrite, "Discard results already in --out and start afresh");
+  sub->add_flag("--no-progress", a->no_progress, "No progress output");
+  sub->add_flag("--list-methods", a->list_methods, "List the methods of this build and exit");
+
+  return {sub, [a] {
+            const MethodRegistry registry = default_method_registry();
+            if (a->list_methods) {
+              for (const auto& n : registry.names()) std::printf("%-10s %s\n", n.c_str(), registry.label(n).c_str());
+              return 0;
+            }
+            if (a->o.data.root.empty()) throw Error("eval: --root is required");
+            if (a->o.out_dir.empty()) throw Error("eval: --out is required");
+            EvalOptions o = a->o;
+            o.methods = split_commas(a->methods);
+            const auto [i, n] = parse_shard(a->shard);
+            o.shard_index = i;
+            o.shard_count = n;
+            for (const auto& kv : a->method_options) {
+              const auto eq = kv.find('=');
+              if (eq == std::string::npos || eq == 0)
+                throw Error("--method-option must be METHOD.KEY=VALUE, got '" + kv + "'");
+              o.method_options[kv.substr(0, eq)] = kv.substr(eq + 1);
+            }
+            if (!a->model.empty()) o.method_options["hdmnet.model"] = a->model;
+            o.preprocess.voxel_mode = parse_voxel_mode(a->voxel_mode);
+            o.preprocess.num_points = a->num_points ? a->num_points : (o.data.dataset == "nuscenes" ? 8192 : 16384);
+            o.progress = !a->no_progress;
+            const EvalReport r = run_evaluation(o, registry);
+            if (r.rows_resumed)
+              std::printf("resumed: %zu records were already in %s/pairs.csv, %zu computed now\n", r.rows_resumed,
+                          o.out_dir.c_str(), r.rows_run);
+            print_outputs(o.out_dir, r);
+            return 0;
+          }};
+}
+
+Command add_eval_merge_command(CLI::App& app) {
+  struct Args {
+    std::string out;
+    std::vector<std::string> shards;
+    bool allow_partial = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("eval-merge", "Merge the outputs of `hdmnet eval --shard i/n` runs");
+  sub->add_option("--out", a->out, "Output folder of the merged run")->required();
+  sub->add_option("SHARD_OUTDIR", a->shards, "The --out folders of the shards")->required();
+  sub->add_flag("--allow-partial", a->allow_partial, "Merge even when shards are missing or incomplete");
+  return {sub, [a] {
+            const EvalReport r = merge_evaluations(a->shards, a->out, a->allow_partial);
+            std::printf("merged %zu shard folders: %zu pairs, %zu records\n", a->shards.size(), r.pairs,
+                        r.rows_resumed);
+            print_outputs(a->out, r);
+            return 0;
+          }};
+}
+
+}  // namespace hdmnet::cli

@@ -1,0 +1,91 @@
+#include "hdmnet/eval/method_registry.h"
+
+#include "hdmnet/classical/methods.h"
+
+namespace hdmnet {
+
+namespace {
+
+ClassicalCommonOptions common_options(const MethodConfig& c) {
+  ClassicalCommonOptions o;
+  o.preprocess = c.preprocess;
+  o.num_threads = c.num_threads;
+  return o;
+}
+
+// Every option below is also a --method-option key (e.g. ransac.max_iterations=50000); defaults come from the
+// option structs, so that the documented defaults and the CLI's cannot drift apart.
+FpfhOptions read_fpfh(MethodConfig& c) {
+  FpfhOptions f;
+  f.normals_radius_m = c.get_double("normals_radius_m", f.normals_radius_m);
+  f.normals_max_nn = c.get_int("normals_max_nn", f.normals_max_nn);
+  f.feature_radius_m = c.get_double("feature_radius_m", f.feature_radius_m);
+  f.feature_max_nn = c.get_int("feature_max_nn", f.feature_max_nn);
+  return f;
+}
+
+IcpMethodOptions read_icp(MethodConfig& c, bool plane) {
+  IcpMethodOptions o;
+  IcpOptions& i = o.icp;
+  i.max_correspondence_distance_m = c.get_double("max_correspondence_distance_m", i.max_correspondence_distance_m);
+  i.max_iterations = c.get_int("max_iterations", i.max_iterations);
+  i.relative_fitness = c.get_double("relative_fitness", i.relative_fitness);
+  i.relative_rmse = c.get_double("relative_rmse", i.relative_rmse);
+  if (plane) {
+    i.normals_radius_m = c.get_double("normals_radius_m", i.normals_radius_m);
+    i.normals_max_nn = c.get_int("normals_max_nn", i.normals_max_nn);
+  }
+  return o;
+}
+
+FgrMethodOptions read_fgr(MethodConfig& c) {
+  FgrMethodOptions o;
+  o.features = read_fpfh(c);
+  o.max_correspondence_distance_m = c.get_double("max_correspondence_distance_m", o.max_correspondence_distance_m);
+  o.iterations = c.get_int("iterations", o.iterations);
+  o.division_factor = c.get_double("division_factor", o.division_factor);
+  o.tuple_scale = c.get_double("tuple_scale", o.tuple_scale);
+  o.max_tuple_count = c.get_int("max_tuple_count", o.max_tuple_count);
+  o.tuple_test = c.get_bool("tuple_test", o.tuple_test);
+  o.fitness_distance_m = c.get_double("fitness_distance_m", o.fitness_distance_m);
+  return o;
+}
+
+RansacMethodOptions read_ransac(MethodConfig& c) {
+  RansacMethodOptions o;
+  o.features = read_fpfh(c);
+  o.matching.mutual = c.get_bool("mutual", o.matching.mutual);
+  o.matching.min_mutual_matches =
+      static_cast<std::size_t>(c.get_int("min_mutual_matches", static_cast<int>(o.matching.min_mutual_matches)));
+  o.matching.search_eps = c.get_double("search_eps", o.matching.search_eps);
+  o.max_correspondence_distance_m = c.get_double("max_correspondence_distance_m", o.max_correspondence_distance_m);
+  o.ransac_n = c.get_int("ransac_n", o.ransac_n);
+  o.max_iterations = c.get_int("max_iterations", o.max_iterations);
+  o.confidence = c.get_double("confidence", o.confidence);
+  o.edge_length_ratio = c.get_double("edge_length_ratio", o.edge_length_ratio);
+  o.seed = c.seed;
+  return o;
+}
+
+}  // namespace
+
+void add_classical_methods(MethodRegistry& r) {
+  r.add("identity", "Identity", [](MethodConfig& c) { return make_identity_method(common_options(c)); });
+  r.add("icp_p2p", "ICP (point-to-point)",
+        [](MethodConfig& c) { return make_icp_p2p_method(common_options(c), read_icp(c, false)); });
+  r.add("icp_p2pl", "ICP (point-to-plane)",
+        [](MethodConfig& c) { return make_icp_p2pl_method(common_options(c), read_icp(c, true)); });
+  r.add("fgr", "FGR", [](MethodConfig& c) { return make_fgr_method(common_options(c), read_fgr(c)); });
+  r.add("ransac", "RANSAC (FPFH)", [](MethodConfig& c) { return make_ransac_method(common_options(c), read_ransac(c)); });
+}
+
+MethodRegistry default_method_registry() {
+  MethodRegistry r;
+  add_classical_methods(r);
+#if HDMNET_WITH_MODEL
+  add_model_methods(r);  // HDMNet and its variants, from hdmnet_model
+#endif
+  return r;
+}
+
+}  // namespace hdmnet

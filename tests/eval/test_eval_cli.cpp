@@ -1,0 +1,120 @@
+// `hdmnet eval` and `hdmnet eval-merge` as a user runs them: exit codes, output, files.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "eval/mini_kitti.h"
+#include "test_util.h"
+
+namespace hdmnet {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int exit_code;
+  std::string output;  // stdout and stderr together
+};
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(HDMNET_CLI) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+std::string dataset_args() {
+  return "--dataset kitti --root " + test::mini().root() + " --sequences 00 --gap 2 --num-points 4096 --threads 1";
+}
+
+nlohmann::json methods_without_times(const std::string& summary_path) {
+  std::ifstream in(summary_path);
+  nlohmann::json s = nlohmann::json::parse(in);
+  for (auto& [name, m] : s["methods"].items())
+    for (const char* k : {"time_ms_mean", "time_ms_median", "method_time_ms_mean", "method_time_ms_median"}) m.erase(k);
+  return s["methods"];
+}
+
+TEST(EvalCli, OneCommandProducesEverything) {
+  test::TempDir out;
+  const CliRun r = run("eval " + dataset_args() + " --methods identity,icp_p2pl --out " + out.path().string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "| Method | RTE (m) | RRE (°) | Recall | Time (ms) | Method time (ms) |")) << r.output;
+  EXPECT_TRUE(contains(r.output, "| ICP (point-to-plane) |")) << r.output;
+  EXPECT_TRUE(contains(r.output, "eval 5/5")) << "plain progress lines when not a terminal: " << r.output;
+  for (const char* f : {"pairs.csv", "summary.json", "table.md", "options.json", "recall_rte.png", "recall_rre.png",
+                        "recall_curves.png"})
+    EXPECT_TRUE(fs::exists(out.path() / f)) << f;
+  // Running it again resumes: nothing is computed.
+  const CliRun again = run("eval " + dataset_args() + " --methods identity,icp_p2pl --out " + out.path().string());
+  EXPECT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_TRUE(contains(again.output, "resumed: 10 records")) << again.output;
+}
+
+TEST(EvalCli, ShardsAndMerge) {
+  test::TempDir single, a, b, merged;
+  const std::string methods = " --methods identity,icp_p2pl --no-progress";
+  ASSERT_EQ(run("eval " + dataset_args() + methods + " --out " + single.path().string()).exit_code, 0);
+  ASSERT_EQ(run("eval " + dataset_args() + methods + " --shard 0/2 --out " + a.path().string()).exit_code, 0);
+  ASSERT_EQ(run("eval " + dataset_args() + methods + " --shard 1/2 --out " + b.path().string()).exit_code, 0);
+  const CliRun m = run("eval-merge --out " + merged.path().string() + " " + a.path().string() + " " + b.path().string());
+  ASSERT_EQ(m.exit_code, 0) << m.output;
+  EXPECT_TRUE(contains(m.output, "5 pairs, 10 records")) << m.output;
+  EXPECT_EQ(methods_without_times(merged.file("summary.json")), methods_without_times(single.file("summary.json")));
+  const CliRun missing = run("eval-merge --out " + merged.path().string() + " " + a.path().string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_TRUE(contains(missing.output, "shards missing: 1 of 2")) << missing.output;
+}
+
+// nuScenes from its tables (the data library's reader), on a small dataset in that layout written by the simulator.
+TEST(EvalCli, NuScenesFromTables) {
+  test::TempDir data, out;
+  const CliRun sim = run("simulate --layout nuscenes --sequences 00 --frames 6 --out " + data.path().string());
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const CliRun r = run("eval --dataset nuscenes --root " + data.path().string() +
+                       " --nuscenes-version v1.0-sim --methods identity,icp_p2pl --threads 1 --no-progress --out " +
+                       out.path().string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "nuScenes")) << r.output;
+  std::ifstream in(out.file("options.json"));
+  const nlohmann::json o = nlohmann::json::parse(in);
+  EXPECT_EQ(o["preprocess"]["num_points"], 8192);  // the nuScenes default
+  EXPECT_EQ(o["dataset"]["gap"], 2);
+  EXPECT_EQ(o["num_pairs_shard"], 4);  // key frames (k, k+2) of one 6-frame scene
+}
+
+TEST(EvalCli, BadInputExitsWithAClearMessage) {
+  test::TempDir out;
+  const std::string o = " --out " + out.path().string();
+  struct Case {
+    std::string args, message;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"eval " + dataset_args() + " --methods icp_p2pl,sift" + o, "unknown method 'sift'"},
+           {"eval " + dataset_args() + " --shard 2/2" + o, "--shard must be I/N"},
+           {"eval " + dataset_args() + " --method-option ransac.max_iterations=5 --methods icp_p2p" + o,
+            "not among --methods"},
+           {"eval --root " + out.file("none") + o, "no such dataset folder"},
+           {"eval --root " + test::mini().root() + " --sequences 00 --pairs-dir " + out.path().string() + o, "00.txt"},
+           {"eval " + dataset_args(), "--out is required"},
+           {"eval-merge --out " + out.file("m") + " " + out.file("nothing"), "options.json"}}) {
+    const CliRun r = run(c.args);
+    EXPECT_EQ(r.exit_code, 1) << c.args << "\n" << r.output;
+    EXPECT_TRUE(contains(r.output, c.message)) << c.args << "\n" << r.output;
+  }
+  const CliRun list = run("eval --list-methods");
+  EXPECT_EQ(list.exit_code, 0);
+  for (const char* m : {"identity", "icp_p2p", "icp_p2pl", "fgr", "ransac"}) EXPECT_TRUE(contains(list.output, m));
+}
+
+}  // namespace
+}  // namespace hdmnet

@@ -1,0 +1,229 @@
+// Records, their CSV form and their aggregation, checked against hand computations.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/eval/method_registry.h"
+#include "hdmnet/eval/records.h"
+#include "test_util.h"
+
+namespace hdmnet {
+namespace {
+
+const double kInf = std::numeric_limits<double>::infinity();
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+PairRecord rec(const std::string& id, const std::string& method, double rte, double rre, bool valid,
+               double e2e_ms = 10, double method_ms = 5) {
+  PairRecord r;
+  r.id = id;
+  r.method = method;
+  r.valid = valid;
+  r.rte_m = valid ? rte : kInf;
+  r.rre_deg = valid ? rre : kInf;
+  r.success = valid && rte < 2 && rre < 5;
+  r.time_end_to_end_ms = e2e_ms;
+  r.time_method_ms = method_ms;
+  if (!valid) r.error = "no estimate";
+  return r;
+}
+
+TEST(Aggregation, MatchesHandComputation) {
+  // Method a on 5 pairs: successes at (0.1, 1), (0.3, 2), (0.2, 3); failures: RTE 2.5 (over 2 m), an invalid one.
+  // By hand: recall 3/5 = 0.6; RTE mean (0.1 + 0.3 + 0.2) / 3 = 0.2, population std
+  // sqrt(((0.1-0.2)^2 + (0.3-0.2)^2 + 0) / 3) = sqrt(0.02 / 3); RRE mean 2, std sqrt((1 + 1 + 0) / 3) = sqrt(2/3).
+  std::vector<PairRecord> r = {rec("p3", "a", 0.2, 3, true, 40, 30), rec("p1", "a", 0.1, 1, true, 10, 5),
+                               rec("p2", "a", 0.3, 2, true, 20, 10), rec("p4", "a", 2.5, 0.5, true, 30, 20),
+                               rec("p5", "a", 0, 0, false, kNaN, kNaN),
+                               // method b: all fail (RRE 6 > 5)
+                               rec("p1", "b", 0.1, 6, true, 100, 90)};
+  RecallCurveOptions curves;
+  curves.steps = 4;  // RTE thresholds 0, 0.5, 1, 1.5, 2; RRE 0, 1.25, 2.5, 3.75, 5
+  const auto s = summarize_records(r, {"a", "b", "c"}, {"Method A"}, SuccessCriteria{}, curves);
+  ASSERT_EQ(s.size(), 3u);
+  const MethodSummary& a = s[0];
+  EXPECT_EQ(a.label, "Method A");
+  EXPECT_EQ(a.errors.pairs, 5u);
+  EXPECT_EQ(a.errors.successes, 3u);
+  EXPECT_DOUBLE_EQ(a.errors.recall, 0.6);
+  EXPECT_NEAR(a.errors.rte_mean_m, 0.2, 1e-15);
+  EXPECT_NEAR(a.errors.rte_std_m, std::sqrt(0.02 / 3), 1e-15);
+  EXPECT_NEAR(a.errors.rre_mean_deg, 2.0, 1e-15);
+  EXPECT_NEAR(a.errors.rre_std_deg, std::sqrt(2.0 / 3), 1e-15);
+  EXPECT_EQ(a.valid, 4u);
+  EXPECT_EQ(a.failed, 1u);
+  // Times over the four finite values: end to end 10, 20, 30, 40 -> mean 25, median 25; method 5, 10, 20, 30.
+  EXPECT_EQ(a.end_to_end.n, 4u);
+  EXPECT_DOUBLE_EQ(a.end_to_end.mean_ms, 25);
+  EXPECT_DOUBLE_EQ(a.end_to_end.median_ms, 25);
+  EXPECT_DOUBLE_EQ(a.method_only.mean_ms, 16.25);
+  EXPECT_DOUBLE_EQ(a.method_only.median_ms, 15);
+  // Recall vs RTE (any RRE; the invalid pair never counts): < 0: 0; < 0.5: 3 of 5; ... < 2: 3 (2.5 is over).
+  EXPECT_EQ(a.recall_rte, (std::vector<double>{0, 0.6, 0.6, 0.6, 0.6}));
+  // Recall vs RRE: < 1.25: RRE 1 and 0.5 -> 2; < 2.5: + 2 -> 3; < 3.75: + 3 -> 4; < 5: 4.
+  EXPECT_EQ(a.recall_rre, (std::vector<double>{0, 0.4, 0.6, 0.8, 0.8}));
+
+  const MethodSummary& b = s[1];
+  EXPECT_EQ(b.label, "b");
+  EXPECT_EQ(b.errors.successes, 0u);
+  EXPECT_TRUE(std::isnan(b.errors.rte_mean_m));  // no successful pair: no mean
+  EXPECT_EQ(s[2].errors.pairs, 0u);              // a method without records
+}
+
+TEST(Aggregation, OrderOfRecordsDoesNotChangeAnyBit) {
+  std::vector<PairRecord> r;
+  for (int i = 0; i < 50; ++i) r.push_back(rec("p" + std::to_string(i), "a", 0.01 * i + 1e-7 * i * i, 0.1 * i, true));
+  const auto s1 = summarize_records(r, {"a"});
+  std::reverse(r.begin(), r.end());
+  std::swap(r[3], r[17]);
+  const auto s2 = summarize_records(r, {"a"});
+  EXPECT_EQ(s1[0].errors.rte_mean_m, s2[0].errors.rte_mean_m);  // exact: records are taken in id order
+  EXPECT_EQ(s1[0].errors.rte_std_m, s2[0].errors.rte_std_m);
+  EXPECT_EQ(s1[0].errors.rre_std_deg, s2[0].errors.rre_std_deg);
+}
+
+TEST(Aggregation, CriteriaAreApplied) {
+  const std::vector<PairRecord> r = {rec("p1", "a", 0.5, 1, true), rec("p2", "a", 1.5, 1, true)};
+  SuccessCriteria strict;
+  strict.max_rte_m = 1.0;
+  EXPECT_DOUBLE_EQ(summarize_records(r, {"a"}, {}, strict)[0].errors.recall, 0.5);
+  EXPECT_DOUBLE_EQ(summarize_records(r, {"a"})[0].errors.recall, 1.0);
+}
+
+TEST(TimeStats, MedianOfEvenAndOdd) {
+  EXPECT_DOUBLE_EQ(time_stats({3, 1, 2}).median_ms, 2);
+  EXPECT_DOUBLE_EQ(time_stats({4, 1, 3, 2}).median_ms, 2.5);
+  EXPECT_EQ(time_stats({kNaN}).n, 0u);
+  EXPECT_TRUE(std::isnan(time_stats({}).mean_ms));
+}
+
+TEST(PairsCsv, RoundTripsEveryField) {
+  PairRecord r = rec("08/000000-000010", "ransac", 0.123456789012345678, 1.0 / 3, true, 123.456, 100.5);
+  r.confidence = 0.875;
+  r.inliers = 4321;
+  r.has_estimate = true;
+  r.T_target_source.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  r.T_target_source.translation() = Eigen::Vector3d(1.0 / 7, -2, 3e-9);
+  PairRecord bad = rec("x,\"y\"", "icp_p2p", 0, 0, false, kNaN, kNaN);
+  bad.error = "reading the scans: a \"quoted\", comma\nand newline";
+
+  test::TempDir dir;
+  const std::string path = dir.file("pairs.csv");
+  test::write_bytes(path, pairs_csv_header() + format_pairs_csv_row(r) + format_pairs_csv_row(bad));
+  const auto content = read_pairs_csv(path);
+  ASSERT_EQ(content.records.size(), 2u);
+  EXPECT_FALSE(content.truncated_tail);
+  const PairRecord& a = content.records[0];
+  EXPECT_EQ(a.id, r.id);
+  EXPECT_EQ(a.method, r.method);
+  EXPECT_EQ(a.rte_m, r.rte_m);  // bit-exact (17 significant digits)
+  EXPECT_EQ(a.rre_deg, r.rre_deg);
+  EXPECT_TRUE(a.success && a.valid);
+  EXPECT_EQ(a.confidence, 0.875);
+  EXPECT_EQ(a.inliers, 4321u);
+  EXPECT_EQ(a.time_end_to_end_ms, 123.456);
+  ASSERT_TRUE(a.has_estimate);
+  EXPECT_TRUE(a.T_target_source.isApprox(r.T_target_source, 1e-15));
+  const PairRecord& b = content.records[1];
+  EXPECT_EQ(b.id, "x,\"y\"");
+  EXPECT_FALSE(b.valid);
+  EXPECT_TRUE(std::isinf(b.rte_m));
+  EXPECT_TRUE(std::isnan(b.time_method_ms));
+  EXPECT_FALSE(b.has_estimate);
+  EXPECT_EQ(b.error, "reading the scans: a \"quoted\", comma and newline");
+  EXPECT_EQ(pairs_csv_header(),
+            "id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,"
+            "T_target_source,error\n");
+}
+
+TEST(PairsCsv, TruncatedLastLineIsIgnoredOtherDamageIsAnError) {
+  test::TempDir dir;
+  const std::string path = dir.file("pairs.csv");
+  const std::string good = pairs_csv_header() + format_pairs_csv_row(rec("p1", "a", 0.1, 1, true));
+  const std::string partial = format_pairs_csv_row(rec("p2", "a", 0.1, 1, true)).substr(0, 20);
+  test::write_bytes(path, good + partial);
+  const auto c = read_pairs_csv(path);
+  EXPECT_EQ(c.records.size(), 1u);
+  EXPECT_TRUE(c.truncated_tail);
+  EXPECT_EQ(c.complete_bytes, good.size());
+
+  test::write_bytes(path, good + "p3,a,0.1\n" + format_pairs_csv_row(rec("p4", "a", 0.1, 1, true)));
+  try {
+    read_pairs_csv(path);
+    FAIL() << "expected FileError";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.line(), 3);
+    EXPECT_NE(std::string(e.what()).find("columns"), std::string::npos) << e.what();
+  }
+  test::write_bytes(path, "something,else\n");
+  EXPECT_THROW(read_pairs_csv(path), FileError);
+  EXPECT_TRUE(read_pairs_csv(dir.file("absent.csv")).records.empty());
+}
+
+TEST(PairsCsv, AppenderWritesHeaderCutsPartialTailAndLocks) {
+  test::TempDir dir;
+  const std::string path = dir.file("pairs.csv");
+  {
+    PairsCsvAppender app(path);
+    EXPECT_TRUE(app.existing().empty());
+    app.append(rec("p1", "a", 0.1, 1, true));
+    EXPECT_THROW(PairsCsvAppender second(path), FileError);  // one writer per file
+  }
+  // Simulate an interrupted row, then resume: the partial line must go, the next row must parse.
+  std::ofstream(path, std::ios::app) << "p2,a,0.1,1,1";
+  {
+    PairsCsvAppender app(path);
+    ASSERT_EQ(app.existing().size(), 1u);
+    app.append(rec("p3", "a", 0.2, 2, true));
+  }
+  const auto c = read_pairs_csv(path);
+  ASSERT_EQ(c.records.size(), 2u);
+  EXPECT_EQ(c.records[1].id, "p3");
+  EXPECT_FALSE(c.truncated_tail);
+}
+
+TEST(Table, LaidOutLikeTable1) {
+  const std::vector<PairRecord> r = {rec("p1", "icp", 0.1, 1, true, 400, 300), rec("p2", "icp", 0.3, 3, true, 600, 500),
+                                     rec("p1", "x", 0, 0, false)};
+  const auto s = summarize_records(r, {"icp", "x"}, {"ICP (point-to-plane)", "Broken"});
+  const std::string t = format_table_markdown(s, "KITTI 00");
+  EXPECT_NE(t.find("KITTI 00\n\n| Method | RTE (m) | RRE (°) | Recall | Time (ms) | Method time (ms) |"), std::string::npos)
+      << t;
+  EXPECT_NE(t.find("| ICP (point-to-plane) | 0.200 ± 0.100 | 2.000 ± 1.000 | 100.00% | 500 | 400 |"), std::string::npos)
+      << t;
+  EXPECT_NE(t.find("| Broken | – | – | 0.00% |"), std::string::npos) << t;
+}
+
+TEST(Registry, UnknownMethodsAndOptionsAreErrors) {
+  const MethodRegistry r = default_method_registry();
+  EXPECT_TRUE(r.has("icp_p2pl") && r.has("ransac") && r.has("fgr") && r.has("icp_p2p") && r.has("identity"));
+  MethodConfig c;
+  try {
+    r.create("icp", c);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("icp_p2p"), std::string::npos) << "lists the known methods: " << e.what();
+  }
+  MethodConfig typo;
+  typo.settings["max_iteration"] = "5";
+  EXPECT_THROW(r.create("ransac", typo), Error);
+  MethodConfig bad_value;
+  bad_value.settings["max_iterations"] = "many";
+  EXPECT_THROW(r.create("ransac", bad_value), Error);
+  MethodConfig ok;
+  ok.settings["max_iterations"] = "500";
+  EXPECT_NO_THROW(r.create("ransac", ok));
+  EXPECT_EQ(ok.resolved().at("max_iterations"), "500");
+  EXPECT_EQ(ok.resolved().at("confidence"), "0.999");  // defaults are recorded too
+  MethodRegistry mine;
+  mine.add("m", "M", [](MethodConfig&) { return std::unique_ptr<RegistrationMethod>(); });
+  EXPECT_THROW(mine.add("m", "again", nullptr), Error);
+  EXPECT_THROW(mine.create("m", c), Error);  // a factory returning nothing
+  EXPECT_THROW(mine.add("a.b", "dotted", nullptr), Error);
+}
+
+}  // namespace
+}  // namespace hdmnet
