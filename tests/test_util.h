@@ -2,8 +2,10 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -57,6 +59,24 @@ void append_be(std::string& bytes, T value) {
   std::memcpy(buf, &value, sizeof(T));
   for (std::size_t i = 0; i < sizeof(T); ++i) bytes.push_back(buf[sizeof(T) - 1 - i]);
 }
+
+/// The result of running a command line: its exit code and stdout + stderr together.
+struct CliRun {
+  int exit_code;
+  std::string output;
+};
+/// Runs `program args` through the shell, capturing both streams.
+inline CliRun run_command(const std::string& program, const std::string& args) {
+  const std::string cmd = program + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 /// ../shared (or $HDMNET_SHARED_DIR); empty string when absent.
 inline std::string shared_dir() {

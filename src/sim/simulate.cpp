@@ -1,3 +1,4 @@
+#include "hdmnet/core/random.h"
 #include "hdmnet/sim/simulate.h"
 
 #include <atomic>
@@ -20,12 +21,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-uint64_t splitmix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+uint64_t splitmix(uint64_t x) { return splitmix64(x); }
 
 void make_dirs(const fs::path& p) {
   std::error_code ec;

@@ -1,3 +1,4 @@
+#include "hdmnet/core/random.h"
 #include "hdmnet/sim/world.h"
 
 #include <algorithm>
@@ -51,12 +52,7 @@ Transform World::ego_pose(double t) const {
 
 namespace {
 
-uint64_t splitmix(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+uint64_t splitmix(uint64_t x) { return splitmix64(x); }
 
 double smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);

@@ -16,21 +16,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code;
-  std::string output;  // stdout and stderr together
-};
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(HDMNET_CLI) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+using hdmnet::test::CliRun;
+using hdmnet::test::contains;
+CliRun run(const std::string& args) { return hdmnet::test::run_command(HDMNET_CLI, args); }
 
 std::string dataset_args() {
   return "--dataset kitti --root " + test::mini().root() + " --sequences 00 --gap 2 --num-points 4096 --threads 1";

@@ -7,6 +7,14 @@
 
 namespace hdmnet {
 
+/// SplitMix64's finaliser: a fast, well-mixed hash of 64 bits, for deriving independent seeds from a master seed.
+inline uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
 class Rng {
  public:
   explicit Rng(uint64_t seed) : engine_(seed) {}
