@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "hdmnet/core/io.h"
 #include "test_util.h"
 
@@ -108,4 +110,39 @@ TEST(Cli, DemoRuns) {
   const CliRun r = run("demo");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(contains(r.output, "hdmnet demo")) << r.output;
+}
+
+TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
+  TempDir dir;
+  // Two views of a box-shaped room (walls and floor), 1 m apart.
+  std::string a, b;
+  for (int i = 0; i < 6000; ++i) {
+    const float u = static_cast<float>(i % 100) * 0.2f - 10.f, v = static_cast<float>(i / 100) * 0.1f;
+    const float pts[3][3] = {{u, -5.f, v - 1.7f}, {u, 5.f, v - 1.7f}, {u, v - 3.f, -1.7f}};
+    for (const auto& p : pts) {
+      for (float c : {p[0], p[1], p[2], 0.5f}) hdmnet::test::append_le(a, c);
+      for (float c : {p[0] - 1.f, p[1], p[2], 0.5f}) hdmnet::test::append_le(b, c);
+    }
+  }
+  write_bytes(dir.file("a.bin"), a);
+  write_bytes(dir.file("b.bin"), b);
+  if (!std::getenv("HDMNET_MODEL") && fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_kitti.pt"))
+    GTEST_SKIP() << "a shipped model exists: this test covers the untrained case";
+  const CliRun r = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + " --json --out " +
+                       dir.file("aligned.ply"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  ASSERT_EQ(j["T_target_source"].size(), 4u);
+  for (const auto& row : j["T_target_source"]) EXPECT_EQ(row.size(), 4u);
+  EXPECT_EQ(j["T_target_source"][3], nlohmann::json::array({0.0, 0.0, 0.0, 1.0}));
+  EXPECT_FALSE(j["trained"].get<bool>());
+  EXPECT_TRUE(contains(j["model"].get<std::string>(), "RANDOM WEIGHTS"));
+  for (const char* k : {"read", "preprocess", "network", "end_to_end"}) EXPECT_TRUE(j["timings_ms"].contains(k)) << k;
+  EXPECT_EQ(read_point_cloud(dir.file("aligned.ply")).size(), 18000u);
+  const CliRun text = run("register " + dir.file("a.bin") + " " + dir.file("b.bin"));
+  EXPECT_TRUE(contains(text.output, "warning: RANDOM WEIGHTS")) << text.output;
+  EXPECT_TRUE(contains(text.output, "T_target_source =")) << text.output;
+  const CliRun missing = run("register " + dir.file("a.bin") + " " + dir.file("none.bin"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_TRUE(contains(missing.output, "none.bin")) << missing.output;
 }

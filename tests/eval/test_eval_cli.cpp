@@ -104,5 +104,25 @@ TEST(EvalCli, BadInputExitsWithAClearMessage) {
   for (const char* m : {"identity", "icp_p2p", "icp_p2pl", "fgr", "ransac"}) EXPECT_TRUE(contains(list.output, m));
 }
 
+TEST(EvalCli, HdmnetRunsThroughTheCommonInterface) {
+  // Without a shipped model the network runs with random weights: eval must run it on every pair through the common
+  // interface and say the weights are not trained. A missing --model is an error naming the file.
+  if (!std::getenv("HDMNET_MODEL") && fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_kitti.pt"))
+    GTEST_SKIP() << "a shipped model exists: this test covers the untrained case";
+  test::TempDir out;
+  const CliRun r = run("eval " + dataset_args() + " --methods hdmnet --limit 2 --no-progress --out " +
+                       out.path().string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "| HDMNet |")) << r.output;
+  EXPECT_TRUE(contains(r.output, "RANDOM WEIGHTS")) << "untrained weights must be said: " << r.output;
+  std::ifstream csv(out.file("pairs.csv"));
+  const std::string text((std::istreambuf_iterator<char>(csv)), std::istreambuf_iterator<char>());
+  EXPECT_TRUE(contains(text, "hdmnet")) << text;
+  const CliRun bad = run("eval " + dataset_args() + " --methods hdmnet --model /nonexistent.pt --no-progress --out " +
+                         out.path().string() + "_bad");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_TRUE(contains(bad.output, "/nonexistent.pt")) << bad.output;
+}
+
 }  // namespace
 }  // namespace hdmnet
