@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "hdmnet/core/error.h"
+
 namespace hdmnet::test {
 
 /// A fresh folder under the system temp dir, removed with its content at scope exit.
@@ -77,6 +79,17 @@ inline CliRun run_command(const std::string& program, const std::string& args) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+/// The message of the hdmnet::Error that `f` throws, or "" when it throws none.
+template <typename F>
+std::string error_message(F&& f) {
+  try {
+    f();
+  } catch (const ::hdmnet::Error& e) {
+    return e.what();
+  }
+  return "";
+}
 
 /// ../shared (or $HDMNET_SHARED_DIR); empty string when absent.
 inline std::string shared_dir() {

@@ -52,12 +52,7 @@ void make_sequence(const fs::path& root, int frames) {
 
 template <typename F>
 std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return hdmnet::test::error_message(std::forward<F>(f));
 }
 
 }  // namespace

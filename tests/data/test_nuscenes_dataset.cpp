@@ -82,12 +82,7 @@ void write_tables(const fs::path& root, const Tables& t) {
 
 template <typename F>
 std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return hdmnet::test::error_message(std::forward<F>(f));
 }
 
 }  // namespace
