@@ -20,6 +20,7 @@ hdmnet_add_test(test_core
     core/test_point_cloud.cpp
     core/test_io.cpp
     core/test_kitti.cpp
+    core/test_transform_io.cpp
     core/test_preprocess.cpp
     core/test_knn.cpp
     core/test_kabsch.cpp

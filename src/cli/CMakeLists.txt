@@ -9,10 +9,13 @@ add_library(hdmnet_cli_commands STATIC
   cmd_simulate.cpp
   cmd_pairs.cpp
   cmd_eval.cpp
+  cmd_visualize.cpp
+  figures.cpp
+  net_runner.cpp
 )
 target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_model hdmnet_train CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_eval)
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_sim hdmnet_data hdmnet_classical)
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_sim hdmnet_data hdmnet_classical hdmnet_viz)
 target_compile_options(hdmnet_cli_commands PRIVATE ${HDMNET_WARNINGS})
 
 add_executable(hdmnet main.cpp)

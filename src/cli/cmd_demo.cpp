@@ -1,18 +1,33 @@
-// hdmnet demo: what the project can do so far, on a real KITTI pair when ../shared is present, else on a small
-// synthetic scene. It never needs a dataset and never fails for want of one.
+// hdmnet demo: what the project does, in a minute and without any dataset. Simulates a KITTI-like pair (or takes
+// the user's scans, or a real KITTI pair), registers it with HDMNet and the classical baselines, prints a small
+// Table-1-style table and writes pictures into a folder.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <thread>
+#include <tuple>
 
 #include "cli_util.h"
 #include "commands.h"
+#include "figures.h"
+#include "hdmnet/core/atomic_file.h"
+#include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
-#include "hdmnet/core/kabsch.h"
 #include "hdmnet/core/kitti.h"
-#include "hdmnet/core/knn.h"
 #include "hdmnet/core/metrics.h"
 #include "hdmnet/core/preprocess.h"
-#include "hdmnet/core/random.h"
+#include "hdmnet/core/transform_io.h"
+#include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/eval/method_registry.h"
+#include "hdmnet/sim/raycaster.h"
+#include "hdmnet/sim/scan.h"
+#include "hdmnet/sim/sensor.h"
+#include "hdmnet/sim/world.h"
+#include "net_runner.h"
 
 namespace hdmnet::cli {
 
@@ -20,96 +35,322 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A road with two facades and some poles: enough structure to exercise the pipeline without any data.
-PointCloud synthetic_scene(uint64_t seed) {
-  Rng rng(seed);
-  PointCloud c;
-  for (int i = 0; i < 60000; ++i) c.xyz.emplace_back(rng.uniform(-40, 40), rng.uniform(-8, 8), -1.73f);
-  for (int i = 0; i < 30000; ++i) {
-    const float side = i % 2 ? 8.f : -8.f;
-    c.xyz.emplace_back(rng.uniform(-40, 40), side, rng.uniform(-1.73, 8));
+struct DemoArgs {
+  std::string out = "hdmnet_demo";
+  std::string model;
+  std::string methods = "hdmnet_icp,icp_p2p,icp_p2pl,fgr,ransac";
+  uint64_t seed = 7;
+  std::string scene = "urban";
+  double distance_m = 8.0;
+  int threads = 0;
+  std::string source, target, gt;
+  bool real = false;
+  std::string kitti_root, pairs_dir;
+  int sequence = 0;
+  int pair = -1;
+};
+
+struct DemoPair {
+  PointCloud source, target;
+  std::optional<Transform> T_gt;
+  std::string what;
+};
+
+// A simulated KITTI-like pair: the HDL-64E on the KITTI car driving through a procedural scene, two sweeps about
+// `distance_m` apart along the route, ground truth from the simulated sensor poses (exact).
+DemoPair simulated_pair(const DemoArgs& a) {
+  sim::WorldOptions wo;
+  wo.type = sim::parse_scene_type(a.scene);
+  wo.duration_s = 20.0;
+  const sim::World world = sim::generate_world(wo, a.seed);
+  const sim::SensorModel sensor = sim::hdl64e_kitti();
+  // The first stretch where the car covers distance_m within 3 s (KITTI's pairs are 10 frames = 1 s apart at
+  // up to ~15 m/s), in steps of 50 ms; the car may start at rest or stop at lights. Falls back to the longest gap
+  // seen.
+  double best_t1 = 1.0, best_t2 = 2.0, best_d = -1;
+  for (double t1 = 1.0; t1 + 0.2 < wo.duration_s - 1.0 && best_d < a.distance_m; t1 += 0.5) {
+    const Eigen::Vector3d p1 = sim::sensor_pose(world, sensor, t1).translation();
+    for (double t2 = t1 + 0.05; t2 <= std::min(t1 + 3.0, wo.duration_s - 1.0); t2 += 0.05) {
+      const double d = (sim::sensor_pose(world, sensor, t2).translation() - p1).norm();
+      if (d > best_d) best_t1 = t1, best_t2 = t2, best_d = d;
+      if (d >= a.distance_m) break;
+    }
   }
-  for (int i = 0; i < 6000; ++i) {
-    const double a = rng.uniform(0, 2 * M_PI);
-    const float x = static_cast<float>(-35 + 10 * (i % 8));
-    c.xyz.emplace_back(x + 0.15 * std::cos(a), 6.0 + 0.15 * std::sin(a), rng.uniform(-1.73, 4));
+  const sim::RayCaster caster(world.static_mesh);
+  const sim::ScanEffects effects;
+  sim::ScanResult s = sim::simulate_scan(world, caster, sensor, effects, best_t1, a.seed * 2 + 1);
+  sim::ScanResult t = sim::simulate_scan(world, caster, sensor, effects, best_t2, a.seed * 2 + 2);
+  DemoPair p;
+  p.T_gt = t.T_world_sensor.inverse() * s.T_world_sensor;
+  p.source = std::move(s.cloud);
+  p.target = std::move(t.cloud);
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "simulated %s scene (seed %llu), HDL-64E sweeps at t = %.1f s and %.1f s, %.1f m apart",
+                sim::scene_type_name(world.type), static_cast<unsigned long long>(a.seed), best_t1, best_t2, best_d);
+  p.what = buf;
+  return p;
+}
+
+DemoPair user_pair(const DemoArgs& a) {
+  DemoPair p;
+  if (!a.gt.empty()) p.T_gt = read_transform_file(a.gt);
+  p.source = read_point_cloud(a.source);
+  p.target = read_point_cloud(a.target);
+  p.what = a.source + " -> " + a.target + (p.T_gt ? " (ground truth " + a.gt + ")" : " (no ground truth)");
+  return p;
+}
+
+DemoPair real_pair(const DemoArgs& a) {
+  std::string root = a.kitti_root, pairs_dir = a.pairs_dir;
+  if (root.empty()) {
+    const std::string shared = find_shared_dir();
+    if (shared.empty())
+      throw Error("--real: no KITTI data found (../shared/data/kitti00 or $HDMNET_SHARED_DIR); give one with "
+                  "--kitti-root DIR (DIR/sequences/NN/velodyne, DIR/poses/NN.txt)");
+    root = (fs::path(shared) / "data" / "kitti00").string();
+    if (pairs_dir.empty()) pairs_dir = (fs::path(root) / "pairs_refined").string();
   }
-  for (auto& p : c.xyz) p += Eigen::Vector3f(rng.normal(), rng.normal(), rng.normal()) * 0.02f;
-  return c;
+  const std::vector<ScanPair> pairs = pairs_dir.empty() ? kitti_pairs_from_poses(root, {a.sequence}, 10)
+                                                        : kitti_pairs_from_lists(root, pairs_dir, {a.sequence});
+  if (pairs.empty()) throw Error("--real: no pairs in sequence " + sequence_name(a.sequence) + " of " + root);
+  // Default: the pair farthest apart (the benchmark's pairs are ~10 m apart; ICP from the identity fails there).
+  int k = a.pair;
+  if (k < 0) {
+    k = 0;
+    for (std::size_t i = 1; i < pairs.size(); ++i)
+      if (pairs[i].T_target_source.translation().norm() >
+          pairs[static_cast<std::size_t>(k)].T_target_source.translation().norm())
+        k = static_cast<int>(i);
+  }
+  if (k >= static_cast<int>(pairs.size()))
+    throw Error("--pair " + std::to_string(k) + ": sequence " + sequence_name(a.sequence) + " has " +
+                std::to_string(pairs.size()) + " pairs (0-" + std::to_string(pairs.size() - 1) + ")");
+  const ScanPair& sp = pairs[static_cast<std::size_t>(k)];
+  DemoPair p;
+  p.source = read_point_cloud(sp.source_path);
+  p.target = read_point_cloud(sp.target_path);
+  p.T_gt = sp.T_target_source;
+  p.what = "real KITTI pair " + sp.id + " (" + root + ", " + (pairs_dir.empty() ? "poses" : pairs_dir) + ")";
+  return p;
+}
+
+struct Row {
+  std::string name, label;
+  Transform T = Transform::Identity();
+  bool valid = false;
+  std::string note;
+  double time_ms = 0;
+};
+
+std::string table_text(const std::vector<Row>& rows, const std::optional<Transform>& T_gt) {
+  std::string out;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "| %-29s | %8s | %9s | %7s | %9s |\n", "method", "RTE (m)", "RRE (deg)", "success",
+                "time (ms)");
+  out += buf;
+  out += "|-------------------------------|----------|-----------|---------|-----------|\n";
+  for (const Row& r : rows) {
+    if (r.valid && T_gt) {
+      const PairError e = evaluate_pair(r.T, *T_gt);
+      std::snprintf(buf, sizeof buf, "| %-29s | %8.3f | %9.3f | %7s | %9.0f |", r.label.c_str(), e.rte_m, e.rre_deg,
+                    e.success ? "yes" : "no", r.time_ms);
+    } else {
+      std::snprintf(buf, sizeof buf, "| %-29s | %8s | %9s | %7s | %9.0f |", r.label.c_str(), "-", "-",
+                    r.valid ? "-" : "no", r.time_ms);
+    }
+    out += buf;
+    out += "\n";
+  }
+  for (const Row& r : rows)  // below the table, so that it stays a Markdown table
+    if (!r.note.empty()) out += r.label + ": " + r.note + "\n";
+  return out;
+}
+
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+void step(const char* fmt, double seconds) {
+  std::printf(fmt, seconds);
+  std::fflush(stdout);
+}
+
+int run_demo(const DemoArgs& a) {
+  const double t_start = now_s();
+  // Options first: a typo should not cost a minute of simulation.
+  if (a.source.empty() != a.target.empty()) throw Error("--source and --target go together");
+  if (!a.source.empty() && a.real) throw Error("--real and --source/--target exclude each other");
+  if (!a.gt.empty() && a.source.empty()) throw Error("--gt goes with --source/--target (the other pairs bring theirs)");
+  if ((!a.kitti_root.empty() || !a.pairs_dir.empty() || a.pair >= 0) && !a.real)
+    throw Error("--kitti-root, --pairs-dir and --pair go with --real");
+  const MethodRegistry registry = default_method_registry();
+  std::vector<std::string> methods;
+  for (const std::string& m : split_commas(a.methods)) {
+    if (m == "hdmnet") continue;  // always run, with its pictures
+    if (m == "hdmnet_icp" && !registry.has(m)) {
+      std::printf("note: hdmnet_icp (HDMNet refined by ICP) is not in this build; skipped\n");
+      continue;
+    }
+    if (!registry.has(m)) {
+      MethodConfig none;
+      (void)registry.create(m, none);  // throws, naming the methods this build has
+    }
+    methods.push_back(m);
+  }
+  make_output_dir(a.out);
+  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+
+  std::printf("hdmnet demo\n");
+  std::fflush(stdout);
+  double t0 = now_s();
+  const DemoPair pair = a.real ? real_pair(a) : !a.source.empty() ? user_pair(a) : simulated_pair(a);
+  std::printf("  pair: %s\n", pair.what.c_str());
+  std::printf("  source %zu points, target %zu points", pair.source.size(), pair.target.size());
+  step(" (%.1f s)\n", now_s() - t0);
+  if (pair.T_gt) std::printf("  ground truth: %.2f m apart\n", pair.T_gt->translation().norm());
+
+  // HDMNet, with what it saw and matched.
+  NetRunner net(a.model, a.seed, threads);
+  if (!net.trained()) {
+    const std::string why = a.model.empty()
+                                ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
+                                : "the checkpoint " + a.model + " is marked as not trained";
+    const std::string stars(96, '*');
+    std::printf("\n  %s\n  WARNING: HDMNet runs with RANDOM WEIGHTS: %s.\n  Its row, registration.png and "
+                "keypoints.png are meaningless.\n  %s\n\n",
+                stars.c_str(), why.c_str(), stars.c_str());
+    std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
+  }
+  std::printf("  model: %s\n", net.describe().c_str());
+  const RegistrationDetails d = net.register_scans(pair.source, pair.target);
+  std::vector<Row> rows;
+  rows.push_back({"hdmnet", net.trained() ? "HDMNet" : "HDMNet (random weights)", d.result.T_target_source,
+                  d.result.valid, d.result.valid ? "" : d.result.message,
+                  d.result.stage_times_ms.at("preprocess") + d.result.method_time_ms});
+  std::printf("  %s: %.0f ms", rows.back().label.c_str(), rows.back().time_ms);
+  step(" (model load %.0f ms)\n", net.load_ms());
+
+  // The classical baselines (and HDMNet + ICP) through the registry, on the evaluator's input preparation.
+  std::map<std::tuple<double, int, std::size_t, uint64_t>, std::pair<PointCloud, PointCloud>> inputs;
+  for (const std::string& name : methods) {
+    MethodConfig config;
+    config.preprocess.seed = a.seed;
+    config.num_threads = threads;
+    config.seed = a.seed;
+    if (!a.model.empty() && name == "hdmnet_icp") config.settings["model"] = a.model;
+    t0 = now_s();
+    std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
+    const PreprocessOptions p = method->preprocessing();
+    const auto key = std::make_tuple(p.voxel_size_m, static_cast<int>(p.voxel_mode), p.num_points, p.seed);
+    auto it = inputs.find(key);
+    if (it == inputs.end()) {
+      PreprocessOptions pt = p;
+      pt.seed += 1;
+      it = inputs.emplace(key, std::make_pair(preprocess(pair.source, p), preprocess(pair.target, pt))).first;
+    }
+    Row row;
+    row.name = name;
+    row.label = registry.label(name);
+    // HDMNet + ICP loads the same weights as the HDMNet row (same --model or the same default).
+    if (name == "hdmnet_icp" && !net.trained()) row.label += " (random weights)";
+    try {
+      const RegistrationResult r = method->register_pair(it->second.first, it->second.second);
+      row.T = r.T_target_source;
+      row.valid = r.valid;
+      if (!r.valid) row.note = r.message;
+    } catch (const Error& e) {
+      row.note = std::string("failed: ") + e.what();
+    }
+    row.time_ms = (now_s() - t0) * 1e3;
+    std::printf("  %s: %.0f ms\n", row.label.c_str(), row.time_ms);
+    std::fflush(stdout);
+    rows.push_back(row);
+  }
+
+  // Pictures: HDMNet's two (Fig. 5a, 5b), then a bird's-eye view per other method.
+  t0 = now_s();
+  const PointCloud src_view = display_cloud(pair.source), tgt_view = display_cloud(pair.target);
+  const HDMNetFigures figs = write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label);
+  std::vector<std::string> pictures = {figs.registration, figs.keypoints};
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (!rows[i].valid) continue;
+    const std::string path = (fs::path(a.out) / (rows[i].name + ".png")).string();
+    std::string title = rows[i].label;
+    if (pair.T_gt) title += ": " + error_text(rows[i].T, *pair.T_gt);
+    write_alignment_figure(path, src_view, tgt_view, rows[i].T, title);
+    pictures.push_back(path);
+  }
+  // The simulated pair itself, so that it can be fed to `hdmnet visualize` / `register` / `eval`.
+  std::string saved;
+  if (!a.real && a.source.empty()) {
+    const std::string s = (fs::path(a.out) / "source.bin").string(), t = (fs::path(a.out) / "target.bin").string(),
+                      g = (fs::path(a.out) / "gt.txt").string();
+    PointCloud sc = pair.source, tc = pair.target;
+    sc.ring.clear();  // KITTI .bin: x y z reflectance
+    tc.ring.clear();
+    write_point_cloud(s, sc);
+    write_point_cloud(t, tc);
+    std::string gt = "# T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]\n";
+    const auto v = transform_to_3x4(*pair.T_gt);
+    char buf[64];
+    for (std::size_t k = 0; k < 12; ++k) {
+      std::snprintf(buf, sizeof buf, "%.9f%s", v[k], k % 4 == 3 ? "\n" : " ");
+      gt += buf;
+    }
+    write_file_atomically(g, gt);
+    pictures.insert(pictures.end(), {s, t, g});
+    saved = "hdmnet visualize " + s + " " + t + " --gt " + g + " --out DIR";
+  }
+  const std::string table = table_text(rows, pair.T_gt);
+  const std::string table_path = (fs::path(a.out) / "table.md").string();
+  write_file_atomically(table_path, "hdmnet demo: " + pair.what + "\n\n" + table +
+                                        "\nsuccess: RTE < 2 m and RRE < 5 deg; time: preprocessing + method\n");
+  step("  pictures (%.1f s)\n\n", now_s() - t0);
+
+  std::printf("%s", table.c_str());
+  if (!pair.T_gt) std::printf("(no ground truth: errors cannot be computed)\n");
+  std::printf("success: RTE < 2 m and RRE < 5 deg; time: preprocessing + method, on %s\n\n",
+              (std::to_string(threads) + (threads == 1 ? " thread" : " threads")).c_str());
+  std::printf("HDMNet T_target_source =\n%s\n", matrix_text(d.result.T_target_source).c_str());
+  std::printf("output folder: %s\n", fs::weakly_canonical(a.out).string().c_str());
+  for (const auto& p : pictures) std::printf("  %s\n", p.c_str());
+  std::printf("  %s\n", table_path.c_str());
+  if (!saved.empty()) std::printf("the same pair again: %s\n", saved.c_str());
+  if (!net.trained()) std::printf("(HDMNet ran with RANDOM WEIGHTS: see the warning above)\n");
+  std::printf("demo finished in %.1f s\n", now_s() - t_start);
+  return 0;
 }
 
 }  // namespace
 
 Command add_demo_command(CLI::App& app) {
-  auto seed = std::make_shared<uint64_t>(7);
-  CLI::App* sub = app.add_subcommand("demo", "Show the pipeline on a real KITTI pair (if ../shared exists) or a "
-                                             "synthetic scene");
-  sub->add_option("--seed", *seed, "Seed for sampling and the synthetic scene")->capture_default_str();
-
-  return {sub, [seed] {
-            PointCloud source, target;
-            Transform T_gt = Transform::Identity();
-            std::string what;
-            const std::string shared = find_shared_dir();
-            if (!shared.empty()) {
-              const fs::path root = fs::path(shared) / "data" / "kitti00";
-              const auto pairs = read_pair_list((root / "pairs_refined" / "00.txt").string());
-              const PairEntry& p = pairs.back();
-              const fs::path velo = root / "sequences" / "00" / "velodyne";
-              source = read_point_cloud((velo / (p.source + ".bin")).string());
-              target = read_point_cloud((velo / (p.target + ".bin")).string());
-              T_gt = p.T_target_source;
-              what = "real KITTI 00 pair " + p.source + " -> " + p.target + " (" + root.string() + ")";
-            } else {
-              target = synthetic_scene(*seed);
-              T_gt.linear() = rotation_from_ypr(0.2, 0.01, -0.01);
-              T_gt.translation() = Eigen::Vector3d(3.0, 0.4, 0.05);
-              source = transformed(target, T_gt.inverse());
-              what = "synthetic street scene (no ../shared found)";
-            }
-            std::printf("hdmnet demo: %s\n", what.c_str());
-            std::printf("  source %zu points, target %zu points\n", source.size(), target.size());
-
-            const double t0 = now_s();
-            PreprocessOptions po;
-            po.seed = *seed;
-            const PointCloud src = preprocess(source, po);
-            po.seed = *seed + 1;
-            const PointCloud tgt = preprocess(target, po);
-            const double t1 = now_s();
-            std::printf("  voxelised at %.1f m and sampled to %zu points each in %.1f ms\n", po.voxel_size_m,
-                        src.size(), (t1 - t0) * 1e3);
-
-            // Ground-truth nearest-neighbour residual: how well the two scans overlap under T_gt.
-            const KdTree tree(tgt.xyz);
-            const PointCloud src_in_tgt = transformed(src, T_gt);
-            std::vector<Eigen::Vector3d> xs, ys;
-            double sum = 0;
-            std::size_t close = 0;
-            for (std::size_t i = 0; i < src_in_tgt.size(); ++i) {
-              const auto [j, d2] = tree.nearest(src_in_tgt.xyz[i]);
-              sum += std::sqrt(d2);
-              if (d2 < 0.25f * 0.25f) {  // mutual-overlap correspondences for the Kabsch check
-                xs.push_back(src.xyz[i].cast<double>());
-                ys.push_back(tgt.xyz[j].cast<double>());
-                ++close;
-              }
-            }
-            const double t2 = now_s();
-            std::printf("  under the ground truth: mean nearest-neighbour distance %.3f m, %zu of %zu points within "
-                        "0.25 m (k-d tree, %.1f ms)\n",
-                        sum / static_cast<double>(src.size()), close, src.size(), (t2 - t1) * 1e3);
-
-            const PairError identity = evaluate_pair(Transform::Identity(), T_gt);
-            std::printf("  identity as an estimate: RTE %.3f m, RRE %.3f deg, %s\n", identity.rte_m,
-                        identity.rre_deg, identity.success ? "success" : "failure");
-            const KabschResult k = kabsch(xs, ys);
-            const PairError fit = evaluate_pair(k.T_target_source, T_gt);
-            std::printf("  Kabsch on ground-truth nearest-neighbour pairs: RTE %.3f m, RRE %.3f deg (%s)\n", fit.rte_m,
-                        fit.rre_deg, k.valid ? "valid" : k.reason.c_str());
-            std::printf("  registration methods (ICP, FGR, RANSAC, HDMNet) are not built yet.\n");
-            return 0;
-          }};
+  auto a = std::make_shared<DemoArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "demo", "Simulate a KITTI-like pair (or take yours, or a real KITTI pair), register it with HDMNet and the "
+              "classical baselines, print a Table-1-style table and write pictures");
+  sub->add_option("--out", a->out, "Folder for the pictures and table.md (created)")->capture_default_str();
+  sub->add_option("--model", a->model, "HDMNet checkpoint (default: the shipped models/hdmnet_kitti.pt)");
+  sub->add_option("--methods", a->methods, "Methods beside HDMNet (see hdmnet eval --list-methods)")
+      ->capture_default_str();
+  sub->add_option("--seed", a->seed, "Seed of the simulated world, its sweeps and the sampling")->capture_default_str();
+  sub->add_option("--scene", a->scene, "Simulated scene: urban, residential, highway or rural")->capture_default_str();
+  sub->add_option("--distance", a->distance_m, "Simulated pair: metres between the two sweeps")->capture_default_str();
+  sub->add_option("--threads", a->threads, "Threads per method (0 = all cores)")->capture_default_str();
+  sub->add_option("--source", a->source, "Your source scan (.bin, .pcd.bin, .pcd, .ply) instead of the simulation");
+  sub->add_option("--target", a->target, "Your target scan");
+  sub->add_option("--gt", a->gt, "Ground truth for --source/--target: a 4x4 (16 numbers) or 3x4 (12) T_target_source");
+  sub->add_flag("--real", a->real, "A real KITTI pair: ../shared/data/kitti00 (pairs_refined), or --kitti-root");
+  sub->add_option("--kitti-root", a->kitti_root, "With --real: a KITTI odometry root (sequences/NN/velodyne, poses/)");
+  sub->add_option("--pairs-dir", a->pairs_dir, "With --real: HRegNet pair lists DIR/NN.txt (default: pairs from the "
+                                               "poses, 10 frames apart; ../shared: pairs_refined)");
+  sub->add_option("--sequence", a->sequence, "With --real: the sequence")->capture_default_str();
+  sub->add_option("--pair", a->pair, "With --real: which pair of the list, 0-based (default: the pair farthest apart)");
+  return {sub, [a] { return run_demo(*a); }};
 }
 
 }  // namespace hdmnet::cli

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
       hdmnet::cli::add_convert_command(app),
       hdmnet::cli::add_demo_command(app),
       hdmnet::cli::add_register_command(app),
+      hdmnet::cli::add_visualize_command(app),
       hdmnet::cli::add_train_command(app),
       hdmnet::cli::add_simulate_command(app),
       hdmnet::cli::add_pairs_command(app),

@@ -9,6 +9,7 @@ add_library(hdmnet_core
   io_pcd.cpp
   io_ply.cpp
   kitti.cpp
+  transform_io.cpp
   preprocess.cpp
   knn.cpp
   kabsch.cpp

@@ -23,6 +23,15 @@ torch::Tensor to_tensor(const PointCloud& cloud, const torch::Device& device) {
                             {1, static_cast<int64_t>(cloud.size()), 3}, torch::kFloat);
   return t.to(device, /*non_blocking=*/false, /*copy=*/true);
 }
+
+// [M, 3] tensor on any device -> M points (one copy to the CPU).
+std::vector<Eigen::Vector3f> to_points(const torch::Tensor& xyz) {
+  const auto c = xyz.to(torch::kCPU, torch::kFloat).contiguous();
+  const float* p = c.data_ptr<float>();
+  std::vector<Eigen::Vector3f> out(static_cast<std::size_t>(c.size(0)));
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+  return out;
+}
 }  // namespace
 
 std::string default_model_path() {
@@ -73,6 +82,11 @@ PreprocessOptions HDMNetRegistration::preprocessing() const {
 }
 
 RegistrationResult HDMNetRegistration::register_pair(const PointCloud& source, const PointCloud& target) {
+  return run(source, target, nullptr);
+}
+
+RegistrationResult HDMNetRegistration::run(const PointCloud& source, const PointCloud& target,
+                                           RegistrationDetails* details) {
   const auto n = static_cast<std::size_t>(info_.options.num_points);
   if (source.size() != n || target.size() != n)
     throw Error("hdmnet: the network takes " + std::to_string(n) + " points per cloud, got " +
@@ -95,20 +109,52 @@ RegistrationResult HDMNetRegistration::register_pair(const PointCloud& source, c
   r.inliers = static_cast<std::size_t>((out.steps[0].confidence > 0.5).sum().item<int64_t>());
   r.message = trained() ? "" : "random weights";
   r.method_time_ms = ms_since(t0);
+  if (details) {
+    // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
+    // keypoints and correspondences need no mapping back.
+    for (std::size_t l = 0; l < 3; ++l) {
+      details->source_keypoints[l] = to_points(out.source[l].keypoints[0]);
+      details->target_keypoints[l] = to_points(out.target[l].keypoints[0]);
+    }
+    const std::vector<Eigen::Vector3f> xs = to_points(out.steps[2].source[0]);
+    const std::vector<Eigen::Vector3f> ys = to_points(out.steps[2].correspondence[0]);
+    const auto c = out.steps[2].confidence[0].to(torch::kCPU, torch::kDouble).contiguous();
+    const double* cp = c.data_ptr<double>();
+    details->coarse_matches.resize(xs.size());
+    for (std::size_t i = 0; i < xs.size(); ++i)
+      details->coarse_matches[i] = {xs[i].cast<double>(), ys[i].cast<double>(), cp[i]};
+  }
   return r;
+}
+
+std::pair<PointCloud, PointCloud> HDMNetRegistration::prepare(const PointCloud& source,
+                                                              const PointCloud& target) const {
+  PreprocessOptions p = preprocessing();
+  PointCloud s = preprocess(source, p);
+  p.seed += 1;
+  PointCloud t = preprocess(target, p);
+  return {std::move(s), std::move(t)};
 }
 
 RegistrationResult HDMNetRegistration::register_scans(const PointCloud& source, const PointCloud& target) {
   const auto t0 = std::chrono::steady_clock::now();
-  PreprocessOptions p = preprocessing();
-  const PointCloud s = preprocess(source, p);
-  p.seed += 1;
-  const PointCloud t = preprocess(target, p);
+  const auto [s, t] = prepare(source, target);
   const double prep_ms = ms_since(t0);
   RegistrationResult r = register_pair(s, t);
   r.stage_times_ms["preprocess"] = prep_ms;
   r.stage_times_ms["network"] = r.method_time_ms;
   return r;
+}
+
+RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RegistrationDetails d;
+  std::tie(d.source, d.target) = prepare(source, target);
+  const double prep_ms = ms_since(t0);
+  d.result = run(d.source, d.target, &d);
+  d.result.stage_times_ms["preprocess"] = prep_ms;
+  d.result.stage_times_ms["network"] = d.result.method_time_ms;
+  return d;
 }
 
 }  // namespace hdmnet::model

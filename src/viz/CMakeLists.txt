@@ -3,6 +3,6 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo)
 
-add_library(hdmnet_viz plot.cpp)
+add_library(hdmnet_viz plot.cpp registration_figures.cpp)
 target_link_libraries(hdmnet_viz PUBLIC hdmnet_core PRIVATE PkgConfig::CAIRO)
 target_compile_options(hdmnet_viz PRIVATE ${HDMNET_WARNINGS})

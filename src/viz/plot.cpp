@@ -160,17 +160,13 @@ void check_size(int w, int h) {
     throw Error("plot: image size must be within 16..16384 px, got " + std::to_string(w) + " x " + std::to_string(h));
 }
 
-// Draws `plot` into the rectangle (0, 0, w, h) of `cr`.
-void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOptions& o) {
-  check_plot(plot);
+// Where the plot area lies in a w x h panel and which data ranges it shows (text widths need `cr`'s font).
+struct Layout {
+  double left, top, pw, ph;
+  Scale sx, sy;
+};
+Layout compute_layout(cairo_t* cr, const Plot& plot, double w, double h, const ImageOptions& o) {
   const double fs = o.font_size_px;
-  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, fs);
-
-  set_color(cr, o.background);
-  cairo_rectangle(cr, 0, 0, w, h);
-  cairo_fill(cr);
-
   auto [xlo, xhi] = axis_range(plot.x, plot.series, true, "x");
   auto [ylo, yhi] = axis_range(plot.y, plot.series, false, "y");
   const auto yticks_guess = make_ticks(plot.y, ylo, yhi, 6);
@@ -195,8 +191,29 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
       ylo = c - half, yhi = c + half;
     }
   }
-  const Scale sx{xlo, xhi, left, left + pw, plot.x.log_scale};
-  const Scale sy{ylo, yhi, top + ph, top, plot.y.log_scale};
+  return {left, top, pw, ph, Scale{xlo, xhi, left, left + pw, plot.x.log_scale},
+          Scale{ylo, yhi, top + ph, top, plot.y.log_scale}};
+}
+
+void set_font(cairo_t* cr, const ImageOptions& o) {
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, o.font_size_px);
+}
+
+// Draws `plot` into the rectangle (0, 0, w, h) of `cr`.
+void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOptions& o) {
+  check_plot(plot);
+  const double fs = o.font_size_px;
+  set_font(cr, o);
+
+  set_color(cr, o.background);
+  cairo_rectangle(cr, 0, 0, w, h);
+  cairo_fill(cr);
+
+  const Layout layout = compute_layout(cr, plot, w, h, o);
+  const double left = layout.left, top = layout.top, pw = layout.pw, ph = layout.ph;
+  const Scale sx = layout.sx, sy = layout.sy;
+  const double xlo = sx.lo, xhi = sx.hi, ylo = sy.lo, yhi = sy.hi;
   const auto xticks = make_ticks(plot.x, xlo, xhi, std::max(2, static_cast<int>(pw / 90)));
   const auto yticks = make_ticks(plot.y, ylo, yhi, std::max(2, static_cast<int>(ph / 60)));
 
@@ -344,6 +361,17 @@ std::string encode_png(cairo_surface_t* surface) {
 }
 
 }  // namespace
+
+std::pair<double, double> data_to_pixel(const Plot& plot, const ImageOptions& o, double x, double y) {
+  check_plot(plot);
+  check_size(o.width_px, o.height_px);
+  // A 1x1 surface: only its font metrics matter for the layout.
+  SurfacePtr surface(cairo_image_surface_create(CAIRO_FORMAT_ARGB32, 1, 1), cairo_surface_destroy);
+  ContextPtr cr(cairo_create(surface.get()), cairo_destroy);
+  set_font(cr.get(), o);
+  const Layout layout = compute_layout(cr.get(), plot, o.width_px, o.height_px, o);
+  return {layout.sx.px(x), layout.sy.px(y)};
+}
 
 std::string render_png(const Plot& plot, const ImageOptions& o) {
   return render_png_grid({plot}, 1, o);

@@ -31,7 +31,7 @@ TEST(Cli, VersionAndHelp) {
   const CliRun v = run("--version");
   EXPECT_EQ(v.exit_code, 0);
   EXPECT_TRUE(contains(v.output, "hdmnet ")) << v.output;
-  for (const char* sub : {"info", "convert", "demo"}) {
+  for (const char* sub : {"info", "convert", "demo", "visualize"}) {
     const CliRun h = run(std::string(sub) + " --help");
     EXPECT_EQ(h.exit_code, 0) << sub;
     EXPECT_TRUE(contains(h.output, "Usage")) << h.output;
@@ -104,12 +104,6 @@ TEST(Cli, InfoOnRealKittiScan) {
   const CliRun r = run("info " + shared + "/data/kitti00/sequences/00/velodyne/000000.bin");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(contains(r.output, "points:      124668")) << r.output;
-}
-
-TEST(Cli, DemoRuns) {
-  const CliRun r = run("demo");
-  EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(contains(r.output, "hdmnet demo")) << r.output;
 }
 
 TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "hdmnet/core/registration.h"
+#include "hdmnet/core/registration_details.h"
 #include "hdmnet/model/checkpoint.h"
 
 namespace hdmnet::model {
@@ -28,6 +29,9 @@ class HDMNetRegistration : public RegistrationMethod {
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
   /// Raw scans: voxelise, sample, register (what a user with two scans calls).
   RegistrationResult register_scans(const PointCloud& source, const PointCloud& target);
+  /// register_scans plus what the network saw and matched (its input, keypoints of layers 1-3, the coarse
+  /// correspondences with their confidences), in the scans' coordinates: for pictures.
+  RegistrationDetails register_scans_detailed(const PointCloud& source, const PointCloud& target);
 
   bool trained() const { return info_.trained(); }
   const CheckpointInfo& info() const { return info_; }
@@ -35,6 +39,11 @@ class HDMNetRegistration : public RegistrationMethod {
   std::string describe() const;
 
  private:
+  /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
+  RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
+  /// Voxelise and sample both scans as register_scans does (target seed = source seed + 1).
+  std::pair<PointCloud, PointCloud> prepare(const PointCloud& source, const PointCloud& target) const;
+
   HDMNetRegistrationOptions options_;
   CheckpointInfo info_;
   std::string source_;  ///< where the weights came from

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace hdmnet::viz {
@@ -74,6 +75,10 @@ void write_png_grid(const std::string& path, const std::vector<Plot>& plots, int
                     const ImageOptions& options = {});
 /// The same drawing as SVG, written atomically.
 void write_svg(const std::string& path, const Plot& plot, const ImageOptions& options = {});
+
+/// The pixel (x right, y down, from the image's top-left) where data point (x, y) lands in render_png(plot,
+/// options): for tests that look at what was drawn, and for callers placing annotations.
+std::pair<double, double> data_to_pixel(const Plot& plot, const ImageOptions& options, double x, double y);
 
 /// Tick positions for [lo, hi]: "nice" steps of 1, 2 or 5 x 10^k, about `target` of them.
 std::vector<double> nice_ticks(double lo, double hi, int target = 6);

@@ -1,0 +1,60 @@
+// hdmnet visualize SRC TGT --out DIR: register a pair with HDMNet and draw it (the paper's Fig. 5a and 5b).
+#include <cstdio>
+#include <optional>
+
+#include "commands.h"
+#include "figures.h"
+#include "hdmnet/core/io.h"
+#include "hdmnet/core/transform_io.h"
+#include "net_runner.h"
+
+namespace hdmnet::cli {
+
+Command add_visualize_command(CLI::App& app) {
+  struct Args {
+    std::string source, target, model, gt, out;
+    int threads = 0;
+    uint64_t seed = 0;
+    double extent_m = 50;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "visualize", "Register SRC onto TGT with HDMNet and write registration.png (bird's-eye view with the most and "
+                   "least confident correspondences) and keypoints.png (keypoints of layers 1-3) into DIR");
+  sub->add_option("SRC", a->source, "Source scan (.bin, .pcd.bin, .pcd, .ply)")->required();
+  sub->add_option("TGT", a->target, "Target scan")->required();
+  sub->add_option("--out", a->out, "Output folder (created)")->required();
+  sub->add_option("--model", a->model, "Checkpoint (default: the shipped model, models/hdmnet_kitti.pt)");
+  sub->add_option("--gt", a->gt, "Ground truth T_target_source: a text file with a 4x4 matrix (16 numbers) or a 3x4 "
+                                 "row-major [R | t] (12 numbers, the KITTI pair-list layout); inliers are judged "
+                                 "against it");
+  sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
+  sub->add_option("--seed", a->seed, "Seed of the random sampling")->capture_default_str();
+  sub->add_option("--extent", a->extent_m, "Half-width of the bird's-eye views in metres, around the target's "
+                                           "sensor (widened to show every drawn correspondence)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+
+  return {sub, [a] {
+            // Every input is checked before the (slower) network runs.
+            std::optional<Transform> T_gt;
+            if (!a->gt.empty()) T_gt = read_transform_file(a->gt);
+            const PointCloud source = read_point_cloud(a->source);
+            const PointCloud target = read_point_cloud(a->target);
+            make_output_dir(a->out);
+            NetRunner net(a->model, a->seed, a->threads);
+            if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
+            const RegistrationDetails d = net.register_scans(source, target);
+            const HDMNetFigures figs = write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d,
+                                                            T_gt, net.trained() ? "HDMNet" : "HDMNet (RANDOM WEIGHTS)",
+                                                            a->extent_m);
+            std::printf("T_target_source =\n%s", matrix_text(d.result.T_target_source).c_str());
+            std::printf("confidence: %.4f\n", d.result.confidence);
+            if (T_gt) std::printf("against --gt: %s\n", error_text(d.result.T_target_source, *T_gt).c_str());
+            std::printf("model:      %s\n", net.describe().c_str());
+            std::printf("wrote %s\nwrote %s\n", figs.registration.c_str(), figs.keypoints.c_str());
+            return 0;
+          }};
+}
+
+}  // namespace hdmnet::cli

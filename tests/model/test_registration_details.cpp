@@ -1,0 +1,118 @@
+// HDMNetRegistration::register_scans_detailed: the pictures' data are the network's own tensors, in the scans'
+// coordinates, from the same code path as register_scans.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/random.h"
+#include "hdmnet/model/checkpoint.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "test_util.h"
+
+using namespace hdmnet;
+using namespace hdmnet::model;
+
+namespace {
+// A tiny configuration (as in test_hdmnet.cpp): fast on a loaded 2-core machine.
+HDMNetOptions tiny() {
+  HDMNetOptions o;
+  o.num_points = 512;
+  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
+  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
+  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
+  o.coarse_width = 32;
+  o.mask_hidden = 8;
+  return o;
+}
+
+// Walls and a floor far from the origin (x around 1000 m): a coordinate change inside (centring, scaling) that
+// were not undone would move the keypoints away from the cloud.
+PointCloud scene(uint64_t seed) {
+  Rng rng(seed);
+  PointCloud c;
+  for (int i = 0; i < 3000; ++i) {
+    const double u = rng.uniform(-20, 20), v = rng.uniform(0, 5);
+    c.xyz.emplace_back(1000 + u, 200 + (i % 3 == 0 ? -6.0 : 6.0), v);
+    c.xyz.emplace_back(1000 + u, 200 + rng.uniform(-6, 6), 0.0);
+  }
+  return c;
+}
+
+torch::Tensor as_tensor(const PointCloud& c) {
+  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {1, static_cast<int64_t>(c.size()), 3},
+                          torch::kFloat)
+      .clone();
+}
+}  // namespace
+
+TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(21);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+
+  const PointCloud source = scene(1);
+  Transform T = Transform::Identity();
+  T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
+  const PointCloud target = transformed(scene(2), T);
+
+  HDMNetRegistration reg({dir.file("tiny.pt"), "cpu", 4});
+  const RegistrationDetails d = reg.register_scans_detailed(source, target);
+  const RegistrationResult r = reg.register_scans(source, target);
+  EXPECT_TRUE(d.result.T_target_source.isApprox(r.T_target_source, 1e-9));
+  EXPECT_EQ(d.result.confidence, r.confidence);
+  EXPECT_TRUE(d.result.stage_times_ms.count("preprocess") && d.result.stage_times_ms.count("network"));
+
+  // The inputs are register_scans' preprocessing: source seed, target seed + 1.
+  PreprocessOptions p = reg.preprocessing();
+  const PointCloud src_in = preprocess(source, p);
+  p.seed += 1;
+  const PointCloud tgt_in = preprocess(target, p);
+  ASSERT_EQ(d.source.size(), 512u);
+  ASSERT_EQ(d.target.size(), 512u);
+  EXPECT_EQ(d.source.xyz, src_in.xyz);
+  EXPECT_EQ(d.target.xyz, tgt_in.xyz);
+
+  // The same checkpoint run by hand on those inputs gives the same keypoints and coarse matches.
+  HDMNet back = load_checkpoint(dir.file("tiny.pt"), torch::kCPU);
+  back->eval();
+  torch::InferenceMode guard;
+  const HDMNetOutput out = back->forward(as_tensor(src_in), as_tensor(tgt_in));
+  const int sizes[3] = {128, 64, 32};
+  for (int l = 0; l < 3; ++l) {
+    ASSERT_EQ(d.source_keypoints[l].size(), static_cast<std::size_t>(sizes[l])) << "layer " << l + 1;
+    ASSERT_EQ(d.target_keypoints[l].size(), static_cast<std::size_t>(sizes[l])) << "layer " << l + 1;
+    const auto ks = out.source[l].keypoints[0], kt = out.target[l].keypoints[0];
+    for (int i = 0; i < sizes[l]; ++i)
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_NEAR(d.source_keypoints[l][i][a], ks[i][a].item<float>(), 1e-3) << "layer " << l + 1 << " point " << i;
+        EXPECT_NEAR(d.target_keypoints[l][i][a], kt[i][a].item<float>(), 1e-3) << "layer " << l + 1 << " point " << i;
+      }
+  }
+  ASSERT_EQ(d.coarse_matches.size(), 32u);
+  const auto xs = out.steps[2].source[0], ys = out.steps[2].correspondence[0], cs = out.steps[2].confidence[0];
+  for (int i = 0; i < 32; ++i) {
+    const KeypointMatch& m = d.coarse_matches[i];
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_NEAR(m.source[a], xs[i][a].item<float>(), 1e-3);
+      EXPECT_NEAR(m.target[a], ys[i][a].item<float>(), 1e-3);
+    }
+    EXPECT_NEAR(m.confidence, cs[i].item<float>(), 1e-6);
+    EXPECT_GE(m.confidence, 0.0);
+    EXPECT_LE(m.confidence, 1.0);
+    // The layer-3 source keypoints are the pyramid's.
+    EXPECT_TRUE(m.source.cast<float>().isApprox(d.source_keypoints[2][i], 1e-6f));
+  }
+
+  // In the scans' coordinates: every keypoint and correspondence lies within its cloud's bounds (keypoints are
+  // weighted means of neighbours, correspondences weighted means of target keypoints).
+  auto inside = [](const Eigen::Vector3f& q, const PointCloud& c) {
+    const Bounds b = compute_bounds(c);
+    return (q.array() >= b.min.array() - 1e-3f).all() && (q.array() <= b.max.array() + 1e-3f).all();
+  };
+  for (int l = 0; l < 3; ++l) {
+    for (const auto& q : d.source_keypoints[l]) EXPECT_TRUE(inside(q, d.source)) << q.transpose();
+    for (const auto& q : d.target_keypoints[l]) EXPECT_TRUE(inside(q, d.target)) << q.transpose();
+  }
+  for (const auto& m : d.coarse_matches) EXPECT_TRUE(inside(m.target.cast<float>(), d.target)) << m.target.transpose();
+}
