@@ -1,5 +1,6 @@
 // hdmnet eval: every method on every pair of a dataset, scored alike (paper Table 1 and Fig. 3);
 // hdmnet eval-merge: shard outputs into one summary.
+#include <algorithm>
 #include <cstdio>
 #include <thread>
 
@@ -68,8 +69,8 @@ Command add_eval_command(CLI::App& app) {
   sub->add_option("--methods", a->methods, "Comma-separated methods (see --list-methods)")->capture_default_str();
   sub->add_option("--method-option", a->method_options,
                   "METHOD.KEY=VALUE, repeatable, e.g. ransac.max_iterations=50000 (keys: docs/baselines.md)");
-  sub->add_option("--model", a->model, "HDMNet checkpoint for --methods hdmnet (same as --method-option "
-                                       "hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");
+  sub->add_option("--model", a->model, "HDMNet checkpoint for --methods hdmnet / hdmnet_icp (same as "
+                                       "--method-option hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");
   sub->add_option("--out", a->o.out_dir, "Output folder (resumed when it holds the same run)");
   sub->add_option("--limit", a->o.limit, "Evaluate the first N pairs only (0 = all)")->capture_default_str();
   sub->add_option("--threads", a->o.threads, "Threads inside each method (pairs run one after another)")
@@ -113,7 +114,16 @@ Command add_eval_command(CLI::App& app) {
                 throw Error("--method-option must be METHOD.KEY=VALUE, got '" + kv + "'");
               o.method_options[kv.substr(0, eq)] = kv.substr(eq + 1);
             }
-            if (!a->model.empty()) o.method_options["hdmnet.model"] = a->model;
+            // --model applies to every selected method built on HDMNet (hdmnet, hdmnet_icp).
+            if (!a->model.empty()) {
+              bool used = false;
+              for (const char* m : {"hdmnet", "hdmnet_icp"})
+                if (std::find(o.methods.begin(), o.methods.end(), m) != o.methods.end()) {
+                  o.method_options[std::string(m) + ".model"] = a->model;
+                  used = true;
+                }
+              if (!used) throw Error("--model is for the methods hdmnet and hdmnet_icp; neither is among --methods");
+            }
             o.preprocess.voxel_mode = parse_voxel_mode(a->voxel_mode);
             o.preprocess.num_points = a->num_points ? a->num_points : (o.data.dataset == "nuscenes" ? 8192 : 16384);
             o.progress = !a->no_progress;

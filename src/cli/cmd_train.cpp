@@ -39,6 +39,17 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--lr-gamma", a->o.lr_gamma, "StepLR factor")->capture_default_str();
   sub->add_option("--alpha", a->o.alpha, "Rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)")
       ->capture_default_str();
+  sub->add_option("--matching-temperature", a->o.matching_temperature, "T of the descriptor stage's matching loss")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--descriptor-loss", a->o.descriptor_loss,
+                  "matching (spec s5) or nce (contrastive: cross-entropy of the true counterpart; docs/training.md)")
+      ->check(CLI::IsMember({"matching", "nce"}))
+      ->capture_default_str();
+  sub->add_option("--full-matching-weight", a->o.full_matching_weight,
+                  "Stage full: add this times the matching loss to the registration loss (0 = spec)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--grad-clip", a->o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();
   sub->add_flag("--freeze-bn", a->o.freeze_batch_norm, "BatchNorm on running statistics");
   sub->add_option("--seed", a->o.seed)->capture_default_str();
@@ -48,6 +59,8 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--augment-yaw-deg", a->o.augment_yaw_deg, "Source yaw augmentation +-deg (0 = off)")
       ->capture_default_str();
   sub->add_option("--augment-tilt-deg", a->o.augment_tilt_deg, "Source pitch/roll augmentation +-deg")
+      ->capture_default_str();
+  sub->add_option("--device", a->o.device, "cpu, cuda or cuda:N (network and batches; loading stays on the CPU)")
       ->capture_default_str();
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();

@@ -1,5 +1,8 @@
 #include "hdmnet/eval/method_registry.h"
 
+#include <chrono>
+
+#include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/methods.h"
 
 namespace hdmnet {
@@ -67,7 +70,65 @@ RansacMethodOptions read_ransac(MethodConfig& c) {
   return o;
 }
 
+// A registration refined by ICP (issue 6's optional `--refine icp`, reported as its own row): ICP converges only from
+// inside a basin of about a metre and a few degrees, so it turns a coarse-but-right estimate into a precise one and
+// cannot rescue a wrong one.
+class RefinedMethod : public RegistrationMethod {
+ public:
+  RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, PreprocessOptions preprocess, IcpOptions icp)
+      : name_(std::move(name)), base_(std::move(base)), preprocess_(preprocess), icp_(icp) {
+    const PreprocessOptions b = base_->preprocessing();
+    if (b.voxel_size_m != preprocess_.voxel_size_m)
+      throw Error(name_ + ": the base method voxelises at " + std::to_string(b.voxel_size_m) + " m, the refinement at " +
+                  std::to_string(preprocess_.voxel_size_m) + " m; they must agree");
+  }
+  std::string name() const override { return name_; }
+  PreprocessOptions preprocessing() const override { return preprocess_; }
+
+  RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const PreprocessOptions b = base_->preprocessing();
+    RegistrationResult coarse;
+    if (b.num_points > 0 && (source.size() != b.num_points || target.size() != b.num_points))
+      coarse = base_->register_pair(random_sample(source, b.num_points, b.seed),
+                                    random_sample(target, b.num_points, b.seed + 1));
+    else
+      coarse = base_->register_pair(source, target);
+    const double base_ms = ms_since(t0);
+    if (!coarse.valid) return coarse;
+    RegistrationResult r = icp_point_to_plane_multiscale(source, target, coarse.T_target_source, {1.0, 0.5, 0.3}, icp_);
+    if (!r.valid) {
+      coarse.message = "ICP refinement found no correspondences; the base estimate is returned";
+      return coarse;
+    }
+    r.stage_times_ms[base_->name()] = base_ms;
+    r.stage_times_ms["icp"] = ms_since(t0) - base_ms;
+    r.method_time_ms = ms_since(t0);
+    return r;
+  }
+
+ private:
+  static double ms_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  std::string name_;
+  std::unique_ptr<RegistrationMethod> base_;
+  PreprocessOptions preprocess_;
+  IcpOptions icp_;
+};
+
 }  // namespace
+
+void add_refined_method(MethodRegistry& r, const std::string& name, const std::string& label, const std::string& base) {
+  MethodFactory base_factory = r.factory(base);
+  r.add(name, label, [name, base_factory](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
+    IcpOptions icp;
+    icp.max_iterations = c.get_int("icp_max_iterations", icp.max_iterations);
+    icp.normals_radius_m = c.get_double("icp_normals_radius_m", icp.normals_radius_m);
+    icp.num_threads = c.num_threads;
+    return std::make_unique<RefinedMethod>(name, base_factory(c), c.preprocess, icp);
+  });
+}
 
 void add_classical_methods(MethodRegistry& r) {
   r.add("identity", "Identity", [](MethodConfig& c) { return make_identity_method(common_options(c)); });
@@ -85,6 +146,7 @@ MethodRegistry default_method_registry() {
 #if HDMNET_WITH_MODEL
   add_model_methods(r);  // HDMNet and its variants, from hdmnet_model
 #endif
+  if (r.has("hdmnet")) add_refined_method(r, "hdmnet_icp", "HDMNet + ICP", "hdmnet");
   return r;
 }
 

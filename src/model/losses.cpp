@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
+
 namespace hdmnet::model {
 
 namespace {
@@ -59,6 +61,36 @@ torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& s
          (weight(tgt_sigma) * (tgt_xyz - x_hat).norm(2, -1)).mean();
 }
 
+torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                                          const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc,
+                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m,
+                                          double temperature) {
+  torch::Tensor d_xyz;
+  {
+    torch::NoGradGuard no_grad;  // which pairs are positives comes from the ground truth, not from the network
+    d_xyz = pairwise_distances(apply(src_xyz.detach(), R_gt, t_gt), tgt_xyz.detach());  // [B, M, N]
+  }
+  const auto logits = -pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2)) / temperature;
+  auto direction = [&](const torch::Tensor& dist, const torch::Tensor& lg) {
+    auto [d_min, j] = dist.min(-1);  // [B, M]: each keypoint's nearest counterpart
+    const auto valid = (d_min < radius_m).to(lg.scalar_type());
+    const auto nll = -torch::gather(torch::log_softmax(lg, -1), -1, j.unsqueeze(-1)).squeeze(-1);
+    return std::make_pair((nll * valid).sum(), valid.sum());
+  };
+  const auto [a, na] = direction(d_xyz, logits);
+  const auto [b, nb] = direction(d_xyz.transpose(1, 2), logits.transpose(1, 2));
+  return (a + b) / (na + nb).clamp_min(1.0);
+}
+
+torch::Tensor contrastive_descriptor_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
+                                          const torch::Tensor& t_gt, double radius_m, double temperature) {
+  auto sum = torch::zeros({}, R_gt.options());
+  for (std::size_t l = 0; l < 3; ++l)
+    sum = sum + contrastive_descriptor_loss(s[l].keypoints, s[l].descriptors, t[l].keypoints, t[l].descriptors, R_gt,
+                                            t_gt, radius_m, temperature);
+  return sum;
+}
+
 torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
                                          const torch::Tensor& t_gt) {
   auto sum = torch::zeros({}, R_gt.options());
@@ -74,6 +106,20 @@ torch::Tensor matching_loss(const PyramidOutput& s, const PyramidOutput& t, cons
     sum = sum + matching_loss(s[l].keypoints, s[l].descriptors, s[l].sigma, t[l].keypoints, t[l].descriptors,
                               t[l].sigma, R_gt, t_gt, o);
   return sum;
+}
+
+double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& tgt_xyz,
+                               const torch::Tensor& tgt_desc, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                               double radius_m) {
+  torch::NoGradGuard no_grad;
+  const auto x = apply(src_xyz, R_gt, t_gt);
+  const auto d_xyz = pairwise_distances(x, tgt_xyz);                                              // [B, M, N]
+  const auto d_desc = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
+  const auto nearest = std::get<1>(d_desc.min(-1, true));                                        // [B, M, 1]
+  const auto has_counterpart = std::get<0>(d_xyz.min(-1)) < radius_m;
+  const auto inlier = torch::gather(d_xyz, 2, nearest).squeeze(-1) < radius_m;
+  const double n = has_counterpart.sum().item<double>();
+  return n > 0 ? (inlier & has_counterpart).sum().item<double>() / n : std::nan("");
 }
 
 }  // namespace hdmnet::model

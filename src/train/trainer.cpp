@@ -59,6 +59,10 @@ nlohmann::json TrainOptions::to_json() const {
           {"lr_step_epochs", lr_step_epochs},
           {"lr_gamma", lr_gamma},
           {"alpha", alpha},
+          {"matching_temperature", matching_temperature},
+          {"full_matching_weight", full_matching_weight},
+          {"descriptor_loss", descriptor_loss},
+          {"device", device},
           {"grad_clip_norm", grad_clip_norm},
           {"freeze_batch_norm", freeze_batch_norm},
           {"seed", seed},
@@ -101,7 +105,7 @@ void augment(PairSample& s, const TrainOptions& o, int epoch) {
   s.T_target_source = s.T_target_source * A.inverse();
 }
 
-Batch make_batch(std::vector<PairSample>& samples) {
+Batch make_batch(std::vector<PairSample>& samples, const torch::Device& device) {
   Batch b;
   std::vector<torch::Tensor> src, tgt, R, t;
   for (auto& s : samples) {
@@ -113,10 +117,10 @@ Batch make_batch(std::vector<PairSample>& samples) {
     t.push_back(torch::tensor({tv.x(), tv.y(), tv.z()}));
     b.ids.push_back(s.id);
   }
-  b.source = torch::stack(src);
-  b.target = torch::stack(tgt);
-  b.R = torch::stack(R);
-  b.t = torch::stack(t);
+  b.source = torch::stack(src).to(device);
+  b.target = torch::stack(tgt).to(device);
+  b.R = torch::stack(R).to(device);
+  b.t = torch::stack(t).to(device);
   return b;
 }
 
@@ -148,6 +152,7 @@ struct Trainer::State {
   TrainOptions o;
   std::unique_ptr<Distributed> dist;
   bool is_root = true;
+  torch::Device device{torch::kCPU};
   HDMNet net{nullptr};
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::vector<torch::Tensor> trainable;
@@ -190,12 +195,22 @@ struct Trainer::State {
   torch::Tensor loss_of(const Batch& b, HDMNetOutput* out_full) {
     if (o.stage == Stage::kFull) {
       *out_full = net->forward(b.source, b.target);
-      return model::registration_loss(*out_full, b.R, b.t, o.alpha);
+      auto loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
+      if (o.full_matching_weight > 0)
+        loss = loss + o.full_matching_weight * descriptor_loss(out_full->source, out_full->target, b);
+      return loss;
     }
-    auto [s, t] = net->features(b.source, b.target);
+    std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
+    const auto& s = out_full->source;
+    const auto& t = out_full->target;
     auto loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t);
-    if (o.stage == Stage::kDescriptor) loss = loss + model::matching_loss(s, t, b.R, b.t);
+    if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b);
     return loss;
+  }
+
+  torch::Tensor descriptor_loss(const model::PyramidOutput& s, const model::PyramidOutput& t, const Batch& b) {
+    if (o.descriptor_loss == "nce") return model::contrastive_descriptor_loss(s, t, b.R, b.t);
+    return model::matching_loss(s, t, b.R, b.t, {o.matching_temperature});
   }
 
   void save(const std::string& name) {
@@ -234,16 +249,23 @@ struct Trainer::State {
     lo.world_size = dist ? dist->world_size() : 1;
     PairLoader loader(pairs, lo);
     std::vector<PairError> errors;
+    std::array<double, 3> inlier_sum{}, inlier_n{};
     double loss_sum = 0;
     std::size_t n = 0;
     while (auto sample = loader.next()) {
       std::vector<PairSample> one;
       one.push_back(std::move(*sample));
-      const Batch b = make_batch(one);
+      const Batch b = make_batch(one, device);
       HDMNetOutput out;
       const double l = loss_of(b, &out).item<double>();
       loss_sum += l;
       ++n;
+      for (std::size_t layer = 0; layer < 3; ++layer) {
+        const auto& S = out.source[layer];
+        const auto& T = out.target[layer];
+        const double r = model::descriptor_inlier_ratio(S.keypoints, S.descriptors, T.keypoints, T.descriptors, b.R, b.t);
+        if (!std::isnan(r)) inlier_sum[layer] += r, inlier_n[layer] += 1;
+      }
       if (o.stage == Stage::kFull) {
         const Transform T_gt = to_transform(b.R[0], b.t[0]);
         errors.push_back(evaluate_pair(to_transform(out.R()[0], out.t()[0]), T_gt));
@@ -259,7 +281,12 @@ struct Trainer::State {
       succ = dist->all_reduce_sum(succ);
       rte = dist->all_reduce_sum(rte);
       rre = dist->all_reduce_sum(rre);
+      for (std::size_t l = 0; l < 3; ++l) {
+        inlier_sum[l] = dist->all_reduce_sum(inlier_sum[l]);
+        inlier_n[l] = dist->all_reduce_sum(inlier_n[l]);
+      }
     }
+    for (std::size_t l = 0; l < 3; ++l) v.inlier_ratio[l] = inlier_n[l] > 0 ? inlier_sum[l] / inlier_n[l] : NAN;
     v.pairs = static_cast<std::size_t>(count);
     v.loss = count > 0 ? total / count : NAN;
     if (o.stage == Stage::kFull && count > 0) {
@@ -279,8 +306,17 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   s.is_root = !s.dist || s.dist->rank() == 0;
   if (s.o.out_dir.empty()) throw Error("train: --out is required");
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
+  if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
+    throw Error("train: --descriptor-loss must be matching or nce, got '" + s.o.descriptor_loss + "'");
   fs::create_directories(s.o.out_dir);
   torch::manual_seed(s.o.seed);
+  try {
+    s.device = torch::Device(s.o.device);
+  } catch (const c10::Error&) {
+    throw Error("train: unknown device '" + s.o.device + "' (expected cpu, cuda or cuda:N)");
+  }
+  if (s.device.is_cuda() && !torch::cuda::is_available())
+    throw Error("train: --device " + s.o.device + " but this LibTorch sees no CUDA device");
 
   const std::string last = (fs::path(s.o.out_dir) / "last.pt").string();
   if (s.o.resume && !fs::exists(last)) throw FileError(last, "--resume: no checkpoint to resume from");
@@ -292,7 +328,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   // Weights: from the run being resumed, from the previous stage, or fresh.
   torch::serialize::InputArchive optimizer_state;
   if (s.o.resume) {
-    s.net = model::load_checkpoint(last, torch::kCPU, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
+    s.net = model::load_checkpoint(last, s.device, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
       c10::IValue state, curves;
       if (!a.try_read("train_state", state)) throw FileError(last, "not a training checkpoint (no train_state)");
       const auto j = nlohmann::json::parse(state.toStringRef());
@@ -313,9 +349,10 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       a.read("optimizer", optimizer_state);
     });
   } else if (!s.o.init_checkpoint.empty()) {
-    s.net = model::load_checkpoint(s.o.init_checkpoint, torch::kCPU);
+    s.net = model::load_checkpoint(s.o.init_checkpoint, s.device);
   } else {
     s.net = HDMNet(s.o.model);
+    s.net->to(s.device);
   }
   s.o.model = s.net->options();
 
@@ -329,7 +366,15 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     if (learn) s.trainable.push_back(p);
   }
   s.optimizer = std::make_unique<torch::optim::Adam>(s.trainable, torch::optim::AdamOptions(s.o.lr));
-  if (s.o.resume) s.optimizer->load(optimizer_state);
+  if (s.o.resume) {
+    s.optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
+    for (auto& [key, state] : s.optimizer->state()) {
+      auto& adam = static_cast<torch::optim::AdamParamState&>(*state);
+      adam.exp_avg(adam.exp_avg().to(s.device));
+      adam.exp_avg_sq(adam.exp_avg_sq().to(s.device));
+      if (adam.max_exp_avg_sq().defined()) adam.max_exp_avg_sq(adam.max_exp_avg_sq().to(s.device));
+    }
+  }
 
   // Every rank starts from rank 0's weights.
   if (s.dist) {
@@ -392,7 +437,7 @@ bool Trainer::run() {
         samples.push_back(std::move(*sample));
       }
       if (samples.empty()) break;
-      const Batch b = make_batch(samples);
+      const Batch b = make_batch(samples, s.device);
       if (s.dist) s.dist->broadcast_from_rank0(buffers);  // BN statistics as rank 0's, as PyTorch DDP does
       s.optimizer->zero_grad();
       HDMNetOutput out;
@@ -441,7 +486,7 @@ bool Trainer::run() {
     const EpochValidation v = s.validate();
     s.log_line({{"type", "val"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", v.loss}, {"pairs", v.pairs},
                 {"recall", v.recall}, {"rte_mean_m", v.rte_mean_m}, {"rre_mean_deg", v.rre_mean_deg},
-                {"elapsed_s", seconds_since(t_start)}});
+                {"inlier_ratio", v.inlier_ratio}, {"elapsed_s", seconds_since(t_start)}});
     s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
     ++s.epoch;
     s.position = 0;

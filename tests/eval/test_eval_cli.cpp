@@ -10,6 +10,7 @@
 
 #include "eval/mini_kitti.h"
 #include "test_util.h"
+#include "untrained_checkpoint.h"
 
 namespace hdmnet {
 namespace {
@@ -105,23 +106,28 @@ TEST(EvalCli, BadInputExitsWithAClearMessage) {
 }
 
 TEST(EvalCli, HdmnetRunsThroughTheCommonInterface) {
-  // Without a shipped model the network runs with random weights: eval must run it on every pair through the common
-  // interface and say the weights are not trained. A missing --model is an error naming the file.
-  if (!std::getenv("HDMNET_MODEL") && fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_kitti.pt"))
-    GTEST_SKIP() << "a shipped model exists: this test covers the untrained case";
+  // With untrained weights the network must still run on every pair through the common interface, alone and refined
+  // by ICP, and say the weights are not trained. A missing --model is an error naming the file.
   test::TempDir out;
-  const CliRun r = run("eval " + dataset_args() + " --methods hdmnet --limit 2 --no-progress --out " +
-                       out.path().string());
+  const std::string untrained = out.file("untrained.pt");
+  test::write_untrained_checkpoint(untrained);
+  const CliRun r = run("eval " + dataset_args() + " --methods hdmnet,hdmnet_icp --model " + untrained +
+                       " --limit 2 --no-progress --out " + out.file("run"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(contains(r.output, "| HDMNet |")) << r.output;
+  EXPECT_TRUE(contains(r.output, "| HDMNet + ICP |")) << r.output;
   EXPECT_TRUE(contains(r.output, "RANDOM WEIGHTS")) << "untrained weights must be said: " << r.output;
-  std::ifstream csv(out.file("pairs.csv"));
+  std::ifstream csv(out.file("run/pairs.csv"));
   const std::string text((std::istreambuf_iterator<char>(csv)), std::istreambuf_iterator<char>());
-  EXPECT_TRUE(contains(text, "hdmnet")) << text;
+  EXPECT_TRUE(contains(text, "hdmnet_icp")) << text;
   const CliRun bad = run("eval " + dataset_args() + " --methods hdmnet --model /nonexistent.pt --no-progress --out " +
-                         out.path().string() + "_bad");
+                         out.file("bad"));
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_TRUE(contains(bad.output, "/nonexistent.pt")) << bad.output;
+  const CliRun stray = run("eval " + dataset_args() + " --methods icp_p2pl --model " + untrained +
+                           " --no-progress --out " + out.file("stray"));
+  EXPECT_NE(stray.exit_code, 0);
+  EXPECT_TRUE(contains(stray.output, "--model")) << stray.output;
 }
 
 }  // namespace

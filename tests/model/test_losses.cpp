@@ -71,3 +71,44 @@ TEST(Losses, MatchingLossWeightsByHand) {
   const double expected = 2 * p1 + 1.0;
   EXPECT_NEAR(matching_loss(src, d_src, sigma1, tgt, d_tgt, sigma2, I, z).item<double>(), expected, 1e-9);
 }
+
+TEST(Losses, DescriptorInlierRatioByHand) {
+  // Three source keypoints, ground truth a shift by (10, 0, 0). Target keypoints: the counterparts of source 0 and 1
+  // (within 1 m) and a far point; source 2 has no counterpart. Descriptors: source 0 nearest to its counterpart,
+  // source 1 nearest to the far point -> 1 inlier of the 2 keypoints that have a counterpart.
+  const auto src = torch::tensor({0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 0.0, 20.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  const auto tgt = torch::tensor({10.3, 0.0, 0.0, 15.0, 0.5, 0.0, 40.0, 0.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  const auto R = torch::eye(3, torch::kDouble).unsqueeze(0);
+  const auto t = torch::tensor({10.0, 0.0, 0.0}, torch::kDouble).view({1, 3});
+  // Descriptors [1, C = 2, M = 3], one column per keypoint.
+  const auto src_desc = torch::tensor({1.0, 0.0, 0.5, 0.0, 1.0, 0.5}, torch::kDouble).view({1, 2, 3});
+  const auto tgt_desc = torch::tensor({1.0, 5.0, 0.0, 0.0, 5.0, 1.0}, torch::kDouble).view({1, 2, 3});
+  EXPECT_DOUBLE_EQ(descriptor_inlier_ratio(src, src_desc, tgt, tgt_desc, R, t, 1.0), 0.5);
+  // A radius of 0.1 m leaves no keypoint with a counterpart.
+  EXPECT_TRUE(std::isnan(descriptor_inlier_ratio(src, src_desc, tgt, tgt_desc, R, t, 0.1)));
+}
+
+TEST(Losses, ContrastiveDescriptorLossByHand) {
+  // Source 0 has a counterpart (target 0, 0.5 m away); source 1 and target 1 have none within 1 m and do not count.
+  // Descriptors (columns) (0, 0) and (3, 4): |d_0 - d_1| = 5, so each counted keypoint's cross-entropy is
+  // -log(e^0 / (e^0 + e^-5)) = log(1 + e^-5) with temperature 1.
+  const auto src = torch::tensor({0.0, 0.0, 0.0, 10.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto tgt = torch::tensor({0.5, 0.0, 0.0, 30.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto desc = torch::tensor({0.0, 3.0, 0.0, 4.0}, torch::kDouble).view({1, 2, 2});
+  const auto I = torch::eye(3, torch::kDouble).unsqueeze(0), z = torch::zeros({1, 3}, torch::kDouble);
+  EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, desc, I, z, 1.0, 1.0).item<double>(),
+              std::log(1 + std::exp(-5.0)), 1e-12);
+  // Temperature 0.5 doubles the logit gap.
+  EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, desc, I, z, 1.0, 0.5).item<double>(),
+              std::log(1 + std::exp(-10.0)), 1e-12);
+  // Swapped target descriptors: the true counterpart now sits 5 away, the wrong one at 0.
+  const auto swapped = desc.flip({2});
+  EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, swapped, I, z, 1.0, 1.0).item<double>(),
+              5.0 + std::log(1 + std::exp(-5.0)), 1e-12);
+  // No counterpart anywhere: zero, and finite gradients.
+  const auto d = desc.clone().requires_grad_(true);
+  const auto none = contrastive_descriptor_loss(src, d, tgt + 100.0, desc, I, z, 1.0, 1.0);
+  EXPECT_EQ(none.item<double>(), 0.0);
+  none.backward();
+  EXPECT_TRUE(torch::isfinite(d.grad()).all().item<bool>());
+}

@@ -112,6 +112,11 @@ class MethodRegistry {
   /// Names in registration order.
   const std::vector<std::string>& names() const { return order_; }
   std::string label(const std::string& name) const { return has(name) ? entries_.at(name).label : name; }
+  /// The factory of a registered method (to compose methods, e.g. a refinement around it); throws when unknown.
+  const MethodFactory& factory(const std::string& name) const {
+    if (!has(name)) throw Error("unknown method '" + name + "'");
+    return entries_.at(name).factory;
+  }
 
   /// Builds method `name`; throws Error naming the known methods when it is unknown, and naming the setting when
   /// `config` holds one the factory did not use (a typo would otherwise be silently ignored).
@@ -146,7 +151,13 @@ class MethodRegistry {
 void add_classical_methods(MethodRegistry& registry);
 /// Defined by the model library (hdmnet_model) when it provides methods; called only when that library is linked.
 void add_model_methods(MethodRegistry& registry);
-/// Every method of this build: the classical ones, then the model's when hdmnet_model is linked.
+/// Adds `name`: method `base` followed by coarse-to-fine point-to-plane ICP (1.0 -> 0.5 -> 0.3 m) started at the base's
+/// estimate. Input: the dataset's preprocessing (what ICP refines); the base gets a random subsample of it when it
+/// takes fewer points. Options: the base's own keys, plus icp_max_iterations and icp_normals_radius_m.
+void add_refined_method(MethodRegistry& registry, const std::string& name, const std::string& label,
+                        const std::string& base);
+/// Every method of this build: the classical ones, then the model's when hdmnet_model is linked, and "hdmnet_icp"
+/// (HDMNet refined by ICP) when hdmnet is there.
 MethodRegistry default_method_registry();
 
 }  // namespace hdmnet

@@ -33,10 +33,32 @@ torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& s
                             const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma, const torch::Tensor& R_gt,
                             const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
 
+/// A contrastive alternative to the matching loss (not in the paper; `hdmnet train --descriptor-loss nce`): for each
+/// source keypoint whose ground-truth position has a target keypoint within `radius_m`, cross-entropy of picking that
+/// nearest target keypoint among all target keypoints with logits -|d_i - d_j| / temperature; symmetric (target to
+/// source too), averaged over the keypoints that have a counterpart (0 when none has). The matching loss pulls a
+/// soft-argmax position towards the truth, a weak signal while descriptors are uninformative; this one scores the
+/// right candidate directly, as the descriptor losses of FCGF / D3Feat do.
+torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                                          const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc,
+                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
+                                          double temperature = 1.0);
+
 /// Sums over the three pyramid layers.
 torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& source, const PyramidOutput& target,
                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt);
 torch::Tensor matching_loss(const PyramidOutput& source, const PyramidOutput& target, const torch::Tensor& R_gt,
                             const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
+torch::Tensor contrastive_descriptor_loss(const PyramidOutput& source, const PyramidOutput& target,
+                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
+                                          double temperature = 1.0);
+
+/// Diagnostic (not a loss): the share of source keypoints whose nearest target keypoint in descriptor space lies
+/// within `radius_m` of the ground-truth position, among the source keypoints that have some target keypoint that
+/// close (a virtual keypoint need not have a counterpart). The quantity the coarse matching relies on; NaN when no
+/// source keypoint has a counterpart. desc [B, C, M].
+double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& tgt_xyz,
+                               const torch::Tensor& tgt_desc, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                               double radius_m = 1.0);
 
 }  // namespace hdmnet::model

@@ -2,6 +2,7 @@
 // checkpoints with exact resume, JSONL log and curve plots, data-parallel over c10d Gloo.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 
@@ -34,6 +35,13 @@ struct TrainOptions {
   int lr_step_epochs = 10;        ///< StepLR: lr * gamma every this many epochs
   double lr_gamma = 0.5;
   double alpha = 1.8;             ///< rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)
+  /// Temperature T of the matching loss (spec s5: 0.1). Smaller T sharpens the soft assignment early in training.
+  double matching_temperature = 0.1;
+  /// Stage full only: weight of the matching loss added to the registration loss (spec s5: 0, registration alone).
+  /// A positive weight keeps training the descriptors on their own signal while the matching layers learn.
+  double full_matching_weight = 0.0;
+  /// The descriptor objective: "matching" (spec s5) or "nce" (model::contrastive_descriptor_loss, our addition).
+  std::string descriptor_loss = "matching";
   double grad_clip_norm = 10.0;   ///< 0 = no clipping
   bool freeze_batch_norm = false; ///< BatchNorm uses its running statistics (makes DDP equal a combined batch)
   uint64_t seed = 0;
@@ -43,6 +51,8 @@ struct TrainOptions {
   double augment_yaw_deg = 45.0;  ///< source rotated by a uniform yaw in +-this (spec s5); 0 = off
   double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
   int loader_threads = 2;
+  /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
+  std::string device = "cpu";
   int max_steps_per_epoch = 0;    ///< 0 = the whole epoch
   int max_val_pairs = 0;          ///< 0 = every validation pair
   int max_total_steps = 0;        ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
@@ -54,6 +64,9 @@ struct TrainOptions {
 struct EpochValidation {
   double loss = 0;
   double recall = 0, rte_mean_m = 0, rre_mean_deg = 0;
+  /// Per layer (1..3): the share of source keypoints whose descriptor-space nearest neighbour is within 1 m of its
+  /// true position (model::descriptor_inlier_ratio), averaged over the validation pairs.
+  std::array<double, 3> inlier_ratio{};
   std::size_t pairs = 0;
 };
 

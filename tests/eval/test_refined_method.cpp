@@ -1,0 +1,100 @@
+// The ICP refinement wrapper (hdmnet_icp = HDMNet then ICP): a base estimate inside ICP's basin comes out at the
+// known transform, the base sees the number of points it asks for, and a failed base estimate is passed on.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "classical/synthetic_scene.h"
+#include "hdmnet/core/metrics.h"
+#include "hdmnet/eval/method_registry.h"
+
+namespace hdmnet {
+namespace {
+
+// A stand-in for the network: returns a fixed estimate and records the input size it was given.
+class FixedEstimate : public RegistrationMethod {
+ public:
+  FixedEstimate(Transform T, bool valid, std::size_t num_points, std::size_t* seen)
+      : T_(T), valid_(valid), num_points_(num_points), seen_(seen) {}
+  std::string name() const override { return "fixed"; }
+  PreprocessOptions preprocessing() const override {
+    PreprocessOptions p;
+    p.num_points = num_points_;
+    return p;
+  }
+  RegistrationResult register_pair(const PointCloud& source, const PointCloud&) override {
+    *seen_ = source.size();
+    RegistrationResult r;
+    r.T_target_source = T_;
+    r.valid = valid_;
+    if (!valid_) r.message = "declined";
+    return r;
+  }
+
+ private:
+  Transform T_;
+  bool valid_;
+  std::size_t num_points_;
+  std::size_t* seen_;
+};
+
+struct Fixture {
+  Transform T_gt = Transform::Identity();
+  PointCloud source, target;
+  Fixture() {
+    T_gt.linear() = rotation_from_ypr(0.05, 0.0, 0.0);
+    T_gt.translation() = Eigen::Vector3d(2.0, -0.5, 0.05);
+    PreprocessOptions p;
+    p.num_points = 8000;
+    target = preprocess(test::structured_scene(1), p);
+    source = preprocess(transformed(test::structured_scene(2), T_gt.inverse()), p);
+  }
+};
+
+MethodRegistry registry_with(Transform estimate, bool valid, std::size_t* seen) {
+  MethodRegistry r;
+  r.add("fixed", "Fixed", [=](MethodConfig&) { return std::make_unique<FixedEstimate>(estimate, valid, 2000, seen); });
+  add_refined_method(r, "fixed_icp", "Fixed + ICP", "fixed");
+  return r;
+}
+
+TEST(RefinedMethod, IcpTakesAnEstimateInItsBasinToTheTruth) {
+  Fixture f;
+  Transform start = f.T_gt;  // off by 0.5 m and 1.5 deg
+  start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
+  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  std::size_t seen = 0;
+  MethodConfig c;
+  c.preprocess.num_points = 8000;
+  auto m = registry_with(start, true, &seen).create("fixed_icp", c);
+  EXPECT_EQ(m->name(), "fixed_icp");
+  const RegistrationResult r = m->register_pair(f.source, f.target);
+  ASSERT_TRUE(r.valid) << r.message;
+  EXPECT_EQ(seen, 2000u);  // the base got a subsample of the size it asked for
+  const PairError before = evaluate_pair(start, f.T_gt), after = evaluate_pair(r.T_target_source, f.T_gt);
+  EXPECT_GT(before.rte_m, 0.4);
+  EXPECT_LT(after.rte_m, 0.1);
+  EXPECT_LT(after.rre_deg, 0.3);
+  EXPECT_TRUE(r.stage_times_ms.count("fixed") && r.stage_times_ms.count("icp"));
+}
+
+TEST(RefinedMethod, AFailedBaseEstimateIsPassedOnNotRefined) {
+  Fixture f;
+  std::size_t seen = 0;
+  MethodConfig c;
+  c.preprocess.num_points = 8000;
+  auto m = registry_with(Transform::Identity(), false, &seen).create("fixed_icp", c);
+  const RegistrationResult r = m->register_pair(f.source, f.target);
+  EXPECT_FALSE(r.valid);
+  EXPECT_EQ(r.message, "declined");
+}
+
+TEST(RefinedMethod, OptionsAreReadAndUnknownOnesRejected) {
+  std::size_t seen = 0;
+  MethodConfig c;
+  c.settings = {{"icp_max_iterations", "20"}, {"icp_bogus", "1"}};
+  EXPECT_THROW(registry_with(Transform::Identity(), true, &seen).create("fixed_icp", c), Error);
+}
+
+}  // namespace
+}  // namespace hdmnet
