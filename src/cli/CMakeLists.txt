@@ -1,21 +1,18 @@
-# The `hdmnet` command-line tool: one file per subcommand.
-add_library(hdmnet_cli_commands STATIC
-  cli_util.cpp
-  cmd_info.cpp
-  cmd_convert.cpp
-  cmd_demo.cpp
-  cmd_register.cpp
-  cmd_train.cpp
-  cmd_simulate.cpp
-  cmd_pairs.cpp
-  cmd_eval.cpp
-  cmd_visualize.cpp
-  figures.cpp
-  net_runner.cpp
-)
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_model hdmnet_train CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_eval)
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_sim hdmnet_data hdmnet_classical hdmnet_viz)
+# The `hdmnet` command-line tool: one file per subcommand. The training-only build (HDMNET_TRAIN_ONLY) keeps the
+# commands that need nothing but the core, the data, the network and the trainer.
+set(HDMNET_CLI_SOURCES cli_util.cpp cmd_info.cpp cmd_convert.cpp cmd_register.cpp cmd_train.cpp)
+if(NOT HDMNET_TRAIN_ONLY)
+  list(APPEND HDMNET_CLI_SOURCES cmd_demo.cpp cmd_simulate.cpp cmd_pairs.cpp cmd_eval.cpp cmd_visualize.cpp
+       figures.cpp net_runner.cpp)
+endif()
+add_library(hdmnet_cli_commands STATIC ${HDMNET_CLI_SOURCES})
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_data hdmnet_model hdmnet_train CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
+if(HDMNET_TRAIN_ONLY)
+  target_compile_definitions(hdmnet_cli_commands PUBLIC HDMNET_TRAIN_ONLY=1)
+else()
+  target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_eval hdmnet_sim hdmnet_classical hdmnet_viz)
+endif()
 target_compile_options(hdmnet_cli_commands PRIVATE ${HDMNET_WARNINGS})
 
 add_executable(hdmnet main.cpp)

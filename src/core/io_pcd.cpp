@@ -1,6 +1,8 @@
 // PCD (Point Cloud Library) v0.5-0.7: ascii, binary (row-major records) and binary_compressed (LZF over a
 // column-major payload).
+#if HDMNET_HAVE_LZF
 #include <lzf.h>
+#endif
 
 #include <algorithm>
 #include <cctype>
@@ -12,6 +14,18 @@
 
 #include "hdmnet/core/error.h"
 #include "io_formats.h"
+
+#if !HDMNET_HAVE_LZF
+// Built without liblzf (HDMNET_TRAIN_ONLY on a machine without it): binary_compressed PCD is refused by name, the
+// other encodings work.
+namespace {
+unsigned lzf_unavailable(const std::string& path) {
+  throw hdmnet::FileError(path, "binary_compressed PCD needs liblzf, which this build of hdmnet was made without");
+}
+}  // namespace
+#define lzf_decompress(...) lzf_unavailable(path)
+#define lzf_compress(...) lzf_unavailable(path)
+#endif
 
 namespace hdmnet::detail {
 

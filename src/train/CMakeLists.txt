@@ -4,6 +4,12 @@ add_library(hdmnet_train
   distributed.cpp
   training_curves.cpp
 )
-target_link_libraries(hdmnet_train PUBLIC hdmnet_model hdmnet_data PRIVATE hdmnet_viz)
+target_link_libraries(hdmnet_train PUBLIC hdmnet_model hdmnet_data)
+if(TARGET hdmnet_viz)
+  target_link_libraries(hdmnet_train PRIVATE hdmnet_viz)
+  target_compile_definitions(hdmnet_train PRIVATE HDMNET_HAVE_VIZ=1)
+else()
+  target_compile_definitions(hdmnet_train PRIVATE HDMNET_HAVE_VIZ=0)
+endif()
 target_compile_options(hdmnet_train PRIVATE ${HDMNET_WARNINGS})
 target_precompile_headers(hdmnet_train PRIVATE <torch/torch.h>)

@@ -2,7 +2,9 @@
 
 #include <cmath>
 
+#if HDMNET_HAVE_VIZ
 #include "hdmnet/viz/plot.h"
+#endif
 
 namespace hdmnet::train {
 
@@ -48,6 +50,9 @@ TrainingCurves TrainingCurves::from_json(const nlohmann::json& j) {
   return c;
 }
 
+#if !HDMNET_HAVE_VIZ
+void TrainingCurves::write_png(const std::string&) const {}  // built without Cairo: the curves stay in the log
+#else
 void TrainingCurves::write_png(const std::string& path) const {
   using namespace hdmnet::viz;
   Plot loss;
@@ -98,5 +103,6 @@ void TrainingCurves::write_png(const std::string& path) const {
   io.height_px = 420;
   write_png_grid(path, {loss, recall, errors}, 3, io);
 }
+#endif
 
 }  // namespace hdmnet::train

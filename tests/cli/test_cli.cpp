@@ -9,6 +9,7 @@
 
 #include "hdmnet/core/io.h"
 #include "test_util.h"
+#include "untrained_checkpoint.h"
 
 using namespace hdmnet;
 using hdmnet::test::read_bytes;
@@ -120,9 +121,11 @@ TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
   }
   write_bytes(dir.file("a.bin"), a);
   write_bytes(dir.file("b.bin"), b);
-  if (!std::getenv("HDMNET_MODEL") && fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_kitti.pt"))
-    GTEST_SKIP() << "a shipped model exists: this test covers the untrained case";
-  const CliRun r = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + " --json --out " +
+  // Untrained weights, whether or not a shipped model is installed: every output must say so.
+  const std::string untrained = dir.file("untrained.pt");
+  hdmnet::test::write_untrained_checkpoint(untrained);
+  const std::string model = " --model " + untrained;
+  const CliRun r = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + model + " --json --out " +
                        dir.file("aligned.ply"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
@@ -133,7 +136,7 @@ TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
   EXPECT_TRUE(contains(j["model"].get<std::string>(), "RANDOM WEIGHTS"));
   for (const char* k : {"read", "preprocess", "network", "end_to_end"}) EXPECT_TRUE(j["timings_ms"].contains(k)) << k;
   EXPECT_EQ(read_point_cloud(dir.file("aligned.ply")).size(), 18000u);
-  const CliRun text = run("register " + dir.file("a.bin") + " " + dir.file("b.bin"));
+  const CliRun text = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + model);
   EXPECT_TRUE(contains(text.output, "warning: RANDOM WEIGHTS")) << text.output;
   EXPECT_TRUE(contains(text.output, "T_target_source =")) << text.output;
   const CliRun missing = run("register " + dir.file("a.bin") + " " + dir.file("none.bin"));

@@ -91,20 +91,21 @@ TEST(Losses, DescriptorInlierRatioByHand) {
 TEST(Losses, ContrastiveDescriptorLossByHand) {
   // Source 0 has a counterpart (target 0, 0.5 m away); source 1 and target 1 have none within 1 m and do not count.
   // Descriptors (columns) (0, 0) and (3, 4): |d_0 - d_1| = 5, so each counted keypoint's cross-entropy is
-  // -log(e^0 / (e^0 + e^-5)) = log(1 + e^-5) with temperature 1.
+  // -log(e^0 / (e^0 + e^-5)) = log(1 + e^-5) with temperature 1. Tolerance 1e-5: distances are floored at
+  // sqrt(1e-12) = 1e-6 (a clean gradient at zero), so an identical pair has logit -1e-6, not 0.
   const auto src = torch::tensor({0.0, 0.0, 0.0, 10.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
   const auto tgt = torch::tensor({0.5, 0.0, 0.0, 30.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
   const auto desc = torch::tensor({0.0, 3.0, 0.0, 4.0}, torch::kDouble).view({1, 2, 2});
   const auto I = torch::eye(3, torch::kDouble).unsqueeze(0), z = torch::zeros({1, 3}, torch::kDouble);
   EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, desc, I, z, 1.0, 1.0).item<double>(),
-              std::log(1 + std::exp(-5.0)), 1e-12);
+              std::log(1 + std::exp(-5.0)), 1e-5);
   // Temperature 0.5 doubles the logit gap.
   EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, desc, I, z, 1.0, 0.5).item<double>(),
-              std::log(1 + std::exp(-10.0)), 1e-12);
+              std::log(1 + std::exp(-10.0)), 1e-5);
   // Swapped target descriptors: the true counterpart now sits 5 away, the wrong one at 0.
   const auto swapped = desc.flip({2});
   EXPECT_NEAR(contrastive_descriptor_loss(src, desc, tgt, swapped, I, z, 1.0, 1.0).item<double>(),
-              5.0 + std::log(1 + std::exp(-5.0)), 1e-12);
+              5.0 + std::log(1 + std::exp(-5.0)), 1e-5);
   // No counterpart anywhere: zero, and finite gradients.
   const auto d = desc.clone().requires_grad_(true);
   const auto none = contrastive_descriptor_loss(src, d, tgt + 100.0, desc, I, z, 1.0, 1.0);
