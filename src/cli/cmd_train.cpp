@@ -62,6 +62,8 @@ Command add_train_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--device", a->o.device, "cpu, cuda or cuda:N (network and batches; loading stays on the CPU)")
       ->capture_default_str();
+  sub->add_flag("--augment-reverse", a->o.augment_reverse,
+               "Register half the pairs the other way round (removes the pair list's direction as a prior)");
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();
   sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();

@@ -69,6 +69,7 @@ nlohmann::json TrainOptions::to_json() const {
           {"checkpoint_every_steps", checkpoint_every_steps},
           {"augment_yaw_deg", augment_yaw_deg},
           {"augment_tilt_deg", augment_tilt_deg},
+          {"augment_reverse", augment_reverse},
           {"max_steps_per_epoch", max_steps_per_epoch},
           {"max_val_pairs", max_val_pairs}};
 }
@@ -93,7 +94,15 @@ torch::Tensor cloud_tensor(const PointCloud& c) {
 
 // Spec s5 augmentation: the source rotated about its origin by a random yaw (and small pitch / roll); the ground
 // truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so that a resumed run repeats it.
+// Our addition (--augment-reverse): with probability 1/2 the pair is registered the other way round (source and
+// target swapped, T inverted). Pair lists run one way (i -> i + gap: the target lies ahead), and a network trained
+// on them learns that direction as a prior (t ~ (-gap x speed, 0, 0)) instead of matching, and then fails on pairs
+// listed the other way, such as ../shared/data/kitti00's.
 void augment(PairSample& s, const TrainOptions& o, int epoch) {
+  if (o.augment_reverse && Rng(pair_seed(o.seed ^ 0x5A5A5A5Aull, epoch, s.pair_index, 3)).uniform(0, 1) < 0.5) {
+    std::swap(s.source, s.target);
+    s.T_target_source = s.T_target_source.inverse();
+  }
   if (o.augment_yaw_deg <= 0 && o.augment_tilt_deg <= 0) return;
   Rng rng(pair_seed(o.seed ^ 0xA5A5A5A5ull, epoch, s.pair_index, 2));
   const double d2r = M_PI / 180.0;

@@ -50,6 +50,7 @@ struct TrainOptions {
   bool resume = false;            ///< continue from OUT/last.pt exactly where it stopped
   double augment_yaw_deg = 45.0;  ///< source rotated by a uniform yaw in +-this (spec s5); 0 = off
   double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
+  bool augment_reverse = false;   ///< swap source and target of half the pairs (our addition; docs/training.md)
   int loader_threads = 2;
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
   std::string device = "cpu";

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# The measurements of the shipped model (docs/training.md, the README's results): HDMNet, HDMNet + ICP and the
+# classical baselines on the real KITTI 00 pairs, and on the simulated test split (sequences 08-10 of seed 7, never
+# trained on: the training data is seed 101).
+#   (a) real KITTI 00 pairs_refined, every method;
+#   (b) simulated 08-10, all 510 pairs: HDMNet, HDMNet + ICP, identity;
+#   (c) simulated 08-10, every 8th pair (--shard 0/8): every method in one run, for time ratios on one machine state.
+# The baselines on all 510 simulated pairs are in docs/baselines.md (about an hour of RANSAC on 2 cores).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+HDMNET=${HDMNET:-build/bin/hdmnet}
+OUT=${OUT:-runs/eval}
+SIM=${SIM:-../data/sim0810}
+MODEL=${MODEL:-models/hdmnet_kitti.pt}
+KITTI=${KITTI:-../shared/data/kitti00}
+all=hdmnet,hdmnet_icp,identity,icp_p2p,icp_p2pl,fgr,ransac
+
+[ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
+if [ -d "$KITTI" ]; then
+  "$HDMNET" eval --dataset kitti --root "$KITTI" --pairs-dir "$KITTI/pairs_refined" --sequences 00 --methods "$all" \
+    --model "$MODEL" --out "$OUT/kitti00" --threads 2 --title "Real KITTI 00 (pairs_refined)"
+else
+  echo "eval_shipped_model: $KITTI not found: skipping the real pairs"
+fi
+"$HDMNET" eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet,hdmnet_icp,identity --model "$MODEL" \
+  --out "$OUT/sim0810" --threads 2 --title "Simulated 08-10, seed 7 (510 pairs)"
+"$HDMNET" eval --dataset kitti --root "$SIM" --sequences 08-10 --methods "$all" --model "$MODEL" --shard 0/8 \
+  --out "$OUT/sim0810_shard0of8" --threads 2 --title "Simulated 08-10, every 8th pair"
