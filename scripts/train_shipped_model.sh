@@ -1,10 +1,15 @@
 #!/usr/bin/env bash
-# The exact commands that train the shipped model (models/hdmnet_kitti.pt): simulated KITTI-like data, the three
-# stages of HDMNET_SPEC.md s5, the reduced `small` preset (the paper preset is trainable by the same command with
-# --preset paper, but not in this machine's budget: see docs/training.md).
+# The exact commands that trained the shipped model (models/hdmnet_kitti.pt): simulated KITTI-like data, the
+# reduced `small` preset, the three stages of HDMNET_SPEC.md s5 with this machine's changes (docs/training.md):
+#   detector      150 steps, spec losses and augmentation                                      (session 1)
+#   descriptor    150 steps, spec matching loss                                                 (session 1)
+#   descriptor_nce 500 steps more, contrastive descriptor loss, yaw +-5 deg                     (session 2)
+#   full_a        400 steps of the full network, registration + contrastive loss, lr 2e-3       (session 2)
+#   full          the full network from full_a's best, lr 1e-3, pairs reversed half the time    (session 2)
+# The paper preset trains by the same commands with --preset paper (not in this machine's budget).
 #
 # Idempotent and resumable: a stage that finished is skipped, an interrupted one continues from its last.pt.
-# Run it again after an interruption; set MAX_HOURS to bound one invocation.
+# Run it again after an interruption; MAX_HOURS bounds one invocation (0 = no limit).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,15 +18,15 @@ DATA=${DATA:-../data/sim_train}      # simulated training data (not committed: r
 RUNS=${RUNS:-runs/shipped}
 MAX_HOURS=${MAX_HOURS:-0}
 THREADS=${THREADS:-0}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}  # spinning OpenMP threads cost a loaded machine dearly
 
 if [ ! -f "$DATA/poses/07.txt" ]; then
-  # Seed 101 for training and validation; the simulated test split uses other seeds (docs/training.md).
+  # Seed 101 for training and validation; the simulated test split is seed 7 (scripts/eval_shipped_model.sh).
   "$HDMNET" simulate --out "$DATA" --sequences 00-07 --frames 250 --seed 101 --threads 2
 fi
 
-common=(--root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --preset small
-        --batch-size 4 --max-val-pairs 100 --checkpoint-every 25 --log-every 5 --threads "$THREADS"
-        --loader-threads 2 --seed 1 --max-hours "$MAX_HOURS")
+common=(--root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --preset small --batch-size 4
+        --log-every 10 --threads "$THREADS" --loader-threads 2 --max-hours "$MAX_HOURS")
 
 stage() {
   local name=$1; shift
@@ -30,15 +35,27 @@ stage() {
   local resume=()
   [ -f "$out/last.pt" ] && resume=(--resume)
   local rc=0
-  "$HDMNET" train --stage "$name" --out "$out" "${common[@]}" "${resume[@]}" "$@" || rc=$?
+  "$HDMNET" train --out "$out" "${common[@]}" "${resume[@]}" "$@" || rc=$?
   if [ "$rc" -eq 0 ]; then touch "$out/FINISHED"; return 0; fi
   if [ "$rc" -eq 75 ]; then echo "stage $name interrupted; run this script again to continue"; exit 75; fi
   exit "$rc"
 }
 
-stage detector --epochs 1 --max-steps-per-epoch 150
-stage descriptor --init "$RUNS/detector/best.pt" --epochs 1 --max-steps-per-epoch 150
-stage full --init "$RUNS/descriptor/best.pt" --epochs 40 --max-steps-per-epoch 150 --lr-step-epochs 10
+# Session 1 (spec losses, yaw +-45 deg, seed 1). Session 2 uses the default seed 0.
+stage detector --stage detector --seed 1 --log-every 5 --epochs 1 --max-steps-per-epoch 150 --max-val-pairs 100 --checkpoint-every 25
+stage descriptor --stage descriptor --seed 1 --log-every 5 --init "$RUNS/detector/best.pt" --epochs 1 --max-steps-per-epoch 150 \
+  --max-val-pairs 100 --checkpoint-every 25
+# Session 2: the spec's matching loss had moved the descriptors' validation inlier ratio (nearest descriptor within
+# 1 m of the truth) from 3% to 5% in 900 more steps; the contrastive loss learns faster.
+stage descriptor_nce --stage descriptor --init "$RUNS/descriptor/best.pt" --descriptor-loss nce --lr 0.003 \
+  --augment-yaw-deg 5 --epochs 5 --max-steps-per-epoch 100 --max-val-pairs 40 --checkpoint-every 100
+stage full_a --stage full --init "$RUNS/descriptor_nce/last.pt" --descriptor-loss nce --full-matching-weight 1 \
+  --lr 0.002 --augment-yaw-deg 5 --epochs 2 --max-steps-per-epoch 200 --max-val-pairs 60 --checkpoint-every 50
+# lr 2e-3 oscillated (validation recall 0.78 at step 400, 0 at 600): continue from step 400 at 1e-3, with half the
+# pairs reversed so that the list's direction cannot stand in for matching.
+stage full --stage full --init "$RUNS/full_a/best.pt" --descriptor-loss nce --full-matching-weight 1 --lr 0.001 \
+  --augment-yaw-deg 5 --augment-reverse --epochs 100 --max-steps-per-epoch 200 --max-val-pairs 60 \
+  --checkpoint-every 50
 
 mkdir -p models
 cp "$RUNS/full/best.pt" models/hdmnet_kitti.pt

@@ -67,7 +67,7 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();
   sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();
-  sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair")->capture_default_str();
+  sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair, else N spread evenly")->capture_default_str();
   sub->add_option("--max-steps", a->o.max_total_steps, "Stop after this many steps (checkpointed); 0 = no limit");
   sub->add_option("--max-hours", a->o.max_hours, "Stop after this wall time (checkpointed); 0 = no limit");
   sub->add_flag("--no-double-matching", a->no_dm, "Ablation: one soft matching");

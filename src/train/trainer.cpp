@@ -114,6 +114,14 @@ void augment(PairSample& s, const TrainOptions& o, int epoch) {
   s.T_target_source = s.T_target_source * A.inverse();
 }
 
+// n pairs spread evenly over the list (the list runs sequence by sequence: its first n pairs would all come from the
+// first validation sequence, e.g. one highway, and select checkpoints for that scene alone).
+std::vector<ScanPair> evenly_spaced(const std::vector<ScanPair>& pairs, std::size_t n) {
+  std::vector<ScanPair> out;
+  for (std::size_t i = 0; i < n; ++i) out.push_back(pairs[i * pairs.size() / n]);
+  return out;
+}
+
 Batch make_batch(std::vector<PairSample>& samples, const torch::Device& device) {
   Batch b;
   std::vector<torch::Tensor> src, tgt, R, t;
@@ -253,7 +261,7 @@ struct Trainer::State {
     lo.seed = o.seed + 1;
     std::vector<ScanPair> pairs = val_pairs;
     if (o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(o.max_val_pairs))
-      pairs.resize(static_cast<std::size_t>(o.max_val_pairs));
+      pairs = evenly_spaced(pairs, static_cast<std::size_t>(o.max_val_pairs));
     lo.rank = dist ? dist->rank() : 0;
     lo.world_size = dist ? dist->world_size() : 1;
     PairLoader loader(pairs, lo);

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "hdmnet/core/io.h"
+#include "hdmnet/core/kitti.h"
+#include "hdmnet/core/metrics.h"
 #include "test_util.h"
 #include "untrained_checkpoint.h"
 
@@ -142,4 +144,31 @@ TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
   const CliRun missing = run("register " + dir.file("a.bin") + " " + dir.file("none.bin"));
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_TRUE(contains(missing.output, "none.bin")) << missing.output;
+}
+
+TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
+  // The shipped model is used without --model and registers the real KITTI pair 10 -> 0 (7.5 m apart, the farthest of
+  // ../shared/data/kitti00's pairs) within the benchmark's success criterion against the ICP-refined ground truth.
+  HDMNET_REQUIRE_SHARED(shared);
+  if (std::getenv("HDMNET_MODEL") || !fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_kitti.pt"))
+    GTEST_SKIP() << "no shipped model (models/hdmnet_kitti.pt) in this checkout";
+  const std::string root = shared + "/data/kitti00";
+  const std::string velo = root + "/sequences/00/velodyne/";
+  const CliRun r = run("register " + velo + "000010.bin " + velo + "000000.bin --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_TRUE(j["trained"].get<bool>());
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) T(i, k) = j["T_target_source"][i][k].get<double>();
+  bool found = false;
+  for (const auto& p : hdmnet::read_pair_list(root + "/pairs_refined/00.txt")) {
+    if (p.source != "000010" || p.target != "000000") continue;
+    found = true;
+    hdmnet::Transform est;
+    est.matrix() = T;
+    const hdmnet::PairError e = hdmnet::evaluate_pair(est, p.T_target_source);
+    EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg";
+  }
+  EXPECT_TRUE(found);
 }

@@ -55,7 +55,7 @@ struct TrainOptions {
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
   std::string device = "cpu";
   int max_steps_per_epoch = 0;    ///< 0 = the whole epoch
-  int max_val_pairs = 0;          ///< 0 = every validation pair
+  int max_val_pairs = 0;          ///< 0 = every validation pair; else this many, spread evenly over the list
   int max_total_steps = 0;        ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
   double max_hours = 0;           ///< stop (with a checkpoint) after this wall time; 0 = no limit
 
