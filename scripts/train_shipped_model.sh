@@ -53,10 +53,13 @@ stage full_a --stage full --init "$RUNS/descriptor_nce/last.pt" --descriptor-los
   --lr 0.002 --augment-yaw-deg 5 --epochs 2 --max-steps-per-epoch 200 --max-val-pairs 60 --checkpoint-every 50
 # lr 2e-3 oscillated (validation recall 0.78 at step 400, 0 at 600): continue from step 400 at 1e-3, with half the
 # pairs reversed so that the list's direction cannot stand in for matching.
+# It ran 3600 steps (18 epochs); its in-run validation took the first 60 pairs (one highway sequence, a bug fixed
+# since), so the shipped checkpoint was chosen afterwards on both-direction validation pairs among copies of
+# last.pt (scripts/select_checkpoint.sh; docs/training.md): step 2150, kept as $RUNS/full/step2150.pt.
 stage full --stage full --init "$RUNS/full_a/best.pt" --descriptor-loss nce --full-matching-weight 1 --lr 0.001 \
-  --augment-yaw-deg 5 --augment-reverse --epochs 100 --max-steps-per-epoch 200 --max-val-pairs 60 \
+  --augment-yaw-deg 5 --augment-reverse --epochs 18 --max-steps-per-epoch 200 --max-val-pairs 60 \
   --checkpoint-every 50
 
 mkdir -p models
-cp "$RUNS/full/best.pt" models/hdmnet_kitti.pt
-echo "models/hdmnet_kitti.pt updated from $RUNS/full/best.pt"
+cp "$RUNS/full/step2150.pt" models/hdmnet_kitti.pt
+echo "models/hdmnet_kitti.pt updated from $RUNS/full/step2150.pt"
