@@ -43,23 +43,6 @@ constexpr Color kSourceColor{0.93, 0.66, 0.05, 0.55};
 constexpr Color kCloudGrey{0.72, 0.72, 0.72, 1.0};
 constexpr Color kLayerColors[3] = {{0.12, 0.47, 0.71, 1.0}, {0.85, 0.37, 0.01, 1.0}, {0.58, 0.0, 0.70, 1.0}};
 
-Series cloud_series(const std::string& label, const PointCloud& cloud, const Transform& T, Color color,
-                    double radius_px) {
-  Series s;
-  s.label = label;
-  s.style = SeriesStyle::kPoints;
-  s.color = color;
-  s.point_radius_px = radius_px;
-  s.x.reserve(cloud.size());
-  s.y.reserve(cloud.size());
-  for (const auto& p : cloud.xyz) {
-    const Eigen::Vector3d q = T * p.cast<double>();
-    s.x.push_back(q.x());
-    s.y.push_back(q.y());
-  }
-  return s;
-}
-
 Series points_series(const std::string& label, const std::vector<Eigen::Vector3f>& points, Color color,
                      double radius_px) {
   Series s;
@@ -67,11 +50,22 @@ Series points_series(const std::string& label, const std::vector<Eigen::Vector3f
   s.style = SeriesStyle::kPoints;
   s.color = color;
   s.point_radius_px = radius_px;
+  s.x.reserve(points.size());
+  s.y.reserve(points.size());
   for (const auto& p : points) {
     s.x.push_back(p.x());
     s.y.push_back(p.y());
   }
   return s;
+}
+
+// A cloud moved by T (the registered source; the identity for the target), seen from above.
+Series cloud_series(const std::string& label, const PointCloud& cloud, const Transform& T, Color color,
+                    double radius_px) {
+  std::vector<Eigen::Vector3f> moved;
+  moved.reserve(cloud.size());
+  for (const auto& p : cloud.xyz) moved.push_back((T * p.cast<double>()).cast<float>());
+  return points_series(label, moved, color, radius_px);
 }
 
 void set_square_view(Plot& plot, double half_extent_m) {

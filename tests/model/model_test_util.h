@@ -7,7 +7,21 @@
 
 #include <functional>
 
+#include "hdmnet/model/options.h"
+
 namespace hdmnet::model::test {
+
+/// A tiny configuration: fast enough for many forward passes in a test on a loaded 2-core machine.
+inline HDMNetOptions tiny_options() {
+  HDMNetOptions o;
+  o.num_points = 512;
+  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
+  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
+  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
+  o.coarse_width = 32;
+  o.mask_hidden = 8;
+  return o;
+}
 
 inline torch::Tensor random_rotations(int64_t B) {
   auto q = torch::randn({B, 4}, torch::kDouble);

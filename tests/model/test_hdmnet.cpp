@@ -15,17 +15,7 @@
 using namespace hdmnet::model;
 
 namespace {
-// A tiny configuration: fast enough for many forward passes in a test.
-HDMNetOptions tiny() {
-  HDMNetOptions o;
-  o.num_points = 512;
-  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
-  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
-  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
-  o.coarse_width = 32;
-  o.mask_hidden = 8;
-  return o;
-}
+HDMNetOptions tiny() { return hdmnet::model::test::tiny_options(); }
 std::pair<torch::Tensor, torch::Tensor> pair(int64_t B, int64_t N, uint64_t seed) {
   torch::manual_seed(seed);
   auto src = torch::randn({B, N, 3}) * torch::tensor({20.f, 20.f, 2.f});

@@ -7,23 +7,14 @@
 #include "hdmnet/core/random.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "model_test_util.h"
 #include "test_util.h"
 
 using namespace hdmnet;
 using namespace hdmnet::model;
 
 namespace {
-// A tiny configuration (as in test_hdmnet.cpp): fast on a loaded 2-core machine.
-HDMNetOptions tiny() {
-  HDMNetOptions o;
-  o.num_points = 512;
-  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
-  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
-  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
-  o.coarse_width = 32;
-  o.mask_hidden = 8;
-  return o;
-}
+HDMNetOptions tiny() { return hdmnet::model::test::tiny_options(); }
 
 // Walls and a floor far from the origin (x around 1000 m): a coordinate change inside (centring, scaling) that
 // were not undone would move the keypoints away from the cloud.
