@@ -5,9 +5,14 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
+#include "hdmnet/core/preprocess.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
+#if !HDMNET_TRAIN_ONLY
+#include "hdmnet/classical/icp.h"
+#endif
 
 namespace hdmnet::cli {
 
@@ -19,7 +24,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 Command add_register_command(CLI::App& app) {
   struct Args {
-    std::string source, target, model, out, device = "cpu";
+    std::string source, target, model, out, device = "cpu", refine = "none";
     bool json = false;
     int threads = 0;
     uint64_t seed = 0;
@@ -35,6 +40,11 @@ Command add_register_command(CLI::App& app) {
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--seed", a->seed, "Seed of the random sampling")->capture_default_str();
   sub->add_option("--device", a->device, "cpu, or cuda when built against a CUDA LibTorch")->capture_default_str();
+  sub->add_option("--refine", a->refine,
+                  "icp: refine the network's estimate by coarse-to-fine point-to-plane ICP (1.0 -> 0.5 -> 0.3 m) on "
+                  "the scans voxelised at 0.3 m and sampled to 16384 points, as the hdmnet_icp method of hdmnet eval")
+      ->check(CLI::IsMember({"none", "icp"}))
+      ->capture_default_str();
 
   return {sub, [a] {
             model::configure_runtime(a->threads);
@@ -45,8 +55,28 @@ Command add_register_command(CLI::App& app) {
             const PointCloud source = read_point_cloud(a->source);
             const PointCloud target = read_point_cloud(a->target);
             const double read_ms = ms_since(t1);
-            const RegistrationResult r = net.register_scans(source, target);
-            const double total_ms = read_ms + r.stage_times_ms.at("preprocess") + r.method_time_ms;
+            RegistrationResult r = net.register_scans(source, target);
+            double refine_ms = 0;
+            if (a->refine == "icp") {
+#if HDMNET_TRAIN_ONLY
+              throw Error("--refine icp needs Open3D, which this training-only build of hdmnet leaves out");
+#else
+              const auto t2 = std::chrono::steady_clock::now();
+              PreprocessOptions p;  // the dataset's input, as hdmnet_icp gets it in hdmnet eval
+              p.seed = a->seed;
+              const PointCloud s = preprocess(source, p);
+              p.seed += 1;
+              const PointCloud t = preprocess(target, p);
+              IcpOptions icp;
+              icp.num_threads = a->threads;
+              const RegistrationResult refined =
+                  icp_point_to_plane_multiscale(s, t, r.T_target_source, {1.0, 0.5, 0.3}, icp);
+              if (!refined.valid) throw Error("--refine icp: ICP found no correspondences near the network's estimate");
+              r.T_target_source = refined.T_target_source;
+              refine_ms = ms_since(t2);
+#endif
+            }
+            const double total_ms = read_ms + r.stage_times_ms.at("preprocess") + r.method_time_ms + refine_ms;
             if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
             const Eigen::Matrix4d M = r.T_target_source.matrix();
             if (a->json) {
@@ -56,6 +86,7 @@ Command add_register_command(CLI::App& app) {
                                   {"target", a->target},
                                   {"T_target_source", rows},
                                   {"confidence", r.confidence},
+                                  {"refine", a->refine},
                                   {"valid", r.valid},
                                   {"model", net.describe()},
                                   {"trained", net.trained()},
@@ -63,6 +94,7 @@ Command add_register_command(CLI::App& app) {
                                    {{"read", read_ms},
                                     {"preprocess", r.stage_times_ms.at("preprocess")},
                                     {"network", r.method_time_ms},
+                                    {"refine", refine_ms},
                                     {"end_to_end", total_ms},
                                     {"model_load", load_ms}}}};
               std::cout << j.dump(2) << "\n";
@@ -71,7 +103,8 @@ Command add_register_command(CLI::App& app) {
               std::printf("T_target_source =\n");
               for (int i = 0; i < 4; ++i)
                 std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
-              std::printf("confidence: %.4f\n", r.confidence);
+              std::printf("confidence: %.4f (the network's)\n", r.confidence);
+              if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
               std::printf("model:      %s\n", net.describe().c_str());
               std::printf("time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f); model load "
                           "%.1f ms\n",

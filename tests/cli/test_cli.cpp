@@ -154,21 +154,25 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
     GTEST_SKIP() << "no shipped model (models/hdmnet_kitti.pt) in this checkout";
   const std::string root = shared + "/data/kitti00";
   const std::string velo = root + "/sequences/00/velodyne/";
-  const CliRun r = run("register " + velo + "000010.bin " + velo + "000000.bin --json");
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
-  EXPECT_TRUE(j["trained"].get<bool>());
-  Eigen::Matrix4d T;
-  for (int i = 0; i < 4; ++i)
-    for (int k = 0; k < 4; ++k) T(i, k) = j["T_target_source"][i][k].get<double>();
+  hdmnet::Transform T_gt;
   bool found = false;
-  for (const auto& p : hdmnet::read_pair_list(root + "/pairs_refined/00.txt")) {
-    if (p.source != "000010" || p.target != "000000") continue;
-    found = true;
+  for (const auto& p : hdmnet::read_pair_list(root + "/pairs_refined/00.txt"))
+    if (p.source == "000010" && p.target == "000000") T_gt = p.T_target_source, found = true;
+  ASSERT_TRUE(found);
+  auto error_of = [&](const std::string& extra) {
+    const CliRun r = run("register " + velo + "000010.bin " + velo + "000000.bin --json" + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+    EXPECT_TRUE(j["trained"].get<bool>());
     hdmnet::Transform est;
-    est.matrix() = T;
-    const hdmnet::PairError e = hdmnet::evaluate_pair(est, p.T_target_source);
-    EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg";
-  }
-  EXPECT_TRUE(found);
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < 4; ++k) est.matrix()(i, k) = j["T_target_source"][i][k].get<double>();
+    return hdmnet::evaluate_pair(est, T_gt);
+  };
+  const hdmnet::PairError net = error_of("");
+  EXPECT_TRUE(net.success) << "RTE " << net.rte_m << " m, RRE " << net.rre_deg << " deg";
+  // Refined by ICP: within the ground truth's own accuracy (a few centimetres, a tenth of a degree).
+  const hdmnet::PairError refined = error_of(" --refine icp");
+  EXPECT_LT(refined.rte_m, 0.1);
+  EXPECT_LT(refined.rre_deg, 0.2);
 }
