@@ -7,9 +7,17 @@
 
 #include <functional>
 
+#include "hdmnet/core/point_cloud.h"
 #include "hdmnet/model/options.h"
 
 namespace hdmnet::model::test {
+
+/// One cloud as a batch of one, [1, N, 3] float (a copy).
+inline torch::Tensor cloud_batch(const PointCloud& c) {
+  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {1, static_cast<int64_t>(c.size()), 3},
+                          torch::kFloat)
+      .clone();
+}
 
 /// A tiny configuration: fast enough for many forward passes in a test on a loaded 2-core machine.
 inline HDMNetOptions tiny_options() {

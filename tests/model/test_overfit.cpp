@@ -7,6 +7,7 @@
 #include "hdmnet/core/transform.h"
 #include "hdmnet/model/hdmnet.h"
 #include "hdmnet/model/losses.h"
+#include "model_test_util.h"
 
 using namespace hdmnet;
 using namespace hdmnet::model;
@@ -28,11 +29,6 @@ PointCloud street(uint64_t seed) {
     c.xyz.emplace_back(x + 0.2 * std::cos(a), 7 + 0.2 * std::sin(a), rng.uniform(-1.7, 3));
   }
   return c;
-}
-torch::Tensor tensor(const PointCloud& c) {
-  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {1, static_cast<int64_t>(c.size()), 3},
-                          torch::kFloat)
-      .clone();
 }
 }  // namespace
 
@@ -58,7 +54,7 @@ TEST(HDMNet, OverfitsOnePairTenfold) {
   const PointCloud src = preprocess(scene, p);
   p.seed = 2;
   const PointCloud tgt = preprocess(transformed(scene, T), p);
-  const auto S = tensor(src), Tt = tensor(tgt);
+  const auto S = hdmnet::model::test::cloud_batch(src), Tt = hdmnet::model::test::cloud_batch(tgt);
   Eigen::Matrix<float, 3, 3, Eigen::RowMajor> R_rows = T.linear().cast<float>();
   const auto R_gt = torch::from_blob(R_rows.data(), {1, 3, 3}, torch::kFloat).clone();
   const auto t_gt = torch::tensor({2.0f, 0.5f, 0.0f}).view({1, 3});

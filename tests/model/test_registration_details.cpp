@@ -29,11 +29,6 @@ PointCloud scene(uint64_t seed) {
   return c;
 }
 
-torch::Tensor as_tensor(const PointCloud& c) {
-  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {1, static_cast<int64_t>(c.size()), 3},
-                          torch::kFloat)
-      .clone();
-}
 }  // namespace
 
 TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
@@ -68,7 +63,8 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   HDMNet back = load_checkpoint(dir.file("tiny.pt"), torch::kCPU);
   back->eval();
   torch::InferenceMode guard;
-  const HDMNetOutput out = back->forward(as_tensor(src_in), as_tensor(tgt_in));
+  using hdmnet::model::test::cloud_batch;
+  const HDMNetOutput out = back->forward(cloud_batch(src_in), cloud_batch(tgt_in));
   const int sizes[3] = {128, 64, 32};
   for (int l = 0; l < 3; ++l) {
     ASSERT_EQ(d.source_keypoints[l].size(), static_cast<std::size_t>(sizes[l])) << "layer " << l + 1;
