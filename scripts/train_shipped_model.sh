@@ -60,6 +60,10 @@ stage full --stage full --init "$RUNS/full_a/best.pt" --descriptor-loss nce --fu
   --augment-yaw-deg 5 --augment-reverse --epochs 18 --max-steps-per-epoch 200 --max-val-pairs 60 \
   --checkpoint-every 50
 
-mkdir -p models
-cp "$RUNS/full/step2150.pt" models/hdmnet_kitti.pt
-echo "models/hdmnet_kitti.pt updated from $RUNS/full/step2150.pt"
+# The stages' checkpoints are not kept in git (models/hdmnet_kitti.pt is step 2150 of the last stage; the logs,
+# options and curves of every stage stay in runs/shipped/). Rerunning this script retrains them from scratch.
+if [ -f "$RUNS/full/step2150.pt" ]; then
+  mkdir -p models
+  cp "$RUNS/full/step2150.pt" models/hdmnet_kitti.pt
+  echo "models/hdmnet_kitti.pt updated from $RUNS/full/step2150.pt"
+fi
