@@ -27,6 +27,12 @@ std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
   return nuscenes_pairs(load_nuscenes(spec.root, spec.nuscenes_version), spec.gap > 0 ? spec.gap : 2);
 }
 
+std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs) {
+  std::vector<ScanPair> out = pairs;
+  for (const auto& p : pairs) out.push_back({p.id + "-reverse", p.target_path, p.source_path, p.T_target_source.inverse()});
+  return out;
+}
+
 uint64_t pair_seed(uint64_t seed, int epoch, std::size_t pair_index, int which) {
   uint64_t x = seed ^ 0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(epoch) + 1);
   x ^= (static_cast<uint64_t>(pair_index) << 1) | static_cast<uint64_t>(which & 1);
@@ -89,7 +95,31 @@ void PairLoader::start_epoch(int epoch, std::size_t first_position) {
   for (int t = 0; t < options_.num_threads; ++t) threads_.emplace_back([this] { work(); });
 }
 
-PairSample PairLoader::load(std::size_t position) const {
+std::shared_ptr<const PointCloud> PairLoader::voxelized(const std::string& path) {
+  if (options_.cache_bytes > 0) {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (auto it = cache_.find(path); it != cache_.end()) return it->second;
+  }
+  PointCloud cloud = read_point_cloud(path, options_.read);
+  if (options_.preprocess.voxel_size_m > 0) {
+    try {
+      cloud = voxel_downsample(cloud, options_.preprocess.voxel_size_m, options_.preprocess.voxel_mode);
+    } catch (const Error& e) {
+      throw FileError(path, std::string("preprocessing failed: ") + e.what());
+    }
+  }
+  if (cloud.empty()) throw FileError(path, "preprocessing failed: the cloud is empty after voxelisation");
+  auto shared = std::make_shared<const PointCloud>(std::move(cloud));
+  if (options_.cache_bytes > 0) {
+    const std::size_t bytes = shared->size() * (sizeof(Eigen::Vector3f) + (shared->has_intensity() ? 4 : 0) +
+                                                (shared->has_ring() ? sizeof(shared->ring[0]) : 0));
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (cached_bytes_ + bytes <= options_.cache_bytes && cache_.emplace(path, shared).second) cached_bytes_ += bytes;
+  }
+  return shared;
+}
+
+PairSample PairLoader::load(std::size_t position) {
   const std::size_t index = order_[position];
   const ScanPair& p = pairs_[index];
   PairSample s;
@@ -98,17 +128,11 @@ PairSample PairLoader::load(std::size_t position) const {
   s.T_target_source = p.T_target_source;
   for (int which = 0; which < 2; ++which) {
     const std::string& path = which == 0 ? p.source_path : p.target_path;
-    PreprocessOptions po = options_.preprocess;
-    po.seed = pair_seed(options_.seed, epoch_, index, which);
-    PointCloud cloud = read_point_cloud(path, options_.read);
-    try {
-      cloud = preprocess(cloud, po);
-    } catch (const FileError&) {
-      throw;
-    } catch (const Error& e) {
-      throw FileError(path, std::string("preprocessing failed: ") + e.what());
-    }
-    (which == 0 ? s.source : s.target) = std::move(cloud);
+    const auto cloud = voxelized(path);
+    // The same as preprocess(): voxel_downsample, then random_sample with this pair's seed.
+    const std::size_t n = options_.preprocess.num_points;
+    (which == 0 ? s.source : s.target) =
+        n > 0 ? random_sample(*cloud, n, pair_seed(options_.seed, epoch_, index, which)) : *cloud;
   }
   return s;
 }

@@ -155,3 +155,54 @@ TEST(PairLoader, DeliversALoadErrorInOrder) {
   ASSERT_TRUE(s.has_value());
   EXPECT_EQ(s->pair_index, 5u);
 }
+
+TEST(PairLoader, VoxelCacheGivesExactlyTheUncachedSamples) {
+  hdmnet::test::TempDir dir;
+  const auto pairs = make_dataset(dir.path(), 10);
+  LoaderOptions o;
+  o.preprocess.voxel_size_m = 0.5;
+  o.preprocess.num_points = 256;
+  o.seed = 4;
+  o.shuffle = true;
+  o.num_threads = 2;
+  o.cache_bytes = 64 << 20;
+  PairLoader cached(pairs, o);
+  LoaderOptions tiny = o;
+  tiny.cache_bytes = 100000;  // holds only some of the scans: the rest are read again each time
+  PairLoader partly(pairs, tiny);
+  for (int epoch = 0; epoch < 3; ++epoch) {  // epochs 1 and 2 come from the cache
+    const auto got = drain(cached, epoch), got_partly = drain(partly, epoch);
+    ASSERT_EQ(got.size(), pairs.size());
+    for (std::size_t k = 0; k < got.size(); ++k) {
+      const ScanPair& p = pairs[got[k].pair_index];
+      // The reference: the file read and preprocessed from scratch with the pair's seed.
+      PreprocessOptions po = o.preprocess;
+      po.seed = pair_seed(o.seed, epoch, got[k].pair_index, 0);
+      EXPECT_TRUE(same_points(got[k].source, preprocess(read_point_cloud(p.source_path), po))) << epoch << " " << k;
+      po.seed = pair_seed(o.seed, epoch, got[k].pair_index, 1);
+      EXPECT_TRUE(same_points(got[k].target, preprocess(read_point_cloud(p.target_path), po))) << epoch << " " << k;
+      EXPECT_TRUE(same_points(got_partly[k].source, got[k].source));
+    }
+  }
+  // A scan removed after it was cached is still served from memory.
+  fs::remove(pairs[0].source_path);
+  EXPECT_EQ(drain(cached, 3).size(), pairs.size());
+}
+
+TEST(PairLoader, ReversedPairsSwapTheScansAndInvertTheTransform) {
+  hdmnet::test::TempDir dir;
+  const auto pairs = make_dataset(dir.path(), 5);  // pairs (0, 2), (1, 3), (2, 4)
+  const auto both = with_reversed_pairs(pairs);
+  ASSERT_EQ(both.size(), 2 * pairs.size());
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    EXPECT_EQ(both[k].id, pairs[k].id);
+    const ScanPair& r = both[pairs.size() + k];
+    EXPECT_EQ(r.id, pairs[k].id + "-reverse");
+    EXPECT_EQ(r.source_path, pairs[k].target_path);
+    EXPECT_EQ(r.target_path, pairs[k].source_path);
+    // A point of the original source, mapped into the target and back by the reverse, is where it started.
+    const Eigen::Vector3d p(3.0, -2.0, 1.0);
+    EXPECT_LT((r.T_target_source * (pairs[k].T_target_source * p) - p).norm(), 1e-12);
+    EXPECT_GT(pairs[k].T_target_source.translation().norm(), 1.0);  // the pairs move: the check is not vacuous
+  }
+}

@@ -38,6 +38,10 @@ struct DatasetSpec {
 /// The pairs a spec names. Throws FileError for missing or malformed files (naming file and line).
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec);
 
+/// The pairs followed by each pair the other way round (source and target swapped, T inverted, id + "-reverse"):
+/// registration is used both ways, and pair lists run one way (../shared's real KITTI 00 lists run backwards).
+std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs);
+
 struct LoaderOptions {
   PreprocessOptions preprocess;  ///< its seed is replaced per pair and epoch (see pair_seed)
   ReadOptions read = {CloudFormat::kAuto, NonFinitePolicy::kDrop, false};
@@ -46,6 +50,11 @@ struct LoaderOptions {
   bool shuffle = false;          ///< a fresh permutation per epoch, from (seed, epoch)
   uint64_t seed = 0;
   int rank = 0, world_size = 1;  ///< sharding for distributed training: rank takes every world_size-th sample
+  /// Keep each scan's voxelised cloud in memory, up to this many bytes in all (0 = off). Voxelisation is
+  /// deterministic, so a cached sample equals an uncached one exactly; only the random sampling is redone per
+  /// epoch. Reading and voxelising a 120k-point scan is most of a loader's work, and training reads every scan
+  /// in every epoch.
+  std::size_t cache_bytes = 0;
 };
 
 struct PairSample {
@@ -85,7 +94,9 @@ class PairLoader {
  private:
   void stop();
   void work();
-  PairSample load(std::size_t position) const;
+  PairSample load(std::size_t position);
+  /// The scan read and voxelised (from the cache when it holds it).
+  std::shared_ptr<const PointCloud> voxelized(const std::string& path);
 
   std::vector<ScanPair> pairs_;
   LoaderOptions options_;
@@ -102,6 +113,9 @@ class PairLoader {
     std::exception_ptr error;
   };
   std::map<std::size_t, Slot> ready_;
+  std::mutex cache_mutex_;
+  std::map<std::string, std::shared_ptr<const PointCloud>> cache_;
+  std::size_t cached_bytes_ = 0;
 };
 
 }  // namespace hdmnet
