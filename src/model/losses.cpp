@@ -11,9 +11,10 @@ torch::Tensor apply(const torch::Tensor& xyz, const torch::Tensor& R, const torc
   return torch::matmul(xyz, R.transpose(1, 2)) + t.unsqueeze(1);
 }
 torch::Tensor pairwise_distances(const torch::Tensor& a, const torch::Tensor& b) {
-  // Exact differences rather than the |a|^2 + |b|^2 - 2ab expansion: keypoint sets are small, and the expansion
-  // loses precision (and a clean gradient) near zero distance.
-  return (a.unsqueeze(2) - b.unsqueeze(1)).pow(2).sum(-1).clamp_min(1e-12).sqrt();  // [B, M, N]
+  // Exact differences rather than the |a|^2 + |b|^2 - 2ab expansion, which loses precision (and a clean gradient)
+  // near zero distance; cdist's own kernel forms them without the [B, M, N, C] tensor of differences, which for
+  // descriptors (C = 32-256) made this the costliest part of a training step.
+  return torch::cdist(a, b, 2.0, /*compute_mode=donot_use_mm_for_euclid_dist*/ 2);  // [B, M, N]
 }
 }  // namespace
 
@@ -120,6 +121,22 @@ double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor
   const auto inlier = torch::gather(d_xyz, 2, nearest).squeeze(-1) < radius_m;
   const double n = has_counterpart.sum().item<double>();
   return n > 0 ? (inlier & has_counterpart).sum().item<double>() / n : std::nan("");
+}
+
+double keypoint_repeatability(const torch::Tensor& src_xyz, const torch::Tensor& tgt_xyz, const torch::Tensor& R_gt,
+                              const torch::Tensor& t_gt, double radius_m) {
+  torch::NoGradGuard no_grad;
+  const auto d = pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
+  return (std::get<0>(d.min(-1)) < radius_m).to(torch::kDouble).mean().item<double>();
+}
+
+double confident_inlier_ratio(const RegistrationStep& step, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                              int64_t k, double radius_m) {
+  torch::NoGradGuard no_grad;
+  k = std::min<int64_t>(k, step.confidence.size(1));
+  const auto top = std::get<1>(step.confidence.topk(k, 1));                                  // [B, k]
+  const auto error = (step.correspondence - apply(step.source, R_gt, t_gt)).norm(2, -1);     // [B, N]
+  return (torch::gather(error, 1, top) < radius_m).to(torch::kDouble).mean().item<double>();
 }
 
 }  // namespace hdmnet::model

@@ -88,11 +88,34 @@ TEST(Losses, DescriptorInlierRatioByHand) {
   EXPECT_TRUE(std::isnan(descriptor_inlier_ratio(src, src_desc, tgt, tgt_desc, R, t, 0.1)));
 }
 
+TEST(Losses, KeypointRepeatabilityByHand) {
+  // Shift (9.6, 0, 0): source 0 lands 9.1 m from target 0 and 10.4 m from target 1; source 1 lands 0.4 m from
+  // target 1 -> one of two repeats within 1 m, none within 0.3 m.
+  const auto src = torch::tensor({0.0, 0.0, 0.0, 10.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto tgt = torch::tensor({0.5, 0.0, 0.0, 20.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
+  const auto R = torch::eye(3, torch::kDouble).unsqueeze(0);
+  const auto t = torch::tensor({9.6, 0.0, 0.0}, torch::kDouble).view({1, 3});
+  EXPECT_DOUBLE_EQ(keypoint_repeatability(src, tgt, R, t, 1.0), 0.5);
+  EXPECT_DOUBLE_EQ(keypoint_repeatability(src, tgt, R, t, 0.3), 0.0);
+}
+
+TEST(Losses, ConfidentInlierRatioByHand) {
+  // Identity ground truth; correspondence errors 0, 4 and 0.5 m with confidences 0.9, 0.8, 0.1: the two most
+  // confident hold one inlier, all three hold two.
+  RegistrationStep step;
+  step.source = torch::tensor({0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  step.correspondence = torch::tensor({0.0, 0.0, 0.0, 5.0, 0.0, 0.0, 2.5, 0.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  step.confidence = torch::tensor({0.9, 0.8, 0.1}, torch::kDouble).view({1, 3});
+  const auto R = torch::eye(3, torch::kDouble).unsqueeze(0), t = torch::zeros({1, 3}, torch::kDouble);
+  EXPECT_DOUBLE_EQ(confident_inlier_ratio(step, R, t, 2, 1.0), 0.5);
+  EXPECT_DOUBLE_EQ(confident_inlier_ratio(step, R, t, 3, 1.0), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(confident_inlier_ratio(step, R, t, 10, 1.0), 2.0 / 3.0);  // k capped at the keypoints
+}
+
 TEST(Losses, ContrastiveDescriptorLossByHand) {
   // Source 0 has a counterpart (target 0, 0.5 m away); source 1 and target 1 have none within 1 m and do not count.
   // Descriptors (columns) (0, 0) and (3, 4): |d_0 - d_1| = 5, so each counted keypoint's cross-entropy is
-  // -log(e^0 / (e^0 + e^-5)) = log(1 + e^-5) with temperature 1. Tolerance 1e-5: distances are floored at
-  // sqrt(1e-12) = 1e-6 (a clean gradient at zero), so an identical pair has logit -1e-6, not 0.
+  // -log(e^0 / (e^0 + e^-5)) = log(1 + e^-5) with temperature 1.
   const auto src = torch::tensor({0.0, 0.0, 0.0, 10.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
   const auto tgt = torch::tensor({0.5, 0.0, 0.0, 30.0, 0.0, 0.0}, torch::kDouble).view({1, 2, 3});
   const auto desc = torch::tensor({0.0, 3.0, 0.0, 4.0}, torch::kDouble).view({1, 2, 2});

@@ -61,4 +61,15 @@ double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor
                                const torch::Tensor& tgt_desc, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
                                double radius_m = 1.0);
 
+/// Diagnostic: keypoint repeatability, the share of source keypoints that, moved by the ground truth, have a
+/// target keypoint within `radius_m` (what any matching of keypoints is bounded by). xyz [B, M, 3].
+double keypoint_repeatability(const torch::Tensor& src_xyz, const torch::Tensor& tgt_xyz, const torch::Tensor& R_gt,
+                              const torch::Tensor& t_gt, double radius_m = 1.0);
+
+/// Diagnostic: among the `k` most confident correspondences of each pair of a registration step, the share whose
+/// virtual correspondence lies within `radius_m` of where the ground truth puts its source keypoint (the paper's
+/// Fig. 5 draws such correspondences).
+double confident_inlier_ratio(const RegistrationStep& step, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                              int64_t k = 5, double radius_m = 1.0);
+
 }  // namespace hdmnet::model

@@ -29,7 +29,7 @@ torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch:
   if (fold)
     y.add_(bias.view({1, -1, 1, 1})).relu_();
   else
-    y = torch::relu(first_norm_->forward(y.view({B, y.size(1), M * k}))).view({B, -1, M, k});
+    y = first_norm_->forward(y.view({B, y.size(1), M * k})).relu_().view({B, -1, M, k});
   if (!rest_.is_empty()) y = rest_->forward(y);
   return std::get<0>(y.max(-1));  // [B, D, M]
 }

@@ -1,5 +1,7 @@
 #include "hdmnet/model/modules/feature_pyramid.h"
 
+#include <ATen/record_function.h>
+
 namespace hdmnet::model {
 
 FeaturePyramidImpl::FeaturePyramidImpl(const HDMNetOptions& o) {
@@ -15,12 +17,22 @@ FeaturePyramidImpl::FeaturePyramidImpl(const HDMNetOptions& o) {
 PyramidOutput FeaturePyramidImpl::forward(const torch::Tensor& xyz) {
   PyramidOutput out;
   torch::Tensor points = xyz, features, sigma;
+  // Named ranges for LibTorch's profiler (hdmnet train --profile-trace); free when no profiler runs.
+  static const char* const kDetector[] = {"hdmnet::detector1", "hdmnet::detector2", "hdmnet::detector3"};
+  static const char* const kDescriptor[] = {"hdmnet::descriptor1", "hdmnet::descriptor2", "hdmnet::descriptor3"};
   for (std::size_t l = 0; l < 3; ++l) {
-    const DetectorOutput d = detectors_[l]->forward(points, features, sigma);
+    DetectorOutput d;
+    {
+      RECORD_USER_SCOPE(kDetector[l]);
+      d = detectors_[l]->forward(points, features, sigma);
+    }
     out[l].keypoints = d.keypoints;
     out[l].sigma = d.sigma;
     out[l].features = d.attentive_feature;
-    out[l].descriptors = descriptors_[l]->forward(d.grouped, d.embedding, d.attention);
+    {
+      RECORD_USER_SCOPE(kDescriptor[l]);
+      out[l].descriptors = descriptors_[l]->forward(d.grouped, d.embedding, d.attention);
+    }
     points = d.keypoints;
     features = d.attentive_feature;
     sigma = d.sigma;

@@ -36,7 +36,7 @@ torch::Tensor SharedMLPImpl::forward(const torch::Tensor& x) {
     if (norm.is_empty()) {
       y = conv->forward(y);
     } else if (is_training()) {
-      y = torch::relu(norm->forward(conv->forward(y)));
+      y = norm->forward(conv->forward(y)).relu_();  // in place: BatchNorm's backward needs its input, not its output
     } else {
       const auto [W, b] = fold_batch_norm(conv, norm);
       y = torch::conv1d(y, W, b).relu_();
