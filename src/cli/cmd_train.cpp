@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "commands.h"
+#include "hdmnet/core/error.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/model/runtime.h"
 #include "hdmnet/train/trainer.h"
@@ -13,7 +14,10 @@ Command add_train_command(CLI::App& app) {
     train::TrainOptions o;
     std::string stage = "full", dataset = "kitti", root, val_root, pairs_dir, preset = "small";
     std::string train_sequences = "00-05", val_sequences = "06-07";
-    int gap = 0, threads = 0;
+    int gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
+    std::vector<int> keypoints;
+    std::string profile_trace;
+    double cache_gib = 4;
     bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false;
   };
   auto a = std::make_shared<Args>();
@@ -27,9 +31,15 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--train-sequences", a->train_sequences, "e.g. 00-05")->capture_default_str();
   sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
-  sub->add_option("--out", a->o.out_dir, "Run folder: last.pt, best.pt, train_log.jsonl, curves.png")->required();
+  sub->add_option("--out", a->o.out_dir, "Run folder: last.pt, best.pt, train_log.jsonl, curves.png (required unless "
+                                       "--benchmark)");
   sub->add_option("--preset", a->preset, "Model configuration: small (trainable on a 2-core CPU) or paper")
       ->capture_default_str();
+  sub->add_option("--num-points", a->num_points, "Points per cloud instead of the preset's or --init's (e.g. 16384)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--keypoints", a->keypoints, "Keypoints of layers 1,2,3 instead of the preset's or --init's (e.g. 1024,512,256)")
+      ->delimiter(',')
+      ->expected(3);
   sub->add_option("--init", a->o.init_checkpoint, "The previous stage's checkpoint (its options are used)");
   sub->add_flag("--resume", a->o.resume, "Continue OUT/last.pt exactly where it stopped");
   sub->add_option("--epochs", a->o.epochs)->capture_default_str();
@@ -66,8 +76,19 @@ Command add_train_command(CLI::App& app) {
                "Register half the pairs the other way round (removes the pair list's direction as a prior)");
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();
+  sub->add_option("--cache-gib", a->cache_gib, "Keep voxelised scans in memory up to this size (0 = read every time)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--benchmark", a->benchmark,
+                  "Time this many training steps by phase (after --benchmark-warmup), print the table, write nothing")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--benchmark-warmup", a->benchmark_warmup, "Steps before the timed ones")->capture_default_str();
+  sub->add_option("--profile-trace", a->profile_trace,
+                  "With --benchmark: LibTorch's op-level trace of 3 more steps (chrome://tracing JSON)");
   sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();
   sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair, else N spread evenly")->capture_default_str();
+  sub->add_flag("--val-both-directions", a->o.val_both_directions,
+               "Validate on each pair and on its reverse (--max-val-pairs pairs, then their reverses)");
   sub->add_option("--max-steps", a->o.max_total_steps, "Stop after this many steps (checkpointed); 0 = no limit");
   sub->add_option("--max-hours", a->o.max_hours, "Stop after this wall time (checkpointed); 0 = no limit");
   sub->add_flag("--no-double-matching", a->no_dm, "Ablation: one soft matching");
@@ -81,6 +102,10 @@ Command add_train_command(CLI::App& app) {
             train::TrainOptions o = a->o;
             o.stage = train::parse_stage(a->stage);
             o.model = model::HDMNetOptions::preset(a->preset);
+            o.num_points = a->num_points;
+            o.keypoints = a->keypoints;
+            o.cache_bytes = static_cast<std::size_t>(a->cache_gib * (1ull << 30));
+            if (a->benchmark == 0 && o.out_dir.empty()) throw Error("train: --out is required");
             o.model.double_matching = !a->no_dm;
             o.model.sparse_to_denser = !a->no_std;
             o.model.feature_similarity = !a->no_fs;
@@ -98,6 +123,12 @@ Command add_train_command(CLI::App& app) {
             o.train_data = spec(a->root, a->train_sequences);
             if (a->val_sequences != "none") o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             train::Trainer trainer(o, train::Distributed::from_environment());
+            if (a->benchmark > 0) {
+              const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);
+              std::printf("%s", p.to_markdown().c_str());
+              std::printf("%s\n", p.to_json().dump().c_str());
+              return 0;
+            }
             const bool finished = trainer.run();
             std::printf("training run in %s (last.pt, best.pt, train_log.jsonl, curves.png)\n", o.out_dir.c_str());
             if (!finished) {

@@ -18,6 +18,7 @@ Command add_demo_command(CLI::App& app);
 Command add_register_command(CLI::App& app);
 Command add_visualize_command(CLI::App& app);
 Command add_train_command(CLI::App& app);
+Command add_curves_command(CLI::App& app);
 Command add_simulate_command(CLI::App& app);
 Command add_pairs_command(CLI::App& app);
 Command add_eval_command(CLI::App& app);

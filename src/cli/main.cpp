@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
       hdmnet::cli::add_visualize_command(app),
 #endif
       hdmnet::cli::add_train_command(app),
+      hdmnet::cli::add_curves_command(app),
 #if !HDMNET_TRAIN_ONLY  // these need the simulator (Embree), Open3D or the evaluator
       hdmnet::cli::add_simulate_command(app),
       hdmnet::cli::add_pairs_command(app),

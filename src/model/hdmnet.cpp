@@ -1,5 +1,7 @@
 #include "hdmnet/model/hdmnet.h"
 
+#include "hdmnet/core/error.h"
+
 namespace hdmnet::model {
 
 PointSet point_set(const PyramidLevel& level) {
@@ -34,12 +36,38 @@ std::pair<PyramidOutput, PyramidOutput> HDMNetImpl::features(const torch::Tensor
   return {s, t};
 }
 
-HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tensor& target) {
+HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tensor& target,
+                                 const std::function<void(const char*)>& finished) {
+  auto done = [&](const char* part) {
+    if (finished) finished(part);
+  };
   HDMNetOutput out;
   std::tie(out.source, out.target) = features(source, target);
+  done("pyramid");
   out.steps[2] = coarse_->forward(point_set(out.source[2]), point_set(out.target[2]));
+  done("coarse");
   out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), out.steps[2]);
+  done("fine2");
   out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
+  done("fine1");
+  return out;
+}
+
+HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options) {
+  HDMNet out(options);
+  torch::NoGradGuard no_grad;
+  auto copy = [](const auto& from, const auto& to) {
+    for (const auto& item : to) {
+      const torch::Tensor* source = from.find(item.key());
+      if (!source || source->sizes() != item.value().sizes())
+        throw Error("with_sampling: the options change the weight " + item.key() + ", not only sampling sizes");
+      item.value().copy_(*source);
+    }
+  };
+  copy(net->named_parameters(), out->named_parameters());
+  copy(net->named_buffers(), out->named_buffers());
+  out->to(net->parameters().front().device());
+  out->train(net->is_training());
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "hdmnet/train/trainer.h"
 
 #include <ATen/CPUGeneratorImpl.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -51,6 +52,8 @@ nlohmann::json TrainOptions::to_json() const {
   return {{"stage", stage_name(stage)},
           {"model", model.to_json()},
           {"init_checkpoint", init_checkpoint},
+          {"num_points", num_points},
+          {"keypoints", keypoints},
           {"train_data", data(train_data)},
           {"val_data", data(val_data)},
           {"epochs", epochs},
@@ -71,7 +74,44 @@ nlohmann::json TrainOptions::to_json() const {
           {"augment_tilt_deg", augment_tilt_deg},
           {"augment_reverse", augment_reverse},
           {"max_steps_per_epoch", max_steps_per_epoch},
-          {"max_val_pairs", max_val_pairs}};
+          {"max_val_pairs", max_val_pairs},
+          {"val_both_directions", val_both_directions}};
+}
+
+PhaseClock::PhaseClock() : last_(std::chrono::steady_clock::now()) {}
+
+void PhaseClock::restart() { last_ = std::chrono::steady_clock::now(); }
+
+void PhaseClock::mark(const char* phase) {
+  const auto now = std::chrono::steady_clock::now();
+  const double dt = std::chrono::duration<double>(now - last_).count();
+  last_ = now;
+  for (auto& [name, secs] : seconds_)
+    if (name == phase) {
+      secs += dt;
+      return;
+    }
+  seconds_.emplace_back(phase, dt);
+}
+
+nlohmann::json StepProfile::to_json() const {
+  nlohmann::json p = nlohmann::json::object();
+  for (const auto& [name, secs] : phases) p[name] = secs;
+  return {{"steps", steps}, {"batch_size", batch_size}, {"seconds_per_step", seconds_per_step},
+          {"pairs_per_s", pairs_per_s}, {"phase_seconds_per_step", p}};
+}
+
+std::string StepProfile::to_markdown() const {
+  std::string out = "| phase | ms per step | share |\n|---|---|---|\n";
+  char line[160];
+  for (const auto& [name, secs] : phases) {
+    std::snprintf(line, sizeof line, "| %s | %.1f | %.1f%% |\n", name.c_str(), secs * 1e3,
+                  seconds_per_step > 0 ? 100.0 * secs / seconds_per_step : 0.0);
+    out += line;
+  }
+  std::snprintf(line, sizeof line, "| **step** (batch %d, %d steps) | %.1f | %.2f pairs/s |\n", batch_size, steps,
+                seconds_per_step * 1e3, pairs_per_s);
+  return out + line;
 }
 
 namespace {
@@ -174,7 +214,7 @@ struct Trainer::State {
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::vector<torch::Tensor> trainable;
   std::unique_ptr<PairLoader> train_loader;
-  std::vector<ScanPair> val_pairs;
+  std::unique_ptr<PairLoader> val_loader;  // null without validation data
   // Position (what --resume restores).
   int epoch = 0;
   std::size_t position = 0;  // samples of this rank already consumed in `epoch`
@@ -182,6 +222,7 @@ struct Trainer::State {
   double best_val_loss = std::numeric_limits<double>::infinity();
   std::ofstream log;
   TrainingCurves curves;
+  std::vector<torch::Tensor> buffers;  // BatchNorm statistics, broadcast from rank 0 before each step
 
   void log_line(const nlohmann::json& j) {
     if (!is_root) return;
@@ -209,20 +250,69 @@ struct Trainer::State {
         if (m.key().rfind("detector", 0) == 0) m.value()->eval();
   }
 
-  torch::Tensor loss_of(const Batch& b, HDMNetOutput* out_full) {
+  torch::Tensor loss_of(const Batch& b, HDMNetOutput* out_full, PhaseClock* clock = nullptr) {
+    auto mark = [clock](const char* phase) {
+      if (clock) clock->mark(phase);
+    };
+    torch::Tensor loss;
     if (o.stage == Stage::kFull) {
-      *out_full = net->forward(b.source, b.target);
-      auto loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
+      *out_full = net->forward(b.source, b.target, clock ? std::function<void(const char*)>(mark) : nullptr);
+      loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
       if (o.full_matching_weight > 0)
         loss = loss + o.full_matching_weight * descriptor_loss(out_full->source, out_full->target, b);
-      return loss;
+    } else {
+      std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
+      mark("pyramid");
+      const auto& s = out_full->source;
+      const auto& t = out_full->target;
+      loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t);
+      if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b);
     }
-    std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
-    const auto& s = out_full->source;
-    const auto& t = out_full->target;
-    auto loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t);
-    if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b);
+    mark("loss");
     return loss;
+  }
+
+  // Up to batch_size samples of the epoch, augmented, while the epoch has fewer than `per_epoch` consumed.
+  std::vector<PairSample> next_samples(std::size_t per_epoch) {
+    std::vector<PairSample> samples;
+    while (samples.size() < static_cast<std::size_t>(o.batch_size) && position + samples.size() < per_epoch) {
+      auto sample = train_loader->next();
+      if (!sample) break;
+      augment(*sample, o, epoch);
+      samples.push_back(std::move(*sample));
+    }
+    return samples;
+  }
+
+  struct StepResult {
+    double loss = 0, grad_norm = 0;
+  };
+  // One optimisation step on a batch; `clock`, when given, takes the time of each phase.
+  StepResult train_step(std::vector<PairSample>& samples, PhaseClock* clock = nullptr) {
+    auto mark = [clock](const char* phase) {
+      if (clock) clock->mark(phase);
+    };
+    const Batch b = make_batch(samples, device);
+    if (dist) dist->broadcast_from_rank0(buffers);  // BN statistics as rank 0's, as PyTorch DDP does
+    mark("batch");
+    optimizer->zero_grad();
+    HDMNetOutput out;
+    auto loss = loss_of(b, &out, clock);
+    loss.backward();
+    mark("backward");
+    if (dist) {
+      std::vector<torch::Tensor> grads;
+      for (auto& p : trainable)
+        if (p.grad().defined()) grads.push_back(p.grad());
+      dist->all_reduce_mean(grads);
+      mark("all-reduce");
+    }
+    StepResult r;
+    if (o.grad_clip_norm > 0) r.grad_norm = torch::nn::utils::clip_grad_norm_(trainable, o.grad_clip_norm);
+    optimizer->step();
+    r.loss = loss.item<double>();
+    mark("optimizer");
+    return r;
   }
 
   torch::Tensor descriptor_loss(const model::PyramidOutput& s, const model::PyramidOutput& t, const Batch& b) {
@@ -251,25 +341,16 @@ struct Trainer::State {
   EpochValidation validate() {
     EpochValidation v;
     if (o.stage != Stage::kFull) v.recall = v.rte_mean_m = v.rre_mean_deg = NAN;  // no registration before stage 2
-    if (val_pairs.empty()) return v;
+    if (!val_loader) return v;
     net->eval();
     torch::NoGradGuard no_grad;
-    LoaderOptions lo;
-    lo.preprocess.voxel_size_m = o.model.voxel_size_m;
-    lo.preprocess.num_points = static_cast<std::size_t>(o.model.num_points);
-    lo.num_threads = o.loader_threads;
-    lo.seed = o.seed + 1;
-    std::vector<ScanPair> pairs = val_pairs;
-    if (o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(o.max_val_pairs))
-      pairs = evenly_spaced(pairs, static_cast<std::size_t>(o.max_val_pairs));
-    lo.rank = dist ? dist->rank() : 0;
-    lo.world_size = dist ? dist->world_size() : 1;
-    PairLoader loader(pairs, lo);
+    val_loader->start_epoch(0);
     std::vector<PairError> errors;
-    std::array<double, 3> inlier_sum{}, inlier_n{};
+    std::array<double, 3> inlier_sum{}, inlier_n{}, repeat_sum{};
+    double top5_sum = 0;
     double loss_sum = 0;
     std::size_t n = 0;
-    while (auto sample = loader.next()) {
+    while (auto sample = val_loader->next()) {
       std::vector<PairSample> one;
       one.push_back(std::move(*sample));
       const Batch b = make_batch(one, device);
@@ -282,8 +363,10 @@ struct Trainer::State {
         const auto& T = out.target[layer];
         const double r = model::descriptor_inlier_ratio(S.keypoints, S.descriptors, T.keypoints, T.descriptors, b.R, b.t);
         if (!std::isnan(r)) inlier_sum[layer] += r, inlier_n[layer] += 1;
+        repeat_sum[layer] += model::keypoint_repeatability(S.keypoints, T.keypoints, b.R, b.t);
       }
       if (o.stage == Stage::kFull) {
+        top5_sum += model::confident_inlier_ratio(out.steps[2], b.R, b.t, 5);
         const Transform T_gt = to_transform(b.R[0], b.t[0]);
         errors.push_back(evaluate_pair(to_transform(out.R()[0], out.t()[0]), T_gt));
       }
@@ -301,8 +384,12 @@ struct Trainer::State {
       for (std::size_t l = 0; l < 3; ++l) {
         inlier_sum[l] = dist->all_reduce_sum(inlier_sum[l]);
         inlier_n[l] = dist->all_reduce_sum(inlier_n[l]);
+        repeat_sum[l] = dist->all_reduce_sum(repeat_sum[l]);
       }
+      top5_sum = dist->all_reduce_sum(top5_sum);
     }
+    for (std::size_t l = 0; l < 3; ++l) v.repeatability[l] = count > 0 ? repeat_sum[l] / count : NAN;
+    v.coarse_top5_inlier_ratio = o.stage == Stage::kFull && count > 0 ? top5_sum / count : NAN;
     for (std::size_t l = 0; l < 3; ++l) v.inlier_ratio[l] = inlier_n[l] > 0 ? inlier_sum[l] / inlier_n[l] : NAN;
     v.pairs = static_cast<std::size_t>(count);
     v.loss = count > 0 ? total / count : NAN;
@@ -321,11 +408,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   s.o = std::move(options);
   s.dist = std::move(distributed);
   s.is_root = !s.dist || s.dist->rank() == 0;
-  if (s.o.out_dir.empty()) throw Error("train: --out is required");
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
   if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
     throw Error("train: --descriptor-loss must be matching or nce, got '" + s.o.descriptor_loss + "'");
-  fs::create_directories(s.o.out_dir);
   torch::manual_seed(s.o.seed);
   try {
     s.device = torch::Device(s.o.device);
@@ -337,7 +422,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
 
   const std::string last = (fs::path(s.o.out_dir) / "last.pt").string();
   if (s.o.resume && !fs::exists(last)) throw FileError(last, "--resume: no checkpoint to resume from");
-  if (!s.o.resume && s.is_root && fs::exists(last))
+  if (!s.o.resume && s.is_root && !s.o.out_dir.empty() && fs::exists(last))
     throw FileError(last, "the output folder already holds a run: pass --resume to continue it, or another --out");
   if (!s.o.resume && !s.o.init_checkpoint.empty() && s.o.stage == Stage::kDetector)
     throw Error("train: stage detector starts from scratch; --init is for the descriptor and full stages");
@@ -371,6 +456,15 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     s.net = HDMNet(s.o.model);
     s.net->to(s.device);
   }
+  if (!s.o.resume && (s.o.num_points > 0 || !s.o.keypoints.empty())) {  // a resumed run keeps its own sizes
+    model::HDMNetOptions m = s.net->options();
+    if (s.o.num_points > 0) m.num_points = s.o.num_points;
+    if (!s.o.keypoints.empty()) {
+      if (s.o.keypoints.size() != 3) throw Error("train: --keypoints takes three numbers (layers 1, 2, 3)");
+      for (std::size_t l = 0; l < 3; ++l) m.layers[l].num_keypoints = s.o.keypoints[l];
+    }
+    s.net = model::with_sampling(s.net, m);  // validates m
+  }
   s.o.model = s.net->options();
 
   // What learns in this stage (spec s5): the detector alone in 1a; everything but the detector in 1b and 2.
@@ -393,6 +487,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     }
   }
 
+  for (auto& b : s.net->buffers()) s.buffers.push_back(b);
   // Every rank starts from rank 0's weights.
   if (s.dist) {
     std::vector<torch::Tensor> all;
@@ -406,25 +501,74 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   lo.preprocess.voxel_size_m = s.o.model.voxel_size_m;
   lo.preprocess.num_points = static_cast<std::size_t>(s.o.model.num_points);
   lo.num_threads = s.o.loader_threads;
+  lo.rank = s.dist ? s.dist->rank() : 0;
+  lo.world_size = s.dist ? s.dist->world_size() : 1;
+  lo.cache_bytes = s.o.cache_bytes;
+  if (!s.o.val_data.root.empty()) {
+    std::vector<ScanPair> pairs = load_scan_pairs(s.o.val_data);
+    if (s.o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
+      pairs = evenly_spaced(pairs, static_cast<std::size_t>(s.o.max_val_pairs));
+    if (s.o.val_both_directions) pairs = with_reversed_pairs(pairs);
+    LoaderOptions vo = lo;  // the same samples at every validation, in list order
+    vo.seed = s.o.seed + 1;
+    if (!pairs.empty()) s.val_loader = std::make_unique<PairLoader>(pairs, vo);
+  }
   lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));
   lo.shuffle = true;
   lo.seed = s.o.seed;
-  lo.rank = s.dist ? s.dist->rank() : 0;
-  lo.world_size = s.dist ? s.dist->world_size() : 1;
   s.train_loader = std::make_unique<PairLoader>(load_scan_pairs(s.o.train_data), lo);
-  if (!s.o.val_data.root.empty()) s.val_pairs = load_scan_pairs(s.o.val_data);
-
-  if (s.is_root) {
-    write_file_atomically((fs::path(s.o.out_dir) / "options.json").string(), s.o.to_json().dump(2) + "\n");
-    s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
-    if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
-  }
 }
 
 Trainer::~Trainer() = default;
 
+StepProfile Trainer::benchmark(int warmup, int steps, const std::string& trace_path, int trace_steps) {
+  State& s = *s_;
+  if (steps <= 0) throw Error("train: --benchmark needs a positive number of steps");
+  s.set_modes();
+  s.set_lr(s.lr_for_epoch(s.epoch));
+  const std::size_t per_epoch = s.train_loader->samples_per_epoch();
+  s.train_loader->start_epoch(s.epoch, s.position);
+  PhaseClock clock;
+  auto one_step = [&](PhaseClock* c) {
+    auto samples = s.next_samples(per_epoch);
+    if (samples.size() < static_cast<std::size_t>(s.o.batch_size)) {  // epoch end: the next epoch, as run() does
+      s.position = 0;
+      s.train_loader->start_epoch(++s.epoch);
+      samples = s.next_samples(per_epoch);
+    }
+    if (samples.empty()) throw Error("train: --benchmark: the training set has no pairs");
+    if (c) c->mark("load");
+    s.train_step(samples, c);
+    s.position += samples.size();
+    ++s.step;
+  };
+  for (int i = 0; i < warmup; ++i) one_step(nullptr);
+  clock.restart();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < steps; ++i) one_step(&clock);
+  const double total = seconds_since(t0);
+  if (!trace_path.empty()) {
+    torch::autograd::profiler::RecordProfile guard(trace_path);
+    for (int i = 0; i < trace_steps; ++i) one_step(nullptr);
+  }
+  StepProfile p;
+  p.steps = steps;
+  p.batch_size = s.o.batch_size;
+  p.seconds_per_step = total / steps;
+  p.pairs_per_s = steps * s.o.batch_size * (s.dist ? s.dist->world_size() : 1) / total;
+  for (const auto& [name, secs] : clock.seconds()) p.phases.emplace_back(name, secs / steps);
+  return p;
+}
+
 bool Trainer::run() {
   State& s = *s_;
+  if (s.o.out_dir.empty()) throw Error("train: --out is required");
+  if (s.is_root) {
+    fs::create_directories(s.o.out_dir);
+    write_file_atomically((fs::path(s.o.out_dir) / "options.json").string(), s.o.to_json().dump(2) + "\n");
+    s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
+    if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
+  }
   const auto t_start = std::chrono::steady_clock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0
                                     ? std::min(s.train_loader->samples_per_epoch(),
@@ -435,8 +579,6 @@ bool Trainer::run() {
   ProgressBar bar(std::string("train ") + stage_name(s.o.stage), total_steps);
   int64_t steps_this_run = 0;
   bool stop = false;
-  std::vector<torch::Tensor> buffers;
-  for (auto& b : s.net->buffers()) buffers.push_back(b);
 
   while (s.epoch < s.o.epochs && !stop) {
     s.set_lr(s.lr_for_epoch(s.epoch));
@@ -446,34 +588,14 @@ bool Trainer::run() {
     int window_n = 0;
     auto t_window = std::chrono::steady_clock::now();
     while (s.position < per_epoch) {
-      std::vector<PairSample> samples;
-      while (samples.size() < static_cast<std::size_t>(s.o.batch_size) && s.position + samples.size() < per_epoch) {
-        auto sample = s.train_loader->next();
-        if (!sample) break;
-        augment(*sample, s.o, s.epoch);
-        samples.push_back(std::move(*sample));
-      }
+      auto samples = s.next_samples(per_epoch);
       if (samples.empty()) break;
-      const Batch b = make_batch(samples, s.device);
-      if (s.dist) s.dist->broadcast_from_rank0(buffers);  // BN statistics as rank 0's, as PyTorch DDP does
-      s.optimizer->zero_grad();
-      HDMNetOutput out;
-      auto loss = s.loss_of(b, &out);
-      loss.backward();
-      if (s.dist) {
-        std::vector<torch::Tensor> grads;
-        for (auto& p : s.trainable)
-          if (p.grad().defined()) grads.push_back(p.grad());
-        s.dist->all_reduce_mean(grads);
-      }
-      double grad_norm = 0;
-      if (s.o.grad_clip_norm > 0)
-        grad_norm = torch::nn::utils::clip_grad_norm_(s.trainable, s.o.grad_clip_norm);
-      s.optimizer->step();
+      const State::StepResult r = s.train_step(samples);
+      const double grad_norm = r.grad_norm;
       s.position += samples.size();
       ++s.step;
       ++steps_this_run;
-      const double l = loss.item<double>();
+      const double l = r.loss;
       window_loss += l;
       ++window_n;
       char status[160];
@@ -492,8 +614,11 @@ bool Trainer::run() {
         t_window = std::chrono::steady_clock::now();
       }
       if (s.o.checkpoint_every_steps > 0 && s.step % s.o.checkpoint_every_steps == 0) s.save("last.pt");
-      if ((s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps) ||
-          (s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600)) {
+      bool out_of_time = s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600;
+      // Every rank must stop at the same step (a rank still training would wait for the others forever): the
+      // clocks differ, so they stop when any of them has run out.
+      if (s.dist && s.o.max_hours > 0) out_of_time = s.dist->all_reduce_max(out_of_time ? 1.0 : 0.0) > 0;
+      if ((s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps) || out_of_time) {
         stop = true;
         break;
       }
@@ -503,7 +628,8 @@ bool Trainer::run() {
     const EpochValidation v = s.validate();
     s.log_line({{"type", "val"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", v.loss}, {"pairs", v.pairs},
                 {"recall", v.recall}, {"rte_mean_m", v.rte_mean_m}, {"rre_mean_deg", v.rre_mean_deg},
-                {"inlier_ratio", v.inlier_ratio}, {"elapsed_s", seconds_since(t_start)}});
+                {"inlier_ratio", v.inlier_ratio}, {"repeatability", v.repeatability},
+                {"coarse_top5_inlier_ratio", v.coarse_top5_inlier_ratio}, {"elapsed_s", seconds_since(t_start)}});
     s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
     ++s.epoch;
     s.position = 0;

@@ -1,6 +1,9 @@
 #include "hdmnet/train/training_curves.h"
 
 #include <cmath>
+#include <fstream>
+
+#include "hdmnet/core/error.h"
 
 #if HDMNET_HAVE_VIZ
 #include "hdmnet/viz/plot.h"
@@ -50,9 +53,66 @@ TrainingCurves TrainingCurves::from_json(const nlohmann::json& j) {
   return c;
 }
 
+BudgetCurve read_budget_curve(const std::string& log_path, const std::string& label) {
+  std::ifstream in(log_path);
+  if (!in) throw FileError(log_path, "cannot open the training log");
+  BudgetCurve c;
+  c.label = label;
+  double offset_s = 0, last_s = 0;
+  std::string line;
+  for (std::size_t n = 1; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::exception& e) {
+      throw FileError(log_path, "line " + std::to_string(n) + " is not JSON: " + e.what());
+    }
+    if (!j.contains("elapsed_s") || !j["elapsed_s"].is_number()) continue;
+    const double elapsed = j["elapsed_s"].get<double>();
+    if (elapsed < last_s) offset_s += last_s;  // a new invocation (--resume) starts its clock at zero
+    last_s = elapsed;
+    if (j.value("type", "") != "val") continue;
+    auto number = [&](const char* key) { return j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN; };
+    c.hours.push_back((offset_s + elapsed) / 3600.0);
+    c.step.push_back(number("step"));
+    c.recall.push_back(number("recall"));
+    c.rte_m.push_back(number("rte_mean_m"));
+    c.rre_deg.push_back(number("rre_mean_deg"));
+  }
+  return c;
+}
+
 #if !HDMNET_HAVE_VIZ
 void TrainingCurves::write_png(const std::string&) const {}  // built without Cairo: the curves stay in the log
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>&) {
+  throw FileError(path, "this build has no plotting (Cairo)");
+}
 #else
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs) {
+  using namespace hdmnet::viz;
+  Plot recall, rte;
+  recall.title = "validation recall (RTE < 2 m, RRE < 5 deg)";
+  rte.title = "validation RTE of successful pairs";
+  recall.x.label = rte.x.label = "training hours";
+  recall.y.label = "recall %";
+  recall.y.min = 0;
+  recall.y.max = 1;
+  recall.y.tick_label_scale = 100;
+  rte.y.label = "RTE (m)";
+  rte.y.min = 0;
+  recall.legend = LegendPosition::kBottomRight;
+  rte.legend = LegendPosition::kTopRight;
+  for (const auto& r : runs) {
+    recall.series.push_back({r.label, r.hours, r.recall});
+    rte.series.push_back({r.label, r.hours, r.rte_m});
+  }
+  ImageOptions io;
+  io.width_px = 640;
+  io.height_px = 420;
+  write_png_grid(path, {recall, rte}, 2, io);
+}
+
 void TrainingCurves::write_png(const std::string& path) const {
   using namespace hdmnet::viz;
   Plot loss;

@@ -153,6 +153,40 @@ TEST(HDMNet, InferenceIsDeterministicForAFixedSeed) {
   EXPECT_TRUE(torch::equal(run(), run()));
 }
 
+TEST(HDMNet, WithSamplingKeepsTheWeightsAtOtherSizes) {
+  torch::manual_seed(13);
+  HDMNet net(tiny());
+  net->eval();
+  auto [src, tgt] = pair(1, 512, 5);
+  // The same sizes: the copy computes exactly what the original does.
+  HDMNet same = with_sampling(net, tiny());
+  EXPECT_FALSE(same->is_training());
+  {
+    torch::InferenceMode g;
+    const auto a = net->forward(src, tgt), b = same->forward(src, tgt);
+    EXPECT_TRUE(torch::equal(a.R(), b.R()));
+    EXPECT_TRUE(torch::equal(a.t(), b.t()));
+  }
+  // Twice the points and keypoints: every weight equal, the new sizes in force.
+  HDMNetOptions bigger = tiny();
+  bigger.num_points = 1024;
+  for (auto& L : bigger.layers) L.num_keypoints *= 2;
+  HDMNet big = with_sampling(net, bigger);
+  EXPECT_EQ(big->options().num_points, 1024);
+  const auto p0 = net->named_parameters(), p1 = big->named_parameters();
+  ASSERT_EQ(p0.size(), p1.size());
+  for (const auto& item : p0) EXPECT_TRUE(torch::equal(item.value(), p1[item.key()])) << item.key();
+  {
+    torch::InferenceMode g;
+    auto [s2, t2] = pair(1, 1024, 6);
+    EXPECT_EQ(big->forward(s2, t2).steps[0].source.size(1), bigger.layers[0].num_keypoints);
+  }
+  // A width is not a sampling size.
+  HDMNetOptions wider = tiny();
+  wider.coarse_width = 64;
+  EXPECT_THROW(with_sampling(net, wider), hdmnet::Error);
+}
+
 TEST(HDMNet, CheckpointRoundTripAndMismatchMessage) {
   hdmnet::test::TempDir dir;
   torch::manual_seed(12);

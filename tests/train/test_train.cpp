@@ -13,6 +13,7 @@
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/sim/simulate.h"
 #include "hdmnet/train/trainer.h"
+#include "hdmnet/train/training_curves.h"
 #include "test_util.h"
 
 extern char** environ;
@@ -124,6 +125,56 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_NE(log.find("\"stopped_early\":false"), std::string::npos);
   // A run folder is not overwritten by a new run.
   EXPECT_THROW({ train::Trainer again(options(dir.file("a"), 2)); }, FileError);
+}
+
+TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
+  hdmnet::test::TempDir dir;
+  auto o = options(dir.file("bench"), 2);
+  o.cache_bytes = 64 << 20;
+  train::Trainer t(o);
+  const train::StepProfile p = t.benchmark(/*warmup=*/1, /*steps=*/3);
+  std::vector<std::string> names;
+  double sum = 0;
+  for (const auto& [name, secs] : p.phases) {
+    names.push_back(name);
+    EXPECT_GE(secs, 0.0) << name;
+    sum += secs;
+  }
+  const std::vector<std::string> expected = {"load", "batch", "pyramid", "coarse", "fine2", "fine1",
+                                             "loss", "backward", "optimizer"};
+  EXPECT_EQ(names, expected);
+  EXPECT_EQ(p.steps, 3);
+  EXPECT_EQ(p.batch_size, 2);
+  EXPECT_LE(sum, p.seconds_per_step * (1 + 1e-9));  // the phases partition the timed steps
+  EXPECT_NEAR(p.pairs_per_s, 2 / p.seconds_per_step, 1e-6 * p.pairs_per_s);
+  EXPECT_NE(p.to_markdown().find("| backward |"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir.file("bench")));  // no checkpoint, log or options
+}
+
+TEST(Train, BudgetCurveLaysResumedSegmentsEndToEnd) {
+  hdmnet::test::TempDir dir;
+  // Two invocations: the first validates at 100 s and ends at 180 s; the resumed one validates 60 s into itself.
+  std::ofstream(dir.file("train_log.jsonl"))
+      << R"({"type":"train","step":10,"loss":3.0,"elapsed_s":20.0})" "\n"
+      << R"({"type":"val","step":50,"recall":0.5,"rte_mean_m":0.4,"rre_mean_deg":0.9,"elapsed_s":100.0})" "\n"
+      << R"({"type":"end","step":90,"elapsed_s":180.0})" "\n"
+      << R"({"type":"train","step":100,"loss":2.0,"elapsed_s":10.0})" "\n"
+      << R"({"type":"val","step":130,"recall":0.75,"rte_mean_m":null,"rre_mean_deg":0.5,"elapsed_s":60.0})" "\n";
+  const auto c = train::read_budget_curve(dir.file("train_log.jsonl"), "run");
+  ASSERT_EQ(c.hours.size(), 2u);
+  EXPECT_DOUBLE_EQ(c.hours[0], 100.0 / 3600);
+  EXPECT_DOUBLE_EQ(c.hours[1], (180.0 + 60.0) / 3600);
+  EXPECT_EQ(c.step, (std::vector<double>{50, 130}));
+  EXPECT_EQ(c.recall, (std::vector<double>{0.5, 0.75}));
+  EXPECT_DOUBLE_EQ(c.rte_m[0], 0.4);
+  EXPECT_TRUE(std::isnan(c.rte_m[1]));  // null: no successful pair
+  std::ofstream(dir.file("bad.jsonl")) << "{\"type\":\"val\"\n";
+  try {
+    train::read_budget_curve(dir.file("bad.jsonl"), "bad");
+    FAIL() << "expected a FileError";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 1"), std::string::npos) << e.what();
+  }
 }
 
 // The worker of the distributed test (run as a child process with RANK / WORLD_SIZE set).

@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <array>
+#include <functional>
 
 #include "hdmnet/model/modules/coarse_registration.h"
 #include "hdmnet/model/modules/feature_pyramid.h"
@@ -26,7 +27,9 @@ class HDMNetImpl : public torch::nn::Module {
  public:
   explicit HDMNetImpl(const HDMNetOptions& options);
   /// source, target [B, N, 3] float on the module's device -> every layer's T_target_source.
-  HDMNetOutput forward(const torch::Tensor& source, const torch::Tensor& target);
+  /// `finished`, when given, is called after each part ("pyramid", "coarse", "fine2", "fine1"): a profiler's hook.
+  HDMNetOutput forward(const torch::Tensor& source, const torch::Tensor& target,
+                       const std::function<void(const char* part)>& finished = nullptr);
   /// Only the feature pyramid of both clouds (training stages 1a and 1b).
   std::pair<PyramidOutput, PyramidOutput> features(const torch::Tensor& source, const torch::Tensor& target);
 
@@ -41,6 +44,11 @@ class HDMNetImpl : public torch::nn::Module {
   FineRegistration fine1_{nullptr};
 };
 TORCH_MODULE(HDMNet);
+
+/// The same weights in a network of other sampling sizes (points, keypoints, neighbour counts), which the weights do
+/// not depend on; e.g. a model trained at 4096 points continued at 16384. Throws hdmnet::Error naming the first
+/// weight whose shape differs (the options change a width or a switch).
+HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options);
 
 /// channels-last view of a pyramid level, as the matching consumes it.
 PointSet point_set(const PyramidLevel& level);

@@ -3,8 +3,11 @@
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -26,6 +29,10 @@ struct TrainOptions {
   Stage stage = Stage::kFull;
   model::HDMNetOptions model = model::HDMNetOptions::small();
   std::string init_checkpoint;  ///< the previous stage's checkpoint (its options replace `model`)
+  /// Sampling sizes applied on top of `model` or of the --init checkpoint's options (0 / empty: keep them): the
+  /// weights do not depend on them, so a model can continue at more points (model::with_sampling).
+  int num_points = 0;
+  std::vector<int> keypoints;   ///< layers 1, 2, 3
   DatasetSpec train_data, val_data;
   std::string out_dir;
 
@@ -52,10 +59,12 @@ struct TrainOptions {
   double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
   bool augment_reverse = false;   ///< swap source and target of half the pairs (our addition; docs/training.md)
   int loader_threads = 2;
+  std::size_t cache_bytes = 0;    ///< voxelised scans kept in memory by the loaders (LoaderOptions::cache_bytes)
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
   std::string device = "cpu";
   int max_steps_per_epoch = 0;    ///< 0 = the whole epoch
   int max_val_pairs = 0;          ///< 0 = every validation pair; else this many, spread evenly over the list
+  bool val_both_directions = false;  ///< validate on each pair and on its reverse (with_reversed_pairs)
   int max_total_steps = 0;        ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
   double max_hours = 0;           ///< stop (with a checkpoint) after this wall time; 0 = no limit
 
@@ -68,7 +77,38 @@ struct EpochValidation {
   /// Per layer (1..3): the share of source keypoints whose descriptor-space nearest neighbour is within 1 m of its
   /// true position (model::descriptor_inlier_ratio), averaged over the validation pairs.
   std::array<double, 3> inlier_ratio{};
+  /// Per layer: model::keypoint_repeatability (a target keypoint within 1 m of each moved source keypoint).
+  std::array<double, 3> repeatability{};
+  /// Stage full: model::confident_inlier_ratio of the coarse layer's 5 most confident correspondences.
+  double coarse_top5_inlier_ratio = 0;
   std::size_t pairs = 0;
+};
+
+/// Wall time by named phase, accumulated in the order the phases first appear.
+class PhaseClock {
+ public:
+  PhaseClock();
+  /// Charges the time since the previous mark (or the clock's creation) to `phase`.
+  void mark(const char* phase);
+  void restart();  ///< the next mark counts from now
+  const std::vector<std::pair<std::string, double>>& seconds() const { return seconds_; }
+
+ private:
+  std::vector<std::pair<std::string, double>> seconds_;
+  std::chrono::steady_clock::time_point last_;
+};
+
+/// Where a training step's time goes (Trainer::benchmark): mean seconds per step by phase, in step order:
+/// load (waiting for the loader, augmentation), batch, pyramid (both clouds), coarse, fine2, fine1 (stage full),
+/// loss, backward, all-reduce (distributed), optimizer (clipping, Adam, the loss read back).
+struct StepProfile {
+  std::vector<std::pair<std::string, double>> phases;
+  int steps = 0;
+  int batch_size = 0;
+  double seconds_per_step = 0;
+  double pairs_per_s = 0;
+  nlohmann::json to_json() const;
+  std::string to_markdown() const;  ///< a table: phase, ms per step, share
 };
 
 /// Runs training. Rank 0 writes OUT/last.pt (every checkpoint_every_steps and each epoch end), OUT/best.pt (lowest
@@ -80,6 +120,10 @@ class Trainer {
   ~Trainer();
   /// True when every epoch ran; false when --max-steps / --max-hours stopped it first (resume with --resume).
   bool run();
+  /// Trains `warmup + steps` steps exactly as run() does, but writes nothing (no checkpoint, log or options), and
+  /// returns the time per phase over the last `steps`. With `trace_path`, LibTorch's profiler records the op-level
+  /// trace of `trace_steps` more steps there (chrome://tracing format).
+  StepProfile benchmark(int warmup, int steps, const std::string& trace_path = "", int trace_steps = 3);
 
  private:
   struct State;

@@ -23,4 +23,15 @@ class TrainingCurves {
   std::vector<double> val_step_, val_loss_, val_recall_, val_rte_, val_rre_;
 };
 
+/// One run's validations against its cumulative training time, read from its train_log.jsonl (a resumed run's log
+/// holds one segment per invocation, each timed from its own start; the segments are laid end to end).
+struct BudgetCurve {
+  std::string label;
+  std::vector<double> hours, step, recall, rte_m, rre_deg;
+};
+/// Throws FileError naming the log and line when a line is not JSON.
+BudgetCurve read_budget_curve(const std::string& log_path, const std::string& label);
+/// Two panels, validation recall and RTE against training hours, one line per run (equal-budget comparisons).
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs);
+
 }  // namespace hdmnet::train
