@@ -50,7 +50,17 @@ Command add_visualize_command(CLI::App& app) {
                                                             a->extent_m);
             std::printf("T_target_source =\n%s", matrix_text(d.result.T_target_source).c_str());
             std::printf("confidence: %.4f\n", d.result.confidence);
-            if (T_gt) std::printf("against --gt: %s\n", error_text(d.result.T_target_source, *T_gt).c_str());
+            if (T_gt) {
+              std::printf("against --gt: %s\n", error_text(d.result.T_target_source, *T_gt).c_str());
+              // Where the error comes from: each layer's estimate, keypoint repeatability, the coarse matches.
+              const LayerDiagnostics g = diagnose_layers(d, *T_gt);
+              for (int l = 2; l >= 0; --l)
+                std::printf("  layer %d: %s, keypoint repeatability (1 m) %.1f%%\n", l + 1,
+                            error_text(d.layer_T_target_source[static_cast<std::size_t>(l)], *T_gt).c_str(),
+                            100 * g.repeatability[static_cast<std::size_t>(l)]);
+              std::printf("  coarse: %d of the %d most confident correspondences within 1 m of the truth\n",
+                          g.coarse_top_inliers, g.coarse_top);
+            }
             std::printf("model:      %s\n", net.describe().c_str());
             std::printf("wrote %s\nwrote %s\n", figs.registration.c_str(), figs.keypoints.c_str());
             return 0;

@@ -14,6 +14,7 @@ add_library(hdmnet_core
   knn.cpp
   kabsch.cpp
   metrics.cpp
+  registration_details.cpp
 )
 target_include_directories(hdmnet_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)
 target_include_directories(hdmnet_core SYSTEM PUBLIC ${NANOFLANN_INCLUDE_DIR})

@@ -96,14 +96,18 @@ RegistrationResult HDMNetRegistration::run(const PointCloud& source, const Point
   torch::InferenceMode guard;
   const auto src = to_tensor(source, device_), tgt = to_tensor(target, device_);
   const HDMNetOutput out = net_->forward(src, tgt);
-  const auto R = out.R()[0].to(torch::kCPU, torch::kDouble).contiguous();
-  const auto t = out.t()[0].to(torch::kCPU, torch::kDouble).contiguous();
+  auto layer_transform = [&](const RegistrationStep& step) {
+    const auto R = step.R[0].to(torch::kCPU, torch::kDouble).contiguous();
+    const auto t = step.t[0].to(torch::kCPU, torch::kDouble).contiguous();
+    Transform T = Transform::Identity();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) T.linear()(i, j) = R[i][j].item<double>();
+      T.translation()(i) = t[i].item<double>();
+    }
+    return T;
+  };
   RegistrationResult r;
-  Eigen::Matrix3d Rm;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) Rm(i, j) = R[i][j].item<double>();
-  r.T_target_source.linear() = Rm;
-  r.T_target_source.translation() = Eigen::Vector3d(t[0].item<double>(), t[1].item<double>(), t[2].item<double>());
+  r.T_target_source = layer_transform(out.steps[0]);
   r.confidence = out.steps[0].confidence.mean().item<double>();
   r.valid = r.T_target_source.matrix().allFinite();
   r.inliers = static_cast<std::size_t>((out.steps[0].confidence > 0.5).sum().item<int64_t>());
@@ -113,6 +117,7 @@ RegistrationResult HDMNetRegistration::run(const PointCloud& source, const Point
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
     // keypoints and correspondences need no mapping back.
     for (std::size_t l = 0; l < 3; ++l) {
+      details->layer_T_target_source[l] = layer_transform(out.steps[l]);
       details->source_keypoints[l] = to_points(out.source[l].keypoints[0]);
       details->target_keypoints[l] = to_points(out.target[l].keypoints[0]);
     }

@@ -174,6 +174,9 @@ TEST(VisualizeCli, WritesBothPicturesAndScoresAgainstTheGroundTruth) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(contains(r.output, "T_target_source =")) << r.output;
   EXPECT_TRUE(contains(r.output, "against --gt: RTE ")) << r.output;
+  for (const char* line : {"  layer 3: RTE ", "  layer 2: RTE ", "  layer 1: RTE ", "keypoint repeatability (1 m) ",
+                           "most confident correspondences within 1 m of the truth"})
+    EXPECT_TRUE(contains(r.output, line)) << line << "\n" << r.output;
   EXPECT_TRUE(contains(r.output, "wrote " + out + "/registration.png")) << r.output;
   EXPECT_TRUE(contains(r.output, "wrote " + out + "/keypoints.png")) << r.output;
   EXPECT_EQ(png_size(out + "/registration.png"), (std::pair<uint32_t, uint32_t>{1000, 1000}));

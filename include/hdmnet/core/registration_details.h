@@ -7,8 +7,10 @@
 #include <array>
 #include <vector>
 
+#include "hdmnet/core/metrics.h"
 #include "hdmnet/core/point_cloud.h"
 #include "hdmnet/core/registration.h"
+#include "hdmnet/core/transform.h"
 
 namespace hdmnet {
 
@@ -27,6 +29,22 @@ struct RegistrationDetails {
   std::array<std::vector<Eigen::Vector3f>, 3> source_keypoints, target_keypoints;
   /// The coarse (layer-3) correspondences, one per layer-3 source keypoint.
   std::vector<KeypointMatch> coarse_matches;
+  /// Each layer's cumulative estimate (index 0 = layer 1, the final one; 2 = the coarse layer 3).
+  std::array<Transform, 3> layer_T_target_source{Transform::Identity(), Transform::Identity(), Transform::Identity()};
 };
+
+/// Where a learned registration's error comes from, against a ground truth (issue diagnostics, the paper's Fig. 5).
+struct LayerDiagnostics {
+  std::array<PairError, 3> layer_errors;  ///< each layer's estimate; index 0 = layer 1 (the result), 2 = layer 3
+  /// Per layer: the share of source keypoints that, moved by the ground truth, have a target keypoint within the
+  /// radius (what any keypoint matching is bounded by).
+  std::array<double, 3> repeatability{};
+  /// Of the `top` most confident coarse correspondences, how many lie within the radius of where the ground truth
+  /// puts their source keypoint.
+  int coarse_top_inliers = 0;
+  int coarse_top = 0;
+};
+LayerDiagnostics diagnose_layers(const RegistrationDetails& details, const Transform& T_gt, double radius_m = 1.0,
+                                 int top = 5);
 
 }  // namespace hdmnet
