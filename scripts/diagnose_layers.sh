@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Where HDMNet's error comes from, on real KITTI pairs: for each pair, `hdmnet visualize --gt` gives each layer's
+# RTE / RRE (layer 3 = coarse, 1 = the result), the keypoint repeatability per layer (a target keypoint within 1 m
+# of each source keypoint moved by the ground truth) and how many of the 5 most confident coarse correspondences lie
+# within 1 m of the truth (the issue's Fig. 5 goals). Prints the means over the pairs (RTE / RRE over the pairs that
+# layer registered within 2 m / 5 deg) and writes per-pair rows to OUT/layers.csv.
+# Usage: MODEL=models/hdmnet_kitti.pt OUT=runs/diagnose scripts/diagnose_layers.sh [ROOT PAIRS_DIR]...
+#   default: ../shared/data/kitti00_50 (pairs) and ../shared/data/kitti00 (pairs_refined)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+HDMNET=${HDMNET:-build/bin/hdmnet}
+MODEL=${MODEL:-models/hdmnet_kitti.pt}
+OUT=${OUT:-runs/diagnose}
+THREADS=${THREADS:-2}
+if [ $# -eq 0 ]; then
+  set -- ../shared/data/kitti00_50 ../shared/data/kitti00_50/pairs ../shared/data/kitti00 ../shared/data/kitti00/pairs_refined
+fi
+mkdir -p "$OUT/pictures"
+csv="$OUT/layers.csv"
+echo "pair,layer,rte_m,rre_deg,repeatability,coarse_top5_inliers" > "$csv"
+while [ $# -ge 2 ]; do
+  root=$1 pairs=$2
+  shift 2
+  if [ ! -d "$pairs" ]; then echo "diagnose_layers: $pairs not found: skipped"; continue; fi
+  for list in "$pairs"/*.txt; do
+    seq=$(basename "$list" .txt)
+    while read -r src dst rest; do
+      [ -n "$src" ] || continue
+      src=$(printf %06d "$((10#$src))") dst=$(printf %06d "$((10#$dst))")
+      id="$(basename "$root")/$seq/$src-$dst"
+      echo "$rest" > "$OUT/gt.txt"
+      log=$("$HDMNET" visualize "$root/sequences/$seq/velodyne/$src.bin" \
+        "$root/sequences/$seq/velodyne/$dst.bin" --gt "$OUT/gt.txt" --model "$MODEL" \
+        --threads "$THREADS" --out "$OUT/pictures/$(basename "$root")_${seq}_$src-$dst" 2>&1)
+      top=$(sed -n 's/^  coarse: \([0-9]*\) of the .*/\1/p' <<< "$log")
+      sed -n 's/^  layer \([123]\): RTE \([0-9.]*\) m, RRE \([0-9.]*\) deg, keypoint repeatability (1 m) \([0-9.]*\)%/\1 \2 \3 \4/p' \
+        <<< "$log" | while read -r l rte rre rep; do echo "$id,$l,$rte,$rre,$rep,$top" >> "$csv"; done
+    done < "$list"
+  done
+done
+rm -f "$OUT/gt.txt"
+python3 - "$csv" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+pairs = sorted({r["pair"] for r in rows})
+print(f"{len(pairs)} pairs ({sys.argv[1]})")
+print("| layer | recall | RTE (m) | RRE (deg) | keypoint repeatability (1 m) |")
+print("|---|---|---|---|---|")
+for layer in "321":
+    rs = [r for r in rows if r["layer"] == layer]
+    ok = [r for r in rs if float(r["rte_m"]) < 2 and float(r["rre_deg"]) < 5]
+    mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")
+    print("| %s | %.1f%% | %.3f | %.3f | %.1f%% |" % (
+        {"3": "3 (coarse)", "2": "2", "1": "1 (result)"}[layer], 100 * len(ok) / max(1, len(rs)),
+        mean([float(r["rte_m"]) for r in ok]), mean([float(r["rre_deg"]) for r in ok]),
+        mean([float(r["repeatability"]) for r in rs])))
+top = [int(r["coarse_top5_inliers"]) for r in rows if r["layer"] == "3"]
+print("coarse: %.2f of the 5 most confident correspondences within 1 m of the truth, on average" % (sum(top) / max(1, len(top))))
+PY

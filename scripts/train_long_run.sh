@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# The long training run (docs/training.md "The long run"): the small preset's widths at the paper's sampling
+# (16384 points, 1024 / 512 / 256 keypoints; chosen by scripts/compare_model_sizes.sh), stage full, on simulated
+# KITTI-like data (seed 101, sequences 00-05; validation 06-07 in both directions), as two Gloo ranks on this
+# machine with one LibTorch thread each (faster than one process with two threads: docs/training.md
+# "Training throughput"), 2 pairs per rank and step.
+# Resumable across working days: each invocation continues $RUN/last.pt for MAX_HOURS; the first one starts from
+# $INIT. Commit $RUN/last.pt, train_log.jsonl and curves.png before a session ends.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+HDMNET=${HDMNET:-build/bin/hdmnet}
+DATA=${DATA:-../data/sim_train}
+RUN=${RUN:-runs/long}
+INIT=${INIT:-runs/sizes/small16384/last.pt}
+MAX_HOURS=${MAX_HOURS:-1}
+PORT=${PORT:-29541}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
+
+[ -f "$DATA/poses/07.txt" ] || "$HDMNET" simulate --out "$DATA" --sequences 00-07 --frames 250 --seed 101 --threads 2
+args=(train --stage full --root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --batch-size 2
+      --lr 0.0005 --lr-step-epochs 50 --descriptor-loss nce --full-matching-weight 1 --augment-yaw-deg 20
+      --augment-reverse --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
+      --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1 --max-hours "$MAX_HOURS" --out "$RUN")
+if [ -f "$RUN/last.pt" ]; then
+  args+=(--resume)
+else
+  args+=(--init "$INIT" --num-points 16384 --keypoints 1024,512,256)
+fi
+mkdir -p "$RUN"
+pids=()
+for rank in 0 1; do
+  RANK=$rank WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$PORT "$HDMNET" "${args[@]}" >> "$RUN/rank$rank.out" 2>&1 &
+  pids+=($!)
+done
+rc=0
+for p in "${pids[@]}"; do wait "$p" || rc=$?; done
+[ "$rc" -eq 75 ] && { echo "train_long_run: stopped after MAX_HOURS=$MAX_HOURS; run it again to continue"; exit 0; }
+exit "$rc"
