@@ -60,6 +60,11 @@ Command add_train_command(CLI::App& app) {
                   "Stage full: add this times the matching loss to the registration loss (0 = spec)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_flag("--train-detector", a->o.train_detector,
+               "Stage full: the detector learns too, with its chamfer loss added (the spec freezes it)");
+  sub->add_option("--detector-loss-weight", a->o.detector_loss_weight, "Weight of that chamfer loss")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--grad-clip", a->o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();
   sub->add_flag("--freeze-bn", a->o.freeze_batch_norm, "BatchNorm on running statistics");
   sub->add_option("--seed", a->o.seed)->capture_default_str();

@@ -64,6 +64,8 @@ nlohmann::json TrainOptions::to_json() const {
           {"alpha", alpha},
           {"matching_temperature", matching_temperature},
           {"full_matching_weight", full_matching_weight},
+          {"train_detector", train_detector},
+          {"detector_loss_weight", detector_loss_weight},
           {"descriptor_loss", descriptor_loss},
           {"device", device},
           {"grad_clip_norm", grad_clip_norm},
@@ -238,6 +240,11 @@ struct Trainer::State {
     for (auto& g : optimizer->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
   }
 
+  // Our addition (--train-detector): in stage full the detector learns too, from the registration loss through its
+  // keypoints and from its own chamfer loss, which pulls each keypoint towards a counterpart in the other scan
+  // (keypoint repeatability: the coarse layer can only match keypoints that repeat).
+  bool detector_learns() const { return o.stage == Stage::kFull && o.train_detector; }
+
   // Which modules learn in this stage, and in which mode they run.
   void set_modes() {
     net->train();
@@ -245,7 +252,7 @@ struct Trainer::State {
       for (auto& m : net->modules(/*include_self=*/false))
         if (dynamic_cast<torch::nn::BatchNorm1dImpl*>(m.get())) m->eval();
     }
-    if (o.stage != Stage::kDetector)  // spec s5: the detector is frozen in stages 1b and 2
+    if (o.stage != Stage::kDetector && !detector_learns())  // spec s5: the detector is frozen in stages 1b and 2
       for (auto& m : net->pyramid()->named_children())
         if (m.key().rfind("detector", 0) == 0) m.value()->eval();
   }
@@ -260,6 +267,9 @@ struct Trainer::State {
       loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
       if (o.full_matching_weight > 0)
         loss = loss + o.full_matching_weight * descriptor_loss(out_full->source, out_full->target, b);
+      if (detector_learns())
+        loss = loss + o.detector_loss_weight *
+                          model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
     } else {
       std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
       mark("pyramid");
@@ -472,7 +482,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   for (const auto& p : s.net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
   for (auto& p : s.net->parameters()) {
     const bool is_detector = detector.count(p.unsafeGetTensorImpl()) > 0;
-    const bool learn = s.o.stage == Stage::kDetector ? is_detector : !is_detector;
+    const bool learn = s.o.stage == Stage::kDetector ? is_detector : !is_detector || s.detector_learns();
     p.set_requires_grad(learn);
     if (learn) s.trainable.push_back(p);
   }

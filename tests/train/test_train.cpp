@@ -127,6 +127,34 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_THROW({ train::Trainer again(options(dir.file("a"), 2)); }, FileError);
 }
 
+TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
+  hdmnet::test::TempDir dir;
+  // A common starting point, then two steps of stage full with and without --train-detector.
+  torch::manual_seed(3);
+  model::HDMNet start(tiny_model());
+  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  auto detector_weights = [](const std::string& checkpoint) {
+    auto net = model::load_checkpoint(checkpoint, torch::kCPU);
+    std::vector<torch::Tensor> w;
+    for (auto& p : net->pyramid()->detector_parameters()) w.push_back(p.detach().clone());
+    return w;
+  };
+  const auto w0 = detector_weights(dir.file("start.pt"));
+  for (const bool learn : {false, true}) {
+    auto o = options(dir.file(learn ? "learns" : "frozen"), 2);
+    o.init_checkpoint = dir.file("start.pt");
+    o.max_steps_per_epoch = 2;
+    o.train_detector = learn;
+    train::Trainer t(o);
+    EXPECT_TRUE(t.run());
+    const double moved = max_difference(w0, detector_weights(dir.file(learn ? "learns/last.pt" : "frozen/last.pt")));
+    if (learn)
+      EXPECT_GT(moved, 1e-6);
+    else
+      EXPECT_EQ(moved, 0.0);
+  }
+}
+
 TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
   hdmnet::test::TempDir dir;
   auto o = options(dir.file("bench"), 2);

@@ -47,6 +47,10 @@ struct TrainOptions {
   /// Stage full only: weight of the matching loss added to the registration loss (spec s5: 0, registration alone).
   /// A positive weight keeps training the descriptors on their own signal while the matching layers learn.
   double full_matching_weight = 0.0;
+  /// Stage full only (our addition; spec s5 freezes the detector): the detector learns too, with
+  /// detector_loss_weight times the probabilistic chamfer loss added.
+  bool train_detector = false;
+  double detector_loss_weight = 1.0;
   /// The descriptor objective: "matching" (spec s5) or "nce" (model::contrastive_descriptor_loss, our addition).
   std::string descriptor_loss = "matching";
   double grad_clip_norm = 10.0;   ///< 0 = no clipping
