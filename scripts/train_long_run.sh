@@ -6,12 +6,15 @@
 # "Training throughput"), 2 pairs per rank and step.
 # Resumable across working days: each invocation continues $RUN/last.pt for MAX_HOURS; the first one starts from
 # $INIT. Commit $RUN/last.pt, train_log.jsonl and curves.png before a session ends.
+# The run so far (docs/training.md "The long run"): runs/long (session 3, 1100 steps, detector frozen as in the spec),
+# then scripts/compare_detector_training.sh (0.55 h; the arm whose detector learns won), then runs/long_b from that
+# arm's checkpoint with --train-detector: the live run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HDMNET=${HDMNET:-build/bin/hdmnet}
 DATA=${DATA:-../data/sim_train}
-RUN=${RUN:-runs/long}
-INIT=${INIT:-runs/sizes/small16384/last.pt}
+RUN=${RUN:-runs/long_b}
+INIT=${INIT:-runs/detector_ab/learns/last.pt}
 MAX_HOURS=${MAX_HOURS:-1}
 PORT=${PORT:-29541}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
@@ -19,7 +22,7 @@ export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 [ -f "$DATA/poses/07.txt" ] || "$HDMNET" simulate --out "$DATA" --sequences 00-07 --frames 250 --seed 101 --threads 2
 args=(train --stage full --root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --batch-size 2
       --lr 0.0005 --lr-step-epochs 50 --descriptor-loss nce --full-matching-weight 1 --augment-yaw-deg 20
-      --augment-reverse --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
+      --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
       --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1 --max-hours "$MAX_HOURS" --out "$RUN")
 if [ -f "$RUN/last.pt" ]; then
   args+=(--resume)
