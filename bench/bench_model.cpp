@@ -52,9 +52,9 @@ double network_macs(const HDMNetOptions& o) {
   for (const auto& L : o.layers) {
     const double pos = static_cast<double>(L.num_keypoints) * L.k;
     const int C = L.feature_dim();
-    pyramid += 2 * mlp_macs(in + 4, L.grouping_mlp, pos);          // detector + descriptor grouping
-    pyramid += mlp_macs(3 * C, L.descriptor_mlp, pos);             // descriptor MLP
-    pyramid += mlp_macs(C, {C, C, 1}, L.num_keypoints);            // sigma head
+    pyramid += 2 * mlp_macs(in + 4, L.grouping_mlp, pos);  // detector + descriptor grouping
+    pyramid += mlp_macs(3 * C, L.descriptor_mlp, pos);     // descriptor MLP
+    pyramid += mlp_macs(C, {C, C, 1}, L.num_keypoints);    // sigma head
     in = C;
   }
   const int C3 = o.layers[2].descriptor_dim(), W = o.coarse_width;

@@ -60,7 +60,8 @@ void BM_Hdl32eSweep(benchmark::State& state) {
   double points = 0, frames = 0;
   uint64_t seed = 0;
   for (auto _ : state) {
-    const ScanResult r = simulate_scan(f.world, *f.caster, sensor, fx, 1.0 + static_cast<double>(seed % 250) * 0.1, seed);
+    const ScanResult r =
+        simulate_scan(f.world, *f.caster, sensor, fx, 1.0 + static_cast<double>(seed % 250) * 0.1, seed);
     ++seed;
     points += static_cast<double>(r.cloud.size());
     frames += 1;
@@ -80,8 +81,9 @@ void BM_EmbreeRaysOfOneSweep(benchmark::State& state) {
       const double az = -M_PI + 2.0 * M_PI * c / s.azimuth_columns, el = s.elevations_deg[b] * M_PI / 180.0;
       Ray r;
       r.origin = (T * Eigen::Vector3d(0, 0, s.beam_height_offsets_m[b])).cast<float>();
-      r.direction = (T.linear() * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)))
-                        .cast<float>();
+      r.direction =
+          (T.linear() * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)))
+              .cast<float>();
       r.tfar_m = 120.0f;
       rays.push_back(r);
     }
@@ -91,9 +93,8 @@ void BM_EmbreeRaysOfOneSweep(benchmark::State& state) {
     benchmark::DoNotOptimize(hits.data());
   }
   state.counters["rays"] = static_cast<double>(rays.size());
-  state.counters["Mrays_per_s"] =
-      benchmark::Counter(static_cast<double>(rays.size()) * static_cast<double>(state.iterations()) / 1e6,
-                         benchmark::Counter::kIsRate);
+  state.counters["Mrays_per_s"] = benchmark::Counter(
+      static_cast<double>(rays.size()) * static_cast<double>(state.iterations()) / 1e6, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_EmbreeRaysOfOneSweep)->Unit(benchmark::kMillisecond);
 

@@ -44,6 +44,12 @@ add_subdirectory(cli)
 add_test(NAME RealKitti.Sha256Sums COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_sha256.sh ${HDMNET_SHARED_DIR})
 set_tests_properties(RealKitti.Sha256Sums PROPERTIES SKIP_RETURN_CODE 77)
 
+# The formatting gate: every C++ file as .clang-format makes it (scripts/install-deps.sh installs clang-format).
+find_program(HDMNET_CLANG_FORMAT NAMES clang-format-14 clang-format REQUIRED)
+add_test(NAME Style.ClangFormat COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh ${PROJECT_SOURCE_DIR}
+         ${HDMNET_CLANG_FORMAT})
+set_tests_properties(Style.ClangFormat PROPERTIES SKIP_RETURN_CODE 77)
+
 add_subdirectory(classical)
 add_subdirectory(viz)
 add_subdirectory(eval)

@@ -98,8 +98,8 @@ inline std::string shared_dir() {
   return std::filesystem::exists(std::filesystem::path(dir) / "data") ? dir : std::string();
 }
 
-#define HDMNET_REQUIRE_SHARED(dir_var)                                                                 \
-  const std::string dir_var = ::hdmnet::test::shared_dir();                                          \
+#define HDMNET_REQUIRE_SHARED(dir_var)                      \
+  const std::string dir_var = ::hdmnet::test::shared_dir(); \
   if (dir_var.empty()) GTEST_SKIP() << "../shared is absent (set HDMNET_SHARED_DIR): skipping real-data test"
 
 }  // namespace hdmnet::test

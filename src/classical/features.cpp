@@ -2,9 +2,9 @@
 
 #include <string>
 
-#include <nanoflann.hpp>
 #include <open3d/geometry/KDTreeSearchParam.h>
 #include <open3d/pipelines/registration/Feature.h>
+#include <nanoflann.hpp>
 
 #include "hdmnet/core/error.h"
 #include "open3d_util.h"
@@ -77,8 +77,8 @@ std::vector<uint32_t> nearest_columns(const Eigen::MatrixXd& data, const Eigen::
 }
 }  // namespace
 
-std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features,
-                                         const Eigen::MatrixXd& target_features, const FeatureMatchOptions& o) {
+std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features, const Eigen::MatrixXd& target_features,
+                                         const FeatureMatchOptions& o) {
   if (source_features.cols() == 0 || target_features.cols() == 0)
     throw Error("feature matching needs descriptors on both sides, got " + std::to_string(source_features.cols()) +
                 " source and " + std::to_string(target_features.cols()) + " target columns");
@@ -88,7 +88,8 @@ std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features,
   if (!source_features.allFinite() || !target_features.allFinite())
     throw Error("feature matching: descriptors contain NaN or infinite values");
 
-  if (!(o.search_eps >= 0)) throw Error("feature matching search_eps must be >= 0, got " + std::to_string(o.search_eps));
+  if (!(o.search_eps >= 0))
+    throw Error("feature matching search_eps must be >= 0, got " + std::to_string(o.search_eps));
   const ScopedOpen3DSettings settings(o.num_threads);
   const auto eps = static_cast<float>(o.search_eps);
 

@@ -23,11 +23,13 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 void check_options(const IcpOptions& o, bool plane) {
   check_positive(o.max_correspondence_distance_m, "ICP max_correspondence_distance_m");
-  if (o.max_iterations <= 0) throw Error("ICP max_iterations must be positive, got " + std::to_string(o.max_iterations));
+  if (o.max_iterations <= 0)
+    throw Error("ICP max_iterations must be positive, got " + std::to_string(o.max_iterations));
   if (o.relative_fitness < 0 || o.relative_rmse < 0) throw Error("ICP convergence thresholds must be >= 0");
   if (plane) {
     check_positive(o.normals_radius_m, "ICP normals_radius_m");
-    if (o.normals_max_nn < 3) throw Error("ICP normals_max_nn must be at least 3, got " + std::to_string(o.normals_max_nn));
+    if (o.normals_max_nn < 3)
+      throw Error("ICP normals_max_nn must be at least 3, got " + std::to_string(o.normals_max_nn));
   }
   if (o.num_threads < 0) throw Error("ICP num_threads must be >= 0, got " + std::to_string(o.num_threads));
 }

@@ -82,7 +82,8 @@ void check_fgr(const FgrMethodOptions& o) {
   check_positive(o.max_correspondence_distance_m, "FGR max_correspondence_distance_m");
   check_positive(o.fitness_distance_m, "FGR fitness_distance_m");
   if (o.iterations <= 0) throw Error("FGR iterations must be positive, got " + std::to_string(o.iterations));
-  if (!(o.division_factor > 1.0)) throw Error("FGR division_factor must be > 1, got " + std::to_string(o.division_factor));
+  if (!(o.division_factor > 1.0))
+    throw Error("FGR division_factor must be > 1, got " + std::to_string(o.division_factor));
   if (!(o.tuple_scale > 0 && o.tuple_scale < 1)) throw Error("FGR tuple_scale must be in (0, 1)");
   if (o.max_tuple_count <= 0) throw Error("FGR max_tuple_count must be positive");
 }
@@ -126,7 +127,8 @@ class FgrMethod final : public RegistrationMethod {
       out.valid = true;
     }
     const auto t3 = Clock::now();
-    out.stage_times_ms = {{"features", ms_between(t0, t1)}, {"fgr", ms_between(t1, t2)}, {"fitness", ms_between(t2, t3)}};
+    out.stage_times_ms = {
+        {"features", ms_between(t0, t1)}, {"fgr", ms_between(t1, t2)}, {"fitness", ms_between(t2, t3)}};
     out.method_time_ms = ms_between(t0, t3);
     return out;
   }
@@ -182,7 +184,8 @@ class RansacMethod final : public RegistrationMethod {
       const o3r::CorrespondenceCheckerBasedOnDistance distance(options_.max_correspondence_distance_m);
       const o3r::RegistrationResult r = o3r::RegistrationRANSACBasedOnCorrespondence(
           *src, *tgt, corres, options_.max_correspondence_distance_m, o3r::TransformationEstimationPointToPoint(false),
-          options_.ransac_n, {edge, distance}, o3r::RANSACConvergenceCriteria(options_.max_iterations, options_.confidence));
+          options_.ransac_n, {edge, distance},
+          o3r::RANSACConvergenceCriteria(options_.max_iterations, options_.confidence));
       if (r.correspondence_set_.empty() || !r.transformation_.allFinite()) {
         out.valid = false;
         out.message = "RANSAC found no hypothesis passing the checks (" + std::to_string(corres.size()) + " matches)";
@@ -195,7 +198,8 @@ class RansacMethod final : public RegistrationMethod {
       }
     }
     const auto t3 = Clock::now();
-    out.stage_times_ms = {{"features", ms_between(t0, t1)}, {"matching", ms_between(t1, t2)}, {"ransac", ms_between(t2, t3)}};
+    out.stage_times_ms = {
+        {"features", ms_between(t0, t1)}, {"matching", ms_between(t1, t2)}, {"ransac", ms_between(t2, t3)}};
     out.method_time_ms = ms_between(t0, t3);
     return out;
   }

@@ -13,17 +13,18 @@ Command add_curves_command(CLI::App& app) {
     std::string out = "budget.png";
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("curves", "Plot the validation recall and RTE of training runs against training "
-                                               "hours (an equal-budget comparison)");
+  CLI::App* sub = app.add_subcommand("curves",
+                                     "Plot the validation recall and RTE of training runs against training "
+                                     "hours (an equal-budget comparison)");
   sub->add_option("runs", a->runs, "Run folders (each with train_log.jsonl); labelled by folder name")->required();
   sub->add_option("--out", a->out, "PNG to write")->capture_default_str();
   return {sub, [a] {
             std::vector<train::BudgetCurve> curves;
             for (const auto& run : a->runs) {
               const std::filesystem::path dir(run);
-              curves.push_back(train::read_budget_curve((dir / "train_log.jsonl").string(),
-                                                        dir.filename().empty() ? dir.parent_path().filename().string()
-                                                                               : dir.filename().string()));
+              curves.push_back(train::read_budget_curve(
+                  (dir / "train_log.jsonl").string(),
+                  dir.filename().empty() ? dir.parent_path().filename().string() : dir.filename().string()));
               const auto& c = curves.back();
               std::printf("%s: %zu validations over %.2f h", c.label.c_str(), c.hours.size(),
                           c.hours.empty() ? 0.0 : c.hours.back());

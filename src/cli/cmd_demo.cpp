@@ -85,7 +85,8 @@ DemoPair simulated_pair(const DemoArgs& a) {
   p.source = std::move(s.cloud);
   p.target = std::move(t.cloud);
   char buf[256];
-  std::snprintf(buf, sizeof buf, "simulated %s scene (seed %llu), HDL-64E sweeps at t = %.1f s and %.1f s, %.1f m apart",
+  std::snprintf(buf, sizeof buf,
+                "simulated %s scene (seed %llu), HDL-64E sweeps at t = %.1f s and %.1f s, %.1f m apart",
                 sim::scene_type_name(world.type), static_cast<unsigned long long>(a.seed), best_t1, best_t2, best_d);
   p.what = buf;
   return p;
@@ -105,8 +106,9 @@ DemoPair real_pair(const DemoArgs& a) {
   if (root.empty()) {
     const std::string shared = find_shared_dir();
     if (shared.empty())
-      throw Error("--real: no KITTI data found (../shared/data/kitti00 or $HDMNET_SHARED_DIR); give one with "
-                  "--kitti-root DIR (DIR/sequences/NN/velodyne, DIR/poses/NN.txt)");
+      throw Error(
+          "--real: no KITTI data found (../shared/data/kitti00 or $HDMNET_SHARED_DIR); give one with "
+          "--kitti-root DIR (DIR/sequences/NN/velodyne, DIR/poses/NN.txt)");
     root = (fs::path(shared) / "data" / "kitti00").string();
     if (pairs_dir.empty()) pairs_dir = (fs::path(root) / "pairs_refined").string();
   }
@@ -221,9 +223,10 @@ int run_demo(const DemoArgs& a) {
                                 ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
                                 : "the checkpoint " + a.model + " is marked as not trained";
     const std::string stars(96, '*');
-    std::printf("\n  %s\n  WARNING: HDMNet runs with RANDOM WEIGHTS: %s.\n  Its row, registration.png and "
-                "keypoints.png are meaningless.\n  %s\n\n",
-                stars.c_str(), why.c_str(), stars.c_str());
+    std::printf(
+        "\n  %s\n  WARNING: HDMNet runs with RANDOM WEIGHTS: %s.\n  Its row, registration.png and "
+        "keypoints.png are meaningless.\n  %s\n\n",
+        stars.c_str(), why.c_str(), stars.c_str());
     std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
   }
   std::printf("  model: %s\n", net.describe().c_str());
@@ -331,8 +334,9 @@ int run_demo(const DemoArgs& a) {
 Command add_demo_command(CLI::App& app) {
   auto a = std::make_shared<DemoArgs>();
   CLI::App* sub = app.add_subcommand(
-      "demo", "Simulate a KITTI-like pair (or take yours, or a real KITTI pair), register it with HDMNet and the "
-              "classical baselines, print a Table-1-style table and write pictures");
+      "demo",
+      "Simulate a KITTI-like pair (or take yours, or a real KITTI pair), register it with HDMNet and the "
+      "classical baselines, print a Table-1-style table and write pictures");
   sub->add_option("--out", a->out, "Folder for the pictures and table.md (created)")->capture_default_str();
   sub->add_option("--model", a->model, "HDMNet checkpoint (default: the shipped models/hdmnet_kitti.pt)");
   sub->add_option("--methods", a->methods, "Methods beside HDMNet (see hdmnet eval --list-methods)")
@@ -346,8 +350,9 @@ Command add_demo_command(CLI::App& app) {
   sub->add_option("--gt", a->gt, "Ground truth for --source/--target: a 4x4 (16 numbers) or 3x4 (12) T_target_source");
   sub->add_flag("--real", a->real, "A real KITTI pair: ../shared/data/kitti00 (pairs_refined), or --kitti-root");
   sub->add_option("--kitti-root", a->kitti_root, "With --real: a KITTI odometry root (sequences/NN/velodyne, poses/)");
-  sub->add_option("--pairs-dir", a->pairs_dir, "With --real: HRegNet pair lists DIR/NN.txt (default: pairs from the "
-                                               "poses, 10 frames apart; ../shared: pairs_refined)");
+  sub->add_option("--pairs-dir", a->pairs_dir,
+                  "With --real: HRegNet pair lists DIR/NN.txt (default: pairs from the "
+                  "poses, 10 frames apart; ../shared: pairs_refined)");
   sub->add_option("--sequence", a->sequence, "With --real: the sequence")->capture_default_str();
   sub->add_option("--pair", a->pair, "With --real: which pair of the list, 0-based (default: the pair farthest apart)");
   return {sub, [a] { return run_demo(*a); }};

@@ -26,9 +26,10 @@ std::vector<std::string> split_commas(const std::string& s) {
 
 void print_outputs(const std::string& out, const EvalReport& r) {
   std::printf("\n%s\n", r.table_markdown.c_str());
-  std::printf("wrote %s/{pairs.csv, summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
-              "recall_curves.png}\n",
-              out.c_str());
+  std::printf(
+      "wrote %s/{pairs.csv, summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
+      "recall_curves.png}\n",
+      out.c_str());
   if (!r.complete) std::printf("note: the run is incomplete (not every pair has a record for every method)\n");
 }
 
@@ -69,8 +70,9 @@ Command add_eval_command(CLI::App& app) {
   sub->add_option("--methods", a->methods, "Comma-separated methods (see --list-methods)")->capture_default_str();
   sub->add_option("--method-option", a->method_options,
                   "METHOD.KEY=VALUE, repeatable, e.g. ransac.max_iterations=50000 (keys: docs/baselines.md)");
-  sub->add_option("--model", a->model, "HDMNet checkpoint for --methods hdmnet / hdmnet_icp (same as "
-                                       "--method-option hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");
+  sub->add_option("--model", a->model,
+                  "HDMNet checkpoint for --methods hdmnet / hdmnet_icp (same as "
+                  "--method-option hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");
   sub->add_option("--out", a->o.out_dir, "Output folder (resumed when it holds the same run)");
   sub->add_option("--limit", a->o.limit, "Evaluate the first N pairs only (0 = all)")->capture_default_str();
   sub->add_option("--threads", a->o.threads, "Threads inside each method (pairs run one after another)")
@@ -85,11 +87,13 @@ Command add_eval_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--num-points", a->num_points, "Points per cloud after sampling (0 = 16384 KITTI, 8192 nuScenes)")
       ->capture_default_str();
-  sub->add_option("--seed", a->o.seed, "Seed of the random sampling (mixed with each pair's id)")->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "Seed of the random sampling (mixed with each pair's id)")
+      ->capture_default_str();
   sub->add_option("--max-rte", a->o.criteria.max_rte_m, "Success threshold on RTE, metres")->capture_default_str();
   sub->add_option("--max-rre", a->o.criteria.max_rre_deg, "Success threshold on RRE, degrees")->capture_default_str();
-  sub->add_option("--title", a->o.title, "Name of the data in the table caption and plot titles (default: KITTI "
-                                         "08-10, nuScenes test, ...)");
+  sub->add_option("--title", a->o.title,
+                  "Name of the data in the table caption and plot titles (default: KITTI "
+                  "08-10, nuScenes test, ...)");
   sub->add_flag("--drop-non-finite", a->o.drop_non_finite, "Drop NaN / inf points instead of failing the pair");
   sub->add_flag("--overwrite", a->o.overwrite, "Discard results already in --out and start afresh");
   sub->add_flag("--no-progress", a->no_progress, "No progress output");

@@ -33,12 +33,9 @@ Command add_info_command(CLI::App& app) {
             const Bounds b = compute_bounds(cloud);
             const bool has_bounds = cloud.size() > non_finite;
             if (args->json) {
-              nlohmann::json j = {{"file", args->path},
-                                  {"format", cloud_format_name(format)},
-                                  {"points", cloud.size()},
-                                  {"non_finite", non_finite},
-                                  {"has_intensity", cloud.has_intensity()},
-                                  {"has_ring", cloud.has_ring()}};
+              nlohmann::json j = {
+                  {"file", args->path},       {"format", cloud_format_name(format)},    {"points", cloud.size()},
+                  {"non_finite", non_finite}, {"has_intensity", cloud.has_intensity()}, {"has_ring", cloud.has_ring()}};
               if (has_bounds) {
                 j["bounds_min_m"] = {b.min.x(), b.min.y(), b.min.z()};
                 j["bounds_max_m"] = {b.max.x(), b.max.y(), b.max.z()};

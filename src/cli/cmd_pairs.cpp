@@ -42,16 +42,21 @@ Command add_pairs_command(CLI::App& app) {
     bool refine = false;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("pairs", "Write HRegNet-format pair lists (i, i+gap) with ground truth from the "
-                                              "poses of a KITTI-layout dataset");
+  CLI::App* sub = app.add_subcommand("pairs",
+                                     "Write HRegNet-format pair lists (i, i+gap) with ground truth from the "
+                                     "poses of a KITTI-layout dataset");
   sub->add_option("--root", a->root, "Dataset root (sequences/, poses/)")->required();
   sub->add_option("--sequences", a->sequences, "A range 08-10 or a list 08,09,10")->capture_default_str();
-  sub->add_option("--gap", a->gap, "Frames between source and target")->capture_default_str()->check(CLI::PositiveNumber);
+  sub->add_option("--gap", a->gap, "Frames between source and target")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   sub->add_option("--out", a->out, "Folder for the lists PAIRS_DIR/NN.txt")->required();
   sub->add_flag("--refine-icp", a->refine,
                 "Refine each pose-derived transform by point-to-plane ICP (ground and near points removed, 0.2 m "
                 "voxels, correspondence distances 1.0 -> 0.5 -> 0.3 m)");
-  sub->add_option("--threads", a->threads, "Threads for the refinement")->capture_default_str()->check(CLI::PositiveNumber);
+  sub->add_option("--threads", a->threads, "Threads for the refinement")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
 
   return {sub, [a] {
             std::error_code ec;
@@ -61,8 +66,8 @@ Command add_pairs_command(CLI::App& app) {
               const auto pairs = kitti_pairs_from_poses(a->root, {seq}, a->gap);
               std::vector<PairEntry> entries(pairs.size());
               for (std::size_t k = 0; k < pairs.size(); ++k)
-                entries[k] = {fs::path(pairs[k].source_path).stem().string(), fs::path(pairs[k].target_path).stem().string(),
-                              pairs[k].T_target_source};
+                entries[k] = {fs::path(pairs[k].source_path).stem().string(),
+                              fs::path(pairs[k].target_path).stem().string(), pairs[k].T_target_source};
               std::size_t refined = 0;
               double sum_dt = 0.0, max_dt = 0.0;
               if (a->refine && !pairs.empty()) {
@@ -82,7 +87,8 @@ Command add_pairs_command(CLI::App& app) {
                           icp_point_to_plane_multiscale(src, dst, pairs[k].T_target_source, {1.0, 0.5, 0.3}, icp);
                       std::lock_guard<std::mutex> lock(mutex);
                       if (r.valid) {
-                        const double dt = (r.T_target_source.translation() - pairs[k].T_target_source.translation()).norm();
+                        const double dt =
+                            (r.T_target_source.translation() - pairs[k].T_target_source.translation()).norm();
                         entries[k].T_target_source = r.T_target_source;
                         ++refined;
                         sum_dt += dt;

@@ -30,8 +30,9 @@ Command add_register_command(CLI::App& app) {
     uint64_t seed = 0;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("register", "Register SRC onto TGT with HDMNet: prints T_target_source (4x4), "
-                                                 "the confidence and timings");
+  CLI::App* sub = app.add_subcommand("register",
+                                     "Register SRC onto TGT with HDMNet: prints T_target_source (4x4), "
+                                     "the confidence and timings");
   sub->add_option("SRC", a->source, "Source scan (.bin, .pcd.bin, .pcd, .ply)")->required();
   sub->add_option("TGT", a->target, "Target scan")->required();
   sub->add_option("--model", a->model, "Checkpoint (default: the shipped model, models/hdmnet_kitti.pt)");
@@ -106,9 +107,10 @@ Command add_register_command(CLI::App& app) {
               std::printf("confidence: %.4f (the network's)\n", r.confidence);
               if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
               std::printf("model:      %s\n", net.describe().c_str());
-              std::printf("time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f); model load "
-                          "%.1f ms\n",
-                          total_ms, read_ms, r.stage_times_ms.at("preprocess"), r.method_time_ms, load_ms);
+              std::printf(
+                  "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f); model load "
+                  "%.1f ms\n",
+                  total_ms, read_ms, r.stage_times_ms.at("preprocess"), r.method_time_ms, load_ms);
               if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
             }
             return 0;

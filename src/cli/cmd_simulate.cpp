@@ -44,7 +44,8 @@ std::vector<std::string> pick_scans(const std::string& root, const std::vector<i
   }
   if (static_cast<int>(all.size()) <= n) return all;
   std::vector<std::string> out;
-  for (int k = 0; k < n; ++k) out.push_back(all[static_cast<std::size_t>(k) * all.size() / static_cast<std::size_t>(n)]);
+  for (int k = 0; k < n; ++k)
+    out.push_back(all[static_cast<std::size_t>(k) * all.size() / static_cast<std::size_t>(n)]);
   return out;
 }
 
@@ -77,8 +78,9 @@ int compare(const SimArgs& a) {
 
 Command add_simulate_command(CLI::App& app) {
   auto a = std::make_shared<SimArgs>();
-  CLI::App* sub = app.add_subcommand("simulate", "Simulate LiDAR scans of procedural outdoor scenes into a KITTI- "
-                                                 "(or nuScenes-) layout dataset");
+  CLI::App* sub = app.add_subcommand("simulate",
+                                     "Simulate LiDAR scans of procedural outdoor scenes into a KITTI- "
+                                     "(or nuScenes-) layout dataset");
   sub->add_option("--out", a->out, "Output folder (refused when it already holds a dataset, unless --overwrite)")
       ->required();
   sub->add_option("--sequences", a->sequences, "Sequences: a range 00-10 or a list 08,09,10")->capture_default_str();
@@ -153,8 +155,9 @@ Command add_simulate_command(CLI::App& app) {
                 std::printf("sequence %s: %-11s %4d scans, %7.1f m driven, %6.0f points/scan, %zu triangles\n",
                             sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans, s.path_length_m,
                             s.mean_points, s.triangles);
-              std::printf("wrote %zu scans (%s layout) to %s in %.1f s (%.3f s/scan)\n", summary.scans, a->layout.c_str(),
-                          a->out.c_str(), dt, dt / static_cast<double>(std::max<std::size_t>(1, summary.scans)));
+              std::printf("wrote %zu scans (%s layout) to %s in %.1f s (%.3f s/scan)\n", summary.scans,
+                          a->layout.c_str(), a->out.c_str(), dt,
+                          dt / static_cast<double>(std::max<std::size_t>(1, summary.scans)));
             }
             if (!a->compare_real.empty()) return compare(*a);
             if (a->compare_only) throw Error("--compare-only needs --compare-real REAL_ROOT");

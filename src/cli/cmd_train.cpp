@@ -21,8 +21,9 @@ Command add_train_command(CLI::App& app) {
     bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("train", "Train HDMNet (stages: detector, descriptor, full); distributed when "
-                                              "WORLD_SIZE/RANK/MASTER_ADDR/MASTER_PORT are set");
+  CLI::App* sub = app.add_subcommand("train",
+                                     "Train HDMNet (stages: detector, descriptor, full); distributed when "
+                                     "WORLD_SIZE/RANK/MASTER_ADDR/MASTER_PORT are set");
   sub->add_option("--stage", a->stage, "detector (1a), descriptor (1b) or full (2)")->capture_default_str();
   sub->add_option("--dataset", a->dataset, "kitti or nuscenes (layout of --root)")->capture_default_str();
   sub->add_option("--root", a->root, "Dataset root (KITTI odometry layout, real or simulated)")->required();
@@ -31,13 +32,15 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--train-sequences", a->train_sequences, "e.g. 00-05")->capture_default_str();
   sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
-  sub->add_option("--out", a->o.out_dir, "Run folder: last.pt, best.pt, train_log.jsonl, curves.png (required unless "
-                                       "--benchmark)");
+  sub->add_option("--out", a->o.out_dir,
+                  "Run folder: last.pt, best.pt, train_log.jsonl, curves.png (required unless "
+                  "--benchmark)");
   sub->add_option("--preset", a->preset, "Model configuration: small (trainable on a 2-core CPU) or paper")
       ->capture_default_str();
   sub->add_option("--num-points", a->num_points, "Points per cloud instead of the preset's or --init's (e.g. 16384)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--keypoints", a->keypoints, "Keypoints of layers 1,2,3 instead of the preset's or --init's (e.g. 1024,512,256)")
+  sub->add_option("--keypoints", a->keypoints,
+                  "Keypoints of layers 1,2,3 instead of the preset's or --init's (e.g. 1024,512,256)")
       ->delimiter(',')
       ->expected(3);
   sub->add_option("--init", a->o.init_checkpoint, "The previous stage's checkpoint (its options are used)");
@@ -61,7 +64,7 @@ Command add_train_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--train-detector", a->o.train_detector,
-               "Stage full: the detector learns too, with its chamfer loss added (the spec freezes it)");
+                "Stage full: the detector learns too, with its chamfer loss added (the spec freezes it)");
   sub->add_option("--detector-loss-weight", a->o.detector_loss_weight, "Weight of that chamfer loss")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -78,7 +81,7 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--device", a->o.device, "cpu, cuda or cuda:N (network and batches; loading stays on the CPU)")
       ->capture_default_str();
   sub->add_flag("--augment-reverse", a->o.augment_reverse,
-               "Register half the pairs the other way round (removes the pair list's direction as a prior)");
+                "Register half the pairs the other way round (removes the pair list's direction as a prior)");
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--loader-threads", a->o.loader_threads, "Data-loading threads")->capture_default_str();
   sub->add_option("--cache-gib", a->cache_gib, "Keep voxelised scans in memory up to this size (0 = read every time)")
@@ -91,9 +94,10 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--profile-trace", a->profile_trace,
                   "With --benchmark: LibTorch's op-level trace of 3 more steps (chrome://tracing JSON)");
   sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();
-  sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair, else N spread evenly")->capture_default_str();
+  sub->add_option("--max-val-pairs", a->o.max_val_pairs, "0 = every validation pair, else N spread evenly")
+      ->capture_default_str();
   sub->add_flag("--val-both-directions", a->o.val_both_directions,
-               "Validate on each pair and on its reverse (--max-val-pairs pairs, then their reverses)");
+                "Validate on each pair and on its reverse (--max-val-pairs pairs, then their reverses)");
   sub->add_option("--max-steps", a->o.max_total_steps, "Stop after this many steps (checkpointed); 0 = no limit");
   sub->add_option("--max-hours", a->o.max_hours, "Stop after this wall time (checkpointed); 0 = no limit");
   sub->add_flag("--no-double-matching", a->no_dm, "Ablation: one soft matching");
@@ -126,7 +130,8 @@ Command add_train_command(CLI::App& app) {
               return d;
             };
             o.train_data = spec(a->root, a->train_sequences);
-            if (a->val_sequences != "none") o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
+            if (a->val_sequences != "none")
+              o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             train::Trainer trainer(o, train::Distributed::from_environment());
             if (a->benchmark > 0) {
               const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);

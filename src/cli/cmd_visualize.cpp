@@ -19,19 +19,22 @@ Command add_visualize_command(CLI::App& app) {
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand(
-      "visualize", "Register SRC onto TGT with HDMNet and write registration.png (bird's-eye view with the most and "
-                   "least confident correspondences) and keypoints.png (keypoints of layers 1-3) into DIR");
+      "visualize",
+      "Register SRC onto TGT with HDMNet and write registration.png (bird's-eye view with the most and "
+      "least confident correspondences) and keypoints.png (keypoints of layers 1-3) into DIR");
   sub->add_option("SRC", a->source, "Source scan (.bin, .pcd.bin, .pcd, .ply)")->required();
   sub->add_option("TGT", a->target, "Target scan")->required();
   sub->add_option("--out", a->out, "Output folder (created)")->required();
   sub->add_option("--model", a->model, "Checkpoint (default: the shipped model, models/hdmnet_kitti.pt)");
-  sub->add_option("--gt", a->gt, "Ground truth T_target_source: a text file with a 4x4 matrix (16 numbers) or a 3x4 "
-                                 "row-major [R | t] (12 numbers, the KITTI pair-list layout); inliers are judged "
-                                 "against it");
+  sub->add_option("--gt", a->gt,
+                  "Ground truth T_target_source: a text file with a 4x4 matrix (16 numbers) or a 3x4 "
+                  "row-major [R | t] (12 numbers, the KITTI pair-list layout); inliers are judged "
+                  "against it");
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
   sub->add_option("--seed", a->seed, "Seed of the random sampling")->capture_default_str();
-  sub->add_option("--extent", a->extent_m, "Half-width of the bird's-eye views in metres, around the target's "
-                                           "sensor (widened to show every drawn correspondence)")
+  sub->add_option("--extent", a->extent_m,
+                  "Half-width of the bird's-eye views in metres, around the target's "
+                  "sensor (widened to show every drawn correspondence)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
 
@@ -45,9 +48,9 @@ Command add_visualize_command(CLI::App& app) {
             NetRunner net(a->model, a->seed, a->threads);
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
             const RegistrationDetails d = net.register_scans(source, target);
-            const HDMNetFigures figs = write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d,
-                                                            T_gt, net.trained() ? "HDMNet" : "HDMNet (RANDOM WEIGHTS)",
-                                                            a->extent_m);
+            const HDMNetFigures figs =
+                write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d, T_gt,
+                                     net.trained() ? "HDMNet" : "HDMNet (RANDOM WEIGHTS)", a->extent_m);
             std::printf("T_target_source =\n%s", matrix_text(d.result.T_target_source).c_str());
             std::printf("confidence: %.4f\n", d.result.confidence);
             if (T_gt) {

@@ -29,9 +29,8 @@ HDMNetFigures write_hdmnet_figures(const std::string& dir, const PointCloud& sou
                                    double half_extent_m = 50.0);
 
 /// Writes a bird's-eye view of one method's alignment (no correspondences) to `path`.
-void write_alignment_figure(const std::string& path, const PointCloud& source_display,
-                            const PointCloud& target_display, const Transform& T_estimate, const std::string& title,
-                            double half_extent_m = 50.0);
+void write_alignment_figure(const std::string& path, const PointCloud& source_display, const PointCloud& target_display,
+                            const Transform& T_estimate, const std::string& title, double half_extent_m = 50.0);
 
 /// "RTE 0.123 m, RRE 0.456 deg" against the ground truth.
 std::string error_text(const Transform& T_estimate, const Transform& T_gt);

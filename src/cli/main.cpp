@@ -20,22 +20,22 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   const std::vector<hdmnet::cli::Command> commands = {
-      hdmnet::cli::add_info_command(app),
-      hdmnet::cli::add_convert_command(app),
+    hdmnet::cli::add_info_command(app),
+    hdmnet::cli::add_convert_command(app),
 #if !HDMNET_TRAIN_ONLY
-      hdmnet::cli::add_demo_command(app),
+    hdmnet::cli::add_demo_command(app),
 #endif
-      hdmnet::cli::add_register_command(app),
+    hdmnet::cli::add_register_command(app),
 #if !HDMNET_TRAIN_ONLY
-      hdmnet::cli::add_visualize_command(app),
+    hdmnet::cli::add_visualize_command(app),
 #endif
-      hdmnet::cli::add_train_command(app),
-      hdmnet::cli::add_curves_command(app),
+    hdmnet::cli::add_train_command(app),
+    hdmnet::cli::add_curves_command(app),
 #if !HDMNET_TRAIN_ONLY  // these need the simulator (Embree), Open3D or the evaluator
-      hdmnet::cli::add_simulate_command(app),
-      hdmnet::cli::add_pairs_command(app),
-      hdmnet::cli::add_eval_command(app),
-      hdmnet::cli::add_eval_merge_command(app),
+    hdmnet::cli::add_simulate_command(app),
+    hdmnet::cli::add_pairs_command(app),
+    hdmnet::cli::add_eval_command(app),
+    hdmnet::cli::add_eval_merge_command(app),
 #endif
   };
 

@@ -65,8 +65,8 @@ std::string read_file_bytes(const std::string& path) {
 
 void check_record_size(const std::string& path, std::size_t size, std::size_t record, const char* what) {
   if (size % record != 0)
-    throw FileError(path, "size " + std::to_string(size) + " bytes is not a multiple of " + std::to_string(record) +
-                              " " + what);
+    throw FileError(
+        path, "size " + std::to_string(size) + " bytes is not a multiple of " + std::to_string(record) + " " + what);
 }
 
 float load_f32(const char* p) {
@@ -145,8 +145,7 @@ PointCloud finish_read(PointCloud cloud, const std::string& path, const ReadOpti
   }
   if (cloud.empty() && !options.allow_empty) {
     if (total > 0)
-      throw FileError(path, "contains no points after dropping its " + std::to_string(total) +
-                                " non-finite points");
+      throw FileError(path, "contains no points after dropping its " + std::to_string(total) + " non-finite points");
     throw FileError(path, "contains no points");
   }
   return cloud;
@@ -252,11 +251,16 @@ CloudFormat parse_cloud_format(const std::string& name) {
 
 const char* cloud_format_name(CloudFormat format) {
   switch (format) {
-    case CloudFormat::kAuto: return "auto";
-    case CloudFormat::kKittiBin: return "kitti";
-    case CloudFormat::kNuscenesBin: return "nuscenes";
-    case CloudFormat::kPcd: return "pcd";
-    case CloudFormat::kPly: return "ply";
+    case CloudFormat::kAuto:
+      return "auto";
+    case CloudFormat::kKittiBin:
+      return "kitti";
+    case CloudFormat::kNuscenesBin:
+      return "nuscenes";
+    case CloudFormat::kPcd:
+      return "pcd";
+    case CloudFormat::kPly:
+      return "ply";
   }
   return "unknown";
 }
@@ -278,11 +282,20 @@ PointCloud read_point_cloud(const std::string& path, const ReadOptions& options)
   const std::string bytes = read_file_bytes(path);
   PointCloud cloud;
   switch (format) {
-    case CloudFormat::kKittiBin: cloud = read_kitti(path, bytes); break;
-    case CloudFormat::kNuscenesBin: cloud = read_nuscenes(path, bytes); break;
-    case CloudFormat::kPcd: cloud = detail::read_pcd(path, bytes); break;
-    case CloudFormat::kPly: cloud = detail::read_ply(path, bytes); break;
-    case CloudFormat::kAuto: break;  // resolved above
+    case CloudFormat::kKittiBin:
+      cloud = read_kitti(path, bytes);
+      break;
+    case CloudFormat::kNuscenesBin:
+      cloud = read_nuscenes(path, bytes);
+      break;
+    case CloudFormat::kPcd:
+      cloud = detail::read_pcd(path, bytes);
+      break;
+    case CloudFormat::kPly:
+      cloud = detail::read_ply(path, bytes);
+      break;
+    case CloudFormat::kAuto:
+      break;  // resolved above
   }
   return finish_read(std::move(cloud), path, options);
 }
@@ -296,11 +309,20 @@ void write_point_cloud(const std::string& path, const PointCloud& cloud, const W
   }
   std::string bytes;
   switch (format) {
-    case CloudFormat::kKittiBin: bytes = encode_fixed(cloud, false); break;
-    case CloudFormat::kNuscenesBin: bytes = encode_fixed(cloud, true); break;
-    case CloudFormat::kPcd: bytes = detail::encode_pcd(path, cloud, options.pcd_encoding); break;
-    case CloudFormat::kPly: bytes = detail::encode_ply(path, cloud, options.ply_encoding); break;
-    case CloudFormat::kAuto: break;
+    case CloudFormat::kKittiBin:
+      bytes = encode_fixed(cloud, false);
+      break;
+    case CloudFormat::kNuscenesBin:
+      bytes = encode_fixed(cloud, true);
+      break;
+    case CloudFormat::kPcd:
+      bytes = detail::encode_pcd(path, cloud, options.pcd_encoding);
+      break;
+    case CloudFormat::kPly:
+      bytes = detail::encode_ply(path, cloud, options.ply_encoding);
+      break;
+    case CloudFormat::kAuto:
+      break;
   }
   AtomicFile file(path);
   file.stream().write(bytes.data(), static_cast<std::streamsize>(bytes.size()));

@@ -50,17 +50,49 @@ inline double load_scalar(const char* p, ScalarType type, bool big_endian) {
       }
     case ScalarKind::kInt:
       switch (type.size) {
-        case 1: { int8_t v; std::memcpy(&v, b, 1); return v; }
-        case 2: { int16_t v; std::memcpy(&v, b, 2); return v; }
-        case 4: { int32_t v; std::memcpy(&v, b, 4); return v; }
-        default: { int64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
+        case 1: {
+          int8_t v;
+          std::memcpy(&v, b, 1);
+          return v;
+        }
+        case 2: {
+          int16_t v;
+          std::memcpy(&v, b, 2);
+          return v;
+        }
+        case 4: {
+          int32_t v;
+          std::memcpy(&v, b, 4);
+          return v;
+        }
+        default: {
+          int64_t v;
+          std::memcpy(&v, b, 8);
+          return static_cast<double>(v);
+        }
       }
     case ScalarKind::kUInt:
       switch (type.size) {
-        case 1: { uint8_t v; std::memcpy(&v, b, 1); return v; }
-        case 2: { uint16_t v; std::memcpy(&v, b, 2); return v; }
-        case 4: { uint32_t v; std::memcpy(&v, b, 4); return v; }
-        default: { uint64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
+        case 1: {
+          uint8_t v;
+          std::memcpy(&v, b, 1);
+          return v;
+        }
+        case 2: {
+          uint16_t v;
+          std::memcpy(&v, b, 2);
+          return v;
+        }
+        case 4: {
+          uint32_t v;
+          std::memcpy(&v, b, 4);
+          return v;
+        }
+        default: {
+          uint64_t v;
+          std::memcpy(&v, b, 8);
+          return static_cast<double>(v);
+        }
       }
   }
   return 0.0;

@@ -81,8 +81,8 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
   std::vector<char> types;
   uint64_t width = 0, height = 1, points = 0;
   double version = 0.7;
-  int version_line = 0, fields_line = 0, size_line = 0, type_line = 0, count_line = 0, width_line = 0,
-      height_line = 0, viewpoint_line = 0, points_line = 0;
+  int version_line = 0, fields_line = 0, size_line = 0, type_line = 0, count_line = 0, width_line = 0, height_line = 0,
+      viewpoint_line = 0, points_line = 0;
 
   std::size_t pos = 0;
   int line_no = 0;
@@ -101,9 +101,10 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
     auto one_uint = [&]() {
       uint64_t v = 0;
       if (tok.size() != 2 || !parse_uint64(tok[1], v))
-        throw FileError(path, kw + " needs one non-negative integer, got " +
-                                  (tok.size() > 1 ? quote(tok[1]) : std::string("nothing")),
-                        line_no);
+        throw FileError(
+            path,
+            kw + " needs one non-negative integer, got " + (tok.size() > 1 ? quote(tok[1]) : std::string("nothing")),
+            line_no);
       return v;
     };
     auto list_of_uints = [&](std::vector<uint64_t>& out, uint64_t min_value) {
@@ -111,8 +112,10 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
       for (std::size_t i = 1; i < tok.size(); ++i) {
         uint64_t v = 0;
         if (!parse_uint64(tok[i], v) || v < min_value)
-          throw FileError(path, kw + " entry " + std::to_string(i) + " is " + quote(tok[i]) + ", not an integer >= " +
-                                    std::to_string(min_value), line_no);
+          throw FileError(path,
+                          kw + " entry " + std::to_string(i) + " is " + quote(tok[i]) +
+                              ", not an integer >= " + std::to_string(min_value),
+                          line_no);
         out.push_back(v);
       }
     };
@@ -120,9 +123,12 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
     if (kw == "VERSION") {
       once(version_line);
       const std::string_view v = tok.size() > 1 ? tok[1] : std::string_view();
-      if (tok.size() == 2 && (v == "0.7" || v == ".7")) version = 0.7;
-      else if (tok.size() == 2 && (v == "0.6" || v == ".6")) version = 0.6;
-      else if (tok.size() == 2 && (v == "0.5" || v == ".5")) version = 0.5;
+      if (tok.size() == 2 && (v == "0.7" || v == ".7"))
+        version = 0.7;
+      else if (tok.size() == 2 && (v == "0.6" || v == ".6"))
+        version = 0.6;
+      else if (tok.size() == 2 && (v == "0.5" || v == ".5"))
+        version = 0.5;
       else
         throw FileError(path, "unsupported PCD VERSION " + quote(v) + " (expected 0.5, 0.6 or 0.7)", line_no);
     } else if (kw == "FIELDS" || kw == "COLUMNS") {
@@ -134,8 +140,9 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
       list_of_uints(sizes, 1);
       for (std::size_t i = 0; i < sizes.size(); ++i)
         if (sizes[i] != 1 && sizes[i] != 2 && sizes[i] != 4 && sizes[i] != 8)
-          throw FileError(path, "SIZE entry " + std::to_string(i + 1) + " is " + std::to_string(sizes[i]) +
-                                    ", not 1, 2, 4 or 8", line_no);
+          throw FileError(
+              path, "SIZE entry " + std::to_string(i + 1) + " is " + std::to_string(sizes[i]) + ", not 1, 2, 4 or 8",
+              line_no);
     } else if (kw == "TYPE") {
       once(type_line);
       types.clear();
@@ -167,9 +174,12 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
       if (!ok) throw FileError(path, "VIEWPOINT needs 7 numbers (tx ty tz qw qx qy qz)", line_no);
     } else if (kw == "DATA") {
       const std::string_view enc = tok.size() > 1 ? tok[1] : std::string_view();
-      if (tok.size() == 2 && enc == "ascii") h.data = PcdData::kAscii;
-      else if (tok.size() == 2 && enc == "binary") h.data = PcdData::kBinary;
-      else if (tok.size() == 2 && enc == "binary_compressed") h.data = PcdData::kCompressed;
+      if (tok.size() == 2 && enc == "ascii")
+        h.data = PcdData::kAscii;
+      else if (tok.size() == 2 && enc == "binary")
+        h.data = PcdData::kBinary;
+      else if (tok.size() == 2 && enc == "binary_compressed")
+        h.data = PcdData::kCompressed;
       else
         throw FileError(path, "unknown DATA encoding " + quote(enc) + " (expected ascii, binary or binary_compressed)",
                         line_no);
@@ -177,8 +187,9 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
       h.data_line = line_no;
       have_data = true;
     } else {
-      throw FileError(path, "unknown PCD header line starting with " + quote(tok[0]) +
-                                (line_no == 1 ? " (not a PCD file?)" : ""), line_no);
+      throw FileError(
+          path, "unknown PCD header line starting with " + quote(tok[0]) + (line_no == 1 ? " (not a PCD file?)" : ""),
+          line_no);
     }
   }
   if (!have_data) throw FileError(path, "the header ends without a DATA line (not a PCD file?)", line_no);
@@ -188,18 +199,26 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
   const std::size_t nf = names.size();
   auto check_entries = [&](const char* kw, std::size_t n, int at) {
     if (n != nf)
-      throw FileError(path, std::string(kw) + " has " + std::to_string(n) + " entries but FIELDS has " +
-                                std::to_string(nf), at);
+      throw FileError(
+          path, std::string(kw) + " has " + std::to_string(n) + " entries but FIELDS has " + std::to_string(nf), at);
   };
   // PCD before 0.7 may omit SIZE and TYPE; PCL reads those as float32.
-  if (size_line) check_entries("SIZE", sizes.size(), size_line);
-  else if (version < 0.7) sizes.assign(nf, 4);
-  else throw FileError(path, "the header has no SIZE line", h.data_line);
-  if (type_line) check_entries("TYPE", types.size(), type_line);
-  else if (version < 0.7) types.assign(nf, 'F');
-  else throw FileError(path, "the header has no TYPE line", h.data_line);
-  if (count_line) check_entries("COUNT", counts.size(), count_line);
-  else counts.assign(nf, 1);
+  if (size_line)
+    check_entries("SIZE", sizes.size(), size_line);
+  else if (version < 0.7)
+    sizes.assign(nf, 4);
+  else
+    throw FileError(path, "the header has no SIZE line", h.data_line);
+  if (type_line)
+    check_entries("TYPE", types.size(), type_line);
+  else if (version < 0.7)
+    types.assign(nf, 'F');
+  else
+    throw FileError(path, "the header has no TYPE line", h.data_line);
+  if (count_line)
+    check_entries("COUNT", counts.size(), count_line);
+  else
+    counts.assign(nf, 1);
 
   uint64_t offset = 0;
   for (std::size_t i = 0; i < nf; ++i) {
@@ -208,8 +227,10 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
     f.type.size = static_cast<int>(sizes[i]);
     f.type.kind = types[i] == 'F' ? ScalarKind::kFloat : types[i] == 'I' ? ScalarKind::kInt : ScalarKind::kUInt;
     if (f.type.kind == ScalarKind::kFloat && f.type.size != 4 && f.type.size != 8)
-      throw FileError(path, "field " + quote(f.name) + " has TYPE F with SIZE " + std::to_string(f.type.size) +
-                                " (F needs SIZE 4 or 8)", type_line ? type_line : size_line);
+      throw FileError(
+          path,
+          "field " + quote(f.name) + " has TYPE F with SIZE " + std::to_string(f.type.size) + " (F needs SIZE 4 or 8)",
+          type_line ? type_line : size_line);
     f.count = counts[i];
     if (f.count > kMaxRecordBytes)
       throw FileError(path, "field " + quote(f.name) + " has an implausible COUNT " + std::to_string(f.count),
@@ -232,25 +253,28 @@ PcdHeader parse_header(const std::string& path, std::string_view bytes) {
   if (mul_overflows(width, height, wh))
     throw FileError(path, "WIDTH * HEIGHT overflows", height_line ? height_line : width_line);
   if (points_line && points != wh)
-    throw FileError(path, "POINTS " + std::to_string(points) + " does not match WIDTH * HEIGHT = " +
-                              std::to_string(width) + " * " + std::to_string(height) + " = " + std::to_string(wh),
+    throw FileError(path,
+                    "POINTS " + std::to_string(points) + " does not match WIDTH * HEIGHT = " + std::to_string(width) +
+                        " * " + std::to_string(height) + " = " + std::to_string(wh),
                     points_line);
   h.points = wh;
 
   for (std::size_t i = 0; i < nf; ++i) {
     const PcdField& f = h.fields[i];
     const Attribute a = attribute_of(f.name);
-    int* slot = a == Attribute::kX ? &h.x
-                : a == Attribute::kY ? &h.y
-                : a == Attribute::kZ ? &h.z
+    int* slot = a == Attribute::kX           ? &h.x
+                : a == Attribute::kY         ? &h.y
+                : a == Attribute::kZ         ? &h.z
                 : a == Attribute::kIntensity ? &h.intensity
-                : a == Attribute::kRing ? &h.ring
-                                        : nullptr;
+                : a == Attribute::kRing      ? &h.ring
+                                             : nullptr;
     if (!slot || *slot >= 0) continue;  // unknown fields and later duplicates are skipped
     if (f.count != 1) {
       if (a == Attribute::kX || a == Attribute::kY || a == Attribute::kZ)
-        throw FileError(path, "field " + quote(f.name) + " has COUNT " + std::to_string(f.count) +
-                                  "; x, y and z must be single values", count_line);
+        throw FileError(
+            path,
+            "field " + quote(f.name) + " has COUNT " + std::to_string(f.count) + "; x, y and z must be single values",
+            count_line);
       continue;  // a multi-valued intensity/ring is not one we understand: skip it
     }
     *slot = static_cast<int>(i);
@@ -289,12 +313,15 @@ PointCloud read_ascii(const std::string& path, std::string_view bytes, const Pcd
     split_tokens(line, tok);
     if (tok.empty()) continue;
     if (tok.size() != values)
-      throw FileError(path, "expected " + std::to_string(values) + " values (FIELDS: " + join_names(h.fields) +
-                                "), found " + std::to_string(tok.size()), line_no);
+      throw FileError(path,
+                      "expected " + std::to_string(values) + " values (FIELDS: " + join_names(h.fields) + "), found " +
+                          std::to_string(tok.size()),
+                      line_no);
     for (std::size_t c = 0; c < values; ++c)
       if (!parse_double(tok[c], v[c]))
-        throw FileError(path, "value " + quote(tok[c]) + " of field " + quote(h.fields[column_field[c]].name) +
-                                  " is not a number", line_no);
+        throw FileError(
+            path, "value " + quote(tok[c]) + " of field " + quote(h.fields[column_field[c]].name) + " is not a number",
+            line_no);
     cloud.xyz.emplace_back(static_cast<float>(v[first_column[h.x]]), static_cast<float>(v[first_column[h.y]]),
                            static_cast<float>(v[first_column[h.z]]));
     if (h.intensity >= 0) cloud.intensity.push_back(static_cast<float>(v[first_column[h.intensity]]));
@@ -347,9 +374,9 @@ PointCloud read_pcd(const std::string& path, std::string_view bytes) {
 
   if (h.data == PcdData::kBinary) {
     if (available < need)
-      throw FileError(path, "truncated: " + std::to_string(h.points) + " points of " +
-                                std::to_string(h.record_bytes) + " bytes need " + std::to_string(need) +
-                                " bytes of data, found " + std::to_string(available) + " (" +
+      throw FileError(path, "truncated: " + std::to_string(h.points) + " points of " + std::to_string(h.record_bytes) +
+                                " bytes need " + std::to_string(need) + " bytes of data, found " +
+                                std::to_string(available) + " (" +
                                 std::to_string(h.record_bytes ? available / h.record_bytes : 0) + " whole points)");
     for (std::size_t f = 0; f < h.fields.size(); ++f) {
       base[f] = h.fields[f].offset;
@@ -378,8 +405,8 @@ PointCloud read_pcd(const std::string& path, std::string_view bytes) {
                               std::to_string(need) + " bytes (corrupt file)");
   std::string raw(static_cast<std::size_t>(need), '\0');
   if (need > 0) {
-    const unsigned got = lzf_decompress(data + 8, static_cast<unsigned>(compressed), raw.data(),
-                                        static_cast<unsigned>(need));
+    const unsigned got =
+        lzf_decompress(data + 8, static_cast<unsigned>(compressed), raw.data(), static_cast<unsigned>(need));
     if (got != need)
       throw FileError(path, "binary_compressed: LZF decompression failed (corrupt data): got " + std::to_string(got) +
                                 " of " + std::to_string(need) + " bytes");

@@ -17,7 +17,7 @@ enum class PlyData { kAscii, kLittle, kBig };
 
 struct PlyProperty {
   std::string name;
-  ScalarType type;        // the value type (of the items, for a list)
+  ScalarType type;  // the value type (of the items, for a list)
   bool is_list = false;
   ScalarType count_type;  // lists only
 };
@@ -44,9 +44,9 @@ bool scalar_type_of(std::string_view name, ScalarType& t) {
     int size;
   };
   static const Entry kTypes[] = {
-      {"char", "int8", ScalarKind::kInt, 1},     {"uchar", "uint8", ScalarKind::kUInt, 1},
-      {"short", "int16", ScalarKind::kInt, 2},   {"ushort", "uint16", ScalarKind::kUInt, 2},
-      {"int", "int32", ScalarKind::kInt, 4},     {"uint", "uint32", ScalarKind::kUInt, 4},
+      {"char", "int8", ScalarKind::kInt, 1},       {"uchar", "uint8", ScalarKind::kUInt, 1},
+      {"short", "int16", ScalarKind::kInt, 2},     {"ushort", "uint16", ScalarKind::kUInt, 2},
+      {"int", "int32", ScalarKind::kInt, 4},       {"uint", "uint32", ScalarKind::kUInt, 4},
       {"float", "float32", ScalarKind::kFloat, 4}, {"double", "float64", ScalarKind::kFloat, 8},
   };
   for (const Entry& e : kTypes)
@@ -79,16 +79,19 @@ PlyHeader parse_header(const std::string& path, std::string_view bytes) {
     if (kw == "comment" || kw == "obj_info") continue;
     if (kw == "format") {
       if (format_line)
-        throw FileError(path, "duplicate format line (the first is line " + std::to_string(format_line) + ")",
-                        line_no);
+        throw FileError(path, "duplicate format line (the first is line " + std::to_string(format_line) + ")", line_no);
       format_line = line_no;
       const std::string_view enc = tok.size() > 1 ? tok[1] : std::string_view();
-      if (enc == "ascii") h.data = PlyData::kAscii;
-      else if (enc == "binary_little_endian") h.data = PlyData::kLittle;
-      else if (enc == "binary_big_endian") h.data = PlyData::kBig;
+      if (enc == "ascii")
+        h.data = PlyData::kAscii;
+      else if (enc == "binary_little_endian")
+        h.data = PlyData::kLittle;
+      else if (enc == "binary_big_endian")
+        h.data = PlyData::kBig;
       else
-        throw FileError(path, "unknown PLY format " + quote(enc) +
-                                  " (expected ascii, binary_little_endian or binary_big_endian)", line_no);
+        throw FileError(
+            path, "unknown PLY format " + quote(enc) + " (expected ascii, binary_little_endian or binary_big_endian)",
+            line_no);
       if (tok.size() != 3 || tok[2] != "1.0")
         throw FileError(path, "the format line must read 'format " + std::string(enc) + " 1.0', got " + quote(line),
                         line_no);
@@ -114,8 +117,11 @@ PlyHeader parse_header(const std::string& path, std::string_view bytes) {
         if (!scalar_type_of(tok[1], p.type)) throw FileError(path, "unknown property type " + quote(tok[1]), line_no);
         p.name = std::string(tok[2]);
       } else {
-        throw FileError(path, "a property line must read 'property <type> <name>' or 'property list <count type> "
-                              "<item type> <name>', got " + quote(line), line_no);
+        throw FileError(path,
+                        "a property line must read 'property <type> <name>' or 'property list <count type> "
+                        "<item type> <name>', got " +
+                            quote(line),
+                        line_no);
       }
       h.elements.back().properties.push_back(std::move(p));
     } else if (kw == "end_header") {
@@ -141,12 +147,12 @@ VertexLayout vertex_layout(const std::string& path, const PlyElement& v) {
   for (std::size_t i = 0; i < v.properties.size(); ++i) {
     const PlyProperty& p = v.properties[i];
     const Attribute a = attribute_of(p.name);
-    int* slot = a == Attribute::kX ? &l.x
-                : a == Attribute::kY ? &l.y
-                : a == Attribute::kZ ? &l.z
+    int* slot = a == Attribute::kX           ? &l.x
+                : a == Attribute::kY         ? &l.y
+                : a == Attribute::kZ         ? &l.z
                 : a == Attribute::kIntensity ? &l.intensity
-                : a == Attribute::kRing ? &l.ring
-                                        : nullptr;
+                : a == Attribute::kRing      ? &l.ring
+                                             : nullptr;
     if (!slot || *slot >= 0) continue;
     if (p.is_list) {
       if (a == Attribute::kX || a == Attribute::kY || a == Attribute::kZ)
@@ -163,12 +169,14 @@ VertexLayout vertex_layout(const std::string& path, const PlyElement& v) {
 std::string instances(const PlyElement& e) { return e.name == "vertex" ? "vertices" : "'" + e.name + "' elements"; }
 
 [[noreturn]] void truncated(const std::string& path, const PlyElement& e, uint64_t done, int line = 0) {
-  throw FileError(path, "truncated: expected " + std::to_string(e.count) + " " + instances(e) + ", file ends after " +
-                            std::to_string(done), line);
+  throw FileError(path,
+                  "truncated: expected " + std::to_string(e.count) + " " + instances(e) + ", file ends after " +
+                      std::to_string(done),
+                  line);
 }
 
-void store_vertex(PointCloud& cloud, const VertexLayout& l, const std::vector<double>& values,
-                  const std::string& path, std::size_t i, int line) {
+void store_vertex(PointCloud& cloud, const VertexLayout& l, const std::vector<double>& values, const std::string& path,
+                  std::size_t i, int line) {
   cloud.xyz.emplace_back(static_cast<float>(values[l.x]), static_cast<float>(values[l.y]),
                          static_cast<float>(values[l.z]));
   if (l.intensity >= 0) cloud.intensity.push_back(static_cast<float>(values[l.intensity]));
@@ -201,8 +209,9 @@ PointCloud read_ascii(const std::string& path, std::string_view bytes, const Ply
         const PlyProperty& p = el.properties[pi];
         auto need = [&](uint64_t n) {
           if (tok.size() - t < n)
-            throw FileError(path, "too few values: " + std::to_string(tok.size()) + " on the line, property " +
-                                      quote(p.name) + " of " + el.name + " " + std::to_string(k) + " is missing",
+            throw FileError(path,
+                            "too few values: " + std::to_string(tok.size()) + " on the line, property " +
+                                quote(p.name) + " of " + el.name + " " + std::to_string(k) + " is missing",
                             line_no);
         };
         double v = 0;
@@ -210,8 +219,10 @@ PointCloud read_ascii(const std::string& path, std::string_view bytes, const Ply
           need(1);
           uint64_t n = 0;
           if (!parse_uint64(tok[t], n))
-            throw FileError(path, "list length " + quote(tok[t]) + " of property " + quote(p.name) +
-                                      " is not a non-negative integer", line_no);
+            throw FileError(
+                path,
+                "list length " + quote(tok[t]) + " of property " + quote(p.name) + " is not a non-negative integer",
+                line_no);
           ++t;
           need(n);
           t += static_cast<std::size_t>(n);
@@ -225,8 +236,10 @@ PointCloud read_ascii(const std::string& path, std::string_view bytes, const Ply
         if (e == vi) values[pi] = v;
       }
       if (t != tok.size())
-        throw FileError(path, std::to_string(tok.size()) + " values on the line but " + el.name + " " +
-                                  std::to_string(k) + " has " + std::to_string(t), line_no);
+        throw FileError(path,
+                        std::to_string(tok.size()) + " values on the line but " + el.name + " " + std::to_string(k) +
+                            " has " + std::to_string(t),
+                        line_no);
       if (e == vi) store_vertex(cloud, l, values, path, static_cast<std::size_t>(k), line_no);
     }
   }
@@ -253,8 +266,7 @@ PointCloud read_binary(const std::string& path, std::string_view bytes, const Pl
           const double n = load_scalar(p, prop.count_type, big);
           if (n < 0)
             throw FileError(path, "negative list length " + std::to_string(static_cast<long long>(n)) +
-                                      " of property " + quote(prop.name) + " in " + el.name + " " +
-                                      std::to_string(k));
+                                      " of property " + quote(prop.name) + " in " + el.name + " " + std::to_string(k));
           p += prop.count_type.size;
           // n <= 2^32 here, so the product cannot overflow.
           const auto skip = static_cast<uint64_t>(n) * static_cast<uint64_t>(prop.type.size);

@@ -136,10 +136,10 @@ std::vector<PairEntry> read_pair_list(const std::string& path) {
     if (blank(line)) continue;
     const auto tokens = split_ws(line);
     if (tokens.size() != 14)
-      throw FileError(path,
-                      "a pair line needs 14 fields (src dst and a 3x4 row-major transform), got " +
-                          std::to_string(tokens.size()),
-                      n);
+      throw FileError(
+          path,
+          "a pair line needs 14 fields (src dst and a 3x4 row-major transform), got " + std::to_string(tokens.size()),
+          n);
     pairs.push_back({tokens[0], tokens[1], rigid_from_12(parse_12(tokens, 2, path, n), path, n)});
   }
   return pairs;

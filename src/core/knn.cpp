@@ -18,8 +18,8 @@ struct CloudAdaptor {
     return false;
   }
 };
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3,
-                                                 uint32_t>;
+using Tree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3, uint32_t>;
 }  // namespace
 
 struct KdTree::Impl {
@@ -85,8 +85,8 @@ void KdTree::knn_batch(const std::vector<Eigen::Vector3f>& queries, std::size_t 
     for (std::size_t q = begin; q < end; ++q)
       impl_->tree.knnSearch(queries[q].data(), k, indices.data() + q * k, sq_distances_m2.data() + q * k);
   };
-  std::size_t threads = num_threads > 0 ? static_cast<std::size_t>(num_threads)
-                                        : std::max(1u, std::thread::hardware_concurrency());
+  std::size_t threads =
+      num_threads > 0 ? static_cast<std::size_t>(num_threads) : std::max(1u, std::thread::hardware_concurrency());
   threads = std::min(threads, std::max<std::size_t>(1, m / 256));
   if (threads <= 1) {
     work(0, m);
@@ -94,7 +94,8 @@ void KdTree::knn_batch(const std::vector<Eigen::Vector3f>& queries, std::size_t 
   }
   std::vector<std::thread> pool;
   const std::size_t chunk = (m + threads - 1) / threads;
-  for (std::size_t t = 0; t < threads; ++t) pool.emplace_back(work, std::min(m, t * chunk), std::min(m, (t + 1) * chunk));
+  for (std::size_t t = 0; t < threads; ++t)
+    pool.emplace_back(work, std::min(m, t * chunk), std::min(m, (t + 1) * chunk));
   for (auto& th : pool) th.join();
 }
 

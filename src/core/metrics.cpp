@@ -70,8 +70,7 @@ std::vector<double> curve(const std::vector<PairError>& errors, const std::vecto
 std::vector<double> recall_curve_rte(const std::vector<PairError>& errors, const std::vector<double>& thresholds_m) {
   return curve(errors, thresholds_m, [](const PairError& e) { return e.rte_m; });
 }
-std::vector<double> recall_curve_rre(const std::vector<PairError>& errors,
-                                     const std::vector<double>& thresholds_deg) {
+std::vector<double> recall_curve_rre(const std::vector<PairError>& errors, const std::vector<double>& thresholds_deg) {
   return curve(errors, thresholds_deg, [](const PairError& e) { return e.rre_deg; });
 }
 

@@ -23,8 +23,9 @@ LayerDiagnostics diagnose_layers(const RegistrationDetails& d, const Transform& 
   }
   std::vector<std::size_t> order(d.coarse_matches.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t a, std::size_t b) { return d.coarse_matches[a].confidence > d.coarse_matches[b].confidence; });
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return d.coarse_matches[a].confidence > d.coarse_matches[b].confidence;
+  });
   out.coarse_top = std::min<int>(top, static_cast<int>(order.size()));
   for (int i = 0; i < out.coarse_top; ++i) {
     const KeypointMatch& m = d.coarse_matches[order[static_cast<std::size_t>(i)]];

@@ -19,8 +19,8 @@ Transform read_transform_file(const std::string& path) {
     for (const auto& token : detail::split_ws(line)) v.push_back(detail::parse_double(token, path, n));
   }
   if (v.size() != 16 && v.size() != 12)
-    throw FileError(path, "a transform needs 16 numbers (4x4) or 12 (3x4 row-major [R | t]), got " +
-                              std::to_string(v.size()));
+    throw FileError(
+        path, "a transform needs 16 numbers (4x4) or 12 (3x4 row-major [R | t]), got " + std::to_string(v.size()));
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
   for (std::size_t k = 0; k < v.size(); ++k) M(static_cast<int>(k / 4), static_cast<int>(k % 4)) = v[k];
   try {

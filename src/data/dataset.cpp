@@ -29,7 +29,8 @@ std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
 
 std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs) {
   std::vector<ScanPair> out = pairs;
-  for (const auto& p : pairs) out.push_back({p.id + "-reverse", p.target_path, p.source_path, p.T_target_source.inverse()});
+  for (const auto& p : pairs)
+    out.push_back({p.id + "-reverse", p.target_path, p.source_path, p.T_target_source.inverse()});
   return out;
 }
 
@@ -45,7 +46,8 @@ uint64_t pair_seed(uint64_t seed, int epoch, std::size_t pair_index, int which) 
 
 PairLoader::PairLoader(std::vector<ScanPair> pairs, LoaderOptions options)
     : pairs_(std::move(pairs)), options_(std::move(options)) {
-  if (options_.num_threads < 1) throw Error("PairLoader: num_threads must be >= 1, got " + std::to_string(options_.num_threads));
+  if (options_.num_threads < 1)
+    throw Error("PairLoader: num_threads must be >= 1, got " + std::to_string(options_.num_threads));
   if (options_.prefetch < 1) throw Error("PairLoader: prefetch must be >= 1");
   if (options_.world_size < 1 || options_.rank < 0 || options_.rank >= options_.world_size)
     throw Error("PairLoader: need 0 <= rank < world_size, got rank " + std::to_string(options_.rank) + " of " +
@@ -70,7 +72,8 @@ std::vector<std::size_t> PairLoader::epoch_order(int epoch) const {
   std::vector<std::size_t> order;
   if (n == 0) return order;
   const std::size_t per_rank = samples_per_epoch(), w = static_cast<std::size_t>(options_.world_size);
-  for (std::size_t k = 0; k < per_rank; ++k) order.push_back(perm[(k * w + static_cast<std::size_t>(options_.rank)) % n]);
+  for (std::size_t k = 0; k < per_rank; ++k)
+    order.push_back(perm[(k * w + static_cast<std::size_t>(options_.rank)) % n]);
   return order;
 }
 
@@ -143,7 +146,9 @@ void PairLoader::work() {
     {
       std::unique_lock<std::mutex> lock(mutex_);
       // Bounded prefetch: never more than `prefetch` samples between the consumer and the loaders.
-      cv_.wait(lock, [&] { return stopping_ || next_claim_ >= order_.size() || next_claim_ < next_yield_ + options_.prefetch; });
+      cv_.wait(lock, [&] {
+        return stopping_ || next_claim_ >= order_.size() || next_claim_ < next_yield_ + options_.prefetch;
+      });
       if (stopping_ || next_claim_ >= order_.size()) return;
       position = next_claim_++;
     }

@@ -42,11 +42,14 @@ KittiSequence load_kitti_sequence(const std::string& root, int sequence) {
   if (fs::is_directory(s.velodyne_dir, ec))
     for (const auto& e : fs::directory_iterator(s.velodyne_dir, ec)) {
       const std::string stem = e.path().stem().string();
-      if (e.path().extension() != ".bin" || stem.size() != 6 || stem.find_first_not_of("0123456789") != std::string::npos)
+      if (e.path().extension() != ".bin" || stem.size() != 6 ||
+          stem.find_first_not_of("0123456789") != std::string::npos)
         continue;
       const int f = std::stoi(stem);
-      if (static_cast<std::size_t>(f) < present.size()) present[static_cast<std::size_t>(f)] = true;
-      else surplus = std::max(surplus, f);
+      if (static_cast<std::size_t>(f) < present.size())
+        present[static_cast<std::size_t>(f)] = true;
+      else
+        surplus = std::max(surplus, f);
     }
   for (std::size_t f = 0; f < s.num_frames(); ++f) {
     if (present[f] || fs::exists(s.scan_path(static_cast<int>(f)))) continue;
@@ -107,8 +110,7 @@ std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std:
       ScanPair p{sequence_name(seq) + "/" + e.source + "-" + e.target, (velo / (e.source + ".bin")).string(),
                  (velo / (e.target + ".bin")).string(), e.T_target_source};
       for (const auto* path : {&p.source_path, &p.target_path})
-        if (!fs::exists(*path))
-          throw FileError(list, "names a frame whose scan is missing: " + *path, line);
+        if (!fs::exists(*path)) throw FileError(list, "names a frame whose scan is missing: " + *path, line);
       pairs.push_back(std::move(p));
     }
   }

@@ -84,7 +84,8 @@ Transform pose_of(const json& rec, std::size_t index, const std::string& path) {
   for (const auto& v : r)
     if (!v.is_number()) throw bad("'rotation' holds a non-number");
   Eigen::Quaterniond q(r[0].get<double>(), r[1].get<double>(), r[2].get<double>(), r[3].get<double>());
-  if (std::abs(q.norm() - 1.0) > 1e-3) throw bad("'rotation' is not a unit quaternion (norm " + std::to_string(q.norm()) + ")");
+  if (std::abs(q.norm() - 1.0) > 1e-3)
+    throw bad("'rotation' is not a unit quaternion (norm " + std::to_string(q.norm()) + ")");
   Transform T = Transform::Identity();
   T.linear() = q.normalized().toRotationMatrix();
   T.translation() = Eigen::Vector3d(t[0].get<double>(), t[1].get<double>(), t[2].get<double>());
@@ -95,7 +96,8 @@ Transform pose_of(const json& rec, std::size_t index, const std::string& path) {
 
 NuscenesDataset load_nuscenes(const std::string& root, const std::string& version, const std::string& channel) {
   const fs::path dir = fs::path(root) / version;
-  if (!fs::is_directory(dir)) throw FileError(dir.string(), "no such folder (expected the nuScenes tables of " + version + ")");
+  if (!fs::is_directory(dir))
+    throw FileError(dir.string(), "no such folder (expected the nuScenes tables of " + version + ")");
   NuscenesDataset ds;
   ds.root = root;
   ds.version = version;
@@ -109,7 +111,8 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
   if (sensors.empty()) throw FileError((dir / "sensor.json").string(), "no sensor with channel " + channel);
   std::unordered_map<std::string, Transform> calibrations;
   read_table(dir, "calibrated_sensor", [&](const json& rec, std::size_t i, const std::string& path) {
-    if (sensors.count(str(rec, "sensor_token", i, path))) calibrations[str(rec, "token", i, path)] = pose_of(rec, i, path);
+    if (sensors.count(str(rec, "sensor_token", i, path)))
+      calibrations[str(rec, "token", i, path)] = pose_of(rec, i, path);
     return false;
   });
 
@@ -124,14 +127,18 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
     const std::string cs = str(rec, "calibrated_sensor_token", i, path);
     if (!calibrations.count(cs)) return false;
     const json& key = field(rec, "is_key_frame", i, path);
-    if (!key.is_boolean()) throw FileError(path, "record " + std::to_string(i) + ": 'is_key_frame' must be true or false");
+    if (!key.is_boolean())
+      throw FileError(path, "record " + std::to_string(i) + ": 'is_key_frame' must be true or false");
     if (!key.get<bool>()) return false;
     const json& ts = field(rec, "timestamp", i, path);
-    if (!ts.is_number_integer()) throw FileError(path, "record " + std::to_string(i) + ": 'timestamp' must be an integer (microseconds)");
-    Row row{str(rec, "token", i, path), str(rec, "ego_pose_token", i, path), cs, str(rec, "filename", i, path), ts.get<int64_t>()};
+    if (!ts.is_number_integer())
+      throw FileError(path, "record " + std::to_string(i) + ": 'timestamp' must be an integer (microseconds)");
+    Row row{str(rec, "token", i, path), str(rec, "ego_pose_token", i, path), cs, str(rec, "filename", i, path),
+            ts.get<int64_t>()};
     const std::string sample = str(rec, "sample_token", i, path);
     if (!key_by_sample.emplace(sample, row).second)
-      throw FileError(path, "record " + std::to_string(i) + ": a second " + channel + " key frame for sample " + sample);
+      throw FileError(path,
+                      "record " + std::to_string(i) + ": a second " + channel + " key frame for sample " + sample);
     return false;
   });
   std::unordered_set<std::string> wanted_poses;
@@ -164,17 +171,21 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
     std::string s = str(rec, "first_sample_token", i, scene_path);
     std::set<std::string> seen;
     while (!s.empty()) {
-      if (!seen.insert(s).second) throw FileError(sample_path, "the sample chain of scene " + sc.name + " loops at " + s);
+      if (!seen.insert(s).second)
+        throw FileError(sample_path, "the sample chain of scene " + sc.name + " loops at " + s);
       const auto it = samples.find(s);
-      if (it == samples.end()) throw FileError(sample_path, "scene " + sc.name + " names sample " + s + ", which is not in the table");
+      if (it == samples.end())
+        throw FileError(sample_path, "scene " + sc.name + " names sample " + s + ", which is not in the table");
       if (it->second.scene != sc.token)
-        throw FileError(sample_path, "sample " + s + " is in the chain of scene " + sc.name + " but belongs to scene " + it->second.scene);
+        throw FileError(sample_path, "sample " + s + " is in the chain of scene " + sc.name + " but belongs to scene " +
+                                         it->second.scene);
       const auto kf = key_by_sample.find(s);
       if (kf == key_by_sample.end())
         throw FileError(sd_path, "sample " + s + " of scene " + sc.name + " has no " + channel + " key frame");
       const auto ep = ego_poses.find(kf->second.ego_pose);
       if (ep == ego_poses.end())
-        throw FileError((dir / "ego_pose.json").string(), "ego pose " + kf->second.ego_pose + " of sample_data " + kf->second.token + " is missing");
+        throw FileError((dir / "ego_pose.json").string(),
+                        "ego pose " + kf->second.ego_pose + " of sample_data " + kf->second.token + " is missing");
       NuscenesLidarFrame f;
       f.sample_data_token = kf->second.token;
       f.sample_token = s;
@@ -205,8 +216,8 @@ std::vector<ScanPair> nuscenes_pairs(const NuscenesDataset& ds, int gap, bool ch
       for (const auto* f : {&s, &t})
         if (check_files && !fs::exists(f->path))
           throw FileError(f->path, "missing scan of sample_data " + f->sample_data_token + " (scene " + sc.name + ")");
-      pairs.push_back({sc.name + "/" + std::to_string(k) + "-" + std::to_string(k + static_cast<std::size_t>(gap)), s.path,
-                       t.path, nuscenes_relative_pose(s, t)});
+      pairs.push_back({sc.name + "/" + std::to_string(k) + "-" + std::to_string(k + static_cast<std::size_t>(gap)),
+                       s.path, t.path, nuscenes_relative_pose(s, t)});
     }
   }
   return pairs;
@@ -221,8 +232,8 @@ std::vector<ScanPair> nuscenes_pairs_from_list(const std::string& root, const st
   for (std::size_t k = 0; k < entries.size(); ++k) {
     const auto& e = entries[k];
     const int line = k < lines.size() ? lines[k] : static_cast<int>(k + 1);
-    ScanPair p{stem + "/" + std::to_string(line), (fs::path(root) / e.source).string(), (fs::path(root) / e.target).string(),
-               e.T_target_source};
+    ScanPair p{stem + "/" + std::to_string(line), (fs::path(root) / e.source).string(),
+               (fs::path(root) / e.target).string(), e.T_target_source};
     for (const auto* path : {&p.source_path, &p.target_path})
       if (!fs::exists(*path)) throw FileError(list_path, "names a scan that is missing: " + *path, line);
     pairs.push_back(std::move(p));

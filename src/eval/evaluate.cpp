@@ -45,12 +45,14 @@ std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
   if (spec.format == DatasetFormat::kKitti) {
     spec.sequences = parse_sequence_list(o.sequences);
     spec.pair_lists = o.pairs_dir;
-    where = o.pairs_dir.empty() ? o.root + " (poses, gap " + std::to_string(spec.gap) + ", sequences " + o.sequences + ")"
-                                : o.pairs_dir + " (sequences " + o.sequences + ")";
+    where = o.pairs_dir.empty()
+                ? o.root + " (poses, gap " + std::to_string(spec.gap) + ", sequences " + o.sequences + ")"
+                : o.pairs_dir + " (sequences " + o.sequences + ")";
   } else {
     if (!o.pairs_dir.empty()) spec.pair_lists = (fs::path(o.pairs_dir) / (o.split + ".txt")).string();
-    where = o.pairs_dir.empty() ? o.root + "/" + o.nuscenes_version + " (key frames, gap " + std::to_string(spec.gap) + ")"
-                                : spec.pair_lists;
+    where = o.pairs_dir.empty()
+                ? o.root + "/" + o.nuscenes_version + " (key frames, gap " + std::to_string(spec.gap) + ")"
+                : spec.pair_lists;
   }
   std::vector<ScanPair> pairs = load_scan_pairs(spec);
   if (pairs.empty()) throw Error("no pairs found in " + where);
@@ -213,7 +215,7 @@ RecallCurveOptions curves_of(const json& o) {
   return c;
 }
 
-const char* kOutputs[] = {"pairs.csv", "summary.json", "table.md", "options.json",
+const char* kOutputs[] = {"pairs.csv",      "summary.json",   "table.md",         "options.json",
                           "recall_rte.png", "recall_rre.png", "recall_curves.png"};
 
 double ms_since(std::chrono::steady_clock::time_point t0) {
@@ -232,7 +234,8 @@ std::string status_line(const std::vector<std::string>& methods, const std::map<
     const std::size_t n = done.count(m) ? done.at(m) : 0;
     char buf[96];
     if (n)
-      std::snprintf(buf, sizeof buf, " %s %.0f", m.c_str(), 100.0 * static_cast<double>(ok.at(m)) / static_cast<double>(n));
+      std::snprintf(buf, sizeof buf, " %s %.0f", m.c_str(),
+                    100.0 * static_cast<double>(ok.at(m)) / static_cast<double>(n));
     else
       std::snprintf(buf, sizeof buf, " %s -", m.c_str());
     s += buf;
@@ -298,16 +301,16 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
   json options;
   options["command"] = "eval";
   options["hdmnet_version"] = HDMNET_VERSION;
-  options["dataset"] = {{"dataset", o.data.dataset},
-                        {"root", fs::absolute(o.data.root).lexically_normal().string()},
-                        {"pairs_dir", o.data.pairs_dir.empty()
-                                          ? std::string()
-                                          : fs::absolute(o.data.pairs_dir).lexically_normal().string()},
-                        {"sequences", o.data.dataset == "kitti" ? o.data.sequences : std::string()},
-                        {"gap", o.data.pairs_dir.empty() ? resolved_gap(o.data) : 0},
-                        {"split", o.data.dataset == "nuscenes" && !o.data.pairs_dir.empty() ? o.data.split : std::string()},
-                        {"nuscenes_version",
-                         o.data.dataset == "nuscenes" && o.data.pairs_dir.empty() ? o.data.nuscenes_version : std::string()}};
+  options["dataset"] = {
+      {"dataset", o.data.dataset},
+      {"root", fs::absolute(o.data.root).lexically_normal().string()},
+      {"pairs_dir",
+       o.data.pairs_dir.empty() ? std::string() : fs::absolute(o.data.pairs_dir).lexically_normal().string()},
+      {"sequences", o.data.dataset == "kitti" ? o.data.sequences : std::string()},
+      {"gap", o.data.pairs_dir.empty() ? resolved_gap(o.data) : 0},
+      {"split", o.data.dataset == "nuscenes" && !o.data.pairs_dir.empty() ? o.data.split : std::string()},
+      {"nuscenes_version",
+       o.data.dataset == "nuscenes" && o.data.pairs_dir.empty() ? o.data.nuscenes_version : std::string()}};
   options["num_pairs_total"] = num_total;
   options["limit"] = o.limit;
   options["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}};
@@ -321,8 +324,8 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
   options["seed"] = o.seed;
   options["drop_non_finite"] = o.drop_non_finite;
   options["success_criteria"] = {{"max_rte_m", o.criteria.max_rte_m}, {"max_rre_deg", o.criteria.max_rre_deg}};
-  options["recall_curves"] = {{"max_rte_m", o.curves.max_rte_m}, {"max_rre_deg", o.curves.max_rre_deg},
-                              {"steps", o.curves.steps}};
+  options["recall_curves"] = {
+      {"max_rte_m", o.curves.max_rte_m}, {"max_rre_deg", o.curves.max_rre_deg}, {"steps", o.curves.steps}};
   options["threads"] = o.threads;
   options["title"] = o.title;
   options["out_dir"] = fs::absolute(o.out_dir).lexically_normal().string();

@@ -75,12 +75,13 @@ RansacMethodOptions read_ransac(MethodConfig& c) {
 // cannot rescue a wrong one.
 class RefinedMethod : public RegistrationMethod {
  public:
-  RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, PreprocessOptions preprocess, IcpOptions icp)
+  RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, PreprocessOptions preprocess,
+                IcpOptions icp)
       : name_(std::move(name)), base_(std::move(base)), preprocess_(preprocess), icp_(icp) {
     const PreprocessOptions b = base_->preprocessing();
     if (b.voxel_size_m != preprocess_.voxel_size_m)
-      throw Error(name_ + ": the base method voxelises at " + std::to_string(b.voxel_size_m) + " m, the refinement at " +
-                  std::to_string(preprocess_.voxel_size_m) + " m; they must agree");
+      throw Error(name_ + ": the base method voxelises at " + std::to_string(b.voxel_size_m) +
+                  " m, the refinement at " + std::to_string(preprocess_.voxel_size_m) + " m; they must agree");
   }
   std::string name() const override { return name_; }
   PreprocessOptions preprocessing() const override { return preprocess_; }
@@ -137,7 +138,8 @@ void add_classical_methods(MethodRegistry& r) {
   r.add("icp_p2pl", "ICP (point-to-plane)",
         [](MethodConfig& c) { return make_icp_p2pl_method(common_options(c), read_icp(c, true)); });
   r.add("fgr", "FGR", [](MethodConfig& c) { return make_fgr_method(common_options(c), read_fgr(c)); });
-  r.add("ransac", "RANSAC (FPFH)", [](MethodConfig& c) { return make_ransac_method(common_options(c), read_ransac(c)); });
+  r.add("ransac", "RANSAC (FPFH)",
+        [](MethodConfig& c) { return make_ransac_method(common_options(c), read_ransac(c)); });
 }
 
 MethodRegistry default_method_registry() {

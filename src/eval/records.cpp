@@ -38,8 +38,17 @@ PairError to_pair_error(const PairRecord& r) {
 
 namespace {
 
-const char* kColumns[] = {"id",      "method",             "rte_m",          "rre_deg",         "success", "valid",
-                          "confidence", "inliers",         "time_end_to_end_ms", "time_method_ms", "T_target_source",
+const char* kColumns[] = {"id",
+                          "method",
+                          "rte_m",
+                          "rre_deg",
+                          "success",
+                          "valid",
+                          "confidence",
+                          "inliers",
+                          "time_end_to_end_ms",
+                          "time_method_ms",
+                          "T_target_source",
                           "error"};
 constexpr std::size_t kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
 
@@ -103,7 +112,8 @@ double parse_num(const std::string& s, const std::string& path, int line, const 
   if (s == "-inf") return -std::numeric_limits<double>::infinity();
   char* end = nullptr;
   const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0') throw FileError(path, std::string("column ") + column + ": '" + s + "' is not a number", line);
+  if (s.empty() || *end != '\0')
+    throw FileError(path, std::string("column ") + column + ": '" + s + "' is not a number", line);
   return v;
 }
 
@@ -277,7 +287,8 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
   if (curves.steps < 1) throw Error("recall curves need at least one step");
   std::vector<const PairRecord*> sorted;
   for (const auto& r : records) sorted.push_back(&r);
-  std::stable_sort(sorted.begin(), sorted.end(), [](const PairRecord* a, const PairRecord* b) { return a->id < b->id; });
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const PairRecord* a, const PairRecord* b) { return a->id < b->id; });
 
   std::vector<MethodSummary> out;
   for (std::size_t m = 0; m < methods.size(); ++m) {

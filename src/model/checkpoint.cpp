@@ -41,8 +41,7 @@ CheckpointInfo read_info(torch::serialize::InputArchive& archive, const std::str
   if (version.toInt() != kCheckpointFormatVersion)
     throw FileError(path, "checkpoint format version " + std::to_string(version.toInt()) + ", this build reads " +
                               std::to_string(kCheckpointFormatVersion));
-  if (!archive.try_read("options", options) || !options.isString())
-    throw FileError(path, "checkpoint has no options");
+  if (!archive.try_read("options", options) || !options.isString()) throw FileError(path, "checkpoint has no options");
   CheckpointInfo info;
   try {
     info.options = HDMNetOptions::from_json(nlohmann::json::parse(options.toStringRef()));

@@ -19,8 +19,8 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 torch::Tensor to_tensor(const PointCloud& cloud, const torch::Device& device) {
   // xyz is N packed Vector3f: wrap without a copy, then copy once to the device.
-  auto t = torch::from_blob(const_cast<Eigen::Vector3f*>(cloud.xyz.data()),
-                            {1, static_cast<int64_t>(cloud.size()), 3}, torch::kFloat);
+  auto t = torch::from_blob(const_cast<Eigen::Vector3f*>(cloud.xyz.data()), {1, static_cast<int64_t>(cloud.size()), 3},
+                            torch::kFloat);
   return t.to(device, /*non_blocking=*/false, /*copy=*/true);
 }
 

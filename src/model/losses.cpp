@@ -38,22 +38,21 @@ torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const tor
                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt) {
   const auto d = pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
   auto term = [](const torch::Tensor& dist, const torch::Tensor& sigma_a, const torch::Tensor& sigma_b) {
-    auto [d_min, j] = dist.min(-1);                                          // nearest neighbour of each point
+    auto [d_min, j] = dist.min(-1);  // nearest neighbour of each point
     const auto sigma_bar = (sigma_a + torch::gather(sigma_b, 1, j)) / 2.0;
     return (sigma_bar.log() + d_min / sigma_bar).mean();
   };
   return term(d, src_sigma, tgt_sigma) + term(d.transpose(1, 2), tgt_sigma, src_sigma);
 }
 
-torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
-                            const torch::Tensor& src_sigma, const torch::Tensor& tgt_xyz,
-                            const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma, const torch::Tensor& R_gt,
-                            const torch::Tensor& t_gt, const MatchingLossOptions& o) {
+torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& src_sigma,
+                            const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma,
+                            const torch::Tensor& R_gt, const torch::Tensor& t_gt, const MatchingLossOptions& o) {
   const auto x = apply(src_xyz, R_gt, t_gt);
   const auto dd = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
   const auto S = 1.0 / ((dd + 1e-3) * o.temperature);
-  const auto y_hat = torch::matmul(torch::softmax(S, 2), tgt_xyz);                 // [B, M, 3]
-  const auto x_hat = torch::matmul(torch::softmax(S, 1).transpose(1, 2), x);       // [B, N, 3]
+  const auto y_hat = torch::matmul(torch::softmax(S, 2), tgt_xyz);            // [B, M, 3]
+  const auto x_hat = torch::matmul(torch::softmax(S, 1).transpose(1, 2), x);  // [B, N, 3]
   auto weight = [&](const torch::Tensor& sigma) {
     auto w = (o.sigma_max - sigma.detach()).clamp_min(0.01);
     return w / w.mean(1, true);
@@ -109,14 +108,14 @@ torch::Tensor matching_loss(const PyramidOutput& s, const PyramidOutput& t, cons
   return sum;
 }
 
-double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& tgt_xyz,
-                               const torch::Tensor& tgt_desc, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
-                               double radius_m) {
+double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                               const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc, const torch::Tensor& R_gt,
+                               const torch::Tensor& t_gt, double radius_m) {
   torch::NoGradGuard no_grad;
   const auto x = apply(src_xyz, R_gt, t_gt);
-  const auto d_xyz = pairwise_distances(x, tgt_xyz);                                              // [B, M, N]
+  const auto d_xyz = pairwise_distances(x, tgt_xyz);                                           // [B, M, N]
   const auto d_desc = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
-  const auto nearest = std::get<1>(d_desc.min(-1, true));                                        // [B, M, 1]
+  const auto nearest = std::get<1>(d_desc.min(-1, true));                                      // [B, M, 1]
   const auto has_counterpart = std::get<0>(d_xyz.min(-1)) < radius_m;
   const auto inlier = torch::gather(d_xyz, 2, nearest).squeeze(-1) < radius_m;
   const double n = has_counterpart.sum().item<double>();
@@ -134,8 +133,8 @@ double confident_inlier_ratio(const RegistrationStep& step, const torch::Tensor&
                               int64_t k, double radius_m) {
   torch::NoGradGuard no_grad;
   k = std::min<int64_t>(k, step.confidence.size(1));
-  const auto top = std::get<1>(step.confidence.topk(k, 1));                                  // [B, k]
-  const auto error = (step.correspondence - apply(step.source, R_gt, t_gt)).norm(2, -1);     // [B, N]
+  const auto top = std::get<1>(step.confidence.topk(k, 1));                               // [B, k]
+  const auto error = (step.correspondence - apply(step.source, R_gt, t_gt)).norm(2, -1);  // [B, N]
   return (torch::gather(error, 1, top) < radius_m).to(torch::kDouble).mean().item<double>();
 }
 

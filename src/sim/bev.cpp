@@ -47,7 +47,8 @@ void write_bev_png(const std::string& path, const std::vector<std::pair<std::str
     // Sort by height so that high points (walls, trees) are drawn over the ground.
     std::vector<std::size_t> order(cloud.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cloud.xyz[a].z() < cloud.xyz[b].z(); });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return cloud.xyz[a].z() < cloud.xyz[b].z(); });
     for (std::size_t i : order) {
       const auto& p = cloud.xyz[i];
       // x forward is up, y left is left.

@@ -7,40 +7,58 @@
 namespace hdmnet::sim {
 
 const char* material_name(Material m) {
-  static const char* names[] = {"asphalt", "lane_marking", "concrete", "grass", "gravel", "facade",
+  static const char* names[] = {"asphalt", "lane_marking", "concrete", "grass",    "gravel",    "facade",
                                 "roof",    "glass",        "metal",    "car_body", "car_glass", "tire",
-                                "bark",    "leaves",       "wood",     "sign",  "person"};
+                                "bark",    "leaves",       "wood",     "sign",     "person"};
   static_assert(sizeof(names) / sizeof(names[0]) == static_cast<std::size_t>(Material::kCount));
   return names[static_cast<std::size_t>(m)];
 }
 
 bool is_ground_material(Material m) {
-  return m == Material::kAsphalt || m == Material::kLaneMarking || m == Material::kConcrete ||
-         m == Material::kGrass || m == Material::kGravel;
+  return m == Material::kAsphalt || m == Material::kLaneMarking || m == Material::kConcrete || m == Material::kGrass ||
+         m == Material::kGravel;
 }
 
 MaterialOptics material_optics(Material m) {
   // NIR albedos of the kind reported for 905 nm LiDAR: asphalt dark, vegetation bright, paint and signs
   // retro-reflective; glass mostly transmits (returns from the interior) or reflects specularly away.
   switch (m) {
-    case Material::kAsphalt: return {0.12, 0.0, false};
-    case Material::kLaneMarking: return {0.55, 0.0, true};
-    case Material::kConcrete: return {0.30, 0.0, false};
-    case Material::kGrass: return {0.40, 0.0, false};
-    case Material::kGravel: return {0.25, 0.0, false};
-    case Material::kFacade: return {0.35, 0.0, false};
-    case Material::kRoof: return {0.20, 0.0, false};
-    case Material::kGlass: return {0.08, 0.25, false, 0.5, 5.0};
-    case Material::kMetal: return {0.35, 0.05, false};
-    case Material::kCarBody: return {0.30, 0.05, false};
-    case Material::kCarGlass: return {0.08, 0.3, false, 0.45, 1.5};
-    case Material::kTire: return {0.05, 0.0, false};
-    case Material::kBark: return {0.25, 0.0, false};
-    case Material::kLeaves: return {0.45, 0.0, false};
-    case Material::kWood: return {0.30, 0.0, false};
-    case Material::kSign: return {0.90, 0.0, true};
-    case Material::kPerson: return {0.30, 0.0, false};
-    case Material::kCount: break;
+    case Material::kAsphalt:
+      return {0.12, 0.0, false};
+    case Material::kLaneMarking:
+      return {0.55, 0.0, true};
+    case Material::kConcrete:
+      return {0.30, 0.0, false};
+    case Material::kGrass:
+      return {0.40, 0.0, false};
+    case Material::kGravel:
+      return {0.25, 0.0, false};
+    case Material::kFacade:
+      return {0.35, 0.0, false};
+    case Material::kRoof:
+      return {0.20, 0.0, false};
+    case Material::kGlass:
+      return {0.08, 0.25, false, 0.5, 5.0};
+    case Material::kMetal:
+      return {0.35, 0.05, false};
+    case Material::kCarBody:
+      return {0.30, 0.05, false};
+    case Material::kCarGlass:
+      return {0.08, 0.3, false, 0.45, 1.5};
+    case Material::kTire:
+      return {0.05, 0.0, false};
+    case Material::kBark:
+      return {0.25, 0.0, false};
+    case Material::kLeaves:
+      return {0.45, 0.0, false};
+    case Material::kWood:
+      return {0.30, 0.0, false};
+    case Material::kSign:
+      return {0.90, 0.0, true};
+    case Material::kPerson:
+      return {0.30, 0.0, false};
+    case Material::kCount:
+      break;
   }
   throw Error("material_optics: invalid material");
 }
@@ -90,8 +108,7 @@ void TriangleMesh::add_quad(const Eigen::Vector3d& a, const Eigen::Vector3d& b, 
   add_triangle(ia, ic, id, m, albedo);
 }
 
-void TriangleMesh::add_box(const Transform& T, const Eigen::Vector3d& h, Material m, float albedo,
-                           bool with_bottom) {
+void TriangleMesh::add_box(const Transform& T, const Eigen::Vector3d& h, Material m, float albedo, bool with_bottom) {
   Eigen::Vector3d c[8];
   for (int i = 0; i < 8; ++i)
     c[i] = T * Eigen::Vector3d((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z());
@@ -140,7 +157,8 @@ void TriangleMesh::add_cylinder(const Transform& T, const Eigen::Vector3d& base,
   }
   if (cap_top && r1 > 0.0) {
     const uint32_t c = add_vertex(T * (base + Eigen::Vector3d(0, 0, h)));
-    for (int i = 0; i < segments; ++i) add_triangle(c, first + 2 * i + 1, first + 2 * ((i + 1) % segments) + 1, m, albedo);
+    for (int i = 0; i < segments; ++i)
+      add_triangle(c, first + 2 * i + 1, first + 2 * ((i + 1) % segments) + 1, m, albedo);
   }
 }
 

@@ -4,9 +4,9 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "hdmnet/core/random.h"
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/random.h"
 
 namespace hdmnet::sim::detail {
 
@@ -41,10 +41,12 @@ void write_table(const fs::path& dir, const std::string& name, const json& rows)
 }  // namespace
 
 std::string nuscenes_token(uint64_t seed, const std::string& kind, int64_t a, int64_t b) {
-  const uint64_t h1 = splitmix(seed ^ fnv1a(kind) ^ splitmix(static_cast<uint64_t>(a)) ^ (splitmix(static_cast<uint64_t>(b)) << 1));
+  const uint64_t h1 =
+      splitmix(seed ^ fnv1a(kind) ^ splitmix(static_cast<uint64_t>(a)) ^ (splitmix(static_cast<uint64_t>(b)) << 1));
   const uint64_t h2 = splitmix(h1 ^ 0x5EED5EED5EED5EEDull);
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(h1), static_cast<unsigned long long>(h2));
+  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(h1),
+                static_cast<unsigned long long>(h2));
   return buf;
 }
 
@@ -61,7 +63,8 @@ void write_nuscenes_tables(const std::string& root, const std::string& version, 
   for (std::size_t si = 0; si < scenes.size(); ++si) {
     const NuscenesScene& sc = scenes[si];
     const auto s = static_cast<int64_t>(si);
-    const std::string log_token = nuscenes_token(seed, "log", s), cs_token = nuscenes_token(seed, "calibrated_sensor", s),
+    const std::string log_token = nuscenes_token(seed, "log", s),
+                      cs_token = nuscenes_token(seed, "calibrated_sensor", s),
                       scene_token = nuscenes_token(seed, "scene", s);
     log.push_back({{"token", log_token},
                    {"logfile", sc.log_name},
@@ -79,7 +82,8 @@ void write_nuscenes_tables(const std::string& root, const std::string& version, 
       if (sc.sweeps[k].key_frame) keys.push_back(k);
     if (keys.empty()) throw Error("write_nuscenes_tables: scene " + sc.name + " has no key frames");
     std::vector<std::string> sample_tokens(keys.size());
-    for (std::size_t k = 0; k < keys.size(); ++k) sample_tokens[k] = nuscenes_token(seed, "sample", s, static_cast<int64_t>(k));
+    for (std::size_t k = 0; k < keys.size(); ++k)
+      sample_tokens[k] = nuscenes_token(seed, "sample", s, static_cast<int64_t>(k));
     for (std::size_t k = 0; k < keys.size(); ++k)
       sample.push_back({{"token", sample_tokens[k]},
                         {"timestamp", sc.sweeps[keys[k]].timestamp_us},
@@ -88,7 +92,8 @@ void write_nuscenes_tables(const std::string& root, const std::string& version, 
                         {"scene_token", scene_token}});
     // Sample data: every sweep, chained; a non-key sweep belongs to the key frame closest in time.
     std::vector<std::string> sd_tokens(sc.sweeps.size());
-    for (std::size_t k = 0; k < sc.sweeps.size(); ++k) sd_tokens[k] = nuscenes_token(seed, "sample_data", s, static_cast<int64_t>(k));
+    for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
+      sd_tokens[k] = nuscenes_token(seed, "sample_data", s, static_cast<int64_t>(k));
     for (std::size_t k = 0; k < sc.sweeps.size(); ++k) {
       const NuscenesSweep& sw = sc.sweeps[k];
       std::size_t nearest = 0;

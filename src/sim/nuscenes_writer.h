@@ -17,9 +17,9 @@ struct NuscenesSweep {
 };
 
 struct NuscenesScene {
-  std::string name;         ///< scene-0007
+  std::string name;  ///< scene-0007
   std::string description;
-  std::string log_name;     ///< logfile of its log record
+  std::string log_name;  ///< logfile of its log record
   std::string location;
   Transform T_ego_lidar = Transform::Identity();
   std::vector<NuscenesSweep> sweeps;  ///< in time order; the key frames become the scene's samples

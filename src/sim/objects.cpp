@@ -98,11 +98,12 @@ TriangleMesh car(Rng& rng, bool van) {
                {h - 0.02, W / 2 - 0.1, 1.05}, Material::kCarGlass);
   } else {
     const double hood = rng.uniform(0.75, 0.9), belt = hood + 0.1;
-    m.add_prism(S, {{-h, 0.3}, {h, 0.3}, {h, 0.65}, {h - 0.25, hood}, {h - 1.2, belt}, {-h + 0.35, belt + 0.03}, {-h, hood}},
-                -W / 2, W / 2, Material::kCarBody, Material::kCarBody, alb);
+    m.add_prism(
+        S, {{-h, 0.3}, {h, 0.3}, {h, 0.65}, {h - 0.25, hood}, {h - 1.2, belt}, {-h + 0.35, belt + 0.03}, {-h, hood}},
+        -W / 2, W / 2, Material::kCarBody, Material::kCarBody, alb);
     const double wf = h - 1.2, rf = h - 2.0, rr = -h + 0.9, wr = -h + 0.35;
-    m.add_prism(S, {{wf, belt}, {rf, H}, {rr, H}, {wr, belt + 0.03}}, -(W / 2 - 0.1), W / 2 - 0.1,
-                Material::kCarGlass, Material::kCarGlass, 1.0f);
+    m.add_prism(S, {{wf, belt}, {rf, H}, {rr, H}, {wr, belt + 0.03}}, -(W / 2 - 0.1), W / 2 - 0.1, Material::kCarGlass,
+                Material::kCarGlass, 1.0f);
     box_between(m, {rr, -(W / 2 - 0.12), H}, {rf, W / 2 - 0.12, H + 0.03}, Material::kCarBody, alb);
   }
   for (int i = 0; i < 4; ++i) {
@@ -164,7 +165,8 @@ TriangleMesh tree(Rng& rng, bool conifer, double scale) {
 
 TriangleMesh bush(Rng& rng, double scale) {
   TriangleMesh m;
-  const Eigen::Vector3d radii(scale * rng.uniform(0.5, 1.4), scale * rng.uniform(0.5, 1.4), scale * rng.uniform(0.4, 0.9));
+  const Eigen::Vector3d radii(scale * rng.uniform(0.5, 1.4), scale * rng.uniform(0.5, 1.4),
+                              scale * rng.uniform(0.4, 0.9));
   const double volume = 4.0 / 3.0 * M_PI * radii.prod();
   m.add_leaf_cloud({0, 0, radii.z() * 0.9}, radii, static_cast<int>(std::clamp(30.0 * volume, 20.0, 600.0)), 0.16,
                    Material::kLeaves, rng, jitter(rng, 0.2));
@@ -319,7 +321,8 @@ TriangleMesh barn(Rng& rng) {
   m.add_quad(a, b, c, d, Material::kRoof);
   m.add_quad(d, c, e, f, Material::kRoof);
   for (double x : {0.0, W}) {
-    const uint32_t i0 = m.add_vertex({x, 0, Hw}), i1 = m.add_vertex({x, -D, Hw}), i2 = m.add_vertex({x, -D / 2, Hw + Hr});
+    const uint32_t i0 = m.add_vertex({x, 0, Hw}), i1 = m.add_vertex({x, -D, Hw}),
+                   i2 = m.add_vertex({x, -D / 2, Hw + Hr});
     m.add_triangle(i0, i1, i2, wall);
   }
   return m;
@@ -328,7 +331,8 @@ TriangleMesh barn(Rng& rng) {
 TriangleMesh sign_gantry(Rng& rng, double span) {
   TriangleMesh m;
   const double H = rng.uniform(5.5, 6.5);
-  for (double y : {-span / 2, span / 2}) box_between(m, {-0.2, y - 0.2, 0}, {0.2, y + 0.2, H + 1.2}, Material::kMetal, 1.0f);
+  for (double y : {-span / 2, span / 2})
+    box_between(m, {-0.2, y - 0.2, 0}, {0.2, y + 0.2, H + 1.2}, Material::kMetal, 1.0f);
   box_between(m, {-0.3, -span / 2, H + 0.7}, {0.3, span / 2, H + 1.2}, Material::kMetal, 1.0f);
   const int plates = 1 + static_cast<int>(rng.uniform_index(3));
   for (int p = 0; p < plates; ++p) {
@@ -341,9 +345,11 @@ TriangleMesh sign_gantry(Rng& rng, double span) {
 TriangleMesh shelter(Rng& rng) {
   TriangleMesh m;
   const double L = rng.uniform(2.5, 4.0);
-  m.add_prism(Transform::Identity(), {{0, -1.4}, {L, -1.4}, {L, 0}, {0, 0}}, 0.0, 2.4, Material::kGlass, Material::kMetal);
+  m.add_prism(Transform::Identity(), {{0, -1.4}, {L, -1.4}, {L, 0}, {0, 0}}, 0.0, 2.4, Material::kGlass,
+              Material::kMetal);
   for (double x : {0.05, L - 0.05})
-    for (double y : {-1.35, -0.05}) box_between(m, {x - 0.04, y - 0.04, 0}, {x + 0.04, y + 0.04, 2.45}, Material::kMetal, 1.0f);
+    for (double y : {-1.35, -0.05})
+      box_between(m, {x - 0.04, y - 0.04, 0}, {x + 0.04, y + 0.04, 2.45}, Material::kMetal, 1.0f);
   box_between(m, {-0.1, -1.5, 2.4}, {L + 0.1, 0.1, 2.5}, Material::kMetal, 1.0f);
   return m;
 }

@@ -32,10 +32,10 @@ TriangleMesh fence(Rng& rng, double length_m, double height_m, double post_spaci
 struct BuildingSpec {
   double width_m = 20, depth_m = 15, height_m = 15;
   double floor_height_m = 3.2;
-  double bay_width_m = 3.0;      ///< window + pier
+  double bay_width_m = 3.0;  ///< window + pier
   double window_width_m = 1.4, window_height_m = 1.6;
   double recess_m = 0.2;
-  double setback_m = 0.0;        ///< > 0: floors above `setback_floor` are set back by this much
+  double setback_m = 0.0;  ///< > 0: floors above `setback_floor` are set back by this much
   int setback_floor = 3;
   bool storefront = true;
   bool balconies = false;

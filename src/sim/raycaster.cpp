@@ -20,7 +20,8 @@ struct DeviceErrors {
 void on_embree_error(void* user, RTCError code, const char* str) {
   auto* errors = static_cast<DeviceErrors*>(user);
   std::lock_guard<std::mutex> lock(errors->mutex);
-  if (errors->first.empty()) errors->first = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
+  if (errors->first.empty())
+    errors->first = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
 }
 
 // Copies a mesh's vertices and indices into a new Embree triangle geometry at time step `slot`.
@@ -74,7 +75,8 @@ RayCaster::RayCaster(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>())
   mesh.check_consistent();
   // threads=1: deterministic, scheduling-independent BVH builds (see the class comment).
   impl_->device = rtcNewDevice("threads=1");
-  if (!impl_->device) throw Error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+  if (!impl_->device)
+    throw Error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtcSetDeviceErrorFunction(impl_->device, on_embree_error, &impl_->errors);
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);

@@ -101,7 +101,8 @@ ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>&
     ranges.push_back(r);
     const auto it = std::upper_bound(o.range_edges_m.begin(), o.range_edges_m.end(), r);
     const std::ptrdiff_t bin = (it - o.range_edges_m.begin()) - 1;
-    if (bin >= 0 && bin < static_cast<std::ptrdiff_t>(s.range_share.size())) s.range_share[static_cast<std::size_t>(bin)] += 1.0;
+    if (bin >= 0 && bin < static_cast<std::ptrdiff_t>(s.range_share.size()))
+      s.range_share[static_cast<std::size_t>(bin)] += 1.0;
     if (p.z() < o.ground_z_max_m) ++ground;
   }
   for (auto& v : s.range_share) v /= static_cast<double>(cloud.size());
@@ -161,8 +162,8 @@ ScanStats mean_stats(const std::vector<ScanStats>& scans) {
   return m;
 }
 
-std::string format_realism_report(const ScanStats& a, const std::string& an, const ScanStats& b,
-                                  const std::string& bn, const RealismOptions& o) {
+std::string format_realism_report(const ScanStats& a, const std::string& an, const ScanStats& b, const std::string& bn,
+                                  const RealismOptions& o) {
   std::string out;
   char buf[256];
   auto row = [&](const std::string& name, const std::string& va, const std::string& vb) {
@@ -175,7 +176,8 @@ std::string format_realism_report(const ScanStats& a, const std::string& an, con
   };
   out += "| statistic | " + an + " | " + bn + " |\n|---|---|---|\n";
   row("points per scan", num(static_cast<double>(a.points), "%.0f"), num(static_cast<double>(b.points), "%.0f"));
-  row("points after 0.3 m voxels", num(static_cast<double>(a.voxels), "%.0f"), num(static_cast<double>(b.voxels), "%.0f"));
+  row("points after 0.3 m voxels", num(static_cast<double>(a.voxels), "%.0f"),
+      num(static_cast<double>(b.voxels), "%.0f"));
   row("NN spacing after voxels, mean (m)", num(a.nn_mean_m, "%.3f"), num(b.nn_mean_m, "%.3f"));
   row("NN spacing after voxels, median (m)", num(a.nn_median_m, "%.3f"), num(b.nn_median_m, "%.3f"));
   std::snprintf(buf, sizeof buf, "ground share (z < %.2f m)", o.ground_z_max_m);

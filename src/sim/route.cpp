@@ -44,7 +44,8 @@ RoutePoint Route::at(double s) const {
     rp.xy = start_xy_[piece] + u * Eigen::Vector2d(std::cos(h0), std::sin(h0));
     rp.heading_rad = h0;
   } else {
-    rp.xy = start_xy_[piece] + Eigen::Vector2d(std::sin(h0 + k * u) - std::sin(h0), -std::cos(h0 + k * u) + std::cos(h0)) / k;
+    rp.xy = start_xy_[piece] +
+            Eigen::Vector2d(std::sin(h0 + k * u) - std::sin(h0), -std::cos(h0 + k * u) + std::cos(h0)) / k;
     rp.heading_rad = h0 + k * u;
   }
   rp.z_m = z0_m_;
@@ -73,7 +74,8 @@ Drive::Drive(const Route& route, double s0, double duration_s, const DriveOption
   for (std::size_t i = 0; i < n; ++i)
     if (static_cast<double>(i) * ds > route.length_m() - end_margin_m) vlim[i] = 0.0;
   const double comfort_decel = 0.6 * o.max_decel_mps2;
-  for (std::size_t i = n - 1; i-- > 0;) vlim[i] = std::min(vlim[i], std::sqrt(vlim[i + 1] * vlim[i + 1] + 2 * comfort_decel * ds));
+  for (std::size_t i = n - 1; i-- > 0;)
+    vlim[i] = std::min(vlim[i], std::sqrt(vlim[i + 1] * vlim[i + 1] + 2 * comfort_decel * ds));
   auto limit_at = [&](double s) {
     const std::size_t i = std::min(n - 1, static_cast<std::size_t>(std::max(0.0, s) / ds));
     return vlim[i];
@@ -167,11 +169,13 @@ Transform vehicle_pose(const Route& route, const VehicleMotion& m, double s, dou
   // Ry(pitch) > 0 turns the nose down: down hill and when braking.
   const double pitch = -std::atan(rp.grade) - m.pitch_per_accel_rad * a;
   // Rx(roll) > 0 lifts the left side: in left turns (body rolls out) and on the right half of a crowned road.
-  const double side_slope = std::abs(lateral) > m.crown_half_width_m ? (lateral < 0 ? m.cross_slope : -m.cross_slope) : 0.0;
+  const double side_slope =
+      std::abs(lateral) > m.crown_half_width_m ? (lateral < 0 ? m.cross_slope : -m.cross_slope) : 0.0;
   const double roll = m.roll_per_lateral_accel_rad * v * v * rp.curvature_1pm + std::atan(side_slope);
   Transform T = Transform::Identity();
   T.linear() = rotation_from_ypr(yaw, pitch, roll);
-  T.translation() = Eigen::Vector3d(xy.x(), xy.y(), rp.z_m + road_surface_offset(m.cross_slope, m.crown_half_width_m, lateral));
+  T.translation() =
+      Eigen::Vector3d(xy.x(), xy.y(), rp.z_m + road_surface_offset(m.cross_slope, m.crown_half_width_m, lateral));
   return T;
 }
 

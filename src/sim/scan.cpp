@@ -33,11 +33,11 @@ double ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const EgoBox&
 
 }  // namespace
 
-ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor,
-                         const ScanEffects& fx, double t_ref, uint64_t seed) {
+ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor, const ScanEffects& fx,
+                         double t_ref, uint64_t seed) {
   sensor.validate();
-  if (!(fx.range_noise_m >= 0.0 && fx.random_dropout >= 0.0 && fx.random_dropout <= 1.0 &&
-        fx.detection_range_m > 0.0 && fx.detection_softness > 0.0))
+  if (!(fx.range_noise_m >= 0.0 && fx.random_dropout >= 0.0 && fx.random_dropout <= 1.0 && fx.detection_range_m > 0.0 &&
+        fx.detection_softness > 0.0))
     throw Error("simulate_scan: invalid effect parameters");
   Rng rng(seed);
   const int B = sensor.num_beams(), C = sensor.azimuth_columns;
@@ -136,7 +136,8 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   std::vector<Return> returns(n);
   const double log_p50 = std::log(0.1 / (fx.detection_range_m * fx.detection_range_m));
   for (std::size_t k = 0; k < rays.size(); ++k) {
-    const double u_detect = rng.uniform01(), u_drop = rng.uniform01(), u_pass = rng.uniform01(), u_depth = rng.uniform01();
+    const double u_detect = rng.uniform01(), u_drop = rng.uniform01(), u_pass = rng.uniform01(),
+                 u_depth = rng.uniform01();
     const double noise = rng.normal(), inoise = rng.normal();
     const Hit& h = hits[k];
     if (!h.valid()) {
@@ -147,7 +148,8 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
     double r = h.distance_m;
     double cos_i = std::abs(static_cast<double>(h.normal.dot(rays[k].direction)));
     double rho = std::clamp(optics.reflectivity * h.albedo_scale, 0.01, 1.0);
-    const bool interior = u_pass >= optics.pass_probability && u_pass < optics.pass_probability + optics.interior_probability;
+    const bool interior =
+        u_pass >= optics.pass_probability && u_pass < optics.pass_probability + optics.interior_probability;
     if (interior) {
       // Through the glazing onto something indoors: a diffuse surface some way behind the pane.
       r += optics.interior_depth_m * (0.1 + 0.9 * u_depth);
@@ -170,8 +172,8 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
     ret.range = static_cast<float>(r + fx.range_noise_m * noise);
     // Reported intensity: compressed in reflectivity and mildly weakened at oblique incidence (KITTI's dark
     // asphalt still reads ~0.2-0.25); retro-reflectors near saturation.
-    const double base = optics.retro_reflective ? 0.7 + 0.25 * rho
-                                                : 0.1 + 0.6 * std::pow(rho, 0.6) * (0.6 + 0.4 * cos_i);
+    const double base =
+        optics.retro_reflective ? 0.7 + 0.25 * rho : 0.1 + 0.6 * std::pow(rho, 0.6) * (0.6 + 0.4 * cos_i);
     ret.intensity = static_cast<float>(std::clamp(base + fx.intensity_noise * inoise, 0.0, 0.99));
     ret.material = h.material;
     ret.dynamic = h.dynamic;

@@ -1,5 +1,5 @@
-#include "hdmnet/core/random.h"
 #include "hdmnet/sim/simulate.h"
+#include "hdmnet/core/random.h"
 
 #include <atomic>
 #include <cstdio>
@@ -38,11 +38,10 @@ void remove_path(const fs::path& p) {
 // The sweeps of one sequence: reference times, output files, key frames.
 struct SweepPlan {
   double t_ref_s = 0.0;
-  std::string path;        // absolute
-  std::string rel_path;    // nuScenes: relative to the root
+  std::string path;      // absolute
+  std::string rel_path;  // nuScenes: relative to the root
   bool key_frame = true;
 };
-
 
 }  // namespace
 
@@ -58,7 +57,9 @@ uint64_t sequence_seed(uint64_t master, int sequence) {
   return splitmix(splitmix(master) ^ (0x5E0ull << 40) ^ static_cast<uint64_t>(sequence));
 }
 
-uint64_t frame_seed(uint64_t seq_seed, int frame) { return splitmix(seq_seed ^ splitmix(0xF4A3ull + static_cast<uint64_t>(frame))); }
+uint64_t frame_seed(uint64_t seq_seed, int frame) {
+  return splitmix(seq_seed ^ splitmix(0xF4A3ull + static_cast<uint64_t>(frame)));
+}
 
 SceneType sequence_scene_type(const std::string& scene, uint64_t seq_seed) {
   if (scene != "mixed") return parse_scene_type(scene);
@@ -73,16 +74,48 @@ SceneType sequence_scene_type(const std::string& scene, uint64_t seq_seed) {
 KittiCalib default_kitti_calib() {
   // sequences/00/calib.txt of KITTI odometry (Geiger et al., CVPR 2012): camera projections and Tr.
   KittiCalib c;
-  c.entries["P0"] = {7.188560000000e+02, 0, 6.071928000000e+02, 0, 0, 7.188560000000e+02, 1.852157000000e+02, 0, 0, 0, 1, 0};
-  c.entries["P1"] = {7.188560000000e+02, 0, 6.071928000000e+02, -3.861448000000e+02, 0, 7.188560000000e+02,
-                     1.852157000000e+02, 0, 0, 0, 1, 0};
-  c.entries["P2"] = {7.188560000000e+02, 0, 6.071928000000e+02, 4.538225000000e+01, 0, 7.188560000000e+02,
-                     1.852157000000e+02, -1.130887000000e-01, 0, 0, 1, 3.779761000000e-03};
-  c.entries["P3"] = {7.188560000000e+02, 0, 6.071928000000e+02, -3.372877000000e+02, 0, 7.188560000000e+02,
-                     1.852157000000e+02, 2.369057000000e+00, 0, 0, 1, 4.915215000000e-03};
-  const std::array<double, 12> tr = {4.276802385584e-04, -9.999672484946e-01, -8.084491683471e-03, -1.198459927713e-02,
-                                     -7.210626507497e-03, 8.081198471645e-03,  -9.999413164504e-01, -5.403984729748e-02,
-                                     9.999738645903e-01,  4.859485810390e-04,  -7.206933692422e-03, -2.921968648686e-01};
+  c.entries["P0"] = {
+      7.188560000000e+02, 0, 6.071928000000e+02, 0, 0, 7.188560000000e+02, 1.852157000000e+02, 0, 0, 0, 1, 0};
+  c.entries["P1"] = {7.188560000000e+02,
+                     0,
+                     6.071928000000e+02,
+                     -3.861448000000e+02,
+                     0,
+                     7.188560000000e+02,
+                     1.852157000000e+02,
+                     0,
+                     0,
+                     0,
+                     1,
+                     0};
+  c.entries["P2"] = {7.188560000000e+02,
+                     0,
+                     6.071928000000e+02,
+                     4.538225000000e+01,
+                     0,
+                     7.188560000000e+02,
+                     1.852157000000e+02,
+                     -1.130887000000e-01,
+                     0,
+                     0,
+                     1,
+                     3.779761000000e-03};
+  c.entries["P3"] = {7.188560000000e+02,
+                     0,
+                     6.071928000000e+02,
+                     -3.372877000000e+02,
+                     0,
+                     7.188560000000e+02,
+                     1.852157000000e+02,
+                     2.369057000000e+00,
+                     0,
+                     0,
+                     1,
+                     4.915215000000e-03};
+  const std::array<double, 12> tr = {4.276802385584e-04,  -9.999672484946e-01, -8.084491683471e-03,
+                                     -1.198459927713e-02, -7.210626507497e-03, 8.081198471645e-03,
+                                     -9.999413164504e-01, -5.403984729748e-02, 9.999738645903e-01,
+                                     4.859485810390e-04,  -7.206933692422e-03, -2.921968648686e-01};
   // The published Tr is orthonormal to ~1e-9; project so that Tr^-1 is exact.
   c.T_cam0_velo = orthonormalized(transform_from_3x4(tr));
   c.entries["Tr"] = std::vector<double>(tr.begin(), tr.end());
@@ -99,7 +132,8 @@ bool holds_dataset(const std::string& dir) {
   return false;
 }
 
-SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<void(std::size_t, std::size_t)>& progress) {
+SimulateSummary simulate_dataset(const SimulateOptions& o,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
   if (o.out_dir.empty()) throw Error("simulate: no output folder");
   if (o.sequences.empty()) throw Error("simulate: no sequences");
   if (o.frames < 1) throw Error("simulate: --frames must be at least 1, got " + std::to_string(o.frames));
@@ -117,7 +151,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
   const fs::path root(o.out_dir);
   if (holds_dataset(o.out_dir)) {
     if (!o.overwrite)
-      throw Error(o.out_dir + " already holds a dataset (sequences/, poses/, samples/ or v1.0-*); choose another "
+      throw Error(o.out_dir +
+                  " already holds a dataset (sequences/, poses/, samples/ or v1.0-*); choose another "
                   "folder or pass --overwrite to replace the sequences this run writes");
     if (o.layout == DatasetLayout::kKitti) {
       for (int s : o.sequences) {
@@ -156,8 +191,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
         const double t = 0.1 + sweep * j;
         const int64_t ts = 1533151600000000ll + static_cast<int64_t>(seq) * 100000000ll + std::llround(t * 1e6);
         char name[160];
-        std::snprintf(name, sizeof name, "%s/LIDAR_TOP/nsim-%04d__LIDAR_TOP__%lld.pcd.bin", key ? "samples" : "sweeps", seq,
-                      static_cast<long long>(ts));
+        std::snprintf(name, sizeof name, "%s/LIDAR_TOP/nsim-%04d__LIDAR_TOP__%lld.pcd.bin", key ? "samples" : "sweeps",
+                      seq, static_cast<long long>(ts));
         plan.push_back({t, (root / name).string(), name, key});
       }
     }
@@ -190,7 +225,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
         if (k >= plan.size()) return;
         try {
           const SweepPlan& sp = plan[k];
-          ScanResult r = simulate_scan(world, caster, sensor, o.effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
+          ScanResult r =
+              simulate_scan(world, caster, sensor, o.effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
           points[k] = static_cast<double>(r.cloud.size());
           if (o.layout == DatasetLayout::kKitti) {
             r.cloud.ring.clear();  // KITTI .bin: x y z reflectance
@@ -250,7 +286,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
       char name[32];
       std::snprintf(name, sizeof name, "scene-%04d", seq);
       sc.name = name;
-      sc.description = std::string("hdmnet simulation, ") + scene_type_name(world.type) + " scene, seed " + std::to_string(o.seed);
+      sc.description =
+          std::string("hdmnet simulation, ") + scene_type_name(world.type) + " scene, seed " + std::to_string(o.seed);
       std::snprintf(name, sizeof name, "nsim-%04d", seq);
       sc.log_name = name;
       sc.location = std::string("simulated-") + scene_type_name(world.type);
@@ -266,7 +303,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
       nu_scenes.push_back(std::move(sc));
     }
   }
-  if (o.layout == DatasetLayout::kNuscenes) detail::write_nuscenes_tables(o.out_dir, o.nuscenes_version, o.seed, nu_scenes);
+  if (o.layout == DatasetLayout::kNuscenes)
+    detail::write_nuscenes_tables(o.out_dir, o.nuscenes_version, o.seed, nu_scenes);
 
   // The resolved run, beside the data (no timings or thread counts: the file is part of the reproducible output).
   nlohmann::json meta;
@@ -281,12 +319,10 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
                     {"elevations_deg", sensor.elevations_deg}};
   meta["frames"] = o.frames;
   meta["scene"] = o.scene;
-  meta["effects"] = {{"motion_distortion", o.effects.motion_distortion},
-                     {"range_noise_m", o.effects.range_noise_m},
-                     {"random_dropout", o.effects.random_dropout},
-                     {"detection_range_m", o.effects.detection_range_m},
-                     {"self_occlusion", o.effects.self_occlusion},
-                     {"moving_agents", o.effects.moving_agents}};
+  meta["effects"] = {
+      {"motion_distortion", o.effects.motion_distortion}, {"range_noise_m", o.effects.range_noise_m},
+      {"random_dropout", o.effects.random_dropout},       {"detection_range_m", o.effects.detection_range_m},
+      {"self_occlusion", o.effects.self_occlusion},       {"moving_agents", o.effects.moving_agents}};
   meta["world"] = {{"content_radius_m", o.world.content_radius_m}, {"density_scale", o.world.density_scale}};
   for (const auto& ss : summary.sequences)
     meta["sequences"].push_back({{"sequence", ss.sequence},
@@ -295,7 +331,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o, const std::function<v
                                  {"path_length_m", ss.path_length_m},
                                  {"mean_points", ss.mean_points},
                                  {"triangles", ss.triangles}});
-  const std::string meta_name = o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
+  const std::string meta_name =
+      o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
   write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
   return summary;
 }

@@ -1,5 +1,5 @@
-#include "hdmnet/core/random.h"
 #include "hdmnet/sim/world.h"
+#include "hdmnet/core/random.h"
 
 #include <algorithm>
 #include <cmath>
@@ -15,10 +15,14 @@ namespace hdmnet::sim {
 
 const char* scene_type_name(SceneType type) {
   switch (type) {
-    case SceneType::kUrban: return "urban";
-    case SceneType::kResidential: return "residential";
-    case SceneType::kHighway: return "highway";
-    case SceneType::kRural: return "rural";
+    case SceneType::kUrban:
+      return "urban";
+    case SceneType::kResidential:
+      return "residential";
+    case SceneType::kHighway:
+      return "highway";
+    case SceneType::kRural:
+      return "rural";
   }
   return "?";
 }
@@ -41,7 +45,8 @@ Transform agent_pose(const Agent& a, const Route& route, double t, double s_ego)
   const RoutePoint rp = route.at(agent_arc_length(a, t, s_ego));
   const Eigen::Vector2d xy = rp.offset(a.lateral_m);
   Transform T = Transform::Identity();
-  T.linear() = rotation_from_ypr(rp.heading_rad + (a.direction < 0 ? M_PI : 0.0), -std::atan(a.direction * rp.grade), 0.0);
+  T.linear() =
+      rotation_from_ypr(rp.heading_rad + (a.direction < 0 ? M_PI : 0.0), -std::atan(a.direction * rp.grade), 0.0);
   T.translation() = Eigen::Vector3d(xy.x(), xy.y(), rp.z_m + a.height_m);
   return T;
 }
@@ -82,9 +87,9 @@ struct TypeParams {
   Material verge_material = Material::kConcrete;
   Material terrain_material = Material::kGrass;
   bool median_barrier = false;
-  double verge_end_h = 0.0;   ///< height of the verge's outer edge above the road
-  double road_half = 0.0;     ///< centre line to the curb / the edge of the paved road
-  double corridor_half = 0.0; ///< centre line to the outer edge of the sidewalk / shoulder
+  double verge_end_h = 0.0;    ///< height of the verge's outer edge above the road
+  double road_half = 0.0;      ///< centre line to the curb / the edge of the paved road
+  double corridor_half = 0.0;  ///< centre line to the outer edge of the sidewalk / shoulder
   double elevation_amp = 0.5, elevation_wavelength = 600.0;
   double hills_amp = 0.3, roughness = 0.01, blend_w = 15.0;
   double speed_limit = 14.0, stop_probability = 0.3;
@@ -190,7 +195,7 @@ CrossSection cross_section(SceneType type, const TypeParams& p, bool mouth_left,
            mouth_right ? Material::kAsphalt : p.verge_material);
     cs.add(-C, er - p.cross_slope * R, side_r);
     const double g = -p.cross_slope * R;  // gutter below the crown
-    cs.add(-R, er + g, side_r);  // curb face
+    cs.add(-R, er + g, side_r);           // curb face
     cs.add(-R, g, Material::kAsphalt);
     cs.add(0.0, 0.0, Material::kAsphalt);
     cs.add(R, g, side_l);  // curb face
@@ -279,7 +284,8 @@ class Occupancy {
 
  private:
   static int64_t key(const Eigen::Vector2d& p) {
-    const int64_t ix = static_cast<int64_t>(std::floor(2.0 * p.x())), iy = static_cast<int64_t>(std::floor(2.0 * p.y()));
+    const int64_t ix = static_cast<int64_t>(std::floor(2.0 * p.x())),
+                  iy = static_cast<int64_t>(std::floor(2.0 * p.y()));
     return (ix << 32) ^ (iy & 0xFFFFFFFFll);
   }
   template <typename F>
@@ -299,7 +305,7 @@ struct Station {
   double z_road = 0.0;
   double corridor_half = 0.0;  ///< to the outer edge of the sidewalk / shoulder
   double verge_w = 2.5;
-  double base_h = 0.0;         ///< terrain height (relative to the road) under the verge
+  double base_h = 0.0;  ///< terrain height (relative to the road) under the verge
 };
 
 struct TerrainWave {
@@ -326,10 +332,18 @@ class WorldBuilder {
     build_station_index();
     build_roads();
     switch (type_) {
-      case SceneType::kUrban: urban(); break;
-      case SceneType::kResidential: residential(); break;
-      case SceneType::kHighway: highway(); break;
-      case SceneType::kRural: rural(); break;
+      case SceneType::kUrban:
+        urban();
+        break;
+      case SceneType::kResidential:
+        residential();
+        break;
+      case SceneType::kHighway:
+        highway();
+        break;
+      case SceneType::kRural:
+        rural();
+        break;
     }
     terrain();
     agents(w);
@@ -365,15 +379,19 @@ class WorldBuilder {
           straight = rng_.uniform(60, 200);
           pieces.push_back({straight, 0.0});
           total += straight;
-          if (rng_.uniform01() < 0.65) turn(M_PI / 2, rng_.uniform(18, 26));
-          else turn(rng_.uniform(8, 20) * M_PI / 180, rng_.uniform(80, 200));
+          if (rng_.uniform01() < 0.65)
+            turn(M_PI / 2, rng_.uniform(18, 26));
+          else
+            turn(rng_.uniform(8, 20) * M_PI / 180, rng_.uniform(80, 200));
           break;
         case SceneType::kResidential:
           straight = rng_.uniform(40, 150);
           pieces.push_back({straight, 0.0});
           total += straight;
-          if (rng_.uniform01() < 0.55) turn(M_PI / 2, rng_.uniform(14, 22));
-          else turn(rng_.uniform(15, 40) * M_PI / 180, rng_.uniform(40, 120));
+          if (rng_.uniform01() < 0.55)
+            turn(M_PI / 2, rng_.uniform(14, 22));
+          else
+            turn(rng_.uniform(15, 40) * M_PI / 180, rng_.uniform(40, 120));
           break;
         case SceneType::kHighway:
           straight = rng_.uniform(200, 800);
@@ -502,13 +520,15 @@ class WorldBuilder {
         const RoutePoint rp = st.route.at(u);
         stations_.push_back({rp.xy, rp.z_m, sp.corridor_half, sp.verge_w, sp.verge_end_h + gutter(sp) - 0.05});
       }
-      for (double u = 0.0; u <= st.route.length_m(); u += 0.25) mark_corridor(st.route.at(u), sp.corridor_half + sp.verge_w);
+      for (double u = 0.0; u <= st.route.length_m(); u += 0.25)
+        mark_corridor(st.route.at(u), sp.corridor_half + sp.verge_w);
     }
   }
 
   void build_station_index() {
     station_xyz_.reserve(stations_.size());
-    for (const auto& s : stations_) station_xyz_.emplace_back(static_cast<float>(s.xy.x()), static_cast<float>(s.xy.y()), 0.0f);
+    for (const auto& s : stations_)
+      station_xyz_.emplace_back(static_cast<float>(s.xy.x()), static_cast<float>(s.xy.y()), 0.0f);
     kd_ = std::make_unique<KdTree>(station_xyz_);
     for (int k = 0; k < 3; ++k) {
       const double a = rng_.uniform(0, 2 * M_PI);
@@ -541,9 +561,8 @@ class WorldBuilder {
   void build_roads() {
     const TypeParams p = p_;
     const SceneType type = type_;
-    sweep(mesh_, *route_, s_lo_, s_hi_, 1.0, [&](double s) {
-      return cross_section(type, p, in_mouth(s, 1), in_mouth(s, -1));
-    });
+    sweep(mesh_, *route_, s_lo_, s_hi_, 1.0,
+          [&](double s) { return cross_section(type, p, in_mouth(s, 1), in_mouth(s, -1)); });
     for (const auto& st : stubs_) {
       const TypeParams sp = stub_params_;
       sweep(mesh_, st.route, 0.0, st.route.length_m(), 1.0,
@@ -561,7 +580,8 @@ class WorldBuilder {
     return strip(l0, surface(l0) + 0.005, l1, surface(l1) + 0.005, Material::kLaneMarking);
   }
   void dashed(const Route& r, double s0, double s1, double lateral, double on, double off, double width) {
-    for (double s = s0; s + on <= s1; s += on + off) sweep(mesh_, r, s, s + on, on, [&](double) { return marking(lateral, width); });
+    for (double s = s0; s + on <= s1; s += on + off)
+      sweep(mesh_, r, s, s + on, on, [&](double) { return marking(lateral, width); });
   }
   void solid(const Route& r, double s0, double s1, double lateral, double width) {
     sweep(mesh_, r, s0, s1, 2.0, [&](double) { return marking(lateral, width); });
@@ -585,7 +605,8 @@ class WorldBuilder {
         for (int side : {-1, 1}) {
           solid(*route_, lo, hi, side * 1.3, 0.15);
           solid(*route_, lo, hi, side * (1.3 + p_.lanes_per_direction * p_.lane_w), 0.2);
-          for (int k = 1; k < p_.lanes_per_direction; ++k) dashed(*route_, lo, hi, side * (1.3 + k * p_.lane_w), 6.0, 12.0, 0.15);
+          for (int k = 1; k < p_.lanes_per_direction; ++k)
+            dashed(*route_, lo, hi, side * (1.3 + k * p_.lane_w), 6.0, 12.0, 0.15);
         }
         break;
       case SceneType::kRural:
@@ -668,7 +689,8 @@ class WorldBuilder {
     // Signs at the cross streets.
     for (const auto& st : stubs_) {
       if (rng_.uniform01() < 0.6) {
-        const auto T = roadside_frame(*route_, st.s_main - (stub_params_.corridor_half + 0.5), st.side, p_.road_half + 0.3);
+        const auto T =
+            roadside_frame(*route_, st.s_main - (stub_params_.corridor_half + 0.5), st.side, p_.road_half + 0.3);
         if (place_small(objects::traffic_sign(rng_), T, 0.2, false)) ++stats_.signs;
       }
     }
@@ -717,7 +739,8 @@ class WorldBuilder {
         const double lat = sp.lateral + (c ? rng_.uniform(-8, 8) : 0.0);
         if (lat < lat_min || s < s_lo_ || s > s_hi_) continue;
         const auto T = roadside_frame(*route_, s, sp.side, lat);
-        if (place_small(objects::tree(rng_, rng_.uniform01() < conifer_share, rng_.uniform(0.7, 1.3)), T, 0.8)) ++stats_.trees;
+        if (place_small(objects::tree(rng_, rng_.uniform01() < conifer_share, rng_.uniform(0.7, 1.3)), T, 0.8))
+          ++stats_.trees;
       }
     }
     const int n_bushes = static_cast<int>(density(bushes_per_km) * km);
@@ -729,7 +752,9 @@ class WorldBuilder {
   }
 
   /// The frame at a random spot beside the road, aligned with the road there.
-  Transform spot_frame(const Spot& sp, double along = 0.0) const { return roadside_frame(*route_, sp.s, sp.side, sp.lateral, along); }
+  Transform spot_frame(const Spot& sp, double along = 0.0) const {
+    return roadside_frame(*route_, sp.s, sp.side, sp.lateral, along);
+  }
 
   /// Fills the free land behind the first row with more buildings, as the blocks of a town do: they close the
   /// ends of streets and show through gaps.
@@ -777,7 +802,8 @@ class WorldBuilder {
           for (int r = 0; r < rows; ++r)
             for (double u = s; u < std::min(s + run, s_hi_); u += rng_.uniform(3.5, 8.0)) {
               const auto T = roadside_frame(*route_, u, side, lat + 5.0 * r + rng_.uniform(-1.5, 1.5));
-              if (place_small(objects::tree(rng_, rng_.uniform01() < conifer_share, rng_.uniform(0.8, 1.3)), T, 0.8)) ++stats_.trees;
+              if (place_small(objects::tree(rng_, rng_.uniform01() < conifer_share, rng_.uniform(0.8, 1.3)), T, 0.8))
+                ++stats_.trees;
             }
         }
         s += run + rng_.uniform(20, 150);
@@ -845,7 +871,8 @@ class WorldBuilder {
       for (int k = 0; k < n; ++k) {
         const Spot sp = random_spot(p_.road_half + 1.0, p_.road_half + 1.1);
         const Transform T = roadside_frame(*route_, sp.s, sp.side, p_.corridor_half - 0.2);
-        if (!in_mouth(sp.s, sp.side) && try_footprint(T, 0.0, 3.5, -1.4, 0.0)) place(objects::shelter(rng_), T, 0, 3.5, -1.4, 0, 0.0);
+        if (!in_mouth(sp.s, sp.side) && try_footprint(T, 0.0, 3.5, -1.4, 0.0))
+          place(objects::shelter(rng_), T, 0, 3.5, -1.4, 0, 0.0);
       }
     }
     fill_buildings(120.0, p_.corridor_half + p_.verge_w + 8.0, o_.content_radius_m - 10.0, 1.2);
@@ -925,7 +952,8 @@ class WorldBuilder {
       if (x1 - x0 < 1.0) return;
       const Transform Tf = T * Eigen::Translation3d(x0, yf, 0.0);
       if (u < 0.45) {
-        place(objects::fence(rng_, x1 - x0, rng_.uniform(0.8, 1.4), 2.0, rng_.uniform01() < 0.4), Tf, 0, x1 - x0, 0, 0, 0.05);
+        place(objects::fence(rng_, x1 - x0, rng_.uniform(0.8, 1.4), 2.0, rng_.uniform01() < 0.4), Tf, 0, x1 - x0, 0, 0,
+              0.05);
       } else if (u < 0.7) {
         place(objects::hedge(rng_, x1 - x0, rng_.uniform(0.8, 1.8)), Tf, 0, x1 - x0, 0, 0, 0.05);
         ++stats_.bushes;
@@ -946,8 +974,10 @@ class WorldBuilder {
     const int n_trees = static_cast<int>(rng_.uniform_index(4));
     for (int k = 0; k < n_trees; ++k) {
       const bool back = rng_.uniform01() < 0.5;
-      const Transform Tt = T * Eigen::Translation3d(rng_.uniform(0.5, W - 0.5),
-                                                    back ? -Dh - rng_.uniform(3.0, 12.0) : rng_.uniform(1.5, std::max(1.6, setback - 1.5)), 0.0);
+      const Transform Tt =
+          T * Eigen::Translation3d(
+                  rng_.uniform(0.5, W - 0.5),
+                  back ? -Dh - rng_.uniform(3.0, 12.0) : rng_.uniform(1.5, std::max(1.6, setback - 1.5)), 0.0);
       if (place_small(objects::tree(rng_, rng_.uniform01() < 0.2, rng_.uniform(0.7, 1.2)), Tt, 0.6)) ++stats_.trees;
     }
   }
@@ -964,11 +994,13 @@ class WorldBuilder {
           sweep(mesh_, *route_, s, e, 2.0, [&](double) { return strip(lat, 0.45, lat, 0.75, Material::kMetal); });
           for (double u = s; u < e; u += 2.0) {
             const auto T = roadside_frame(*route_, u, side, p_.corridor_half - 0.5);
-            place_small([] {
-              TriangleMesh post;
-              post.add_box(Transform(Eigen::Translation3d(0, 0, 0.38)), {0.04, 0.06, 0.38}, Material::kMetal);
-              return post;
-            }(), T, 0.1, false);
+            place_small(
+                [] {
+                  TriangleMesh post;
+                  post.add_box(Transform(Eigen::Translation3d(0, 0, 0.38)), {0.04, 0.06, 0.38}, Material::kMetal);
+                  return post;
+                }(),
+                T, 0.1, false);
           }
         }
         s += run + rng_.uniform(20, 200);
@@ -1036,7 +1068,8 @@ class WorldBuilder {
         if (u < 0.4) {
           for (double a = s; a < std::min(s + run, s_hi_) - 8.0; a += 8.0) {
             const auto T = roadside_frame(*route_, a, side, lat);
-            if (try_footprint(T, 0, 8, -0.2, 0.2)) place(objects::fence(rng_, 8.0, 1.2, 2.7, false), T, 0, 8, 0, 0, 0.05);
+            if (try_footprint(T, 0, 8, -0.2, 0.2))
+              place(objects::fence(rng_, 8.0, 1.2, 2.7, false), T, 0, 8, 0, 0, 0.05);
           }
         } else if (u < 0.65) {
           for (double a = s; a < std::min(s + run, s_hi_) - 6.0; a += 6.0) {
@@ -1067,7 +1100,8 @@ class WorldBuilder {
 
   // --- terrain -------------------------------------------------------------------------------------------------
   double roughness(int64_t ix, int64_t iy) const {
-    const uint64_t h = splitmix(seed_ ^ splitmix(static_cast<uint64_t>(ix) * 0x9E37ull ^ static_cast<uint64_t>(iy) << 20));
+    const uint64_t h =
+        splitmix(seed_ ^ splitmix(static_cast<uint64_t>(ix) * 0x9E37ull ^ static_cast<uint64_t>(iy) << 20));
     return p_.roughness * (static_cast<double>(h >> 11) * 0x1.0p-53 * 2.0 - 1.0);
   }
 
@@ -1109,8 +1143,10 @@ class WorldBuilder {
               const Station* st = nullptr;
               ground_z(cen, &dc, &st);
               if (dc > R || dc < st->corridor_half + 1.0) continue;
-              if (tri == 0) mesh_.add_triangle(vertex(i, j), vertex(i + 1, j + 1), vertex(i, j + 1), p_.terrain_material);
-              else mesh_.add_triangle(vertex(i, j), vertex(i + 1, j), vertex(i + 1, j + 1), p_.terrain_material);
+              if (tri == 0)
+                mesh_.add_triangle(vertex(i, j), vertex(i + 1, j + 1), vertex(i, j + 1), p_.terrain_material);
+              else
+                mesh_.add_triangle(vertex(i, j), vertex(i + 1, j), vertex(i + 1, j + 1), p_.terrain_material);
             }
           }
       }
@@ -1121,10 +1157,30 @@ class WorldBuilder {
     const double km = (s_hi_ - s_lo_) / 1000.0;
     double per_lane_km = 0, v_lo = 0, v_hi = 0, peds_km = 0;
     switch (type_) {
-      case SceneType::kUrban: per_lane_km = 8; v_lo = 5; v_hi = 13; peds_km = 40; break;
-      case SceneType::kResidential: per_lane_km = 3; v_lo = 4; v_hi = 11; peds_km = 10; break;
-      case SceneType::kHighway: per_lane_km = 8; v_lo = 18; v_hi = 32; peds_km = 0; break;
-      case SceneType::kRural: per_lane_km = 2; v_lo = 9; v_hi = 22; peds_km = 1; break;
+      case SceneType::kUrban:
+        per_lane_km = 8;
+        v_lo = 5;
+        v_hi = 13;
+        peds_km = 40;
+        break;
+      case SceneType::kResidential:
+        per_lane_km = 3;
+        v_lo = 4;
+        v_hi = 11;
+        peds_km = 10;
+        break;
+      case SceneType::kHighway:
+        per_lane_km = 8;
+        v_lo = 18;
+        v_hi = 32;
+        peds_km = 0;
+        break;
+      case SceneType::kRural:
+        per_lane_km = 2;
+        v_lo = 9;
+        v_hi = 22;
+        peds_km = 1;
+        break;
     }
     auto car_agent = [&](double lateral, int direction) {
       Agent a;

@@ -34,9 +34,12 @@ Stage parse_stage(const std::string& name) {
 
 const char* stage_name(Stage s) {
   switch (s) {
-    case Stage::kDetector: return "detector";
-    case Stage::kDescriptor: return "descriptor";
-    case Stage::kFull: return "full";
+    case Stage::kDetector:
+      return "detector";
+    case Stage::kDescriptor:
+      return "descriptor";
+    case Stage::kFull:
+      return "full";
   }
   return "?";
 }
@@ -99,8 +102,11 @@ void PhaseClock::mark(const char* phase) {
 nlohmann::json StepProfile::to_json() const {
   nlohmann::json p = nlohmann::json::object();
   for (const auto& [name, secs] : phases) p[name] = secs;
-  return {{"steps", steps}, {"batch_size", batch_size}, {"seconds_per_step", seconds_per_step},
-          {"pairs_per_s", pairs_per_s}, {"phase_seconds_per_step", p}};
+  return {{"steps", steps},
+          {"batch_size", batch_size},
+          {"seconds_per_step", seconds_per_step},
+          {"pairs_per_s", pairs_per_s},
+          {"phase_seconds_per_step", p}};
 }
 
 std::string StepProfile::to_markdown() const {
@@ -268,8 +274,8 @@ struct Trainer::State {
       if (o.full_matching_weight > 0)
         loss = loss + o.full_matching_weight * descriptor_loss(out_full->source, out_full->target, b);
       if (detector_learns())
-        loss = loss + o.detector_loss_weight *
-                          model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
+        loss = loss +
+               o.detector_loss_weight * model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
     } else {
       std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
       mark("pyramid");
@@ -332,20 +338,22 @@ struct Trainer::State {
 
   void save(const std::string& name) {
     if (!is_root) return;
-    nlohmann::json state = {{"epoch", epoch}, {"position", position}, {"step", step},
-                            {"best_val_loss", best_val_loss}, {"stage", stage_name(o.stage)},
+    nlohmann::json state = {{"epoch", epoch},
+                            {"position", position},
+                            {"step", step},
+                            {"best_val_loss", best_val_loss},
+                            {"stage", stage_name(o.stage)},
                             {"world_size", dist ? dist->world_size() : 1}};
-    nlohmann::json meta = {{"trained", true}, {"stage", stage_name(o.stage)}, {"step", step}, {"epoch", epoch},
-                           {"train_data", o.train_data.root}, {"seed", o.seed}};
-    model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta,
-                           [&](torch::serialize::OutputArchive& a) {
-                             torch::serialize::OutputArchive opt;
-                             optimizer->save(opt);
-                             a.write("optimizer", opt);
-                             a.write("train_state", c10::IValue(state.dump()));
-                             a.write("rng", cpu_rng_state());
-                             a.write("curves", c10::IValue(curves.to_json().dump()));
-                           });
+    nlohmann::json meta = {{"trained", true}, {"stage", stage_name(o.stage)},    {"step", step},
+                           {"epoch", epoch},  {"train_data", o.train_data.root}, {"seed", o.seed}};
+    model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
+      torch::serialize::OutputArchive opt;
+      optimizer->save(opt);
+      a.write("optimizer", opt);
+      a.write("train_state", c10::IValue(state.dump()));
+      a.write("rng", cpu_rng_state());
+      a.write("curves", c10::IValue(curves.to_json().dump()));
+    });
   }
 
   EpochValidation validate() {
@@ -371,7 +379,8 @@ struct Trainer::State {
       for (std::size_t layer = 0; layer < 3; ++layer) {
         const auto& S = out.source[layer];
         const auto& T = out.target[layer];
-        const double r = model::descriptor_inlier_ratio(S.keypoints, S.descriptors, T.keypoints, T.descriptors, b.R, b.t);
+        const double r =
+            model::descriptor_inlier_ratio(S.keypoints, S.descriptors, T.keypoints, T.descriptors, b.R, b.t);
         if (!std::isnan(r)) inlier_sum[layer] += r, inlier_n[layer] += 1;
         repeat_sum[layer] += model::keypoint_repeatability(S.keypoints, T.keypoints, b.R, b.t);
       }
@@ -610,13 +619,19 @@ bool Trainer::run() {
       ++window_n;
       char status[160];
       std::snprintf(status, sizeof status, "epoch %d loss %.4f lr %.2g", s.epoch, l, s.lr_for_epoch(s.epoch));
-      bar.update(static_cast<std::size_t>(s.epoch) * steps_per_epoch + (s.position + s.o.batch_size - 1) / s.o.batch_size,
-                 status);
+      bar.update(
+          static_cast<std::size_t>(s.epoch) * steps_per_epoch + (s.position + s.o.batch_size - 1) / s.o.batch_size,
+          status);
       if (s.step % s.o.log_every_steps == 0) {
         const double secs = seconds_since(t_window);
         const double pairs_per_s = window_n * s.o.batch_size * (s.dist ? s.dist->world_size() : 1) / secs;
-        s.log_line({{"type", "train"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", window_loss / window_n},
-                    {"lr", s.lr_for_epoch(s.epoch)}, {"grad_norm", grad_norm}, {"pairs_per_s", pairs_per_s},
+        s.log_line({{"type", "train"},
+                    {"step", s.step},
+                    {"epoch", s.epoch},
+                    {"loss", window_loss / window_n},
+                    {"lr", s.lr_for_epoch(s.epoch)},
+                    {"grad_norm", grad_norm},
+                    {"pairs_per_s", pairs_per_s},
                     {"elapsed_s", seconds_since(t_start)}});
         s.curves.add_train(s.step, window_loss / window_n);
         window_loss = 0;
@@ -636,10 +651,18 @@ bool Trainer::run() {
     if (stop) break;
     // Epoch end: validate, keep the best, checkpoint.
     const EpochValidation v = s.validate();
-    s.log_line({{"type", "val"}, {"step", s.step}, {"epoch", s.epoch}, {"loss", v.loss}, {"pairs", v.pairs},
-                {"recall", v.recall}, {"rte_mean_m", v.rte_mean_m}, {"rre_mean_deg", v.rre_mean_deg},
-                {"inlier_ratio", v.inlier_ratio}, {"repeatability", v.repeatability},
-                {"coarse_top5_inlier_ratio", v.coarse_top5_inlier_ratio}, {"elapsed_s", seconds_since(t_start)}});
+    s.log_line({{"type", "val"},
+                {"step", s.step},
+                {"epoch", s.epoch},
+                {"loss", v.loss},
+                {"pairs", v.pairs},
+                {"recall", v.recall},
+                {"rte_mean_m", v.rte_mean_m},
+                {"rre_mean_deg", v.rre_mean_deg},
+                {"inlier_ratio", v.inlier_ratio},
+                {"repeatability", v.repeatability},
+                {"coarse_top5_inlier_ratio", v.coarse_top5_inlier_ratio},
+                {"elapsed_s", seconds_since(t_start)}});
     s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
     ++s.epoch;
     s.position = 0;
@@ -669,7 +692,10 @@ bool Trainer::run() {
     diff = s.dist->all_reduce_max(diff);
     s.log_line({{"type", "replicas"}, {"world_size", s.dist->world_size()}, {"max_parameter_difference", diff}});
   }
-  s.log_line({{"type", "end"}, {"step", s.step}, {"epoch", s.epoch}, {"stopped_early", stop},
+  s.log_line({{"type", "end"},
+              {"step", s.step},
+              {"epoch", s.epoch},
+              {"stopped_early", stop},
               {"elapsed_s", seconds_since(t_start)}});
   return !stop;
 }

@@ -191,7 +191,11 @@ Layout compute_layout(cairo_t* cr, const Plot& plot, double w, double h, const I
       ylo = c - half, yhi = c + half;
     }
   }
-  return {left, top, pw, ph, Scale{xlo, xhi, left, left + pw, plot.x.log_scale},
+  return {left,
+          top,
+          pw,
+          ph,
+          Scale{xlo, xhi, left, left + pw, plot.x.log_scale},
           Scale{ylo, yhi, top + ph, top, plot.y.log_scale}};
 }
 
@@ -373,9 +377,7 @@ std::pair<double, double> data_to_pixel(const Plot& plot, const ImageOptions& o,
   return {layout.sx.px(x), layout.sy.px(y)};
 }
 
-std::string render_png(const Plot& plot, const ImageOptions& o) {
-  return render_png_grid({plot}, 1, o);
-}
+std::string render_png(const Plot& plot, const ImageOptions& o) { return render_png_grid({plot}, 1, o); }
 
 std::string render_png_grid(const std::vector<Plot>& plots, int columns, const ImageOptions& o) {
   if (plots.empty()) throw Error("plot: nothing to draw (no plots)");

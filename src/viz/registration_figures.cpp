@@ -32,7 +32,8 @@ TopBottom top_bottom_by_confidence(const std::vector<KeypointMatch>& matches, st
 
 std::vector<bool> classify_inliers(const std::vector<KeypointMatch>& matches, const Transform& T, double threshold_m) {
   std::vector<bool> out(matches.size());
-  for (std::size_t i = 0; i < matches.size(); ++i) out[i] = (T * matches[i].source - matches[i].target).norm() < threshold_m;
+  for (std::size_t i = 0; i < matches.size(); ++i)
+    out[i] = (T * matches[i].source - matches[i].target).norm() < threshold_m;
   return out;
 }
 

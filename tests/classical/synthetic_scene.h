@@ -33,8 +33,8 @@ inline PointCloud structured_scene(uint64_t seed, double noise_m = 0.02) {
   struct Box {
     double x, y, hx, hy, h, yaw;
   };
-  std::vector<Box> boxes = {{14, 10, 5, 3, 8, 0.0}, {-15, 9, 4, 6, 10, 0.4}, {-10, -16, 7, 2, 6, -0.3},
-                            {16, -12, 3, 3, 12, 0.8}};
+  std::vector<Box> boxes = {
+      {14, 10, 5, 3, 8, 0.0}, {-15, 9, 4, 6, 10, 0.4}, {-10, -16, 7, 2, 6, -0.3}, {16, -12, 3, 3, 12, 0.8}};
   for (int k = 0; k < 14; ++k)  // cars: ~4.2 x 1.8 x 1.5 m at random spots and headings
     boxes.push_back({layout.uniform(-18, 18), layout.uniform(-18, 18), 2.1, 0.9, 1.5, layout.uniform(-M_PI, M_PI)});
   for (const Box& b : boxes) {
@@ -42,8 +42,10 @@ inline PointCloud structured_scene(uint64_t seed, double noise_m = 0.02) {
     auto place = [&](double lx, double ly, double z) {
       add({b.x + cy * lx - sy * ly, b.y + sy * lx + cy * ly, ground_z + z});
     };
-    for (int i = 0; i < count(4 * b.hx * b.h); ++i) place(rng.uniform(-b.hx, b.hx), (i % 2 ? 1 : -1) * b.hy, rng.uniform(0, b.h));
-    for (int i = 0; i < count(4 * b.hy * b.h); ++i) place((i % 2 ? 1 : -1) * b.hx, rng.uniform(-b.hy, b.hy), rng.uniform(0, b.h));
+    for (int i = 0; i < count(4 * b.hx * b.h); ++i)
+      place(rng.uniform(-b.hx, b.hx), (i % 2 ? 1 : -1) * b.hy, rng.uniform(0, b.h));
+    for (int i = 0; i < count(4 * b.hy * b.h); ++i)
+      place((i % 2 ? 1 : -1) * b.hx, rng.uniform(-b.hy, b.hy), rng.uniform(0, b.h));
     if (b.h < 3)  // car roofs (building roofs are out of a scanner's sight)
       for (int i = 0; i < count(4 * b.hx * b.hy); ++i) place(rng.uniform(-b.hx, b.hx), rng.uniform(-b.hy, b.hy), b.h);
   }

@@ -89,8 +89,8 @@ TEST(Icp, MultiscaleRecordsStagesAndConverges) {
   const auto pair = synthetic_pair(make_transform(2, 0, 0, 0.5, 0.3, 0.0));
   IcpOptions o;
   o.num_threads = 2;
-  const RegistrationResult r = icp_point_to_plane_multiscale(pair.source, pair.target, Transform::Identity(),
-                                                             {1.0, 0.5, 0.3}, o);
+  const RegistrationResult r =
+      icp_point_to_plane_multiscale(pair.source, pair.target, Transform::Identity(), {1.0, 0.5, 0.3}, o);
   ASSERT_TRUE(r.valid) << r.message;
   EXPECT_EQ(r.stage_times_ms.size(), 3u);
   EXPECT_TRUE(r.stage_times_ms.count("icp_1.00m") && r.stage_times_ms.count("icp_0.30m"));

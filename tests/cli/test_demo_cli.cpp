@@ -26,7 +26,8 @@ bool trained_model_installed() {
 // Width and height from a PNG's IHDR chunk, after its signature; {0, 0} when the file is not a PNG.
 std::pair<uint32_t, uint32_t> png_size(const std::string& path) {
   const std::string b = read_bytes(path);
-  if (b.size() < 24 || b.substr(0, 8) != std::string("\x89PNG\r\n\x1a\n", 8) || b.substr(12, 4) != "IHDR") return {0, 0};
+  if (b.size() < 24 || b.substr(0, 8) != std::string("\x89PNG\r\n\x1a\n", 8) || b.substr(12, 4) != "IHDR")
+    return {0, 0};
   auto be32 = [&](std::size_t o) {
     return (uint32_t(uint8_t(b[o])) << 24) | (uint32_t(uint8_t(b[o + 1])) << 16) | (uint32_t(uint8_t(b[o + 2])) << 8) |
            uint32_t(uint8_t(b[o + 3]));

@@ -40,9 +40,8 @@ FileError file_error_of(F&& f) {
   return FileError("", "");
 }
 
-#define EXPECT_CONTAINS(text, part)                                          \
-  EXPECT_NE(std::string(text).find(part), std::string::npos)                 \
-      << "message: " << (text) << "\nshould contain: " << (part)
+#define EXPECT_CONTAINS(text, part) \
+  EXPECT_NE(std::string(text).find(part), std::string::npos) << "message: " << (text) << "\nshould contain: " << (part)
 
 // Reads and expects a FileError naming `path` and containing every one of `parts`.
 FileError expect_read_error(const std::string& path, const std::vector<std::string>& parts,
@@ -139,8 +138,8 @@ TEST(CloudFormat, ParseAndNames) {
   EXPECT_EQ(parse_cloud_format("pcd"), CloudFormat::kPcd);
   EXPECT_EQ(parse_cloud_format("ply"), CloudFormat::kPly);
   EXPECT_EQ(parse_cloud_format("auto"), CloudFormat::kAuto);
-  for (CloudFormat f : {CloudFormat::kAuto, CloudFormat::kKittiBin, CloudFormat::kNuscenesBin, CloudFormat::kPcd,
-                        CloudFormat::kPly})
+  for (CloudFormat f :
+       {CloudFormat::kAuto, CloudFormat::kKittiBin, CloudFormat::kNuscenesBin, CloudFormat::kPcd, CloudFormat::kPly})
     EXPECT_EQ(parse_cloud_format(cloud_format_name(f)), f) << cloud_format_name(f);
   try {
     parse_cloud_format("las");
@@ -419,8 +418,8 @@ std::string compressed_pcd(bool corrupt_size) {
   for (float v : zs) append_le(raw, v);
   for (uint16_t v : rings) append_le(raw, v);
   std::string packed(raw.size() * 2 + 64, '\0');
-  const unsigned n = lzf_compress(raw.data(), static_cast<unsigned>(raw.size()), packed.data(),
-                                  static_cast<unsigned>(packed.size()));
+  const unsigned n =
+      lzf_compress(raw.data(), static_cast<unsigned>(raw.size()), packed.data(), static_cast<unsigned>(packed.size()));
   EXPECT_GT(n, 0u);
   std::string b =
       "VERSION 0.7\nFIELDS label x y z ring\nSIZE 1 4 4 4 2\nTYPE U F F F U\nCOUNT 1 1 1 1 1\nWIDTH 3\nHEIGHT 1\n"
@@ -480,8 +479,8 @@ TEST_P(PcdErrors, NamePathLineAndProblem) {
 const std::string kXyzHeader = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n";
 
 std::string xyz_binary(int declared, int written) {
-  std::string b = kXyzHeader + "WIDTH " + std::to_string(declared) + "\nHEIGHT 1\nPOINTS " +
-                  std::to_string(declared) + "\nDATA binary\n";
+  std::string b = kXyzHeader + "WIDTH " + std::to_string(declared) + "\nHEIGHT 1\nPOINTS " + std::to_string(declared) +
+                  "\nDATA binary\n";
   for (int i = 0; i < written * 3; ++i) append_le(b, static_cast<float>(i));
   return b;
 }
@@ -489,47 +488,81 @@ std::string xyz_binary(int declared, int written) {
 INSTANTIATE_TEST_SUITE_P(
     Pcd, PcdErrors,
     ::testing::Values(
-        BadPcd{"points_mismatch", kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
-               {"POINTS 3 does not match WIDTH * HEIGHT = 2 * 1 = 2"}, 8},
-        BadPcd{"short_binary", xyz_binary(3, 2) + "abcdef",
-               {"truncated", "3 points of 12 bytes need 36 bytes", "found 30", "2 whole points"}, 0},
-        BadPcd{"short_ascii", kXyzHeader + "WIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
-               {"truncated: expected 3 points", "ends after 2"}, 0},
-        BadPcd{"short_compressed", compressed_pcd(false).substr(0, compressed_pcd(false).size() - 3),
-               {"truncated", "compressed data declares"}, 0},
+        BadPcd{"points_mismatch",
+               kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
+               {"POINTS 3 does not match WIDTH * HEIGHT = 2 * 1 = 2"},
+               8},
+        BadPcd{"short_binary",
+               xyz_binary(3, 2) + "abcdef",
+               {"truncated", "3 points of 12 bytes need 36 bytes", "found 30", "2 whole points"},
+               0},
+        BadPcd{"short_ascii",
+               kXyzHeader + "WIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA ascii\n1 2 3\n4 5 6\n",
+               {"truncated: expected 3 points", "ends after 2"},
+               0},
+        BadPcd{"short_compressed",
+               compressed_pcd(false).substr(0, compressed_pcd(false).size() - 3),
+               {"truncated", "compressed data declares"},
+               0},
         BadPcd{"bad_uncompressed_size", compressed_pcd(true), {"uncompressed size 46 bytes", "3 points of 15"}, 0},
-        BadPcd{"no_x", "VERSION 0.7\nFIELDS y z intensity\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
-               {"no 'x' field", "FIELDS: y z intensity"}, 2},
-        BadPcd{"type_count", "VERSION 0.7\nFIELDS x y z i\nSIZE 4 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3 4\n",
-               {"TYPE has 3 entries but FIELDS has 4"}, 4},
-        BadPcd{"size_count", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
-               {"SIZE has 2 entries but FIELDS has 3"}, 3},
-        BadPcd{"bad_size", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
-               {"SIZE entry 3 is 3"}, 3},
-        BadPcd{"float_size", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
-               {"'z' has TYPE F with SIZE 2"}, 4},
-        BadPcd{"bad_type", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F D\nWIDTH 1\nDATA ascii\n1 2 3\n",
-               {"TYPE entry 3 is 'D'"}, 4},
-        BadPcd{"bad_data", kXyzHeader + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA foo\n1 2 3\n",
-               {"unknown DATA encoding 'foo'"}, 9},
+        BadPcd{"no_x",
+               "VERSION 0.7\nFIELDS y z intensity\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
+               {"no 'x' field", "FIELDS: y z intensity"},
+               2},
+        BadPcd{"type_count",
+               "VERSION 0.7\nFIELDS x y z i\nSIZE 4 4 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3 4\n",
+               {"TYPE has 3 entries but FIELDS has 4"},
+               4},
+        BadPcd{"size_count",
+               "VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
+               {"SIZE has 2 entries but FIELDS has 3"},
+               3},
+        BadPcd{"bad_size",
+               "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 3\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
+               {"SIZE entry 3 is 3"},
+               3},
+        BadPcd{"float_size",
+               "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 2\nTYPE F F F\nWIDTH 1\nDATA ascii\n1 2 3\n",
+               {"'z' has TYPE F with SIZE 2"},
+               4},
+        BadPcd{"bad_type",
+               "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F D\nWIDTH 1\nDATA ascii\n1 2 3\n",
+               {"TYPE entry 3 is 'D'"},
+               4},
+        BadPcd{"bad_data",
+               kXyzHeader + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA foo\n1 2 3\n",
+               {"unknown DATA encoding 'foo'"},
+               9},
         BadPcd{"no_data", kXyzHeader + "WIDTH 1\nHEIGHT 1\nPOINTS 1\n", {"without a DATA line"}, 8},
-        BadPcd{"bad_width", kXyzHeader + "WIDTH many\nDATA ascii\n1 2 3\n", {"WIDTH needs one non-negative integer"},
-               6},
-        BadPcd{"bad_version", "VERSION 0.8\n" + kXyzHeader.substr(12) + "WIDTH 1\nDATA ascii\n1 2 3\n",
-               {"unsupported PCD VERSION '0.8'"}, 1},
-        BadPcd{"unknown_line", kXyzHeader + "COLOR 1\nWIDTH 1\nDATA ascii\n1 2 3\n", {"unknown PCD header line", "'COLOR'"},
+        BadPcd{
+            "bad_width", kXyzHeader + "WIDTH many\nDATA ascii\n1 2 3\n", {"WIDTH needs one non-negative integer"}, 6},
+        BadPcd{"bad_version",
+               "VERSION 0.8\n" + kXyzHeader.substr(12) + "WIDTH 1\nDATA ascii\n1 2 3\n",
+               {"unsupported PCD VERSION '0.8'"},
+               1},
+        BadPcd{"unknown_line",
+               kXyzHeader + "COLOR 1\nWIDTH 1\nDATA ascii\n1 2 3\n",
+               {"unknown PCD header line", "'COLOR'"},
                6},
         BadPcd{"not_pcd", "ply\nformat ascii 1.0\n", {"not a PCD file?"}, 1},
         BadPcd{"duplicate", kXyzHeader + "WIDTH 1\nWIDTH 1\nDATA ascii\n1 2 3\n", {"duplicate WIDTH", "line 6"}, 7},
-        BadPcd{"xyz_count", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 2 1 1\nWIDTH 1\nDATA ascii\n"
-                            "1 1 2 3\n",
-               {"'x' has COUNT 2"}, 5},
-        BadPcd{"ascii_nan_word", kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 five 6\n",
-               {"value 'five' of field 'y' is not a number"}, 11},
-        BadPcd{"ascii_few", kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n",
-               {"expected 3 values", "found 2"}, 11},
-        BadPcd{"ascii_extra_lines", kXyzHeader + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n4 5 6\n",
-               {"more data lines than the 1 points"}, 11},
+        BadPcd{"xyz_count",
+               "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 2 1 1\nWIDTH 1\nDATA ascii\n"
+               "1 1 2 3\n",
+               {"'x' has COUNT 2"},
+               5},
+        BadPcd{"ascii_nan_word",
+               kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 five 6\n",
+               {"value 'five' of field 'y' is not a number"},
+               11},
+        BadPcd{"ascii_few",
+               kXyzHeader + "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5\n",
+               {"expected 3 values", "found 2"},
+               11},
+        BadPcd{"ascii_extra_lines",
+               kXyzHeader + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n4 5 6\n",
+               {"more data lines than the 1 points"},
+               11},
         BadPcd{"zero_bytes", "", {"empty (0 bytes)"}, 0}),
     [](const ::testing::TestParamInfo<BadPcd>& info) { return std::string(info.param.name); });
 
@@ -654,8 +687,7 @@ TEST_P(PlyErrors, NamePathLineAndProblem) {
   EXPECT_EQ(e.line(), GetParam().line) << e.what();
 }
 
-const std::string kPlyXyz =
-    "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+const std::string kPlyXyz = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
 
 std::string truncated_binary_ply() {
   std::string b = "ply\nformat binary_little_endian 1.0\n" + kPlyXyz;
@@ -675,28 +707,41 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadPly{"truncated_binary", truncated_binary_ply(), {"truncated: expected 3 vertices, file ends after 2"}, 0},
         BadPly{"truncated_in_list", truncated_list_ply(), {"truncated: expected 2 vertices, file ends after 0"}, 0},
-        BadPly{"truncated_ascii", "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n",
-               {"truncated: expected 3 vertices, file ends after 1"}, 0},
-        BadPly{"bad_format", "ply\nformat binary_middle_endian 1.0\n" + kPlyXyz,
-               {"unknown PLY format 'binary_middle_endian'"}, 2},
+        BadPly{"truncated_ascii",
+               "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n",
+               {"truncated: expected 3 vertices, file ends after 1"},
+               0},
+        BadPly{"bad_format",
+               "ply\nformat binary_middle_endian 1.0\n" + kPlyXyz,
+               {"unknown PLY format 'binary_middle_endian'"},
+               2},
         BadPly{"bad_version", "ply\nformat ascii 2.0\n" + kPlyXyz, {"format ascii 1.0"}, 2},
         BadPly{"not_ply", "solid cube\nfacet normal 0 0 1\n", {"not 'ply'"}, 1},
         BadPly{"no_format", "ply\n" + kPlyXyz, {"no format line"}, 6},
         BadPly{"no_end", "ply\nformat ascii 1.0\nelement vertex 1\n", {"without an end_header"}, 3},
-        BadPly{"bad_type", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty real y\n",
-               {"unknown property type 'real'"}, 5},
-        BadPly{"float_list_count", "ply\nformat ascii 1.0\nelement face 1\nproperty list float int v\n",
-               {"not an integer type"}, 4},
+        BadPly{"bad_type",
+               "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty real y\n",
+               {"unknown property type 'real'"},
+               5},
+        BadPly{"float_list_count",
+               "ply\nformat ascii 1.0\nelement face 1\nproperty list float int v\n",
+               {"not an integer type"},
+               4},
         BadPly{"orphan_property", "ply\nformat ascii 1.0\nproperty float x\n", {"before any element"}, 3},
         BadPly{"bad_element", "ply\nformat ascii 1.0\nelement vertex lots\n", {"element <name> <count>"}, 3},
-        BadPly{"no_vertex", "ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int v\nend_header\n",
-               {"no 'vertex' element"}, 5},
-        BadPly{"no_z", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
-               {"no 'z' property"}, 3},
-        BadPly{"ascii_word", "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n4 x 6\n7 8 9\n",
-               {"value 'x' of property 'y' is not a number"}, 9},
-        BadPly{"ascii_few", "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n4 5\n7 8 9\n",
-               {"too few values", "'z'"}, 9},
+        BadPly{"no_vertex",
+               "ply\nformat ascii 1.0\nelement face 0\nproperty list uchar int v\nend_header\n",
+               {"no 'vertex' element"},
+               5},
+        BadPly{"no_z",
+               "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n",
+               {"no 'z' property"},
+               3},
+        BadPly{"ascii_word",
+               "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n4 x 6\n7 8 9\n",
+               {"value 'x' of property 'y' is not a number"},
+               9},
+        BadPly{"ascii_few", "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3\n4 5\n7 8 9\n", {"too few values", "'z'"}, 9},
         BadPly{"ascii_many", "ply\nformat ascii 1.0\n" + kPlyXyz + "1 2 3 4\n", {"4 values on the line"}, 8},
         BadPly{"unknown_keyword", "ply\nformat ascii 1.0\nvertices 3\n", {"unknown PLY header keyword 'vertices'"}, 3},
         BadPly{"zero_bytes", "", {"empty (0 bytes)"}, 0}),

@@ -98,7 +98,7 @@ TEST(KittiRelativePose, MatchesHandComposition) {
   Transform Tr = Transform::Identity();
   Tr.linear() << 0, -1, 0, 0, 0, -1, 1, 0, 0;  // velo x->cam z, velo y->-cam x, velo z->-cam y
   Transform P0 = Transform::Identity(), P1 = Transform::Identity();
-  P1.translation() = Eigen::Vector3d(0, 0, 2);  // cam0 moved 2 m along its z
+  P1.translation() = Eigen::Vector3d(0, 0, 2);              // cam0 moved 2 m along its z
   const Transform T_0_1 = kitti_relative_pose(P1, P0, Tr);  // source 1, target 0
   // A point at the source's origin sits 2 m ahead (velodyne +x) of the target's origin.
   EXPECT_TRUE((T_0_1 * Eigen::Vector3d::Zero()).isApprox(Eigen::Vector3d(2, 0, 0), 1e-12));

@@ -82,8 +82,10 @@ TEST(LayerDiagnostics, ByHand) {
     d.target_keypoints[l] = {{11, 1, 0}};
   }
   // Coarse matches: confidences 0.9 (0.2 m off), 0.8 (3 m off), 0.7 (exact), 0.1 (exact).
-  d.coarse_matches = {{{0, 0, 0}, {10.2, 0, 0}, 0.9}, {{1, 0, 0}, {14, 0, 0}, 0.8},
-                      {{2, 0, 0}, {12, 0, 0}, 0.7}, {{3, 0, 0}, {13, 0, 0}, 0.1}};
+  d.coarse_matches = {{{0, 0, 0}, {10.2, 0, 0}, 0.9},
+                      {{1, 0, 0}, {14, 0, 0}, 0.8},
+                      {{2, 0, 0}, {12, 0, 0}, 0.7},
+                      {{3, 0, 0}, {13, 0, 0}, 0.1}};
   const LayerDiagnostics g = diagnose_layers(d, T_gt, 1.0, 3);
   EXPECT_NEAR(g.layer_errors[2].rte_m, 0.5, 1e-12);
   EXPECT_NEAR(g.layer_errors[1].rte_m, 0.1, 1e-12);

@@ -41,8 +41,8 @@ TEST(RealKitti, OfficialPairsEqualOurGroundTruthFromPosesAndCalib) {
   const auto pairs = read_pair_list((root / "pairs_official/00.txt").string());
   ASSERT_EQ(pairs.size(), 10u);
   for (const auto& p : pairs) {  // the list carries 9 decimals: agreement to 1e-5 m
-    const Transform T = kitti_relative_pose(poses[std::stoul(p.source)], poses[std::stoul(p.target)],
-                                            calib.T_cam0_velo);
+    const Transform T =
+        kitti_relative_pose(poses[std::stoul(p.source)], poses[std::stoul(p.target)], calib.T_cam0_velo);
     EXPECT_LT(rte_m(T, p.T_target_source), 1e-5) << p.source << " -> " << p.target;
     EXPECT_LT(rre_deg(T, p.T_target_source), 1e-5) << p.source << " -> " << p.target;
   }
@@ -59,7 +59,8 @@ TEST(RealKitti, PublicBenchmarkListsParse) {
   HDMNET_REQUIRE_SHARED(shared);
   const fs::path lists = fs::path(shared) / "data/hregnet_lists";
   std::size_t test_pairs = 0;
-  for (int s : parse_sequence_list("08-10")) test_pairs += read_pair_list((lists / "kitti" / (sequence_name(s) + ".txt")).string()).size();
+  for (int s : parse_sequence_list("08-10"))
+    test_pairs += read_pair_list((lists / "kitti" / (sequence_name(s) + ".txt")).string()).size();
   EXPECT_EQ(test_pairs, 6833u);  // the benchmark's KITTI test split (spec s7)
   EXPECT_EQ(read_pair_list((lists / "nuscenes/test.txt").string()).size(), 5708u);
 }

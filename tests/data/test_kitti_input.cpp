@@ -47,7 +47,8 @@ void make_sequence(const fs::path& root, int frames) {
   for (int f = 0; f < frames; ++f) poses += "1 0 0 0 0 1 0 0 0 0 1 " + std::to_string(0.5 * f) + "\n";
   write(root / "poses/00.txt", poses);
   write(root / "sequences/00/calib.txt", "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 0 -1 0 0 0 0 -1 0 1 0 0 -0.3\n");
-  for (int f = 0; f < frames; ++f) write(root / "sequences/00/velodyne" / (frame_name(f) + ".bin"), std::string(32, '\0'));
+  for (int f = 0; f < frames; ++f)
+    write(root / "sequences/00/velodyne" / (frame_name(f) + ".bin"), std::string(32, '\0'));
 }
 
 template <typename F>
@@ -70,7 +71,8 @@ TEST(KittiInput, ReaderGroundTruthMatchesHandComputedTransformsOfTheRealData) {
     ASSERT_EQ(pairs.size(), static_cast<std::size_t>(11 - gap));
     for (int i = 0; i + gap <= 10; ++i) {
       const Eigen::Matrix4d expected = Tr[0].inverse() * P[i + gap].inverse() * P[i] * Tr[0];
-      EXPECT_LT((pairs[i].T_target_source.matrix() - expected).cwiseAbs().maxCoeff(), 2e-6) << "pair " << i << " gap " << gap;
+      EXPECT_LT((pairs[i].T_target_source.matrix() - expected).cwiseAbs().maxCoeff(), 2e-6)
+          << "pair " << i << " gap " << gap;
     }
   }
   // And the shipped list of official ground truth (computed the same way, 9 decimals).
@@ -138,7 +140,8 @@ TEST(KittiInput, PairListsNamingMissingFramesOrMalformedGiveTheLine) {
   hdmnet::test::TempDir dir;
   make_sequence(dir.path(), 4);
   // Blank lines count: the missing frame is on line 3 of the file.
-  write(dir.path() / "lists/00.txt", "000000 000001 1 0 0 0 0 1 0 0 0 0 1 0\n\n000001 000008 1 0 0 0 0 1 0 0 0 0 1 0\n");
+  write(dir.path() / "lists/00.txt",
+        "000000 000001 1 0 0 0 0 1 0 0 0 0 1 0\n\n000001 000008 1 0 0 0 0 1 0 0 0 0 1 0\n");
   std::string e = error_of([&] { kitti_pairs_from_lists(dir.path().string(), (dir.path() / "lists").string(), {0}); });
   EXPECT_NE(e.find("00.txt:3"), std::string::npos) << e;
   EXPECT_NE(e.find("000008.bin"), std::string::npos) << e;

@@ -37,26 +37,39 @@ Tables make_tables() {
   Tables t;
   t.sensor = json::array({{{"token", "s_cam"}, {"channel", "CAM_FRONT"}, {"modality", "camera"}},
                           {{"token", "s_lidar"}, {"channel", "LIDAR_TOP"}, {"modality", "lidar"}}});
-  t.calibrated = json::array({{{"token", "cs_c"}, {"sensor_token", "s_cam"}, {"translation", {1.7, 0.0, 1.5}},
-                               {"rotation", quat_yaw(0.0)}, {"camera_intrinsic", json::array()}},
-                              {{"token", "cs_l"}, {"sensor_token", "s_lidar"}, {"translation", {0.94, 0.0, 1.84}},
-                               {"rotation", quat_yaw(-M_PI / 2)}, {"camera_intrinsic", json::array()}}});
-  t.scene = json::array({{{"token", "sc1"}, {"name", "scene-0061"}, {"description", "test"}, {"log_token", "l1"},
-                          {"nbr_samples", 3}, {"first_sample_token", "a1"}, {"last_sample_token", "a3"}}});
-  t.sample = json::array({{{"token", "a2"}, {"timestamp", 1500000}, {"prev", "a1"}, {"next", "a3"}, {"scene_token", "sc1"}},
-                          {{"token", "a3"}, {"timestamp", 2000000}, {"prev", "a2"}, {"next", ""}, {"scene_token", "sc1"}},
-                          {{"token", "a1"}, {"timestamp", 1000000}, {"prev", ""}, {"next", "a2"}, {"scene_token", "sc1"}}});
-  auto sd = [](const std::string& tok, const std::string& sample, const std::string& ep, const std::string& cs, int64_t ts,
-               bool key, const std::string& file) {
-    return json{{"token", tok}, {"sample_token", sample}, {"ego_pose_token", ep}, {"calibrated_sensor_token", cs},
-                {"timestamp", ts}, {"fileformat", "pcd"}, {"is_key_frame", key}, {"height", 0}, {"width", 0},
-                {"filename", file}, {"prev", ""}, {"next", ""}};
+  t.calibrated = json::array({{{"token", "cs_c"},
+                               {"sensor_token", "s_cam"},
+                               {"translation", {1.7, 0.0, 1.5}},
+                               {"rotation", quat_yaw(0.0)},
+                               {"camera_intrinsic", json::array()}},
+                              {{"token", "cs_l"},
+                               {"sensor_token", "s_lidar"},
+                               {"translation", {0.94, 0.0, 1.84}},
+                               {"rotation", quat_yaw(-M_PI / 2)},
+                               {"camera_intrinsic", json::array()}}});
+  t.scene = json::array({{{"token", "sc1"},
+                          {"name", "scene-0061"},
+                          {"description", "test"},
+                          {"log_token", "l1"},
+                          {"nbr_samples", 3},
+                          {"first_sample_token", "a1"},
+                          {"last_sample_token", "a3"}}});
+  t.sample =
+      json::array({{{"token", "a2"}, {"timestamp", 1500000}, {"prev", "a1"}, {"next", "a3"}, {"scene_token", "sc1"}},
+                   {{"token", "a3"}, {"timestamp", 2000000}, {"prev", "a2"}, {"next", ""}, {"scene_token", "sc1"}},
+                   {{"token", "a1"}, {"timestamp", 1000000}, {"prev", ""}, {"next", "a2"}, {"scene_token", "sc1"}}});
+  auto sd = [](const std::string& tok, const std::string& sample, const std::string& ep, const std::string& cs,
+               int64_t ts, bool key, const std::string& file) {
+    return json{{"token", tok},    {"sample_token", sample}, {"ego_pose_token", ep}, {"calibrated_sensor_token", cs},
+                {"timestamp", ts}, {"fileformat", "pcd"},    {"is_key_frame", key},  {"height", 0},
+                {"width", 0},      {"filename", file},       {"prev", ""},           {"next", ""}};
   };
-  t.sample_data = json::array({sd("d3", "a3", "e3", "cs_l", 2000000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__2000000.pcd.bin"),
-                               sd("c1", "a1", "ec", "cs_c", 1000010, true, "samples/CAM_FRONT/n__CAM_FRONT__1000010.jpg"),
-                               sd("d1", "a1", "e1", "cs_l", 1000000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__1000000.pcd.bin"),
-                               sd("w1", "a2", "ew", "cs_l", 1250000, false, "sweeps/LIDAR_TOP/n__LIDAR_TOP__1250000.pcd.bin"),
-                               sd("d2", "a2", "e2", "cs_l", 1500000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__1500000.pcd.bin")});
+  t.sample_data =
+      json::array({sd("d3", "a3", "e3", "cs_l", 2000000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__2000000.pcd.bin"),
+                   sd("c1", "a1", "ec", "cs_c", 1000010, true, "samples/CAM_FRONT/n__CAM_FRONT__1000010.jpg"),
+                   sd("d1", "a1", "e1", "cs_l", 1000000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__1000000.pcd.bin"),
+                   sd("w1", "a2", "ew", "cs_l", 1250000, false, "sweeps/LIDAR_TOP/n__LIDAR_TOP__1250000.pcd.bin"),
+                   sd("d2", "a2", "e2", "cs_l", 1500000, true, "samples/LIDAR_TOP/n__LIDAR_TOP__1500000.pcd.bin")});
   auto ep = [](const std::string& tok, int64_t ts, double x, double y, double yaw) {
     return json{{"token", tok}, {"timestamp", ts}, {"translation", {x, y, 0.0}}, {"rotation", quat_yaw(yaw)}};
   };
@@ -68,10 +81,11 @@ Tables make_tables() {
 
 void write_tables(const fs::path& root, const Tables& t) {
   fs::create_directories(root / "v1.0-mini");
-  const std::pair<const char*, const json*> files[] = {{"sensor", &t.sensor},   {"calibrated_sensor", &t.calibrated},
-                                                       {"scene", &t.scene},     {"sample", &t.sample},
-                                                       {"sample_data", &t.sample_data}, {"ego_pose", &t.ego_pose}};
-  for (const auto& [name, j] : files) hdmnet::test::write_bytes((root / "v1.0-mini" / (std::string(name) + ".json")).string(), j->dump(2));
+  const std::pair<const char*, const json*> files[] = {
+      {"sensor", &t.sensor}, {"calibrated_sensor", &t.calibrated}, {"scene", &t.scene},
+      {"sample", &t.sample}, {"sample_data", &t.sample_data},      {"ego_pose", &t.ego_pose}};
+  for (const auto& [name, j] : files)
+    hdmnet::test::write_bytes((root / "v1.0-mini" / (std::string(name) + ".json")).string(), j->dump(2));
   for (const auto& r : t.sample_data) {
     if (!r.contains("filename")) continue;
     const fs::path p = root / r.at("filename").get<std::string>();
@@ -134,7 +148,8 @@ TEST(NuscenesDataset, BadTablesAreClearErrors) {
   EXPECT_NE(e.find("sample.json"), std::string::npos) << e;
 
   write_tables(root, make_tables());
-  hdmnet::test::write_bytes((root / "v1.0-mini/sample_data.json").string(), "[\n{\"token\": \"d1\",\n\"is_key_frame\": tru\n}\n]\n");
+  hdmnet::test::write_bytes((root / "v1.0-mini/sample_data.json").string(),
+                            "[\n{\"token\": \"d1\",\n\"is_key_frame\": tru\n}\n]\n");
   e = error_of([&] { load_nuscenes(r, "v1.0-mini"); });
   EXPECT_NE(e.find("sample_data.json:3"), std::string::npos) << e;
 

@@ -134,7 +134,7 @@ TEST(PairLoader, ShufflesPerEpochAndShardsByRank) {
 TEST(PairLoader, DeliversALoadErrorInOrder) {
   hdmnet::test::TempDir dir;
   const auto pairs = make_dataset(dir.path(), 8);  // pairs (0, 2) ... (5, 7)
-  fs::remove(pairs[4].target_path);                 // frame 6: only pair 4 uses it
+  fs::remove(pairs[4].target_path);                // frame 6: only pair 4 uses it
   LoaderOptions o;
   o.num_threads = 3;
   o.preprocess.num_points = 32;

@@ -55,7 +55,8 @@ TEST(EvalCli, ShardsAndMerge) {
   ASSERT_EQ(run("eval " + dataset_args() + methods + " --out " + single.path().string()).exit_code, 0);
   ASSERT_EQ(run("eval " + dataset_args() + methods + " --shard 0/2 --out " + a.path().string()).exit_code, 0);
   ASSERT_EQ(run("eval " + dataset_args() + methods + " --shard 1/2 --out " + b.path().string()).exit_code, 0);
-  const CliRun m = run("eval-merge --out " + merged.path().string() + " " + a.path().string() + " " + b.path().string());
+  const CliRun m =
+      run("eval-merge --out " + merged.path().string() + " " + a.path().string() + " " + b.path().string());
   ASSERT_EQ(m.exit_code, 0) << m.output;
   EXPECT_TRUE(contains(m.output, "5 pairs, 10 records")) << m.output;
   EXPECT_EQ(methods_without_times(merged.file("summary.json")), methods_without_times(single.file("summary.json")));

@@ -74,8 +74,8 @@ TEST(Evaluate, WritesEveryOutputWithItsFields) {
   // icp_p2pl from the identity on 3 m / 4 deg offsets of a structured scene: most recovered.
   const json s = read_json(out.file("summary.json"));
   const json& icp = s["methods"]["icp_p2pl"];
-  for (const char* k : {"label", "pairs", "successes", "recall", "rte_mean_m", "rte_std_m", "rre_mean_deg", "rre_std_deg",
-                        "valid", "failed", "time_ms_mean", "time_ms_median", "method_time_ms_mean",
+  for (const char* k : {"label", "pairs", "successes", "recall", "rte_mean_m", "rte_std_m", "rre_mean_deg",
+                        "rre_std_deg", "valid", "failed", "time_ms_mean", "time_ms_median", "method_time_ms_mean",
                         "method_time_ms_median", "recall_curve_rte", "recall_curve_rre"})
     EXPECT_TRUE(icp.contains(k)) << k;
   EXPECT_EQ(icp["pairs"], 5);
@@ -106,8 +106,8 @@ TEST(Evaluate, WritesEveryOutputWithItsFields) {
     const std::string b = test::read_bytes(path);
     EXPECT_EQ(b.substr(1, 3), "PNG");
     auto be32 = [&](std::size_t i) {
-      return (uint32_t(uint8_t(b[i])) << 24) | (uint32_t(uint8_t(b[i + 1])) << 16) | (uint32_t(uint8_t(b[i + 2])) << 8) |
-             uint32_t(uint8_t(b[i + 3]));
+      return (uint32_t(uint8_t(b[i])) << 24) | (uint32_t(uint8_t(b[i + 1])) << 16) |
+             (uint32_t(uint8_t(b[i + 2])) << 8) | uint32_t(uint8_t(b[i + 3]));
     };
     return std::make_pair(be32(16), be32(20));
   };
@@ -247,7 +247,8 @@ TEST(Evaluate, AFailingPairIsRecordedAndTheRunGoesOn) {
   std::map<std::string, PairRecord> by_id;
   for (const auto& rec : recs) by_id[rec.id] = rec;
   EXPECT_FALSE(by_id["00/000000-000002"].valid);
-  EXPECT_NE(by_id["00/000000-000002"].error.find("reading the scans"), std::string::npos) << by_id["00/000000-000002"].error;
+  EXPECT_NE(by_id["00/000000-000002"].error.find("reading the scans"), std::string::npos)
+      << by_id["00/000000-000002"].error;
   EXPECT_NE(by_id["00/000000-000002"].error.find("000000.bin"), std::string::npos);
   EXPECT_FALSE(by_id["00/000003-000005"].valid);
   EXPECT_NE(by_id["00/000003-000005"].error.find("000005.bin"), std::string::npos) << by_id["00/000003-000005"].error;

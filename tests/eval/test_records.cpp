@@ -16,8 +16,8 @@ namespace {
 const double kInf = std::numeric_limits<double>::infinity();
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-PairRecord rec(const std::string& id, const std::string& method, double rte, double rre, bool valid,
-               double e2e_ms = 10, double method_ms = 5) {
+PairRecord rec(const std::string& id, const std::string& method, double rte, double rre, bool valid, double e2e_ms = 10,
+               double method_ms = 5) {
   PairRecord r;
   r.id = id;
   r.method = method;
@@ -190,7 +190,8 @@ TEST(Table, LaidOutLikeTable1) {
                                      rec("p1", "x", 0, 0, false)};
   const auto s = summarize_records(r, {"icp", "x"}, {"ICP (point-to-plane)", "Broken"});
   const std::string t = format_table_markdown(s, "KITTI 00");
-  EXPECT_NE(t.find("KITTI 00\n\n| Method | RTE (m) | RRE (°) | Recall | Time (ms) | Method time (ms) |"), std::string::npos)
+  EXPECT_NE(t.find("KITTI 00\n\n| Method | RTE (m) | RRE (°) | Recall | Time (ms) | Method time (ms) |"),
+            std::string::npos)
       << t;
   EXPECT_NE(t.find("| ICP (point-to-plane) | 0.200 ± 0.100 | 2.000 ± 1.000 | 100.00% | 500 | 400 |"), std::string::npos)
       << t;

@@ -10,8 +10,7 @@ using namespace hdmnet::model;
 
 namespace {
 torch::Tensor yaw(double a) {
-  return torch::tensor({std::cos(a), -std::sin(a), 0.0, std::sin(a), std::cos(a), 0.0, 0.0, 0.0, 1.0},
-                       torch::kDouble)
+  return torch::tensor({std::cos(a), -std::sin(a), 0.0, std::sin(a), std::cos(a), 0.0, 0.0, 0.0, 1.0}, torch::kDouble)
       .view({1, 3, 3});
 }
 }  // namespace

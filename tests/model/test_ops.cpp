@@ -108,8 +108,7 @@ TEST(Ops, GatherMatchesLoopsAndPassesGradients) {
   ASSERT_EQ(g.sizes(), (std::vector<int64_t>{2, 3, 5, 4}));
   for (int b = 0; b < 2; ++b)
     for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 5; ++j)
-        EXPECT_TRUE(torch::equal(g[b][i][j], values[b][idx[b][i][j].item<int64_t>()]));
+      for (int j = 0; j < 5; ++j) EXPECT_TRUE(torch::equal(g[b][i][j], values[b][idx[b][i][j].item<int64_t>()]));
   g.sum().backward();
   // Each value's gradient counts how often it was picked.
   auto counts = torch::zeros({2, 7});
@@ -136,8 +135,8 @@ TEST(Ops, InterpolationGradientMatchesFiniteDifferences) {
   const auto ref = torch::randn({1, 20, 3}, torch::kDouble);
   const auto q = torch::randn({1, 8, 3}, torch::kDouble);
   const auto values = torch::randn({1, 20, 2}, torch::kDouble);
-  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::idw_interpolate(q, ref, v, 3); },
-                                      values));
+  EXPECT_TRUE(
+      finite_difference_check([&](const torch::Tensor& v) { return ops::idw_interpolate(q, ref, v, 3); }, values));
 }
 
 TEST(Ops, KabschRecoversExactTransformsInABatch) {
@@ -180,9 +179,9 @@ TEST(Ops, KabschStaysFiniteForNearDegenerateWeights) {
   const auto x = torch::randn({4, 50, 3}, torch::kDouble) * 10;
   const auto y = x + torch::tensor({1.0, 2.0, 3.0}, torch::kDouble);
   auto w = torch::full({4, 50}, 1e-12, torch::kDouble);
-  w[1][3] = 1.0;                  // one dominant point: rank-0 H
-  w[2][3] = 1.0, w[2][7] = 1.0;   // two points: rank-1 H, repeated zero singular values
-  w[3].zero_();                   // all zero
+  w[1][3] = 1.0;                 // one dominant point: rank-0 H
+  w[2][3] = 1.0, w[2][7] = 1.0;  // two points: rank-1 H, repeated zero singular values
+  w[3].zero_();                  // all zero
   auto xs = x.clone().requires_grad_(true), ws = w.clone().requires_grad_(true);
   auto [R, t] = ops::weighted_kabsch(xs, y, ws);
   EXPECT_TRUE(torch::isfinite(R).all().item<bool>());
@@ -203,7 +202,9 @@ TEST(Ops, KabschGradientMatchesFiniteDifferences) {
   const auto x = torch::randn({2, 12, 3}, torch::kDouble) * 3;
   const auto y = torch::matmul(x, R.transpose(1, 2)) + 0.3 * torch::randn({2, 12, 3}, torch::kDouble);
   const auto w = torch::rand({2, 12}, torch::kDouble) + 0.2;
-  auto rt = [](const std::pair<torch::Tensor, torch::Tensor>& p) { return torch::cat({p.first.flatten(1), p.second}, 1); };
+  auto rt = [](const std::pair<torch::Tensor, torch::Tensor>& p) {
+    return torch::cat({p.first.flatten(1), p.second}, 1);
+  };
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(a, y, w)); }, x));
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(x, a, w)); }, y));
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(x, y, a)); }, w));

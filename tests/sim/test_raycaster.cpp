@@ -48,8 +48,9 @@ TEST(RayCaster, PlaneMatchesAnalyticDistances) {
   for (double el = -25.0; el <= -1.0; el += 2.0)
     for (double az = -180.0; az < 180.0; az += 37.0) {
       const double e = el * M_PI / 180, a = az * M_PI / 180;
-      rays.push_back(ray({0.3f, -0.2f, static_cast<float>(h)},
-                         Eigen::Vector3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)).cast<float>()));
+      rays.push_back(
+          ray({0.3f, -0.2f, static_cast<float>(h)},
+              Eigen::Vector3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)).cast<float>()));
       expected.push_back(h / -std::sin(e));
     }
   rays.push_back(ray({0, 0, 1}, {0, 0, 1}));  // up: the sky

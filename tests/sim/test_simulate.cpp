@@ -207,7 +207,8 @@ TEST(Simulate, NuscenesLayoutRoundTripsThroughTheReader) {
     const int seq = o.sequences[si];
     EXPECT_EQ(sc.name, "scene-000" + std::to_string(seq));
     ASSERT_EQ(sc.key_frames.size(), 4u) << "only the key frames, not the 20 Hz sweeps";
-    for (std::size_t k = 1; k < 4; ++k) EXPECT_EQ(sc.key_frames[k].timestamp_us - sc.key_frames[k - 1].timestamp_us, 500000);
+    for (std::size_t k = 1; k < 4; ++k)
+      EXPECT_EQ(sc.key_frames[k].timestamp_us - sc.key_frames[k - 1].timestamp_us, 500000);
     WorldOptions wo = o.world;
     wo.type = sequence_scene_type(o.scene, sequence_seed(o.seed, seq));
     wo.duration_s = 0.1 + 0.05 * 30 + 0.05 + 0.2;

@@ -168,8 +168,8 @@ TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
     EXPECT_GE(secs, 0.0) << name;
     sum += secs;
   }
-  const std::vector<std::string> expected = {"load", "batch", "pyramid", "coarse", "fine2", "fine1",
-                                             "loss", "backward", "optimizer"};
+  const std::vector<std::string> expected = {"load",  "batch", "pyramid",  "coarse",   "fine2",
+                                             "fine1", "loss",  "backward", "optimizer"};
   EXPECT_EQ(names, expected);
   EXPECT_EQ(p.steps, 3);
   EXPECT_EQ(p.batch_size, 2);
@@ -183,11 +183,16 @@ TEST(Train, BudgetCurveLaysResumedSegmentsEndToEnd) {
   hdmnet::test::TempDir dir;
   // Two invocations: the first validates at 100 s and ends at 180 s; the resumed one validates 60 s into itself.
   std::ofstream(dir.file("train_log.jsonl"))
-      << R"({"type":"train","step":10,"loss":3.0,"elapsed_s":20.0})" "\n"
-      << R"({"type":"val","step":50,"recall":0.5,"rte_mean_m":0.4,"rre_mean_deg":0.9,"elapsed_s":100.0})" "\n"
-      << R"({"type":"end","step":90,"elapsed_s":180.0})" "\n"
-      << R"({"type":"train","step":100,"loss":2.0,"elapsed_s":10.0})" "\n"
-      << R"({"type":"val","step":130,"recall":0.75,"rte_mean_m":null,"rre_mean_deg":0.5,"elapsed_s":60.0})" "\n";
+      << R"({"type":"train","step":10,"loss":3.0,"elapsed_s":20.0})"
+         "\n"
+      << R"({"type":"val","step":50,"recall":0.5,"rte_mean_m":0.4,"rre_mean_deg":0.9,"elapsed_s":100.0})"
+         "\n"
+      << R"({"type":"end","step":90,"elapsed_s":180.0})"
+         "\n"
+      << R"({"type":"train","step":100,"loss":2.0,"elapsed_s":10.0})"
+         "\n"
+      << R"({"type":"val","step":130,"recall":0.75,"rte_mean_m":null,"rre_mean_deg":0.5,"elapsed_s":60.0})"
+         "\n";
   const auto c = train::read_budget_curve(dir.file("train_log.jsonl"), "run");
   ASSERT_EQ(c.hours.size(), 2u);
   EXPECT_DOUBLE_EQ(c.hours[0], 100.0 / 3600);
@@ -229,14 +234,18 @@ TEST(TrainDistributed, TwoProcessesEqualOneOnTheCombinedBatch) {
   const std::string self = fs::read_symlink("/proc/self/exe").string();
   std::vector<pid_t> children;
   for (int rank = 0; rank < 2; ++rank) {
-    std::vector<std::string> env = {"RANK=" + std::to_string(rank), "WORLD_SIZE=2", "MASTER_ADDR=127.0.0.1",
-                                    "MASTER_PORT=" + port, "HDMNET_TEST_DDP_OUT=" + dir.file("ddp"),
+    std::vector<std::string> env = {"RANK=" + std::to_string(rank),
+                                    "WORLD_SIZE=2",
+                                    "MASTER_ADDR=127.0.0.1",
+                                    "MASTER_PORT=" + port,
+                                    "HDMNET_TEST_DDP_OUT=" + dir.file("ddp"),
                                     "HDMNET_SHARED_DIR=" + hdmnet::test::shared_dir()};
     for (char** e = environ; *e; ++e) env.emplace_back(*e);
     std::vector<char*> envp;
     for (auto& e : env) envp.push_back(e.data());
     envp.push_back(nullptr);
-    std::string a0 = self, a1 = "--gtest_filter=TrainDistributed.DISABLED_Worker", a2 = "--gtest_also_run_disabled_tests";
+    std::string a0 = self, a1 = "--gtest_filter=TrainDistributed.DISABLED_Worker",
+                a2 = "--gtest_also_run_disabled_tests";
     char* argv[] = {a0.data(), a1.data(), a2.data(), nullptr};
     pid_t pid;
     ASSERT_EQ(posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv, envp.data()), 0);

@@ -87,8 +87,7 @@ TEST(Plot, PngHasTheRequestedSize) {
   o.width_px = 640;
   o.height_px = 480;
   EXPECT_EQ(png_size(render_png(line_plot(), o)), std::make_pair(640u, 480u));
-  EXPECT_EQ(png_size(render_png_grid({line_plot(), line_plot(), line_plot()}, 2, o)),
-            std::make_pair(1280u, 960u));
+  EXPECT_EQ(png_size(render_png_grid({line_plot(), line_plot(), line_plot()}, 2, o)), std::make_pair(1280u, 960u));
 }
 
 TEST(Plot, DrawsTheLineWhereTheDataSay) {

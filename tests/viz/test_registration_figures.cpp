@@ -111,9 +111,9 @@ TEST(RegistrationFigures, RegistrationPngShowsInliersGreenAndOutliersRed) {
   f.T_ground_truth = Transform::Identity();
   f.k = 1;
   f.matches = {
-      match({10, -10, 0}, {10.5, -10, 0}, 0.9),   // 0.5 m vs the ground truth: inlier; drawn (-> 5, -10) to (10.5, -10)
-      match({-10, -30, 0}, {-14, -30, 0}, 0.1),   // 4 m: outlier; drawn from (-15, -30) to (-14, -30)
-      match({20, 20, 0}, {20, 28, 0}, 0.5),       // neither top-1 nor bottom-1: not drawn
+      match({10, -10, 0}, {10.5, -10, 0}, 0.9),  // 0.5 m vs the ground truth: inlier; drawn (-> 5, -10) to (10.5, -10)
+      match({-10, -30, 0}, {-14, -30, 0}, 0.1),  // 4 m: outlier; drawn from (-15, -30) to (-14, -30)
+      match({20, 20, 0}, {20, 28, 0}, 0.5),      // neither top-1 nor bottom-1: not drawn
   };
   const std::string path = dir.file("registration.png");
   write_registration_png(path, f);

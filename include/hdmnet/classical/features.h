@@ -13,11 +13,11 @@ namespace hdmnet {
 /// Defaults follow Open3D's global-registration guidance for a voxel size v = 0.3 m: normals from ~3v, descriptors
 /// from 5v.
 struct FpfhOptions {
-  double normals_radius_m = 1.0;   ///< normals from neighbours within this radius, metres
-  int normals_max_nn = 30;         ///< ... and at most this many of them
-  double feature_radius_m = 1.5;   ///< FPFH histogram support radius, metres (5 x 0.3 m voxels)
-  int feature_max_nn = 100;        ///< ... at most this many neighbours
-  int num_threads = 0;             ///< OpenMP threads for this call; 0 leaves OpenMP's setting alone
+  double normals_radius_m = 1.0;  ///< normals from neighbours within this radius, metres
+  int normals_max_nn = 30;        ///< ... and at most this many of them
+  double feature_radius_m = 1.5;  ///< FPFH histogram support radius, metres (5 x 0.3 m voxels)
+  int feature_max_nn = 100;       ///< ... at most this many neighbours
+  int num_threads = 0;            ///< OpenMP threads for this call; 0 leaves OpenMP's setting alone
 };
 
 /// 33 x N FPFH descriptors, one column per point of `cloud` (normals are estimated inside, oriented towards the
@@ -44,8 +44,7 @@ struct FeatureMatchOptions {
 /// Nearest neighbours in descriptor space (Euclidean, float k-d tree) from source to target, optionally mutual. Both
 /// matrices are D x N with the same D. Matches come in ascending source order. Throws Error when either side is
 /// empty or the dimensions differ.
-std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features,
-                                         const Eigen::MatrixXd& target_features,
+std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features, const Eigen::MatrixXd& target_features,
                                          const FeatureMatchOptions& options = {});
 
 }  // namespace hdmnet

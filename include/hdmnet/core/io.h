@@ -9,9 +9,9 @@
 namespace hdmnet {
 
 enum class CloudFormat {
-  kAuto,        ///< from the file name: .pcd.bin -> nuScenes, .bin -> KITTI, .pcd, .ply
-  kKittiBin,    ///< 4 float32 per point: x y z reflectance (16 B)
-  kNuscenesBin, ///< 5 float32 per point: x y z intensity ring (20 B)
+  kAuto,         ///< from the file name: .pcd.bin -> nuScenes, .bin -> KITTI, .pcd, .ply
+  kKittiBin,     ///< 4 float32 per point: x y z reflectance (16 B)
+  kNuscenesBin,  ///< 5 float32 per point: x y z intensity ring (20 B)
   kPcd,
   kPly,
 };

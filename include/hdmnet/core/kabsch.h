@@ -10,8 +10,8 @@ namespace hdmnet {
 
 struct KabschResult {
   Transform T_target_source = Transform::Identity();
-  bool valid = false;   ///< false when the problem was degenerate; T is then the identity
-  std::string reason;   ///< why it is not valid
+  bool valid = false;  ///< false when the problem was degenerate; T is then the identity
+  std::string reason;  ///< why it is not valid
 };
 
 /// The rigid T minimising sum_i w_i |T x_i - y_i|^2. Weights are normalised to sum 1 (they must be >= 0 and

@@ -26,9 +26,9 @@ PointCloud random_sample(const PointCloud& cloud, std::size_t n, uint64_t seed);
 std::vector<std::size_t> random_sample_indices(std::size_t size, std::size_t n, uint64_t seed);
 
 struct PreprocessOptions {
-  double voxel_size_m = 0.3;           ///< <= 0 disables voxelisation
+  double voxel_size_m = 0.3;  ///< <= 0 disables voxelisation
   VoxelMode voxel_mode = VoxelMode::kFirstPoint;
-  std::size_t num_points = 16384;      ///< 16384 KITTI, 8192 nuScenes; 0 disables sampling
+  std::size_t num_points = 16384;  ///< 16384 KITTI, 8192 nuScenes; 0 disables sampling
   uint64_t seed = 0;
 };
 /// voxel_downsample then random_sample; throws Error when nothing is left after voxelisation.

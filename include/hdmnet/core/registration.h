@@ -17,10 +17,10 @@ struct RegistrationResult {
   /// Method-specific confidence in [0, 1] where the method has one (ICP: fitness; RANSAC: inlier ratio; HDMNet:
   /// mean correspondence confidence); NaN when it has none.
   double confidence = 0.0;
-  bool valid = false;          ///< false when the method failed or declined (T is then not an estimate)
-  std::string message;         ///< why it is not valid, or notes
-  std::size_t inliers = 0;     ///< correspondences supporting the estimate, where the method counts them
-  double method_time_ms = 0;   ///< time inside register_pair
+  bool valid = false;         ///< false when the method failed or declined (T is then not an estimate)
+  std::string message;        ///< why it is not valid, or notes
+  std::size_t inliers = 0;    ///< correspondences supporting the estimate, where the method counts them
+  double method_time_ms = 0;  ///< time inside register_pair
   std::map<std::string, double> stage_times_ms;  ///< optional breakdown (features, matching, ...)
 };
 

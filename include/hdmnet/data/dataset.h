@@ -31,7 +31,7 @@ struct DatasetSpec {
   /// Optional HRegNet lists: KITTI: a folder of NN.txt; nuScenes: one list file. Empty: pairs from the poses
   /// (KITTI) or the tables (nuScenes).
   std::string pair_lists;
-  int gap = 0;                 ///< frames (KITTI) or key frames (nuScenes) apart; 0: 10 for KITTI, 2 for nuScenes
+  int gap = 0;  ///< frames (KITTI) or key frames (nuScenes) apart; 0: 10 for KITTI, 2 for nuScenes
   std::string nuscenes_version = "v1.0-trainval";
 };
 
@@ -45,9 +45,9 @@ std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs);
 struct LoaderOptions {
   PreprocessOptions preprocess;  ///< its seed is replaced per pair and epoch (see pair_seed)
   ReadOptions read = {CloudFormat::kAuto, NonFinitePolicy::kDrop, false};
-  int num_threads = 2;           ///< loading threads
-  std::size_t prefetch = 8;      ///< at most this many samples loaded ahead of the consumer (memory bound)
-  bool shuffle = false;          ///< a fresh permutation per epoch, from (seed, epoch)
+  int num_threads = 2;       ///< loading threads
+  std::size_t prefetch = 8;  ///< at most this many samples loaded ahead of the consumer (memory bound)
+  bool shuffle = false;      ///< a fresh permutation per epoch, from (seed, epoch)
   uint64_t seed = 0;
   int rank = 0, world_size = 1;  ///< sharding for distributed training: rank takes every world_size-th sample
   /// Keep each scan's voxelised cloud in memory, up to this many bytes in all (0 = off). Voxelisation is

@@ -11,7 +11,7 @@ namespace hdmnet {
 
 /// One registration problem: two scan files and the transform mapping source points into the target frame.
 struct ScanPair {
-  std::string id;           ///< stable and unique within a dataset, e.g. "08/000000-000010"
+  std::string id;  ///< stable and unique within a dataset, e.g. "08/000000-000010"
   std::string source_path;
   std::string target_path;
   Transform T_target_source = Transform::Identity();
@@ -23,7 +23,7 @@ std::vector<int> kitti_split(const std::string& split);  ///< "train" 00-05, "va
 struct KittiSequence {
   int sequence = 0;
   std::string velodyne_dir;
-  std::vector<Transform> T_world_cam0;  ///< poses/NN.txt, one per frame
+  std::vector<Transform> T_world_cam0;            ///< poses/NN.txt, one per frame
   Transform T_cam0_velo = Transform::Identity();  ///< calib.txt Tr
   std::size_t num_frames() const { return T_world_cam0.size(); }
   std::string scan_path(int frame) const;

@@ -18,8 +18,8 @@ struct NuscenesLidarFrame {
   std::string filename;  ///< as in sample_data.json, relative to the root
   std::string path;      ///< root / filename
   int64_t timestamp_us = 0;
-  Transform T_global_ego = Transform::Identity();   ///< ego_pose of this sample_data
-  Transform T_ego_lidar = Transform::Identity();    ///< calibrated_sensor of this sample_data
+  Transform T_global_ego = Transform::Identity();  ///< ego_pose of this sample_data
+  Transform T_ego_lidar = Transform::Identity();   ///< calibrated_sensor of this sample_data
   Transform T_global_lidar() const { return T_global_ego * T_ego_lidar; }
 };
 

@@ -38,8 +38,8 @@ std::vector<ScanPair> load_eval_pairs(const DatasetOptions& options);
 
 struct EvalOptions {
   DatasetOptions data;
-  std::vector<std::string> methods;                    ///< registry names, in table order
-  std::map<std::string, std::string> method_options;   ///< "ransac.max_iterations" -> "50000"
+  std::vector<std::string> methods;                   ///< registry names, in table order
+  std::map<std::string, std::string> method_options;  ///< "ransac.max_iterations" -> "50000"
   std::string out_dir;
   std::size_t limit = 0;  ///< the first N pairs only (before sharding); 0 = all
   int threads = 1;        ///< threads inside each method (Open3D / OpenMP); pairs run one after another

@@ -2,7 +2,8 @@
 // a method library (hdmnet_model for HDMNet) can add its methods without linking the evaluator:
 //
 //   void hdmnet::add_model_methods(MethodRegistry& r) {
-//     r.add("hdmnet", "HDMNet", [](MethodConfig& c) { return make_hdmnet_method(c.get_string("checkpoint", ""), ...); });
+//     r.add("hdmnet", "HDMNet", [](MethodConfig& c) { return make_hdmnet_method(c.get_string("checkpoint", ""), ...);
+//     });
 //   }
 //
 // default_method_registry() (hdmnet_eval) calls add_classical_methods() and, when hdmnet_model is linked (see

@@ -91,10 +91,10 @@ struct RecallCurveOptions {
 /// One method's row of Table 1 and its curves.
 struct MethodSummary {
   std::string method;
-  std::string label;      ///< display name ("ICP (point-to-plane)")
-  ErrorSummary errors;    ///< pairs, successes, recall; RTE / RRE mean and population std over successful pairs
-  std::size_t valid = 0;  ///< records with an estimate
-  std::size_t failed = 0; ///< records without one (method declined, exception, unreadable scan, ...)
+  std::string label;       ///< display name ("ICP (point-to-plane)")
+  ErrorSummary errors;     ///< pairs, successes, recall; RTE / RRE mean and population std over successful pairs
+  std::size_t valid = 0;   ///< records with an estimate
+  std::size_t failed = 0;  ///< records without one (method declined, exception, unreadable scan, ...)
   TimeStats end_to_end, method_only;
   std::vector<double> recall_rte, recall_rre;  ///< at RecallCurveOptions' thresholds
 };

@@ -14,7 +14,7 @@ namespace hdmnet::model {
 struct HDMNetRegistrationOptions {
   std::string model_path;  ///< checkpoint; empty = the shipped default if present, else random weights (said so)
   std::string device = "cpu";
-  uint64_t seed = 0;       ///< sampling seed (and the random initialisation when there are no weights)
+  uint64_t seed = 0;  ///< sampling seed (and the random initialisation when there are no weights)
 };
 
 /// The default checkpoint shipped with the project, or empty when none is installed.

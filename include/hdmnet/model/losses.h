@@ -28,10 +28,10 @@ struct MatchingLossOptions {
 /// Matching loss of one layer (descriptor): softmax over j of S_ij gives y_hat_i = sum_j p_ij y_j, softmax over i
 /// gives x_hat_j; L = mean(w^S |x' - y_hat|) + mean(w^T |y - x_hat|), w normalised by its mean and detached.
 /// desc [B, C, M].
-torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
-                            const torch::Tensor& src_sigma, const torch::Tensor& tgt_xyz,
-                            const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma, const torch::Tensor& R_gt,
-                            const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
+torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& src_sigma,
+                            const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma,
+                            const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                            const MatchingLossOptions& options = {});
 
 /// A contrastive alternative to the matching loss (not in the paper; `hdmnet train --descriptor-loss nce`): for each
 /// source keypoint whose ground-truth position has a target keypoint within `radius_m`, cross-entropy of picking that
@@ -57,9 +57,9 @@ torch::Tensor contrastive_descriptor_loss(const PyramidOutput& source, const Pyr
 /// within `radius_m` of the ground-truth position, among the source keypoints that have some target keypoint that
 /// close (a virtual keypoint need not have a counterpart). The quantity the coarse matching relies on; NaN when no
 /// source keypoint has a counterpart. desc [B, C, M].
-double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc, const torch::Tensor& tgt_xyz,
-                               const torch::Tensor& tgt_desc, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
-                               double radius_m = 1.0);
+double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
+                               const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc, const torch::Tensor& R_gt,
+                               const torch::Tensor& t_gt, double radius_m = 1.0);
 
 /// Diagnostic: keypoint repeatability, the share of source keypoints that, moved by the ground truth, have a
 /// target keypoint within `radius_m` (what any matching of keypoints is bounded by). xyz [B, M, 3].

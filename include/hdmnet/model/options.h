@@ -11,10 +11,10 @@ namespace hdmnet::model {
 
 /// One layer of the siamese feature pyramid (spec s2).
 struct PyramidLayerOptions {
-  int num_keypoints = 0;               ///< M: candidates sampled (FPS at layer 1, WFPS above)
-  int k = 0;                           ///< neighbours grouped per candidate
-  std::vector<int> grouping_mlp;       ///< widths after the C_in + 4 input, e.g. {32, 32, 64}; last = C
-  std::vector<int> descriptor_mlp;     ///< widths after the 3C concatenation, e.g. {32, 64}; last = descriptor dim
+  int num_keypoints = 0;            ///< M: candidates sampled (FPS at layer 1, WFPS above)
+  int k = 0;                        ///< neighbours grouped per candidate
+  std::vector<int> grouping_mlp;    ///< widths after the C_in + 4 input, e.g. {32, 32, 64}; last = C
+  std::vector<int> descriptor_mlp;  ///< widths after the 3C concatenation, e.g. {32, 64}; last = descriptor dim
   int feature_dim() const { return grouping_mlp.back(); }
   int descriptor_dim() const { return descriptor_mlp.back(); }
 };
@@ -25,21 +25,21 @@ struct HDMNetOptions {
   std::array<PyramidLayerOptions, 3> layers;
 
   // Coarse registration at layer 3 (spec s3).
-  int coarse_k1 = 8;         ///< first soft matching: candidates per source keypoint (descriptor space)
-  int coarse_k2 = 8;         ///< second soft matching over the sparse-to-denser candidate set
-  int coarse_width = 512;    ///< matching MLP width (3 layers) and confidence-head width
+  int coarse_k1 = 8;       ///< first soft matching: candidates per source keypoint (descriptor space)
+  int coarse_k2 = 8;       ///< second soft matching over the sparse-to-denser candidate set
+  int coarse_width = 512;  ///< matching MLP width (3 layers) and confidence-head width
   // Fine registration at layers 2 and 1 (spec s4).
-  int fine_k = 8;            ///< Euclidean candidates per source keypoint
-  int mask_hidden = 32;      ///< mask MLP: Conv1d 1 -> mask_hidden -> C_mlp
-  int interpolation_k = 3;   ///< inverse-distance interpolation of confidences (eq. 4)
+  int fine_k = 8;           ///< Euclidean candidates per source keypoint
+  int mask_hidden = 32;     ///< mask MLP: Conv1d 1 -> mask_hidden -> C_mlp
+  int interpolation_k = 3;  ///< inverse-distance interpolation of confidences (eq. 4)
 
   // Ablation switches (spec s6, paper Table 2).
-  bool double_matching = true;        ///< DM: two soft matchings; off = one soft matching
-  bool sparse_to_denser = true;       ///< STD: stage 2 over updated + original targets; off = updated only
-  bool feature_similarity = true;     ///< f_s: feature-consistency similarity (eq. 2-3)
-  bool mask = true;                   ///< hierarchical mask in the fine layers
-  bool hregnet_mode = false;          ///< HRegNet's coarse layer: single matching, bilateral + neighbourhood consensus
-  int neighborhood_k = 8;             ///< spatial neighbours used by the neighbourhood consensus (HRegNet mode)
+  bool double_matching = true;     ///< DM: two soft matchings; off = one soft matching
+  bool sparse_to_denser = true;    ///< STD: stage 2 over updated + original targets; off = updated only
+  bool feature_similarity = true;  ///< f_s: feature-consistency similarity (eq. 2-3)
+  bool mask = true;                ///< hierarchical mask in the fine layers
+  bool hregnet_mode = false;       ///< HRegNet's coarse layer: single matching, bilateral + neighbourhood consensus
+  int neighborhood_k = 8;          ///< spatial neighbours used by the neighbourhood consensus (HRegNet mode)
 
   /// The paper's numbers: 16384 points, 1024/512/256 keypoints, k 64/32/16, widths of spec s2.
   static HDMNetOptions paper();

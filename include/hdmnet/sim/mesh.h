@@ -17,20 +17,20 @@ namespace hdmnet::sim {
 enum class Material : uint8_t {
   kAsphalt,
   kLaneMarking,
-  kConcrete,   ///< sidewalks, curbs, barriers, driveways
-  kGrass,      ///< vegetated or bare terrain
+  kConcrete,  ///< sidewalks, curbs, barriers, driveways
+  kGrass,     ///< vegetated or bare terrain
   kGravel,
-  kFacade,     ///< brick, plaster, stone
+  kFacade,  ///< brick, plaster, stone
   kRoof,
-  kGlass,      ///< windows and storefronts
-  kMetal,      ///< poles, guard rails, gantries
+  kGlass,  ///< windows and storefronts
+  kMetal,  ///< poles, guard rails, gantries
   kCarBody,
   kCarGlass,
   kTire,
   kBark,
   kLeaves,
-  kWood,       ///< fences, posts
-  kSign,       ///< retro-reflective sign faces
+  kWood,  ///< fences, posts
+  kSign,  ///< retro-reflective sign faces
   kPerson,
   kCount
 };
@@ -65,8 +65,8 @@ struct TriangleMesh {
   uint32_t add_vertex(const Eigen::Vector3d& v);
   void add_triangle(uint32_t a, uint32_t b, uint32_t c, Material m, float albedo = 1.0f);
   /// A planar quad a-b-c-d (in order around its edge) as two triangles.
-  void add_quad(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
-                const Eigen::Vector3d& d, Material m, float albedo = 1.0f);
+  void add_quad(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c, const Eigen::Vector3d& d,
+                Material m, float albedo = 1.0f);
   /// A box of half extents `half_m` centred at T's origin, axes along T's rotation.
   void add_box(const Transform& T, const Eigen::Vector3d& half_m, Material m, float albedo = 1.0f,
                bool with_bottom = false);

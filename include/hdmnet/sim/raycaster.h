@@ -21,7 +21,7 @@ struct Ray {
 
 struct Hit {
   float distance_m = std::numeric_limits<float>::infinity();  ///< infinity when nothing was hit
-  Eigen::Vector3f normal = Eigen::Vector3f::Zero();  ///< unit geometric normal, facing the ray's origin
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();           ///< unit geometric normal, facing the ray's origin
   Material material = Material::kAsphalt;
   float albedo_scale = 1.0f;
   bool dynamic = false;  ///< hit a moving object

@@ -30,7 +30,7 @@ struct ScanStats {
   std::vector<double> range_share;      ///< share of points per range bin (RealismOptions::range_edges_m)
   std::vector<double> points_per_beam;  ///< num_beams entries, index 0 = highest beam
   double ground_share = 0.0;
-  std::size_t voxels = 0;               ///< points left after voxelisation
+  std::size_t voxels = 0;                     ///< points left after voxelisation
   double nn_mean_m = 0.0, nn_median_m = 0.0;  ///< nearest-neighbour distance after voxelisation
   double intensity_mean = 0.0;
   double min_range_m = 0.0, median_range_m = 0.0;

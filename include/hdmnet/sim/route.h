@@ -27,10 +27,10 @@ struct ElevationWave {
 /// The point of a route at arc length s, with the frame of the road there.
 struct RoutePoint {
   Eigen::Vector2d xy = Eigen::Vector2d::Zero();
-  double heading_rad = 0.0;   ///< direction of travel, counter-clockwise from +x
+  double heading_rad = 0.0;  ///< direction of travel, counter-clockwise from +x
   double curvature_1pm = 0.0;
-  double z_m = 0.0;           ///< road surface height at the centre line
-  double grade = 0.0;         ///< dz/ds
+  double z_m = 0.0;    ///< road surface height at the centre line
+  double grade = 0.0;  ///< dz/ds
   Eigen::Vector2d left() const { return {-std::sin(heading_rad), std::cos(heading_rad)}; }
   Eigen::Vector2d forward() const { return {std::cos(heading_rad), std::sin(heading_rad)}; }
   /// The point `lateral_m` to the left (negative: right) of the centre line.
@@ -89,8 +89,8 @@ class Drive {
 
 /// How the vehicle sits on the road: lateral position (lane) and the small attitude changes of a real car.
 struct VehicleMotion {
-  double lane_offset_m = -1.75;     ///< lateral offset from the route centre line (negative: right)
-  double wander_amplitude_m = 0.15; ///< slow drift within the lane
+  double lane_offset_m = -1.75;      ///< lateral offset from the route centre line (negative: right)
+  double wander_amplitude_m = 0.15;  ///< slow drift within the lane
   double wander_wavelength_m = 80.0;
   double wander_phase_rad = 0.0;
   double pitch_per_accel_rad = 0.004;  ///< nose dives when braking, lifts when accelerating (rad per m/s^2)

@@ -17,9 +17,9 @@ struct ScanEffects {
   /// Each azimuth column is fired from the sensor pose at its own time within the sweep and reported in the
   /// sensor frame of that moment, as undeskewed scans (KITTI's) are; off: the whole sweep from the reference pose.
   bool motion_distortion = true;
-  double range_noise_m = 0.02;         ///< standard deviation of the range error
-  double azimuth_jitter_deg = 0.01;    ///< firing-angle jitter
-  double random_dropout = 0.01;        ///< returns lost for no geometric reason
+  double range_noise_m = 0.02;       ///< standard deviation of the range error
+  double azimuth_jitter_deg = 0.01;  ///< firing-angle jitter
+  double random_dropout = 0.01;      ///< returns lost for no geometric reason
   /// Detection: the return power ~ reflectivity * cos(incidence)^incidence_exponent / range^2 is detected with
   /// probability 1/2 at the power of a 10% reflective target at normal incidence and `detection_range_m`; the
   /// logistic `detection_softness` (in log power) makes the loss gradual (range-dependent loss, dark and grazing
@@ -27,10 +27,10 @@ struct ScanEffects {
   double detection_range_m = 45.0;
   double incidence_exponent = 0.3;
   double detection_softness = 0.5;
-  double min_cos_incidence = 0.015;    ///< below: never a return (beam grazing the surface)
+  double min_cos_incidence = 0.015;  ///< below: never a return (beam grazing the surface)
   double intensity_noise = 0.05;
-  bool self_occlusion = true;          ///< the ego vehicle's body blocks the beams that would hit it
-  bool moving_agents = true;           ///< include moving cars and pedestrians
+  bool self_occlusion = true;  ///< the ego vehicle's body blocks the beams that would hit it
+  bool moving_agents = true;   ///< include moving cars and pedestrians
 };
 
 /// Per-point labels that are not written to disk (tests, realism statistics).

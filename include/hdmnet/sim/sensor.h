@@ -23,8 +23,8 @@ struct SensorModel {
   /// ~0.2 m above the lower one; a per-ring line fit z = d tan(el) + h on the real KITTI scans gives h = 0.20 m
   /// for the upper and ~0.13 m for the lower block (docs/realism.md).
   std::vector<double> beam_height_offsets_m;
-  int azimuth_columns = 2048;   ///< firings per revolution (per beam)
-  double rotation_hz = 10.0;    ///< revolutions per second; one sweep lasts 1 / rotation_hz
+  int azimuth_columns = 2048;  ///< firings per revolution (per beam)
+  double rotation_hz = 10.0;   ///< revolutions per second; one sweep lasts 1 / rotation_hz
   double min_range_m = 2.0;
   double max_range_m = 120.0;
   /// T_ego_sensor: the sensor frame in the ego-vehicle frame (KITTI: 1.73 m above the road, axes aligned).

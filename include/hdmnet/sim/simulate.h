@@ -22,20 +22,20 @@ const char* layout_name(DatasetLayout layout);
 struct SimulateOptions {
   std::string out_dir;
   std::vector<int> sequences = {0};
-  int frames = 200;         ///< KITTI layout: scans per sequence (10 Hz); nuScenes: keyframes (samples) per scene
+  int frames = 200;  ///< KITTI layout: scans per sequence (10 Hz); nuScenes: keyframes (samples) per scene
   uint64_t seed = 7;
   std::string sensor = "hdl64e";  ///< hdl64e or hdl32e
   std::string scene = "mixed";    ///< urban, residential, highway, rural or mixed (one of them per sequence)
   int threads = 1;                ///< worker threads (0: all cores); the output does not depend on it
   DatasetLayout layout = DatasetLayout::kKitti;
-  bool overwrite = false;         ///< replace the sequences / tables this run writes when DIR holds a dataset
+  bool overwrite = false;  ///< replace the sequences / tables this run writes when DIR holds a dataset
   ScanEffects effects;
-  WorldOptions world;             ///< density, radius; type and duration are set per sequence
+  WorldOptions world;  ///< density, radius; type and duration are set per sequence
   /// calib.txt whose Tr (and P0..P3) the KITTI layout uses; empty: the calibration of KITTI odometry
   /// sequence 00 (the real Tr velodyne -> cam0).
   std::string calib_path;
   std::string nuscenes_version = "v1.0-sim";  ///< the tables' folder name
-  bool nuscenes_sweeps = false;   ///< also write the non-keyframe 20 Hz sweeps (sweeps/LIDAR_TOP)
+  bool nuscenes_sweeps = false;               ///< also write the non-keyframe 20 Hz sweeps (sweeps/LIDAR_TOP)
 };
 
 struct SequenceSummary {

@@ -28,8 +28,8 @@ struct WorldOptions {
   double margin_m = 160.0;          ///< scenery before the start and after the end of the drive
   double content_radius_m = 140.0;  ///< terrain and objects within this distance of the road
   double terrain_cell_m = 2.0;
-  double density_scale = 1.0;       ///< scales the number of roadside objects and agents
-  double max_speed_mps = 15.0;      ///< the ego vehicle's speed limit (the issue's 0-15 m/s)
+  double density_scale = 1.0;   ///< scales the number of roadside objects and agents
+  double max_speed_mps = 15.0;  ///< the ego vehicle's speed limit (the issue's 0-15 m/s)
 };
 
 enum class AgentKind : uint8_t { kCar, kPedestrian };
@@ -37,11 +37,11 @@ enum class AgentKind : uint8_t { kCar, kPedestrian };
 /// A moving object that follows the road: a car in a lane or a pedestrian on a sidewalk.
 struct Agent {
   AgentKind kind = AgentKind::kCar;
-  TriangleMesh mesh;         ///< in the agent frame: x forward, origin on the ground
-  double lateral_m = 0.0;    ///< offset from the route centre line (left positive)
-  double height_m = 0.0;     ///< above the road surface (sidewalks: the curb height)
-  int direction = 1;         ///< +1 along the route, -1 against it
-  double s0_m = 0.0;         ///< arc length at t = 0; for a follower, the mean gap ahead of the ego vehicle
+  TriangleMesh mesh;       ///< in the agent frame: x forward, origin on the ground
+  double lateral_m = 0.0;  ///< offset from the route centre line (left positive)
+  double height_m = 0.0;   ///< above the road surface (sidewalks: the curb height)
+  int direction = 1;       ///< +1 along the route, -1 against it
+  double s0_m = 0.0;       ///< arc length at t = 0; for a follower, the mean gap ahead of the ego vehicle
   double speed_mps = 0.0;
   double speed_wave_m = 0.0;  ///< amplitude of a slow oscillation of the position (speeding up, falling back)
   double speed_wave_period_s = 10.0;
@@ -60,7 +60,7 @@ struct WorldStats {
 struct World {
   SceneType type = SceneType::kUrban;
   Route route;
-  Drive drive;              ///< the ego vehicle's s(t) from t = 0
+  Drive drive;  ///< the ego vehicle's s(t) from t = 0
   VehicleMotion ego_motion;
   TriangleMesh static_mesh;
   std::vector<Agent> agents;

@@ -32,16 +32,16 @@ struct TrainOptions {
   /// Sampling sizes applied on top of `model` or of the --init checkpoint's options (0 / empty: keep them): the
   /// weights do not depend on them, so a model can continue at more points (model::with_sampling).
   int num_points = 0;
-  std::vector<int> keypoints;   ///< layers 1, 2, 3
+  std::vector<int> keypoints;  ///< layers 1, 2, 3
   DatasetSpec train_data, val_data;
   std::string out_dir;
 
   int epochs = 20;
-  int batch_size = 4;             ///< pairs per step on each rank
-  double lr = 1e-3;               ///< spec s5: the paper's 0.0095 may be a typo; HRegNet uses 1e-3
-  int lr_step_epochs = 10;        ///< StepLR: lr * gamma every this many epochs
+  int batch_size = 4;       ///< pairs per step on each rank
+  double lr = 1e-3;         ///< spec s5: the paper's 0.0095 may be a typo; HRegNet uses 1e-3
+  int lr_step_epochs = 10;  ///< StepLR: lr * gamma every this many epochs
   double lr_gamma = 0.5;
-  double alpha = 1.8;             ///< rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)
+  double alpha = 1.8;  ///< rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)
   /// Temperature T of the matching loss (spec s5: 0.1). Smaller T sharpens the soft assignment early in training.
   double matching_temperature = 0.1;
   /// Stage full only: weight of the matching loss added to the registration loss (spec s5: 0, registration alone).
@@ -53,8 +53,8 @@ struct TrainOptions {
   double detector_loss_weight = 1.0;
   /// The descriptor objective: "matching" (spec s5) or "nce" (model::contrastive_descriptor_loss, our addition).
   std::string descriptor_loss = "matching";
-  double grad_clip_norm = 10.0;   ///< 0 = no clipping
-  bool freeze_batch_norm = false; ///< BatchNorm uses its running statistics (makes DDP equal a combined batch)
+  double grad_clip_norm = 10.0;    ///< 0 = no clipping
+  bool freeze_batch_norm = false;  ///< BatchNorm uses its running statistics (makes DDP equal a combined batch)
   uint64_t seed = 0;
   int checkpoint_every_steps = 50;
   int log_every_steps = 10;
@@ -63,14 +63,14 @@ struct TrainOptions {
   double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
   bool augment_reverse = false;   ///< swap source and target of half the pairs (our addition; docs/training.md)
   int loader_threads = 2;
-  std::size_t cache_bytes = 0;    ///< voxelised scans kept in memory by the loaders (LoaderOptions::cache_bytes)
+  std::size_t cache_bytes = 0;  ///< voxelised scans kept in memory by the loaders (LoaderOptions::cache_bytes)
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
   std::string device = "cpu";
-  int max_steps_per_epoch = 0;    ///< 0 = the whole epoch
-  int max_val_pairs = 0;          ///< 0 = every validation pair; else this many, spread evenly over the list
+  int max_steps_per_epoch = 0;       ///< 0 = the whole epoch
+  int max_val_pairs = 0;             ///< 0 = every validation pair; else this many, spread evenly over the list
   bool val_both_directions = false;  ///< validate on each pair and on its reverse (with_reversed_pairs)
-  int max_total_steps = 0;        ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
-  double max_hours = 0;           ///< stop (with a checkpoint) after this wall time; 0 = no limit
+  int max_total_steps = 0;           ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
+  double max_hours = 0;              ///< stop (with a checkpoint) after this wall time; 0 = no limit
 
   nlohmann::json to_json() const;
 };

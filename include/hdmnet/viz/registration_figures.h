@@ -34,13 +34,13 @@ inline const Color kOutlierColor{0.90, 0.0, 0.0, 1.0};
 /// T_estimate * source keypoint to its correspondence, classified against T_ground_truth when there is one,
 /// else against T_estimate (and the title says so).
 struct RegistrationFigure {
-  std::string title;                    ///< e.g. "HDMNet: RTE 0.08 m, RRE 0.21 deg"
-  const PointCloud* source = nullptr;   ///< any cloud in the source frame (e.g. the voxelised scan)
+  std::string title;                   ///< e.g. "HDMNet: RTE 0.08 m, RRE 0.21 deg"
+  const PointCloud* source = nullptr;  ///< any cloud in the source frame (e.g. the voxelised scan)
   const PointCloud* target = nullptr;
   Transform T_estimate = Transform::Identity();
   std::optional<Transform> T_ground_truth;
-  std::vector<KeypointMatch> matches;   ///< the coarse correspondences; empty = the clouds only (baselines)
-  std::size_t k = 5;                    ///< top-k and bottom-k by confidence
+  std::vector<KeypointMatch> matches;  ///< the coarse correspondences; empty = the clouds only (baselines)
+  std::size_t k = 5;                   ///< top-k and bottom-k by confidence
   double inlier_threshold_m = 1.0;
   /// The view: [-h, h] around the target's origin (the sensor), widened to show every drawn match;
   /// <= 0: from the data.

@@ -9,18 +9,20 @@ namespace hdmnet::model {
 namespace {
 constexpr double kEps = 1e-6;
 
-torch::Tensor unit(const torch::Tensor& d) { return torch::nn::functional::normalize(d, torch::nn::functional::NormalizeFuncOptions().dim(-1).eps(1e-8)); }
+torch::Tensor unit(const torch::Tensor& d) {
+  return torch::nn::functional::normalize(d, torch::nn::functional::NormalizeFuncOptions().dim(-1).eps(1e-8));
+}
 
 // Neighbourhood consensus (HRegNet mode; our decision, HRegNet's exact form is not in the spec): rigid motion keeps
 // distances, so for source i, candidate j and each of i's spatial neighbours m, compare |x_i - x_m| with
 // |y_j - y*(m)|, y*(m) = m's first (best-descriptor) candidate; feature = mean_m exp(-| difference | / 1 m).
 torch::Tensor neighborhood_consensus(const torch::Tensor& src_xyz, const torch::Tensor& cand_xyz, int64_t kn) {
   const auto nn_idx = ops::knn_brute_force(src_xyz, src_xyz, kn + 1).second.slice(2, 1);  // drop self: [B, N, kn]
-  const auto nn_xyz = ops::gather_points(src_xyz, nn_idx);                                 // [B, N, kn, 3]
-  const auto d_src = (nn_xyz - src_xyz.unsqueeze(2)).norm(2, -1);                          // [B, N, kn]
-  const auto best = cand_xyz.select(2, 0);                                                 // [B, N, 3]
-  const auto nn_best = ops::gather_points(best, nn_idx);                                   // [B, N, kn, 3]
-  const auto d_tgt = (cand_xyz.unsqueeze(3) - nn_best.unsqueeze(2)).norm(2, -1);           // [B, N, k, kn]
+  const auto nn_xyz = ops::gather_points(src_xyz, nn_idx);                                // [B, N, kn, 3]
+  const auto d_src = (nn_xyz - src_xyz.unsqueeze(2)).norm(2, -1);                         // [B, N, kn]
+  const auto best = cand_xyz.select(2, 0);                                                // [B, N, 3]
+  const auto nn_best = ops::gather_points(best, nn_idx);                                  // [B, N, kn, 3]
+  const auto d_tgt = (cand_xyz.unsqueeze(3) - nn_best.unsqueeze(2)).norm(2, -1);          // [B, N, k, kn]
   return torch::exp(-(d_tgt - d_src.unsqueeze(2)).abs()).mean(-1, true);                  // [B, N, k, 1]
 }
 }  // namespace
@@ -33,9 +35,9 @@ torch::Tensor feature_consistency_similarity(const torch::Tensor& src_desc, cons
 torch::Tensor bilateral_consensus(const torch::Tensor& src_desc, const torch::Tensor& cand_desc,
                                   const torch::Tensor& idx) {
   const auto C = torch::bmm(unit(src_desc), unit(cand_desc).transpose(1, 2));  // [B, N, Nc]
-  const auto row_max = std::get<0>(C.max(2, true));                             // best over all candidates
-  const auto col_max = std::get<0>(C.max(1));                                   // [B, Nc] best over all sources
-  const auto c_ij = torch::gather(C, 2, idx);                                   // [B, N, k]
+  const auto row_max = std::get<0>(C.max(2, true));                            // best over all candidates
+  const auto col_max = std::get<0>(C.max(1));                                  // [B, Nc] best over all sources
+  const auto c_ij = torch::gather(C, 2, idx);                                  // [B, N, k]
   const auto src_side = c_ij / (row_max + kEps);
   const auto tgt_side = c_ij / (torch::gather(col_max.unsqueeze(1).expand({-1, idx.size(1), -1}), 2, idx) + kEps);
   return torch::stack({src_side, tgt_side}, -1);
@@ -80,7 +82,8 @@ RegistrationStep CoarseRegistrationImpl::forward(const PointSet& source, const P
   if (fs) extra.push_back(feature_consistency_similarity(source.desc, cand_desc));
   extra.push_back(bilateral_consensus(source.desc, candidates.desc, idx));
   if (options_.hregnet_mode)
-    extra.push_back(neighborhood_consensus(source.xyz, ops::gather_points(candidates.xyz, idx), options_.neighborhood_k));
+    extra.push_back(
+        neighborhood_consensus(source.xyz, ops::gather_points(candidates.xyz, idx), options_.neighborhood_k));
   auto [feats, cand_xyz] = candidate_features(source, candidates, idx, torch::cat(extra, -1));
   const auto m = second_->forward(feats, cand_xyz, torch::Tensor());
 

@@ -22,9 +22,9 @@ RegistrationStep FineRegistrationImpl::forward(const PointSet& source, const Poi
   // Step 2: the mask, from the coarser layer's confidences upsampled by inverse-distance interpolation (eq. 4).
   torch::Tensor mask_input;
   if (options_.mask)
-    mask_input = ops::idw_interpolate(source.xyz, previous.source, previous.confidence.unsqueeze(-1),
-                                      options_.interpolation_k)
-                     .transpose(1, 2);  // [B, 1, N]
+    mask_input =
+        ops::idw_interpolate(source.xyz, previous.source, previous.confidence.unsqueeze(-1), options_.interpolation_k)
+            .transpose(1, 2);  // [B, 1, N]
 
   // Steps 3-4: Euclidean candidates, features, masked attention, confidence, Kabsch for the increment.
   const auto idx = ops::knn(moved.xyz, target.xyz, options_.fine_k).second;

@@ -8,8 +8,8 @@ namespace hdmnet::model {
 
 std::pair<torch::Tensor, torch::Tensor> group_neighbors(const torch::Tensor& candidates, const torch::Tensor& xyz,
                                                         const torch::Tensor& features, int64_t k) {
-  auto idx = ops::knn(candidates, xyz, k).second;                      // [B, M, k]
-  auto neighbors = ops::gather_points(xyz, idx);                        // [B, M, k, 3]
+  auto idx = ops::knn(candidates, xyz, k).second;  // [B, M, k]
+  auto neighbors = ops::gather_points(xyz, idx);   // [B, M, k, 3]
   auto rel = neighbors - candidates.unsqueeze(2);
   std::vector<torch::Tensor> parts = {rel, rel.norm(2, -1, true)};
   if (features.defined()) parts.push_back(ops::gather_points(features.transpose(1, 2), idx));  // [B, M, k, C]
@@ -36,11 +36,11 @@ DetectorOutput KeypointDetectorImpl::forward(const torch::Tensor& xyz, const tor
   // Step 2: group the k nearest neighbours of each candidate in the layer's full input.
   auto [grouped, neighbors] = group_neighbors(candidates, xyz, features, layer_.k);
   // Steps 3-4: embedding and attention over the k neighbours.
-  const auto E = grouping_->forward(grouped);                                     // [B, C, M, k]
-  const auto a = torch::softmax(std::get<0>(E.max(1)), -1);                       // [B, M, k]
+  const auto E = grouping_->forward(grouped);                // [B, C, M, k]
+  const auto a = torch::softmax(std::get<0>(E.max(1)), -1);  // [B, M, k]
   DetectorOutput out;
-  out.keypoints = (a.unsqueeze(-1) * neighbors).sum(2);                           // step 5
-  out.attentive_feature = (E * a.unsqueeze(1)).sum(-1);                           // step 6
+  out.keypoints = (a.unsqueeze(-1) * neighbors).sum(2);  // step 5
+  out.attentive_feature = (E * a.unsqueeze(1)).sum(-1);  // step 6
   out.embedding = E;
   out.attention = a;
   out.sigma = torch::softplus(sigma_head_->forward(out.attentive_feature)).squeeze(1) + 0.001;  // step 7

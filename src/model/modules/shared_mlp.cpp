@@ -17,8 +17,8 @@ SharedMLPImpl::SharedMLPImpl(const SharedMLPOptions& o) {
     const bool plain = i + 1 == o.widths.size() && !o.norm_and_relu_last;
     const int out = o.widths[i];
     const std::string n = std::to_string(i);
-    convs_.push_back(register_module(
-        "conv" + n, torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, 1).bias(o.bias || plain))));
+    convs_.push_back(
+        register_module("conv" + n, torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, 1).bias(o.bias || plain))));
     norms_.push_back(plain ? torch::nn::BatchNorm1d(nullptr)
                            : register_module("norm" + n, torch::nn::BatchNorm1d(out)));
     in = out;

@@ -7,9 +7,9 @@ namespace hdmnet::model {
 std::pair<torch::Tensor, torch::Tensor> candidate_features(const PointSet& source, const PointSet& candidates,
                                                            const torch::Tensor& idx, const torch::Tensor& extra) {
   const int64_t k = idx.size(2);
-  const auto cand_xyz = ops::gather_points(candidates.xyz, idx);                       // [B, N, k, 3]
-  const auto cand_desc = ops::gather_points(candidates.desc, idx);                     // [B, N, k, C]
-  const auto cand_sigma = ops::gather_points(candidates.sigma.unsqueeze(-1), idx);     // [B, N, k, 1]
+  const auto cand_xyz = ops::gather_points(candidates.xyz, idx);                    // [B, N, k, 3]
+  const auto cand_desc = ops::gather_points(candidates.desc, idx);                  // [B, N, k, C]
+  const auto cand_sigma = ops::gather_points(candidates.sigma.unsqueeze(-1), idx);  // [B, N, k, 1]
   const auto src_xyz = source.xyz.unsqueeze(2).expand({-1, -1, k, -1});
   const auto rel = cand_xyz - src_xyz;
   std::vector<torch::Tensor> parts = {rel,
@@ -32,10 +32,9 @@ SoftMatchingImpl::SoftMatchingImpl(int in_channels, int width, bool confidence, 
         register_module("confidence_head", SharedMLP(SharedMLPOptions{width, {width, width, 1}, true, false}));
   if (mask_hidden > 0) {
     // No BatchNorm here (spec s4: Conv1d 1 -> 32, ReLU, -> C_mlp, sigmoid).
-    auto seq = torch::nn::Sequential(torch::nn::Conv1d(torch::nn::Conv1dOptions(1, mask_hidden, 1)),
-                                     torch::nn::ReLU(),
-                                     torch::nn::Conv1d(torch::nn::Conv1dOptions(mask_hidden, width, 1)),
-                                     torch::nn::Sigmoid());
+    auto seq =
+        torch::nn::Sequential(torch::nn::Conv1d(torch::nn::Conv1dOptions(1, mask_hidden, 1)), torch::nn::ReLU(),
+                              torch::nn::Conv1d(torch::nn::Conv1dOptions(mask_hidden, width, 1)), torch::nn::Sigmoid());
     mask_ = register_module("mask", seq);
   }
 }
@@ -48,9 +47,9 @@ SoftMatchingResult SoftMatchingImpl::forward(const torch::Tensor& features, cons
     f = f * mask_->forward(mask_input).unsqueeze(-1);  // per-channel mask before the channel max
   }
   SoftMatchingResult r;
-  r.attention = torch::softmax(std::get<0>(f.max(1)), -1);                      // [B, N, k]
-  r.correspondence = (r.attention.unsqueeze(-1) * candidate_xyz).sum(2);        // [B, N, 3]
-  r.features = (f * r.attention.unsqueeze(1)).sum(-1);                          // [B, W, N]
+  r.attention = torch::softmax(std::get<0>(f.max(1)), -1);                // [B, N, k]
+  r.correspondence = (r.attention.unsqueeze(-1) * candidate_xyz).sum(2);  // [B, N, 3]
+  r.features = (f * r.attention.unsqueeze(1)).sum(-1);                    // [B, W, N]
   if (!confidence_head_.is_empty()) r.confidence = torch::sigmoid(confidence_head_->forward(r.features)).squeeze(1);
   return r;
 }

@@ -6,8 +6,8 @@ namespace hdmnet::model::ops {
 
 torch::Tensor gather_points(const torch::Tensor& values, const torch::Tensor& idx) {
   TORCH_CHECK(values.dim() == 3, "gather_points: values should be [B, N, C], got ", values.sizes());
-  TORCH_CHECK(idx.dim() >= 2 && idx.size(0) == values.size(0), "gather_points: idx should be [B, ...] with B = ",
-              values.size(0), ", got ", idx.sizes());
+  TORCH_CHECK(idx.dim() >= 2 && idx.size(0) == values.size(0),
+              "gather_points: idx should be [B, ...] with B = ", values.size(0), ", got ", idx.sizes());
   TORCH_CHECK(idx.scalar_type() == torch::kLong, "gather_points: idx must be int64");
   const int64_t B = values.size(0), N = values.size(1), C = values.size(2);
   // Flatten the batch so one index_select serves every item (its backward is an index_add).

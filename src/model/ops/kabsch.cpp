@@ -71,7 +71,7 @@ std::pair<torch::Tensor, torch::Tensor> weighted_kabsch(const torch::Tensor& sou
   // added eps it leaves the centroids unbiased whenever the weights carry any mass.
   w = w / w.sum(1, true).clamp_min(1e-4);
   const auto wu = w.unsqueeze(-1);
-  const auto xbar = (wu * x).sum(1, true), ybar = (wu * y).sum(1, true);  // [B, 1, 3]
+  const auto xbar = (wu * x).sum(1, true), ybar = (wu * y).sum(1, true);      // [B, 1, 3]
   const auto H = torch::matmul((wu * (x - xbar)).transpose(1, 2), y - ybar);  // [B, 3, 3]
 
   const int64_t B = source.size(0);

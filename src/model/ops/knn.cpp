@@ -15,8 +15,8 @@ void check(const torch::Tensor& query, const torch::Tensor& ref, int64_t k, cons
 }  // namespace
 
 torch::Tensor squared_distances(const torch::Tensor& query, const torch::Tensor& ref) {
-  const auto qq = query.pow(2).sum(-1, true);                 // [B, M, 1]
-  const auto rr = ref.pow(2).sum(-1).unsqueeze(1);            // [B, 1, N]
+  const auto qq = query.pow(2).sum(-1, true);       // [B, M, 1]
+  const auto rr = ref.pow(2).sum(-1).unsqueeze(1);  // [B, 1, N]
   return (qq + rr - 2.0 * torch::bmm(query, ref.transpose(1, 2))).clamp_min(0.0);
 }
 
