@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The exact commands that trained the shipped model (models/hdmnet_kitti.pt): simulated KITTI-like data, the
-# reduced `small` preset, the three stages of HDMNET_SPEC.md s5 with this machine's changes (docs/training.md):
+# reduced `small` preset, the three stages of docs/model.md "Training stages" with this machine's changes
+# (docs/training.md):
 #   detector      150 steps, spec losses and augmentation                                      (session 1)
 #   descriptor    150 steps, spec matching loss                                                 (session 1)
 #   descriptor_nce 500 steps more, contrastive descriptor loss, yaw +-5 deg                     (session 2)

@@ -11,7 +11,7 @@
 
 int main(int argc, char** argv) {
   // Fresh pages cost ~3.5 ms/MB to touch on this class of machine: keep freed memory in the heap for reuse
-  // instead of returning it to the kernel (HDMNET_SPEC.md s10).
+  // instead of returning it to the kernel (docs/model.md "Performance").
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 

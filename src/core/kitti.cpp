@@ -119,7 +119,7 @@ void write_kitti_calib(const std::string& path, const KittiCalib& calib) {
 
 Transform kitti_relative_pose(const Transform& T_world_cam0_src, const Transform& T_world_cam0_dst,
                               const Transform& T_cam0_velo) {
-  // T_velo(i) = Tr^-1 P_i Tr is the pose of scan i in the velodyne frame of scan 0 (spec s7).
+  // T_velo(i) = Tr^-1 P_i Tr is the pose of scan i in the velodyne frame of scan 0 (docs/data_formats.md "Datasets").
   const Transform Tr_inv = T_cam0_velo.inverse();
   const Transform T_src = Tr_inv * T_world_cam0_src * T_cam0_velo;
   const Transform T_dst = Tr_inv * T_world_cam0_dst * T_cam0_velo;

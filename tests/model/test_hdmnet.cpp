@@ -242,7 +242,8 @@ TEST(HDMNet, FoldedBatchNormInEvalEqualsTheUnfoldedLayers) {
 }
 
 TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
-  // The piecewise first layer must equal the MLP applied to [max_k(x1) broadcast, x1, E * a] (spec s2).
+  // The piecewise first layer must equal the MLP applied to [max_k(x1) broadcast, x1, E * a]
+  // (docs/model.md "Descriptor").
   torch::manual_seed(14);
   PyramidLayerOptions L{16, 8, {8, 8, 12}, {10, 14}};
   Descriptor desc(L, 5);

@@ -1,4 +1,4 @@
-// Losses of spec s5 on hand-made inputs.
+// Losses of docs/model.md "Losses" on hand-made inputs.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -1,4 +1,5 @@
-// Registration metrics of HDMNET_SPEC.md s8: RTE, RRE, success, recall, and statistics over successful pairs.
+// Registration metrics (docs/baselines.md "hdmnet eval"): RTE, RRE, success, recall, and statistics over successful
+// pairs.
 #pragma once
 
 #include <vector>

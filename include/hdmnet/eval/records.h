@@ -1,6 +1,6 @@
 // The evaluation's per-pair records (OUTDIR/pairs.csv, an append-only log that makes runs resumable), their
-// aggregation into the paper's Table 1 statistics and Fig. 3 recall curves (HDMNET_SPEC.md s8), and the reports
-// built from them: summary.json, the Markdown table and the recall-curve PNGs.
+// aggregation into the paper's Table 1 statistics and Fig. 3 recall curves (docs/baselines.md "hdmnet eval"), and the
+// reports built from them: summary.json, the Markdown table and the recall-curve PNGs.
 #pragma once
 
 #include <cstddef>

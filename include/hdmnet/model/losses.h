@@ -1,4 +1,4 @@
-// Training losses of HDMNET_SPEC.md s5.
+// Training losses of docs/model.md "Losses".
 #pragma once
 
 #include <torch/types.h>

@@ -1,4 +1,4 @@
-// Training of HDMNet (HDMNET_SPEC.md s5): the three stages, Adam + StepLR, validation every epoch, atomic
+// Training of HDMNet (docs/model.md "Training stages"): the three stages, Adam + StepLR, validation every epoch, atomic
 // checkpoints with exact resume, JSONL log and curve plots, data-parallel over c10d Gloo.
 #pragma once
 
@@ -38,20 +38,21 @@ struct TrainOptions {
 
   int epochs = 20;
   int batch_size = 4;       ///< pairs per step on each rank
-  double lr = 1e-3;         ///< spec s5: the paper's 0.0095 may be a typo; HRegNet uses 1e-3
+  double lr = 1e-3;         ///< the paper's 0.0095 may be a typo; HRegNet uses 1e-3 (docs/model.md "Departures")
   int lr_step_epochs = 10;  ///< StepLR: lr * gamma every this many epochs
   double lr_gamma = 0.5;
   double alpha = 1.8;  ///< rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)
-  /// Temperature T of the matching loss (spec s5: 0.1). Smaller T sharpens the soft assignment early in training.
+  /// Temperature T of the matching loss (paper: 0.1; docs/model.md "Losses"). Smaller T sharpens the soft assignment
+  /// early in training.
   double matching_temperature = 0.1;
-  /// Stage full only: weight of the matching loss added to the registration loss (spec s5: 0, registration alone).
+  /// Stage full only: weight of the matching loss added to the registration loss (paper: 0, registration alone).
   /// A positive weight keeps training the descriptors on their own signal while the matching layers learn.
   double full_matching_weight = 0.0;
-  /// Stage full only (our addition; spec s5 freezes the detector): the detector learns too, with
+  /// Stage full only (our addition; the paper freezes the detector): the detector learns too, with
   /// detector_loss_weight times the probabilistic chamfer loss added.
   bool train_detector = false;
   double detector_loss_weight = 1.0;
-  /// The descriptor objective: "matching" (spec s5) or "nce" (model::contrastive_descriptor_loss, our addition).
+  /// The descriptor objective: "matching" (the paper's) or "nce" (model::contrastive_descriptor_loss, our addition).
   std::string descriptor_loss = "matching";
   double grad_clip_norm = 10.0;    ///< 0 = no clipping
   bool freeze_batch_norm = false;  ///< BatchNorm uses its running statistics (makes DDP equal a combined batch)
@@ -59,7 +60,7 @@ struct TrainOptions {
   int checkpoint_every_steps = 50;
   int log_every_steps = 10;
   bool resume = false;            ///< continue from OUT/last.pt exactly where it stopped
-  double augment_yaw_deg = 45.0;  ///< source rotated by a uniform yaw in +-this (spec s5); 0 = off
+  double augment_yaw_deg = 45.0;  ///< source rotated by a uniform yaw in +-this (the paper's 45); 0 = off
   double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
   bool augment_reverse = false;   ///< swap source and target of half the pairs (our addition; docs/training.md)
   int loader_threads = 2;

@@ -13,7 +13,7 @@ torch::Tensor unit(const torch::Tensor& d) {
   return torch::nn::functional::normalize(d, torch::nn::functional::NormalizeFuncOptions().dim(-1).eps(1e-8));
 }
 
-// Neighbourhood consensus (HRegNet mode; our decision, HRegNet's exact form is not in the spec): rigid motion keeps
+// Neighbourhood consensus (HRegNet mode; our decision, HRegNet's exact form is not published): rigid motion keeps
 // distances, so for source i, candidate j and each of i's spatial neighbours m, compare |x_i - x_m| with
 // |y_j - y*(m)|, y*(m) = m's first (best-descriptor) candidate; feature = mean_m exp(-| difference | / 1 m).
 torch::Tensor neighborhood_consensus(const torch::Tensor& src_xyz, const torch::Tensor& cand_xyz, int64_t kn) {

@@ -1,6 +1,7 @@
-// Coarse registration at layer 3 (HDMNET_SPEC.md s3): feature-consistency double-soft matching with
-// sparse-to-denser candidates and bilateral consensus, then weighted Kabsch. The ablation switches of s6 and
-// HRegNet's single matching with bilateral + neighbourhood consensus are options.
+// Coarse registration at layer 3 (docs/model.md "Coarse registration"): feature-consistency double-soft matching
+// with sparse-to-denser candidates and bilateral consensus, then weighted Kabsch. The ablation switches
+// (docs/model.md "Ablation switches") and HRegNet's single matching with bilateral + neighbourhood consensus are
+// options.
 #pragma once
 
 #include <torch/torch.h>

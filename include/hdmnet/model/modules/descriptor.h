@@ -1,4 +1,4 @@
-// Descriptor of one pyramid layer (HDMNET_SPEC.md s2), reusing the detector's kNN groups and attentive map.
+// Descriptor of one pyramid layer (docs/model.md "Descriptor"), reusing the detector's kNN groups and attentive map.
 #pragma once
 
 #include <torch/torch.h>

@@ -1,5 +1,5 @@
 // Shared MLP = a stack of 1x1 convolutions over [B, C, ...]. Run as Conv1d on the flattened trailing dims: measured
-// on this project's 2-core CPU, conv1d beats mm ~5x for these shapes (HDMNET_SPEC.md conventions).
+// on this project's 2-core CPU, conv1d beats mm ~5x for these shapes (docs/model.md "Conventions").
 #pragma once
 
 #include <torch/torch.h>

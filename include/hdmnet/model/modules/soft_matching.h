@@ -1,5 +1,6 @@
-// One soft-matching step, shared by the coarse (s3) and fine (s4) registration: per-candidate features -> MLP ->
-// (optional hierarchical mask) -> attention over the k candidates -> virtual correspondences and confidences.
+// One soft-matching step (docs/model.md "Soft matching"), shared by the coarse and fine registration:
+// per-candidate features -> MLP -> (optional hierarchical mask) -> attention over the k candidates -> virtual
+// correspondences and confidences.
 #pragma once
 
 #include <torch/torch.h>
@@ -15,9 +16,9 @@ struct PointSet {
   torch::Tensor sigma;  ///< [B, N]
 };
 
-/// Candidate features for source i and its candidates j = idx[i, :] (spec s3): F_G = [y_j - x_i, |y_j - x_i|,
-/// x_i, y_j] (10), F_D = [d_i, d_j, sigma_i, sigma_j] (2C + 2), then `extra` [B, N, k, E] (similarity features) if
-/// defined. Returns ([B, 12 + 2C + E, N, k], candidate xyz [B, N, k, 3]).
+/// Candidate features (docs/model.md "Candidate features") for source i and its candidates j = idx[i, :]:
+/// F_G = [y_j - x_i, |y_j - x_i|, x_i, y_j] (10), F_D = [d_i, d_j, sigma_i, sigma_j] (2C + 2), then `extra`
+/// [B, N, k, E] (similarity features) if defined. Returns ([B, 12 + 2C + E, N, k], candidate xyz [B, N, k, 3]).
 std::pair<torch::Tensor, torch::Tensor> candidate_features(const PointSet& source, const PointSet& candidates,
                                                            const torch::Tensor& idx, const torch::Tensor& extra);
 
@@ -31,7 +32,8 @@ struct SoftMatchingResult {
 class SoftMatchingImpl : public torch::nn::Module {
  public:
   /// in_channels: feature width; width: the 3-layer MLP's width; confidence: build the confidence head;
-  /// mask_hidden > 0: build the mask MLP (Conv1d 1 -> mask_hidden, ReLU, -> width, sigmoid; spec s4 step 2).
+  /// mask_hidden > 0: build the mask MLP (Conv1d 1 -> mask_hidden, ReLU, -> width, sigmoid;
+  /// docs/model.md "Fine registration" step 2).
   SoftMatchingImpl(int in_channels, int width, bool confidence, int mask_hidden);
   /// features [B, F, N, k], candidate_xyz [B, N, k, 3], mask_input [B, 1, N] (upsampled coarser confidences) or
   /// undefined for no mask.

@@ -1,4 +1,4 @@
-// Differentiable weighted Kabsch (paper eq. 1; HDMNET_SPEC.md s3), batched, solved in double precision.
+// Differentiable weighted Kabsch (paper eq. 1; docs/model.md "Weighted Kabsch"), batched, solved in double precision.
 #pragma once
 
 #include <torch/types.h>

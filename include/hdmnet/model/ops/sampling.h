@@ -1,4 +1,4 @@
-// Farthest point sampling and its weighted variant (HDMNET_SPEC.md s2), batched.
+// Farthest point sampling and its weighted variant (docs/model.md "WFPS"), batched.
 #pragma once
 
 #include <torch/types.h>
