@@ -55,3 +55,19 @@ add_subdirectory(viz)
 add_subdirectory(eval)
 add_subdirectory(model)
 add_subdirectory(train)
+
+# `import hdmnet` (python/): pytest over the module, against known transforms and the CLI.
+if(HDMNET_BUILD_PYTHON)
+  add_test(NAME Python.pytest
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(Python.pytest PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;HDMNET_CLI=$<TARGET_FILE:hdmnet>;HDMNET_SHARED_DIR=${HDMNET_SHARED_DIR}")
+endif()
+
+# The CMake package: install into a fresh prefix, build a consumer project with find_package(hdmnet), register.
+if(HDMNET_BUILD_PYTHON)  # the check writes its scans with NumPy
+  add_test(NAME Package.FindPackageConsumer
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check_package.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:hdmnet> ${Python3_EXECUTABLE})
+  set_tests_properties(Package.FindPackageConsumer PROPERTIES TIMEOUT 900)
+endif()

@@ -18,6 +18,7 @@ add_library(hdmnet_classical
   icp.cpp
   features.cpp
   methods.cpp
+  method_registry.cpp
 )
 target_link_libraries(hdmnet_classical PUBLIC hdmnet_core PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
 target_include_directories(hdmnet_classical SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})

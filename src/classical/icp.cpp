@@ -8,6 +8,7 @@
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/timing.h"
 #include "open3d_util.h"
 
 namespace hdmnet {
@@ -16,10 +17,6 @@ namespace o3r = open3d::pipelines::registration;
 using namespace classical_detail;
 
 namespace {
-
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 void check_options(const IcpOptions& o, bool plane) {
   check_positive(o.max_correspondence_distance_m, "ICP max_correspondence_distance_m");

@@ -12,6 +12,7 @@
 #include <open3d/utility/Random.h>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/timing.h"
 #include "open3d_util.h"
 
 namespace hdmnet {
@@ -21,10 +22,7 @@ using namespace classical_detail;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double ms_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
+using Clock = SteadyClock;
 
 void check_common(const ClassicalCommonOptions& c) {
   if (c.num_threads < 0) throw Error("num_threads must be >= 0, got " + std::to_string(c.num_threads));

@@ -3,10 +3,10 @@
 set(HDMNET_CLI_SOURCES cli_util.cpp cmd_info.cpp cmd_convert.cpp cmd_register.cpp cmd_train.cpp cmd_curves.cpp)
 if(NOT HDMNET_TRAIN_ONLY)
   list(APPEND HDMNET_CLI_SOURCES cmd_demo.cpp cmd_simulate.cpp cmd_pairs.cpp cmd_eval.cpp cmd_visualize.cpp
-       figures.cpp net_runner.cpp)
+       figures.cpp)
 endif()
 add_library(hdmnet_cli_commands STATIC ${HDMNET_CLI_SOURCES})
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_data hdmnet_model hdmnet_train CLI11::CLI11
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_data hdmnet_model hdmnet_methods hdmnet_train CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 if(HDMNET_TRAIN_ONLY)
   target_compile_definitions(hdmnet_cli_commands PUBLIC HDMNET_TRAIN_ONLY=1)

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "hdmnet/model/hdmnet_registration.h"
+
 namespace hdmnet::cli {
 
 namespace fs = std::filesystem;
@@ -23,6 +25,16 @@ std::string find_shared_dir() {
   for (const auto& c : candidates)
     if (fs::exists(c / "data" / "kitti00", ec)) return fs::weakly_canonical(c, ec).string();
   return {};
+}
+
+std::string resolve_model(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("HDMNET_MODEL"); env && *env) return env;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  const fs::path bin = exe.parent_path();
+  return model::find_shipped_model({bin / ".." / ".." / "models", bin / ".." / "share" / "hdmnet" / "models"});
 }
 
 double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }

@@ -10,6 +10,12 @@ namespace hdmnet::cli {
 /// beside the checkout the binary was built in. Empty when none holds data/kitti00.
 std::string find_shared_dir();
 
+/// The checkpoint a command uses: `given` when not empty; else $HDMNET_MODEL; else the shipped model beside the
+/// binary (build/bin/hdmnet -> models/hdmnet_kitti.pt of the checkout; PREFIX/bin/hdmnet ->
+/// PREFIX/share/hdmnet/models/hdmnet_kitti.pt when installed). Empty when none is there (the network then runs with
+/// random weights and says so).
+std::string resolve_model(const std::string& given);
+
 /// Seconds since an arbitrary epoch (steady clock).
 double now_s();
 

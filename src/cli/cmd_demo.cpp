@@ -22,12 +22,13 @@
 #include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/transform_io.h"
 #include "hdmnet/data/kitti_dataset.h"
-#include "hdmnet/eval/method_registry.h"
+#include "hdmnet/methods/default_registry.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
 #include "hdmnet/sim/raycaster.h"
 #include "hdmnet/sim/scan.h"
 #include "hdmnet/sim/sensor.h"
 #include "hdmnet/sim/world.h"
-#include "net_runner.h"
 
 namespace hdmnet::cli {
 
@@ -217,7 +218,11 @@ int run_demo(const DemoArgs& a) {
   if (pair.T_gt) std::printf("  ground truth: %.2f m apart\n", pair.T_gt->translation().norm());
 
   // HDMNet, with what it saw and matched.
-  NetRunner net(a.model, a.seed, threads);
+  model::configure_runtime(threads);
+  const std::string model_path = resolve_model(a.model);
+  const double t_load = now_s();
+  model::HDMNetRegistration net({model_path, "cpu", a.seed});
+  const double load_ms = 1000 * (now_s() - t_load);
   if (!net.trained()) {
     const std::string why = a.model.empty()
                                 ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
@@ -230,39 +235,35 @@ int run_demo(const DemoArgs& a) {
     std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
   }
   std::printf("  model: %s\n", net.describe().c_str());
-  const RegistrationDetails d = net.register_scans(pair.source, pair.target);
+  const RegistrationDetails d = net.register_scans_detailed(pair.source, pair.target);
   std::vector<Row> rows;
   rows.push_back({"hdmnet", net.trained() ? "HDMNet" : "HDMNet (random weights)", d.result.T_target_source,
                   d.result.valid, d.result.valid ? "" : d.result.message,
                   d.result.stage_times_ms.at("preprocess") + d.result.method_time_ms});
   std::printf("  %s: %.0f ms", rows.back().label.c_str(), rows.back().time_ms);
-  step(" (model load %.0f ms)\n", net.load_ms());
+  step(" (model load %.0f ms)\n", load_ms);
 
   // The classical baselines (and HDMNet + ICP) through the registry, on the evaluator's input preparation.
-  std::map<std::tuple<double, int, std::size_t, uint64_t>, std::pair<PointCloud, PointCloud>> inputs;
+  std::map<std::tuple<double, int, std::size_t, uint64_t>, PreparedPair> inputs;
   for (const std::string& name : methods) {
     MethodConfig config;
     config.preprocess.seed = a.seed;
     config.num_threads = threads;
     config.seed = a.seed;
-    if (!a.model.empty() && name == "hdmnet_icp") config.settings["model"] = a.model;
+    if (name == "hdmnet_icp") config.settings["model"] = model_path;  // the weights of the HDMNet row
     t0 = now_s();
     std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
     const PreprocessOptions p = method->preprocessing();
     const auto key = std::make_tuple(p.voxel_size_m, static_cast<int>(p.voxel_mode), p.num_points, p.seed);
     auto it = inputs.find(key);
-    if (it == inputs.end()) {
-      PreprocessOptions pt = p;
-      pt.seed += 1;
-      it = inputs.emplace(key, std::make_pair(preprocess(pair.source, p), preprocess(pair.target, pt))).first;
-    }
+    if (it == inputs.end()) it = inputs.emplace(key, prepare_pair(pair.source, pair.target, p)).first;
     Row row;
     row.name = name;
     row.label = registry.label(name);
     // HDMNet + ICP loads the same weights as the HDMNet row (same --model or the same default).
     if (name == "hdmnet_icp" && !net.trained()) row.label += " (random weights)";
     try {
-      const RegistrationResult r = method->register_pair(it->second.first, it->second.second);
+      const RegistrationResult r = method->register_pair(it->second.source, it->second.target);
       row.T = r.T_target_source;
       row.valid = r.valid;
       if (!r.valid) row.note = r.message;
@@ -298,14 +299,7 @@ int run_demo(const DemoArgs& a) {
     tc.ring.clear();
     write_point_cloud(s, sc);
     write_point_cloud(t, tc);
-    std::string gt = "# T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]\n";
-    const auto v = transform_to_3x4(*pair.T_gt);
-    char buf[64];
-    for (std::size_t k = 0; k < 12; ++k) {
-      std::snprintf(buf, sizeof buf, "%.9f%s", v[k], k % 4 == 3 ? "\n" : " ");
-      gt += buf;
-    }
-    write_file_atomically(g, gt);
+    write_transform_file(g, *pair.T_gt, "T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]");
     pictures.insert(pictures.end(), {s, t, g});
     saved = "hdmnet visualize " + s + " " + t + " --gt " + g + " --out DIR";
   }

@@ -4,9 +4,11 @@
 #include <cstdio>
 #include <thread>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/methods/default_registry.h"
 
 namespace hdmnet::cli {
 
@@ -118,8 +120,15 @@ Command add_eval_command(CLI::App& app) {
                 throw Error("--method-option must be METHOD.KEY=VALUE, got '" + kv + "'");
               o.method_options[kv.substr(0, eq)] = kv.substr(eq + 1);
             }
-            // --model applies to every selected method built on HDMNet (hdmnet, hdmnet_icp).
-            if (!a->model.empty()) {
+            // --model applies to every selected method built on HDMNet (hdmnet, hdmnet_icp); without it they get
+            // the shipped model (resolve_model), unless --method-option names another.
+            if (a->model.empty()) {
+              const std::string shipped = resolve_model("");
+              for (const char* m : {"hdmnet", "hdmnet_icp"})
+                if (std::find(o.methods.begin(), o.methods.end(), m) != o.methods.end() &&
+                    !o.method_options.count(std::string(m) + ".model"))
+                  o.method_options[std::string(m) + ".model"] = shipped;
+            } else {
               bool used = false;
               for (const char* m : {"hdmnet", "hdmnet_icp"})
                 if (std::find(o.methods.begin(), o.methods.end(), m) != o.methods.end()) {

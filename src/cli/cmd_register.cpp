@@ -1,26 +1,20 @@
-// hdmnet register SRC TGT: T_target_source of two scans with HDMNet, its confidence and timings.
-#include <chrono>
+// hdmnet register SRC TGT: T_target_source of two scans with HDMNet (or HDMNet refined by ICP), its confidence and
+// timings. The method comes from the same registry as `hdmnet eval`'s (hdmnet, hdmnet_icp), on the same input.
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/timing.h"
+#include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
-#if !HDMNET_TRAIN_ONLY
-#include "hdmnet/classical/icp.h"
-#endif
 
 namespace hdmnet::cli {
-
-namespace {
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 Command add_register_command(CLI::App& app) {
   struct Args {
@@ -49,35 +43,37 @@ Command add_register_command(CLI::App& app) {
 
   return {sub, [a] {
             model::configure_runtime(a->threads);
-            const auto t0 = std::chrono::steady_clock::now();
-            model::HDMNetRegistration net({a->model, a->device, a->seed});
+            const std::string method_name = a->refine == "icp" ? "hdmnet_icp" : "hdmnet";
+            const MethodRegistry registry = default_method_registry();
+            if (!registry.has(method_name))
+              throw Error("--refine icp needs Open3D, which this training-only build of hdmnet leaves out");
+            const std::string model_path = resolve_model(a->model);
+            MethodConfig config;  // the dataset's input (voxel 0.3 m, 16384 points), as hdmnet eval prepares it
+            config.preprocess.seed = a->seed;
+            config.seed = a->seed;
+            config.num_threads = model::runtime_threads();
+            config.settings = {{"model", model_path}, {"device", a->device}};
+            const auto t0 = SteadyClock::now();
+            const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
             const double load_ms = ms_since(t0);
-            const auto t1 = std::chrono::steady_clock::now();
+            const auto t1 = SteadyClock::now();
             const PointCloud source = read_point_cloud(a->source);
             const PointCloud target = read_point_cloud(a->target);
             const double read_ms = ms_since(t1);
-            RegistrationResult r = net.register_scans(source, target);
-            double refine_ms = 0;
-            if (a->refine == "icp") {
-#if HDMNET_TRAIN_ONLY
-              throw Error("--refine icp needs Open3D, which this training-only build of hdmnet leaves out");
-#else
-              const auto t2 = std::chrono::steady_clock::now();
-              PreprocessOptions p;  // the dataset's input, as hdmnet_icp gets it in hdmnet eval
-              p.seed = a->seed;
-              const PointCloud s = preprocess(source, p);
-              p.seed += 1;
-              const PointCloud t = preprocess(target, p);
-              IcpOptions icp;
-              icp.num_threads = a->threads;
-              const RegistrationResult refined =
-                  icp_point_to_plane_multiscale(s, t, r.T_target_source, {1.0, 0.5, 0.3}, icp);
-              if (!refined.valid) throw Error("--refine icp: ICP found no correspondences near the network's estimate");
-              r.T_target_source = refined.T_target_source;
-              refine_ms = ms_since(t2);
-#endif
-            }
-            const double total_ms = read_ms + r.stage_times_ms.at("preprocess") + r.method_time_ms + refine_ms;
+            const auto t2 = SteadyClock::now();
+            const PreparedPair in = prepare_pair(source, target, method->preprocessing());
+            const double prep_ms = ms_since(t2);
+            const RegistrationResult r = method->register_pair(in.source, in.target);
+            if (!r.valid) throw Error("register: " + method_name + " failed: " + r.message);
+            const auto stage = [&r](const char* name) {
+              const auto it = r.stage_times_ms.find(name);
+              return it == r.stage_times_ms.end() ? 0.0 : it->second;
+            };
+            const double network_ms = method_name == "hdmnet" ? r.method_time_ms : stage("hdmnet");
+            const double refine_ms = stage("icp");
+            const double total_ms = read_ms + prep_ms + r.method_time_ms;
+            const bool trained = model::checkpoint_is_trained(model_path);
+            const std::string model_text = model::describe_model(model_path);
             if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
             const Eigen::Matrix4d M = r.T_target_source.matrix();
             if (a->json) {
@@ -85,32 +81,36 @@ Command add_register_command(CLI::App& app) {
               for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
               nlohmann::json j = {{"source", a->source},
                                   {"target", a->target},
+                                  {"method", method_name},
                                   {"T_target_source", rows},
                                   {"confidence", r.confidence},
                                   {"refine", a->refine},
                                   {"valid", r.valid},
-                                  {"model", net.describe()},
-                                  {"trained", net.trained()},
+                                  {"message", r.message},
+                                  {"model", model_text},
+                                  {"trained", trained},
                                   {"timings_ms",
                                    {{"read", read_ms},
-                                    {"preprocess", r.stage_times_ms.at("preprocess")},
-                                    {"network", r.method_time_ms},
+                                    {"preprocess", prep_ms},
+                                    {"network", network_ms},
                                     {"refine", refine_ms},
                                     {"end_to_end", total_ms},
                                     {"model_load", load_ms}}}};
               std::cout << j.dump(2) << "\n";
             } else {
-              if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
               std::printf("T_target_source =\n");
               for (int i = 0; i < 4; ++i)
                 std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
-              std::printf("confidence: %.4f (the network's)\n", r.confidence);
+              std::printf("confidence: %.4f (%s)\n", r.confidence,
+                          a->refine == "icp" ? "ICP's fitness" : "the network's");
               if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
-              std::printf("model:      %s\n", net.describe().c_str());
+              if (!r.message.empty()) std::printf("note:       %s\n", r.message.c_str());
+              std::printf("model:      %s\n", model_text.c_str());
+              char icp_text[32] = "";
+              if (a->refine == "icp") std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
               std::printf(
-                  "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f); model load "
-                  "%.1f ms\n",
-                  total_ms, read_ms, r.stage_times_ms.at("preprocess"), r.method_time_ms, load_ms);
+                  "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s); model load %.1f ms\n",
+                  total_ms, read_ms, prep_ms, network_ms, icp_text, load_ms);
               if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
             }
             return 0;

@@ -1,5 +1,7 @@
-// hdmnet train: the three training stages of HDMNET_SPEC.md s5, on one process or several (torchrun variables).
+// hdmnet train: the three training stages of docs/model.md "Training stages", on one process or several (torchrun
+// variables).
 #include <cstdio>
+#include <cstdlib>
 
 #include "commands.h"
 #include "hdmnet/core/error.h"
@@ -55,8 +57,9 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--matching-temperature", a->o.matching_temperature, "T of the descriptor stage's matching loss")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  sub->add_option("--descriptor-loss", a->o.descriptor_loss,
-                  "matching (spec s5) or nce (contrastive: cross-entropy of the true counterpart; docs/training.md)")
+  sub->add_option(
+         "--descriptor-loss", a->o.descriptor_loss,
+         "matching (the paper's) or nce (contrastive: cross-entropy of the true counterpart; docs/training.md)")
       ->check(CLI::IsMember({"matching", "nce"}))
       ->capture_default_str();
   sub->add_option("--full-matching-weight", a->o.full_matching_weight,
@@ -64,7 +67,7 @@ Command add_train_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--train-detector", a->o.train_detector,
-                "Stage full: the detector learns too, with its chamfer loss added (the spec freezes it)");
+                "Stage full: the detector learns too, with its chamfer loss added (the paper freezes it)");
   sub->add_option("--detector-loss-weight", a->o.detector_loss_weight, "Weight of that chamfer loss")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
@@ -132,7 +135,7 @@ Command add_train_command(CLI::App& app) {
             o.train_data = spec(a->root, a->train_sequences);
             if (a->val_sequences != "none")
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
-            train::Trainer trainer(o, train::Distributed::from_environment());
+            train::Trainer trainer(o, train::Distributed::from_variables(std::getenv));
             if (a->benchmark > 0) {
               const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);
               std::printf("%s", p.to_markdown().c_str());

@@ -2,11 +2,13 @@
 #include <cstdio>
 #include <optional>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "figures.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/transform_io.h"
-#include "net_runner.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
 
 namespace hdmnet::cli {
 
@@ -45,9 +47,10 @@ Command add_visualize_command(CLI::App& app) {
             const PointCloud source = read_point_cloud(a->source);
             const PointCloud target = read_point_cloud(a->target);
             make_output_dir(a->out);
-            NetRunner net(a->model, a->seed, a->threads);
+            model::configure_runtime(a->threads);
+            model::HDMNetRegistration net({resolve_model(a->model), "cpu", a->seed});
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
-            const RegistrationDetails d = net.register_scans(source, target);
+            const RegistrationDetails d = net.register_scans_detailed(source, target);
             const HDMNetFigures figs =
                 write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d, T_gt,
                                      net.trained() ? "HDMNet" : "HDMNet (RANDOM WEIGHTS)", a->extent_m);

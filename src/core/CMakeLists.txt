@@ -16,8 +16,10 @@ add_library(hdmnet_core
   metrics.cpp
   registration_details.cpp
 )
-target_include_directories(hdmnet_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/generated)
-target_include_directories(hdmnet_core SYSTEM PUBLIC ${NANOFLANN_INCLUDE_DIR})
+target_include_directories(hdmnet_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                           $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated> $<INSTALL_INTERFACE:include>)
+# No public header includes nanoflann: only the project's own sources get it (it is not part of the package).
+target_include_directories(hdmnet_core SYSTEM PUBLIC $<BUILD_INTERFACE:${NANOFLANN_INCLUDE_DIR}>)
 target_link_libraries(hdmnet_core PUBLIC Eigen3::Eigen Threads::Threads)
 if(TARGET liblzf::liblzf)
   target_link_libraries(hdmnet_core PRIVATE liblzf::liblzf)

@@ -102,4 +102,10 @@ PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options)
   return out;
 }
 
+PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, const PreprocessOptions& options) {
+  PreprocessOptions t = options;
+  t.seed = options.seed + 1;
+  return {preprocess(source, options), preprocess(target, t)};
+}
+
 }  // namespace hdmnet

@@ -1,7 +1,9 @@
 #include "hdmnet/core/transform_io.h"
 
+#include <cstdio>
 #include <vector>
 
+#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
 #include "text_util.h"
 
@@ -28,6 +30,19 @@ Transform read_transform_file(const std::string& path) {
   } catch (const Error& e) {
     throw FileError(path, e.what());
   }
+}
+
+void write_transform_file(const std::string& path, const Transform& T_target_source, const std::string& comment) {
+  if (!T_target_source.matrix().allFinite())
+    throw Error("write_transform_file: " + path + ": the transform is not finite");
+  std::string text = comment.empty() ? "" : "# " + comment + "\n";
+  const auto v = transform_to_3x4(T_target_source);
+  char buf[64];
+  for (std::size_t k = 0; k < 12; ++k) {
+    std::snprintf(buf, sizeof buf, "%.9f%s", v[k], k % 4 == 3 ? "\n" : " ");
+    text += buf;
+  }
+  write_file_atomically(path, text);
 }
 
 }  // namespace hdmnet

@@ -14,6 +14,7 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/progress.h"
+#include "hdmnet/core/timing.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/version.h"
 
@@ -217,10 +218,6 @@ RecallCurveOptions curves_of(const json& o) {
 
 const char* kOutputs[] = {"pairs.csv",      "summary.json",   "table.md",         "options.json",
                           "recall_rte.png", "recall_rre.png", "recall_curves.png"};
-
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
 
 bool same_preprocessing(const PreprocessOptions& a, const PreprocessOptions& b) {
   return a.voxel_size_m == b.voxel_size_m && a.voxel_mode == b.voxel_mode && a.num_points == b.num_points;
@@ -432,11 +429,11 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
             x.options = po;
             const auto t0 = std::chrono::steady_clock::now();
             try {
-              PreprocessOptions s = po, t = po;
+              PreprocessOptions s = po;
               s.seed = seed;  // the pair's own seeds, so that its samples do not depend on the order of pairs
-              t.seed = seed + 1;
-              x.source = preprocess(source_raw, s);
-              x.target = preprocess(target_raw, t);
+              PreparedPair prepared_pair = prepare_pair(source_raw, target_raw, s);
+              x.source = std::move(prepared_pair.source);
+              x.target = std::move(prepared_pair.target);
             } catch (const std::exception& e) {
               x.error = std::string("preprocessing (voxel ") + std::to_string(po.voxel_size_m) + " m): " + e.what();
             }

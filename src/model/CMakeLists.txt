@@ -26,8 +26,5 @@ add_library(hdmnet_model
 find_package(OpenMP REQUIRED)
 target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 target_compile_options(hdmnet_model PRIVATE ${HDMNET_WARNINGS})
-target_compile_definitions(hdmnet_model PRIVATE HDMNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# model_methods.cpp defines add_model_methods(): hdmnet_eval links us and registers "hdmnet" (src/eval/CMakeLists.txt).
-set_target_properties(hdmnet_model PROPERTIES HDMNET_PROVIDES_METHODS ON)
 # LibTorch's headers dominate compile time (~15 s a file): parse them once.
 target_precompile_headers(hdmnet_model PRIVATE <torch/torch.h>)

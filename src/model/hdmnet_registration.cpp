@@ -2,21 +2,16 @@
 
 #include <torch/torch.h>
 
-#include <chrono>
-#include <cstdlib>
-#include <filesystem>
-
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/timing.h"
+#include "hdmnet/model/checkpoint.h"
+#include "hdmnet/model/runtime.h"
 
 namespace hdmnet::model {
 
 namespace fs = std::filesystem;
 
 namespace {
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 torch::Tensor to_tensor(const PointCloud& cloud, const torch::Device& device) {
   // xyz is N packed Vector3f: wrap without a copy, then copy once to the device.
   auto t = torch::from_blob(const_cast<Eigen::Vector3f*>(cloud.xyz.data()), {1, static_cast<int64_t>(cloud.size()), 3},
@@ -32,86 +27,109 @@ std::vector<Eigen::Vector3f> to_points(const torch::Tensor& xyz) {
   for (std::size_t i = 0; i < out.size(); ++i) out[i] = Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
   return out;
 }
+
+// One layer's (R, t) of batch element 0 as a Transform.
+Transform layer_transform(const RegistrationStep& step) {
+  const auto R = step.R[0].to(torch::kCPU, torch::kDouble).contiguous();
+  const auto t = step.t[0].to(torch::kCPU, torch::kDouble).contiguous();
+  const double* r = R.data_ptr<double>();
+  const double* v = t.data_ptr<double>();
+  Transform T = Transform::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) T.linear()(i, j) = r[3 * i + j];
+    T.translation()(i) = v[i];
+  }
+  return T;
+}
 }  // namespace
 
-std::string default_model_path() {
-  std::vector<fs::path> candidates;
-  if (const char* env = std::getenv("HDMNET_MODEL")) candidates.emplace_back(env);
+std::string find_shipped_model(const std::vector<fs::path>& dirs) {
   std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path() / ".." / ".." / "models" / "hdmnet_kitti.pt");  // build/bin -> checkout
-    candidates.push_back(exe.parent_path() / ".." / "share" / "hdmnet" / "models" / "hdmnet_kitti.pt");
+  for (const auto& d : dirs) {
+    const fs::path c = d / kShippedModelName;
+    if (fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
   }
-  candidates.push_back(fs::path(HDMNET_SOURCE_DIR) / "models" / "hdmnet_kitti.pt");
-  for (const auto& c : candidates)
-    if (fs::exists(c, ec)) return fs::weakly_canonical(c, ec).string();
   return {};
 }
 
-HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
-    : options_(options), device_(options.device) {
-  const std::string path = options.model_path.empty() ? default_model_path() : options.model_path;
-  if (!path.empty()) {
-    net_ = load_checkpoint(path, device_, &info_);
-    source_ = path;
+bool checkpoint_is_trained(const std::string& path) { return !path.empty() && read_checkpoint_info(path).trained(); }
+
+namespace {
+std::string describe_text(const std::string& path, bool trained) {
+  if (!trained)
+    return std::string("RANDOM WEIGHTS (") + (path.empty() ? "no trained model found" : path) +
+           "): estimates are meaningless until a trained model is given with --model";
+  return "trained model " + path;
+}
+}  // namespace
+
+std::string describe_model(const std::string& path) { return describe_text(path, checkpoint_is_trained(path)); }
+
+struct HDMNetRegistration::Impl {
+  HDMNetRegistrationOptions options;
+  CheckpointInfo info;
+  torch::Device device{torch::kCPU};
+  HDMNet net{nullptr};
+
+  /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
+  RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
+};
+
+HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.options = options;
+  m.device = torch::Device(options.device);
+  if (!options.model_path.empty()) {
+    m.net = load_checkpoint(options.model_path, m.device, &m.info);
   } else {
-    torch::manual_seed(options.seed);
-    info_.options = HDMNetOptions::paper();
-    info_.metadata = {{"trained", false}};
-    net_ = HDMNet(info_.options);
-    net_->to(device_);
-    source_ = "";
+    const ScopedTorchSeed seed(options.seed);  // the random initialisation, without touching the caller's stream
+    m.info.options = HDMNetOptions::paper();
+    m.info.metadata = {{"trained", false}};
+    m.net = HDMNet(m.info.options);
+    m.net->to(m.device);
   }
-  net_->eval();
+  m.net->eval();
 }
 
-std::string HDMNetRegistration::describe() const {
-  if (!trained())
-    return std::string("RANDOM WEIGHTS (") + (source_.empty() ? "no trained model found" : source_) +
-           "): estimates are meaningless until a trained model is given with --model";
-  return "trained model " + source_;
-}
+HDMNetRegistration::~HDMNetRegistration() = default;
+HDMNetRegistration::HDMNetRegistration(HDMNetRegistration&&) noexcept = default;
+HDMNetRegistration& HDMNetRegistration::operator=(HDMNetRegistration&&) noexcept = default;
+
+bool HDMNetRegistration::trained() const { return impl_->info.trained(); }
+const std::string& HDMNetRegistration::model_path() const { return impl_->options.model_path; }
+
+std::string HDMNetRegistration::describe() const { return describe_text(impl_->options.model_path, trained()); }
 
 PreprocessOptions HDMNetRegistration::preprocessing() const {
   PreprocessOptions p;
-  p.voxel_size_m = info_.options.voxel_size_m;
-  p.num_points = static_cast<std::size_t>(info_.options.num_points);
-  p.seed = options_.seed;
+  p.voxel_size_m = impl_->info.options.voxel_size_m;
+  p.num_points = static_cast<std::size_t>(impl_->info.options.num_points);
+  p.seed = impl_->options.seed;
   return p;
 }
 
 RegistrationResult HDMNetRegistration::register_pair(const PointCloud& source, const PointCloud& target) {
-  return run(source, target, nullptr);
+  return impl_->run(source, target, nullptr);
 }
 
-RegistrationResult HDMNetRegistration::run(const PointCloud& source, const PointCloud& target,
-                                           RegistrationDetails* details) {
-  const auto n = static_cast<std::size_t>(info_.options.num_points);
+RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const PointCloud& target,
+                                                 RegistrationDetails* details) {
+  const auto n = static_cast<std::size_t>(info.options.num_points);
   if (source.size() != n || target.size() != n)
     throw Error("hdmnet: the network takes " + std::to_string(n) + " points per cloud, got " +
                 std::to_string(source.size()) + " and " + std::to_string(target.size()) +
                 " (preprocess with preprocessing() first)");
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = SteadyClock::now();
+  const ScopedThreads threads(options.num_threads);
   torch::InferenceMode guard;
-  const auto src = to_tensor(source, device_), tgt = to_tensor(target, device_);
-  const HDMNetOutput out = net_->forward(src, tgt);
-  auto layer_transform = [&](const RegistrationStep& step) {
-    const auto R = step.R[0].to(torch::kCPU, torch::kDouble).contiguous();
-    const auto t = step.t[0].to(torch::kCPU, torch::kDouble).contiguous();
-    Transform T = Transform::Identity();
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) T.linear()(i, j) = R[i][j].item<double>();
-      T.translation()(i) = t[i].item<double>();
-    }
-    return T;
-  };
+  const auto src = to_tensor(source, device), tgt = to_tensor(target, device);
+  const HDMNetOutput out = net->forward(src, tgt);
   RegistrationResult r;
   r.T_target_source = layer_transform(out.steps[0]);
   r.confidence = out.steps[0].confidence.mean().item<double>();
   r.valid = r.T_target_source.matrix().allFinite();
   r.inliers = static_cast<std::size_t>((out.steps[0].confidence > 0.5).sum().item<int64_t>());
-  r.message = trained() ? "" : "random weights";
+  r.message = info.trained() ? "" : "random weights";
   r.method_time_ms = ms_since(t0);
   if (details) {
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
@@ -132,31 +150,24 @@ RegistrationResult HDMNetRegistration::run(const PointCloud& source, const Point
   return r;
 }
 
-std::pair<PointCloud, PointCloud> HDMNetRegistration::prepare(const PointCloud& source,
-                                                              const PointCloud& target) const {
-  PreprocessOptions p = preprocessing();
-  PointCloud s = preprocess(source, p);
-  p.seed += 1;
-  PointCloud t = preprocess(target, p);
-  return {std::move(s), std::move(t)};
-}
-
 RegistrationResult HDMNetRegistration::register_scans(const PointCloud& source, const PointCloud& target) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto [s, t] = prepare(source, target);
+  const auto t0 = SteadyClock::now();
+  const PreparedPair in = prepare_pair(source, target, preprocessing());
   const double prep_ms = ms_since(t0);
-  RegistrationResult r = register_pair(s, t);
+  RegistrationResult r = register_pair(in.source, in.target);
   r.stage_times_ms["preprocess"] = prep_ms;
   r.stage_times_ms["network"] = r.method_time_ms;
   return r;
 }
 
 RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = SteadyClock::now();
   RegistrationDetails d;
-  std::tie(d.source, d.target) = prepare(source, target);
+  PreparedPair in = prepare_pair(source, target, preprocessing());
+  d.source = std::move(in.source);
+  d.target = std::move(in.target);
   const double prep_ms = ms_since(t0);
-  d.result = run(d.source, d.target, &d);
+  d.result = impl_->run(d.source, d.target, &d);
   d.result.stage_times_ms["preprocess"] = prep_ms;
   d.result.stage_times_ms["network"] = d.result.method_time_ms;
   return d;

@@ -1,9 +1,9 @@
-// HDMNet in the evaluator's method registry (include/hdmnet/eval/method_registry.h).
+// HDMNet in a method registry (include/hdmnet/model/methods.h).
+#include "hdmnet/model/methods.h"
+
 #include <cstdio>
 
-#include "hdmnet/eval/method_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
-#include "hdmnet/model/runtime.h"
 
 namespace hdmnet {
 
@@ -13,7 +13,7 @@ void add_model_methods(MethodRegistry& registry) {
     o.model_path = c.get_string("model", "");  // `hdmnet eval --model PATH` sets hdmnet.model
     o.device = c.get_string("device", "cpu");
     o.seed = c.seed;
-    model::configure_runtime(c.num_threads);
+    o.num_threads = c.num_threads;
     auto method = std::make_unique<model::HDMNetRegistration>(o);
     if (!method->trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", method->describe().c_str());
     return method;

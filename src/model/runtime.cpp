@@ -1,7 +1,12 @@
 #include "hdmnet/model/runtime.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <ATen/Parallel.h>
+#include <ATen/core/Generator.h>
+#include <ATen/core/Tensor.h>
 
+#include <algorithm>
+#include <mutex>
 #include <thread>
 
 namespace hdmnet::model {
@@ -9,13 +14,37 @@ namespace hdmnet::model {
 void configure_runtime(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(threads);
-  static bool interop_set = false;  // LibTorch allows setting the inter-op pool once, before first use
-  if (!interop_set) {
-    at::set_num_interop_threads(1);
-    interop_set = true;
-  }
+  static std::once_flag interop_set;  // LibTorch allows setting the inter-op pool once, before first use
+  std::call_once(interop_set, [] { at::set_num_interop_threads(1); });
 }
 
 int runtime_threads() { return at::get_num_threads(); }
+
+ScopedThreads::ScopedThreads(int threads) {
+  if (threads <= 0) return;
+  previous_ = at::get_num_threads();
+  if (previous_ != threads) at::set_num_threads(threads);
+}
+
+ScopedThreads::~ScopedThreads() {
+  if (previous_ > 0 && at::get_num_threads() != previous_) at::set_num_threads(previous_);
+}
+
+struct ScopedTorchSeed::Saved {
+  at::Tensor state;
+};
+
+ScopedTorchSeed::ScopedTorchSeed(uint64_t seed) : saved_(std::make_unique<Saved>()) {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  saved_->state = gen.get_state();
+  gen.set_current_seed(seed);
+}
+
+ScopedTorchSeed::~ScopedTorchSeed() {
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(saved_->state);
+}
 
 }  // namespace hdmnet::model

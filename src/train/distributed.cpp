@@ -38,8 +38,7 @@ Distributed::Distributed(const std::string& addr, int port, int rank, int world_
 
 Distributed::~Distributed() = default;
 
-std::unique_ptr<Distributed> Distributed::from_environment() {
-  auto get = [](const char* name) -> const char* { return std::getenv(name); };
+std::unique_ptr<Distributed> Distributed::from_variables(const std::function<const char*(const char*)>& get) {
   auto parse = [](const char* name, const char* text) {
     char* end = nullptr;
     const long v = std::strtol(text, &end, 10);

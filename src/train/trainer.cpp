@@ -15,8 +15,10 @@
 #include "hdmnet/core/metrics.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/core/timing.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/losses.h"
+#include "hdmnet/model/runtime.h"
 #include "hdmnet/train/training_curves.h"
 
 namespace hdmnet::train {
@@ -124,10 +126,6 @@ std::string StepProfile::to_markdown() const {
 
 namespace {
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 struct Batch {
   torch::Tensor source, target;  // [B, N, 3]
   torch::Tensor R, t;            // [B, 3, 3], [B, 3]
@@ -140,8 +138,9 @@ torch::Tensor cloud_tensor(const PointCloud& c) {
       .clone();
 }
 
-// Spec s5 augmentation: the source rotated about its origin by a random yaw (and small pitch / roll); the ground
-// truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so that a resumed run repeats it.
+// The paper's augmentation (docs/model.md "Training stages"): the source rotated about its origin by a random yaw
+// (and small pitch / roll); the ground truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so
+// that a resumed run repeats it.
 // Our addition (--augment-reverse): with probability 1/2 the pair is registered the other way round (source and
 // target swapped, T inverted). Pair lists run one way (i -> i + gap: the target lies ahead), and a network trained
 // on them learns that direction as a prior (t ~ (-gap x speed, 0, 0)) instead of matching, and then fails on pairs
@@ -214,6 +213,9 @@ Transform to_transform(const torch::Tensor& R, const torch::Tensor& t) {
 }  // namespace
 
 struct Trainer::State {
+  /// LibTorch's generator seeded with the run's seed for the trainer's lifetime, then restored (declared first, so
+  /// destroyed last).
+  std::unique_ptr<model::ScopedTorchSeed> torch_seed;
   TrainOptions o;
   std::unique_ptr<Distributed> dist;
   bool is_root = true;
@@ -258,7 +260,7 @@ struct Trainer::State {
       for (auto& m : net->modules(/*include_self=*/false))
         if (dynamic_cast<torch::nn::BatchNorm1dImpl*>(m.get())) m->eval();
     }
-    if (o.stage != Stage::kDetector && !detector_learns())  // spec s5: the detector is frozen in stages 1b and 2
+    if (o.stage != Stage::kDetector && !detector_learns())  // the paper freezes the detector in stages 1b and 2
       for (auto& m : net->pyramid()->named_children())
         if (m.key().rfind("detector", 0) == 0) m.value()->eval();
   }
@@ -430,7 +432,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
   if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
     throw Error("train: --descriptor-loss must be matching or nce, got '" + s.o.descriptor_loss + "'");
-  torch::manual_seed(s.o.seed);
+  s.torch_seed = std::make_unique<model::ScopedTorchSeed>(s.o.seed);
   try {
     s.device = torch::Device(s.o.device);
   } catch (const c10::Error&) {
@@ -486,7 +488,8 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   }
   s.o.model = s.net->options();
 
-  // What learns in this stage (spec s5): the detector alone in 1a; everything but the detector in 1b and 2.
+  // What learns in this stage (docs/model.md "Training stages"): the detector alone in 1a; everything but the detector
+  // in 1b and 2.
   std::set<const void*> detector;
   for (const auto& p : s.net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
   for (auto& p : s.net->parameters()) {

@@ -138,3 +138,20 @@ TEST(Rng, UniformIndexBoundsAndNormalMoments) {
   EXPECT_NEAR(sum / n, 0.0, 0.01);
   EXPECT_NEAR(sq / n, 1.0, 0.01);
 }
+
+TEST(Preprocess, PreparePairSamplesTheTargetWithTheNextSeed) {
+  const PointCloud a = random_cloud(30000, 11), b = random_cloud(30000, 12);
+  PreprocessOptions o;
+  o.voxel_size_m = 0.5;
+  o.num_points = 4096;
+  o.seed = 41;
+  const PreparedPair p = prepare_pair(a, b, o);
+  // By hand: the source with seed 41, the target with 42.
+  EXPECT_EQ(p.source.xyz, preprocess(a, o).xyz);
+  PreprocessOptions t = o;
+  t.seed = 42;
+  EXPECT_EQ(p.target.xyz, preprocess(b, t).xyz);
+  // The same cloud on both sides is not sampled the same way twice.
+  const PreparedPair same = prepare_pair(a, a, o);
+  EXPECT_NE(same.source.xyz, same.target.xyz);
+}

@@ -1,6 +1,8 @@
 // read_transform_file: the --gt files of `hdmnet visualize` and `hdmnet demo`.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/transform_io.h"
 #include "test_util.h"
@@ -49,4 +51,21 @@ TEST(TransformFile, BadFilesNameTheFileAndTheProblem) {
       << message_for(dir.file("lastrow.txt"));
   EXPECT_NE(message_for(dir.file("none.txt")).find("none.txt: no such file"), std::string::npos);
   EXPECT_THROW(read_transform_file(dir.file("none.txt")), FileError);
+}
+
+TEST(TransformFile, WriteThenReadGivesTheTransformBack) {
+  TempDir dir;
+  Transform T = Transform::Identity();
+  T.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, -0.5, 1).normalized()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(12.25, -3.5, 0.125);
+  write_transform_file(dir.file("gt.txt"), T, "T_target_source of a.bin -> b.bin");
+  const std::string text = hdmnet::test::read_bytes(dir.file("gt.txt"));
+  EXPECT_EQ(text.rfind("# T_target_source of a.bin -> b.bin\n", 0), 0u) << text;
+  const Transform back = read_transform_file(dir.file("gt.txt"));
+  EXPECT_LT((back.matrix() - T.matrix()).cwiseAbs().maxCoeff(), 1e-8);
+  // A non-finite transform is refused and the existing file is left as it was.
+  Transform bad = T;
+  bad.translation().x() = std::nan("");
+  EXPECT_THROW(write_transform_file(dir.file("gt.txt"), bad), Error);
+  EXPECT_EQ(hdmnet::test::read_bytes(dir.file("gt.txt")), text);
 }

@@ -13,6 +13,7 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/methods/default_registry.h"
 #include "test_util.h"
 
 namespace hdmnet {

@@ -6,8 +6,8 @@
 #include <limits>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/eval/method_registry.h"
 #include "hdmnet/eval/records.h"
+#include "hdmnet/methods/default_registry.h"
 #include "test_util.h"
 
 namespace hdmnet {

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "classical/synthetic_scene.h"
+#include "hdmnet/classical/registry.h"
 #include "hdmnet/core/metrics.h"
-#include "hdmnet/eval/method_registry.h"
 
 namespace hdmnet {
 namespace {

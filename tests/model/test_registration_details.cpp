@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <filesystem>
+
 #include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
 #include "model_test_util.h"
 #include "test_util.h"
 
@@ -102,4 +105,45 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
     for (const auto& q : d.target_keypoints[l]) EXPECT_TRUE(inside(q, d.target)) << q.transpose();
   }
   for (const auto& m : d.coarse_matches) EXPECT_TRUE(inside(m.target.cast<float>(), d.target)) << m.target.transpose();
+}
+
+TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {
+  torch::manual_seed(77);
+  const auto expected = torch::rand({8});
+  torch::manual_seed(77);
+  HDMNetRegistration random_weights({"", "cpu", 3});  // initialised under its own seed
+  EXPECT_FALSE(random_weights.trained());
+  EXPECT_NE(random_weights.describe().find("RANDOM WEIGHTS"), std::string::npos);
+  EXPECT_TRUE(torch::equal(torch::rand({8}), expected));
+  // Two models from the same seed have the same weights: the seed, not the caller's stream, decides them.
+  const PointCloud source = scene(1), target = scene(2);
+  HDMNetRegistration again({"", "cpu", 3});
+  EXPECT_TRUE(random_weights.register_scans(source, target)
+                  .T_target_source.isApprox(again.register_scans(source, target).T_target_source, 1e-12));
+}
+
+TEST(Runtime, ScopedThreadsRestoresLibTorchsThreadCount) {
+  const int before = hdmnet::model::runtime_threads();
+  {
+    const hdmnet::model::ScopedThreads guard(before + 1);
+    EXPECT_EQ(hdmnet::model::runtime_threads(), before + 1);
+  }
+  EXPECT_EQ(hdmnet::model::runtime_threads(), before);
+  {
+    const hdmnet::model::ScopedThreads leave(0);
+    EXPECT_EQ(hdmnet::model::runtime_threads(), before);
+  }
+}
+
+TEST(HDMNetRegistration, FindShippedModelTakesTheFirstFolderThatHasIt) {
+  hdmnet::test::TempDir dir;
+  namespace fs = std::filesystem;
+  fs::create_directories(dir.file("a"));
+  fs::create_directories(dir.file("b"));
+  fs::create_directories(dir.file("c"));
+  hdmnet::test::write_bytes(dir.file("b/hdmnet_kitti.pt"), "x");
+  hdmnet::test::write_bytes(dir.file("c/hdmnet_kitti.pt"), "y");
+  EXPECT_EQ(find_shipped_model({dir.file("a"), dir.file("b"), dir.file("c")}),
+            fs::weakly_canonical(dir.file("b/hdmnet_kitti.pt")).string());
+  EXPECT_EQ(find_shipped_model({dir.file("a")}), "");
 }

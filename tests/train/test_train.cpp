@@ -4,6 +4,8 @@
 #include <spawn.h>
 #include <sys/wait.h>
 #include <torch/torch.h>
+#include <cstdlib>
+#include <map>
 
 #include <filesystem>
 #include <fstream>
@@ -210,13 +212,33 @@ TEST(Train, BudgetCurveLaysResumedSegmentsEndToEnd) {
   }
 }
 
+TEST(TrainDistributed, LauncherVariablesAreReadFromWhatTheCallerPasses) {
+  // No WORLD_SIZE, or 1: not distributed.
+  EXPECT_EQ(train::Distributed::from_variables([](const char*) -> const char* { return nullptr; }), nullptr);
+  std::map<std::string, std::string> vars = {{"WORLD_SIZE", "1"}};
+  auto get = [&vars](const char* name) -> const char* {
+    const auto it = vars.find(name);
+    return it == vars.end() ? nullptr : it->second.c_str();
+  };
+  EXPECT_EQ(train::Distributed::from_variables(get), nullptr);
+  vars = {{"WORLD_SIZE", "2"}};
+  EXPECT_NE(hdmnet::test::error_message([&] { train::Distributed::from_variables(get); }).find("RANK is not"),
+            std::string::npos);
+  vars = {{"WORLD_SIZE", "two"}};
+  EXPECT_NE(hdmnet::test::error_message([&] { train::Distributed::from_variables(get); }).find("WORLD_SIZE='two'"),
+            std::string::npos);
+  vars = {{"WORLD_SIZE", "2"}, {"RANK", "0"}, {"MASTER_PORT", "29x"}};
+  EXPECT_NE(hdmnet::test::error_message([&] { train::Distributed::from_variables(get); }).find("MASTER_PORT='29x'"),
+            std::string::npos);
+}
+
 // The worker of the distributed test (run as a child process with RANK / WORLD_SIZE set).
 TEST(TrainDistributed, DISABLED_Worker) {
   const char* out = std::getenv("HDMNET_TEST_DDP_OUT");
   ASSERT_NE(out, nullptr);
   auto o = options(out, 1);  // one pair per rank and step
   o.freeze_batch_norm = true;
-  train::Trainer t(o, train::Distributed::from_environment());
+  train::Trainer t(o, train::Distributed::from_variables(std::getenv));
   EXPECT_TRUE(t.run());
 }
 

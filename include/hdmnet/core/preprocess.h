@@ -1,4 +1,5 @@
-// Preprocessing of HDMNET_SPEC.md s1: voxel downsampling, then random sampling to a fixed N (padding when short).
+// Preprocessing (docs/data_formats.md "Scans"): voxel downsampling, then random sampling to a fixed N (padding when
+// short).
 #pragma once
 
 #include <cstdint>
@@ -19,7 +20,7 @@ VoxelMode parse_voxel_mode(const std::string& name);  ///< "first" or "centroid"
 PointCloud voxel_downsample(const PointCloud& cloud, double voxel_size_m, VoxelMode mode = VoxelMode::kFirstPoint);
 
 /// Exactly `n` points: without replacement when the cloud has at least n (a uniformly random subset, in random
-/// order); otherwise every point once plus n - size() duplicates drawn uniformly (padding, spec s1). Seeded,
+/// order); otherwise every point once plus n - size() duplicates drawn uniformly (padding). Seeded,
 /// deterministic. Throws Error when the cloud is empty or n == 0.
 PointCloud random_sample(const PointCloud& cloud, std::size_t n, uint64_t seed);
 /// The indices random_sample would take.
@@ -33,5 +34,13 @@ struct PreprocessOptions {
 };
 /// voxel_downsample then random_sample; throws Error when nothing is left after voxelisation.
 PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options);
+
+/// A pair's input, as every method and the evaluator prepare it: the source with `options.seed`, the target with
+/// `options.seed + 1`, so that the two clouds' random samples are independent (a shared seed would pick the same
+/// indices in both and make similar scans look more alike than they are).
+struct PreparedPair {
+  PointCloud source, target;
+};
+PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, const PreprocessOptions& options);
 
 }  // namespace hdmnet

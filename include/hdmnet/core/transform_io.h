@@ -14,4 +14,8 @@ namespace hdmnet {
 /// is not a number, another count, or a matrix that is not rigid.
 Transform read_transform_file(const std::string& path);
 
+/// Writes `T_target_source` as read_transform_file reads it: a '#' comment line (`comment`, when not empty), then
+/// the 3x4 row-major [R | t] on three lines with 9 decimals. Atomic: the file is whole or untouched.
+void write_transform_file(const std::string& path, const Transform& T_target_source, const std::string& comment = "");
+
 }  // namespace hdmnet

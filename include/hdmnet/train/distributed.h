@@ -4,6 +4,7 @@
 
 #include <torch/types.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,9 +16,11 @@ class Distributed {
   /// Joins the process group; rank 0 hosts the TCPStore. Throws hdmnet::Error when the rendezvous fails.
   Distributed(const std::string& master_addr, int master_port, int rank, int world_size);
   ~Distributed();
-  /// From MASTER_ADDR (default 127.0.0.1), MASTER_PORT (default 29500), RANK, WORLD_SIZE; null when WORLD_SIZE is
-  /// unset or 1. Throws hdmnet::Error naming the variable that is malformed.
-  static std::unique_ptr<Distributed> from_environment();
+  /// The launcher's variables by name, as torchrun sets them in the environment: MASTER_ADDR (default 127.0.0.1),
+  /// MASTER_PORT (default 29500), RANK, WORLD_SIZE. `get(name)` returns the value or null when unset (a program
+  /// passes std::getenv; library code reads no environment). Null when WORLD_SIZE is unset or 1. Throws
+  /// hdmnet::Error naming the variable that is malformed.
+  static std::unique_ptr<Distributed> from_variables(const std::function<const char*(const char*)>& get);
 
   int rank() const { return rank_; }
   int world_size() const { return world_size_; }

@@ -1,9 +1,8 @@
-#include "hdmnet/eval/method_registry.h"
+// The classical methods' registry entries and the ICP refinement wrapper (include/hdmnet/classical/registry.h).
+#include "hdmnet/classical/registry.h"
 
-#include <chrono>
-
-#include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/methods.h"
+#include "hdmnet/core/timing.h"
 
 namespace hdmnet {
 
@@ -87,13 +86,15 @@ class RefinedMethod : public RegistrationMethod {
   PreprocessOptions preprocessing() const override { return preprocess_; }
 
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = SteadyClock::now();
     const PreprocessOptions b = base_->preprocessing();
     RegistrationResult coarse;
-    if (b.num_points > 0 && (source.size() != b.num_points || target.size() != b.num_points))
-      coarse = base_->register_pair(random_sample(source, b.num_points, b.seed),
-                                    random_sample(target, b.num_points, b.seed + 1));
-    else
+    if (b.num_points > 0 && (source.size() != b.num_points || target.size() != b.num_points)) {
+      PreprocessOptions sample_only = b;
+      sample_only.voxel_size_m = 0;  // the input is voxelised already
+      const PreparedPair sub = prepare_pair(source, target, sample_only);
+      coarse = base_->register_pair(sub.source, sub.target);
+    } else
       coarse = base_->register_pair(source, target);
     const double base_ms = ms_since(t0);
     if (!coarse.valid) return coarse;
@@ -109,9 +110,6 @@ class RefinedMethod : public RegistrationMethod {
   }
 
  private:
-  static double ms_since(std::chrono::steady_clock::time_point t0) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  }
   std::string name_;
   std::unique_ptr<RegistrationMethod> base_;
   PreprocessOptions preprocess_;
@@ -120,6 +118,13 @@ class RefinedMethod : public RegistrationMethod {
 
 }  // namespace
 
+std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
+                                                        std::unique_ptr<RegistrationMethod> base,
+                                                        const PreprocessOptions& preprocess, const IcpOptions& icp) {
+  if (!base) throw Error(name + ": no base method");
+  return std::make_unique<RefinedMethod>(name, std::move(base), preprocess, icp);
+}
+
 void add_refined_method(MethodRegistry& r, const std::string& name, const std::string& label, const std::string& base) {
   MethodFactory base_factory = r.factory(base);
   r.add(name, label, [name, base_factory](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
@@ -127,7 +132,7 @@ void add_refined_method(MethodRegistry& r, const std::string& name, const std::s
     icp.max_iterations = c.get_int("icp_max_iterations", icp.max_iterations);
     icp.normals_radius_m = c.get_double("icp_normals_radius_m", icp.normals_radius_m);
     icp.num_threads = c.num_threads;
-    return std::make_unique<RefinedMethod>(name, base_factory(c), c.preprocess, icp);
+    return make_refined_method(name, base_factory(c), c.preprocess, icp);
   });
 }
 
@@ -140,16 +145,6 @@ void add_classical_methods(MethodRegistry& r) {
   r.add("fgr", "FGR", [](MethodConfig& c) { return make_fgr_method(common_options(c), read_fgr(c)); });
   r.add("ransac", "RANSAC (FPFH)",
         [](MethodConfig& c) { return make_ransac_method(common_options(c), read_ransac(c)); });
-}
-
-MethodRegistry default_method_registry() {
-  MethodRegistry r;
-  add_classical_methods(r);
-#if HDMNET_WITH_MODEL
-  add_model_methods(r);  // HDMNet and its variants, from hdmnet_model
-#endif
-  if (r.has("hdmnet")) add_refined_method(r, "hdmnet_icp", "HDMNet + ICP", "hdmnet");
-  return r;
 }
 
 }  // namespace hdmnet

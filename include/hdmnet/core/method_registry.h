@@ -1,13 +1,11 @@
-// The registry of registration methods by name (--methods icp_p2p,ransac,hdmnet), as factories. Header-only, so that
-// a method library (hdmnet_model for HDMNet) can add its methods without linking the evaluator:
+// The registry of registration methods by name (--methods icp_p2p,ransac,hdmnet), as factories. It lives in core,
+// below every method library, so that each adds its own methods without the evaluator knowing them:
 //
-//   void hdmnet::add_model_methods(MethodRegistry& r) {
-//     r.add("hdmnet", "HDMNet", [](MethodConfig& c) { return make_hdmnet_method(c.get_string("checkpoint", ""), ...);
-//     });
-//   }
+//   add_classical_methods(r);  // hdmnet_classical: identity, icp_p2p, icp_p2pl, fgr, ransac
+//   add_model_methods(r);      // hdmnet_model: hdmnet
 //
-// default_method_registry() (hdmnet_eval) calls add_classical_methods() and, when hdmnet_model is linked (see
-// src/eval/CMakeLists.txt), add_model_methods().
+// default_method_registry() (hdmnet_methods, include/hdmnet/methods/default_registry.h) composes them; the evaluator
+// takes any registry.
 #pragma once
 
 #include <cstdint>
@@ -147,18 +145,5 @@ class MethodRegistry {
   std::map<std::string, Entry> entries_;
   std::vector<std::string> order_;
 };
-
-/// identity, icp_p2p, icp_p2pl, fgr, ransac (hdmnet_eval; options read through MethodConfig, see docs/baselines.md).
-void add_classical_methods(MethodRegistry& registry);
-/// Defined by the model library (hdmnet_model) when it provides methods; called only when that library is linked.
-void add_model_methods(MethodRegistry& registry);
-/// Adds `name`: method `base` followed by coarse-to-fine point-to-plane ICP (1.0 -> 0.5 -> 0.3 m) started at the base's
-/// estimate. Input: the dataset's preprocessing (what ICP refines); the base gets a random subsample of it when it
-/// takes fewer points. Options: the base's own keys, plus icp_max_iterations and icp_normals_radius_m.
-void add_refined_method(MethodRegistry& registry, const std::string& name, const std::string& label,
-                        const std::string& base);
-/// Every method of this build: the classical ones, then the model's when hdmnet_model is linked, and "hdmnet_icp"
-/// (HDMNet refined by ICP) when hdmnet is there.
-MethodRegistry default_method_registry();
 
 }  // namespace hdmnet

@@ -1,0 +1,51 @@
+# The CMake package: `find_package(hdmnet)` gives hdmnet::core, hdmnet::methods, hdmnet::model, ... (the same
+# names as the ALIAS targets of a build that add_subdirectory()s this project). Installs the libraries, their
+# headers, the `hdmnet` tool and the shipped model (share/hdmnet/models/).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+# Library targets of this build (the training-only build has no classical, eval or sim).
+set(_hdmnet_libraries core data model methods)
+foreach(_lib classical eval viz train)
+  if(TARGET hdmnet_${_lib})
+    list(APPEND _hdmnet_libraries ${_lib})
+  endif()
+endforeach()
+set(_hdmnet_targets "")
+foreach(_lib ${_hdmnet_libraries})
+  add_library(hdmnet::${_lib} ALIAS hdmnet_${_lib})
+  set_target_properties(hdmnet_${_lib} PROPERTIES EXPORT_NAME ${_lib} OUTPUT_NAME hdmnet_${_lib})
+  list(APPEND _hdmnet_targets hdmnet_${_lib})
+endforeach()
+
+install(TARGETS ${_hdmnet_targets} EXPORT hdmnetTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS hdmnet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Headers of the exported libraries (the simulator is reached through the `hdmnet simulate` tool).
+install(DIRECTORY include/hdmnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        FILES_MATCHING PATTERN "*.h" PATTERN "sim" EXCLUDE)
+install(FILES ${PROJECT_BINARY_DIR}/generated/hdmnet/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hdmnet)
+if(EXISTS ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt)
+  install(FILES ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/models)
+endif()
+
+set(HDMNET_PACKAGE_HAS_CLASSICAL OFF)
+if(TARGET hdmnet_classical)
+  set(HDMNET_PACKAGE_HAS_CLASSICAL ON)
+endif()
+set(HDMNET_PACKAGE_HAS_VIZ OFF)
+if(TARGET hdmnet_viz)
+  set(HDMNET_PACKAGE_HAS_VIZ ON)
+endif()
+set(HDMNET_PACKAGE_HAS_LZF OFF)
+if(TARGET liblzf::liblzf)
+  set(HDMNET_PACKAGE_HAS_LZF ON)
+endif()
+install(EXPORT hdmnetTargets NAMESPACE hdmnet:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hdmnet)
+configure_package_config_file(cmake/hdmnetConfig.cmake.in ${PROJECT_BINARY_DIR}/hdmnetConfig.cmake PATH_VARS CMAKE_INSTALL_DATADIR
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hdmnet)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/hdmnetConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/hdmnetConfig.cmake ${PROJECT_BINARY_DIR}/hdmnetConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hdmnet)

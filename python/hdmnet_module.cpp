@@ -1,0 +1,240 @@
+// `import hdmnet`: scans in and out as NumPy arrays, registration by any method of this build (HDMNet, HDMNet + ICP,
+// the classical ones), with the GIL released while a registration runs.
+#include <dlfcn.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/io.h"
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/timing.h"
+#include "hdmnet/methods/default_registry.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
+#include "hdmnet/version.h"
+
+namespace py = pybind11;
+namespace fs = std::filesystem;
+
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+// The shipped model beside this module: build/python/ -> models/ of the checkout; installed under
+// PREFIX/lib/python3/dist-packages -> PREFIX/share/hdmnet/models; then the configured install folder.
+std::string shipped_model() {
+  std::vector<fs::path> dirs;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&shipped_model), &info) && info.dli_fname) {
+    const fs::path here = fs::path(info.dli_fname).parent_path();
+    dirs.push_back(here / ".." / ".." / "models");
+    dirs.push_back(here / ".." / ".." / ".." / "share" / "hdmnet" / "models");
+  }
+  dirs.emplace_back(HDMNET_INSTALL_MODEL_DIR);
+  return hdmnet::model::find_shipped_model(dirs);
+}
+
+// N x 3 (x y z) or N x 4 (x y z intensity) float array -> PointCloud.
+hdmnet::PointCloud to_cloud(const FloatArray& a, const char* what) {
+  if (a.ndim() != 2 || (a.shape(1) != 3 && a.shape(1) != 4)) {
+    std::string shape;
+    for (py::ssize_t d = 0; d < a.ndim(); ++d) shape += (d ? " x " : "") + std::to_string(a.shape(d));
+    throw py::value_error(std::string(what) + " must be an N x 3 or N x 4 float array, got " +
+                          (shape.empty() ? "a scalar" : shape));
+  }
+  const auto n = static_cast<std::size_t>(a.shape(0)), c = static_cast<std::size_t>(a.shape(1));
+  hdmnet::PointCloud cloud;
+  cloud.xyz.resize(n);
+  if (c == 4) cloud.intensity.resize(n);
+  const float* p = a.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    cloud.xyz[i] = Eigen::Vector3f(p[c * i], p[c * i + 1], p[c * i + 2]);
+    if (c == 4) cloud.intensity[i] = p[c * i + 3];
+  }
+  const std::size_t bad = hdmnet::count_non_finite(cloud);
+  if (bad) throw py::value_error(std::string(what) + " has " + std::to_string(bad) + " non-finite points");
+  if (n == 0) throw py::value_error(std::string(what) + " has no points");
+  return cloud;
+}
+
+// PointCloud -> N x 4 (x y z intensity; intensity 0 when the file had none).
+py::array_t<float> to_array(const hdmnet::PointCloud& cloud) {
+  py::array_t<float> out({static_cast<py::ssize_t>(cloud.size()), static_cast<py::ssize_t>(4)});
+  float* p = out.mutable_data();
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    p[4 * i] = cloud.xyz[i].x();
+    p[4 * i + 1] = cloud.xyz[i].y();
+    p[4 * i + 2] = cloud.xyz[i].z();
+    p[4 * i + 3] = cloud.has_intensity() ? cloud.intensity[i] : 0.0f;
+  }
+  return out;
+}
+
+struct Result {
+  py::array_t<double> T_target_source;
+  bool valid = false;
+  double confidence = 0;
+  std::string message;
+  std::string method;
+  std::map<std::string, double> timings_ms;
+};
+
+// One method, built once (HDMNet loads its weights here) and run on any number of pairs.
+class Registration {
+ public:
+  Registration(const std::string& method, const std::optional<std::string>& model,
+               const std::optional<std::string>& refine, bool robust, uint64_t seed, int threads,
+               const std::map<std::string, std::string>& options) {
+    if (robust)
+      throw py::value_error("robust=True: the robust mode (yaw and sampling hypotheses) is not part of this build yet");
+    name_ = method;
+    if (refine) {
+      if (*refine != "icp") throw py::value_error("refine must be None or 'icp', got '" + *refine + "'");
+      if (method != "hdmnet") throw py::value_error("refine='icp' refines method 'hdmnet' (as hdmnet_icp)");
+      name_ = "hdmnet_icp";
+    }
+    const hdmnet::MethodRegistry registry = hdmnet::default_method_registry();
+    hdmnet::MethodConfig config;
+    config.preprocess.seed = seed;
+    config.seed = seed;
+    config.num_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    config.settings = options;
+    if (name_ == "hdmnet" || name_ == "hdmnet_icp") {
+      if (model && options.count("model")) throw py::value_error("model given twice (model= and options['model'])");
+      if (!options.count("model")) config.settings["model"] = model ? *model : shipped_model();
+    } else if (model) {
+      throw py::value_error("model= is for method 'hdmnet', not '" + name_ + "'");
+    }
+    const auto t0 = hdmnet::SteadyClock::now();
+    {
+      py::gil_scoped_release release;
+      method_ = registry.create(name_, config);
+    }
+    load_ms_ = hdmnet::ms_since(t0);
+  }
+
+  Result run(const FloatArray& source, const FloatArray& target) {
+    const hdmnet::PointCloud s = to_cloud(source, "source"), t = to_cloud(target, "target");
+    hdmnet::RegistrationResult r;
+    double prep_ms = 0;
+    {
+      py::gil_scoped_release release;
+      const auto t0 = hdmnet::SteadyClock::now();
+      const hdmnet::PreparedPair in = hdmnet::prepare_pair(s, t, method_->preprocessing());
+      prep_ms = hdmnet::ms_since(t0);
+      r = method_->register_pair(in.source, in.target);
+    }
+    Result out;
+    out.T_target_source = py::array_t<double>({4, 4});
+    auto m = out.T_target_source.mutable_unchecked<2>();
+    const Eigen::Matrix4d M = r.T_target_source.matrix();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) m(i, j) = M(i, j);
+    out.valid = r.valid;
+    out.confidence = r.confidence;
+    out.message = r.message;
+    out.method = name_;
+    out.timings_ms = r.stage_times_ms;
+    out.timings_ms["preprocess"] = prep_ms;
+    out.timings_ms["method"] = r.method_time_ms;
+    out.timings_ms["end_to_end"] = prep_ms + r.method_time_ms;
+    return out;
+  }
+
+  const std::string& name() const { return name_; }
+  double load_ms() const { return load_ms_; }
+
+ private:
+  std::string name_;
+  std::unique_ptr<hdmnet::RegistrationMethod> method_;
+  double load_ms_ = 0;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(hdmnet, m) {
+  m.doc() = "hdmnet: large-scale outdoor LiDAR registration with HDMNet (Xue, Lu, Chen, WACV 2024)";
+  m.attr("__version__") = HDMNET_VERSION;
+  // pybind11 tries the translators last-registered first: the derived FileError after its base.
+  py::register_exception<hdmnet::Error>(m, "Error", PyExc_RuntimeError);
+  py::register_exception<hdmnet::FileError>(m, "FileError", PyExc_OSError);
+
+  m.def(
+      "read_point_cloud",
+      [](const std::string& path) {
+        hdmnet::PointCloud c;
+        {
+          py::gil_scoped_release release;
+          c = hdmnet::read_point_cloud(path);
+        }
+        return to_array(c);
+      },
+      py::arg("path"),
+      "Reads a scan (KITTI .bin, nuScenes .pcd.bin, PCD, PLY) as an N x 4 float32 array: x, y, z, intensity "
+      "(0 where the file has none).");
+
+  m.def(
+      "methods",
+      [] {
+        const hdmnet::MethodRegistry r = hdmnet::default_method_registry();
+        std::vector<std::pair<std::string, std::string>> out;
+        for (const auto& n : r.names()) out.emplace_back(n, r.label(n));
+        return out;
+      },
+      "The methods of this build as (name, label) pairs: identity, icp_p2p, icp_p2pl, fgr, ransac, hdmnet, "
+      "hdmnet_icp.");
+
+  m.def("shipped_model", &shipped_model, "Path of the shipped HDMNet checkpoint, or '' when it is not installed.");
+
+  m.def(
+      "set_num_threads", [](int n) { hdmnet::model::configure_runtime(n); }, py::arg("threads"),
+      "LibTorch's process-wide thread count (0 = every core), like torch.set_num_threads. Registrations use their "
+      "own `threads` argument for the duration of each call either way.");
+
+  py::class_<Result>(m, "Result", "A registration: T_target_source maps source points into the target frame.")
+      .def_readonly("T_target_source", &Result::T_target_source, "4 x 4 float64 array")
+      .def_readonly("valid", &Result::valid, "False when the method failed (T is then not an estimate)")
+      .def_readonly("confidence", &Result::confidence,
+                    "HDMNet: mean correspondence confidence; ICP: fitness; RANSAC: inlier ratio")
+      .def_readonly("message", &Result::message, "Why it is not valid, or notes")
+      .def_readonly("method", &Result::method)
+      .def_readonly("timings_ms", &Result::timings_ms, "preprocess, method, end_to_end and the method's stages")
+      .def("__repr__", [](const Result& r) {
+        return "<hdmnet.Result " + r.method + " valid=" + (r.valid ? "True" : "False") +
+               " confidence=" + std::to_string(r.confidence) + ">";
+      });
+
+  py::class_<Registration>(m, "Registration",
+                           "A registration method built once (HDMNet loads its weights) for many pairs.")
+      .def(py::init<const std::string&, const std::optional<std::string>&, const std::optional<std::string>&, bool,
+                    uint64_t, int, const std::map<std::string, std::string>&>(),
+           py::arg("method") = "hdmnet", py::arg("model") = py::none(), py::arg("refine") = py::none(),
+           py::arg("robust") = false, py::arg("seed") = 0, py::arg("threads") = 0,
+           py::arg("options") = std::map<std::string, std::string>{},
+           "method: a name of hdmnet.methods(); model: an HDMNet checkpoint (default: the shipped one); refine: None "
+           "or 'icp'; threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
+      .def("register", &Registration::run, py::arg("source"), py::arg("target"),
+           "Registers two raw N x 3 / N x 4 float arrays (voxelised and sampled as the method expects).")
+      .def_property_readonly("method", &Registration::name)
+      .def_property_readonly("load_ms", &Registration::load_ms);
+
+  m.def(
+      "register",
+      [](const FloatArray& source, const FloatArray& target, const std::optional<std::string>& model,
+         const std::optional<std::string>& refine, bool robust, const std::string& method, uint64_t seed, int threads) {
+        Registration reg(method, model, refine, robust, seed, threads, {});
+        return reg.run(source, target);
+      },
+      py::arg("source"), py::arg("target"), py::arg("model") = py::none(), py::arg("refine") = py::none(),
+      py::arg("robust") = false, py::arg("method") = "hdmnet", py::arg("seed") = 0, py::arg("threads") = 0,
+      "T_target_source of two scans (N x 3 or N x 4 float arrays) with HDMNet (refine='icp': refined by ICP) or a "
+      "classical method by name. For many pairs, build an hdmnet.Registration once.");
+}

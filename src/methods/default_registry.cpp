@@ -1,0 +1,22 @@
+#include "hdmnet/methods/default_registry.h"
+
+#include "hdmnet/model/methods.h"
+#if HDMNET_WITH_CLASSICAL
+#include "hdmnet/classical/registry.h"
+#endif
+
+namespace hdmnet {
+
+MethodRegistry default_method_registry() {
+  MethodRegistry r;
+#if HDMNET_WITH_CLASSICAL
+  add_classical_methods(r);
+#endif
+  add_model_methods(r);
+#if HDMNET_WITH_CLASSICAL
+  add_refined_method(r, "hdmnet_icp", "HDMNet + ICP", "hdmnet");
+#endif
+  return r;
+}
+
+}  // namespace hdmnet
