@@ -81,6 +81,7 @@ py::array_t<float> to_array(const hdmnet::PointCloud& cloud) {
 struct Result {
   py::array_t<double> T_target_source;
   bool valid = false;
+  bool declined = false;
   double confidence = 0;
   std::string message;
   std::string method;
@@ -139,6 +140,7 @@ class Registration {
     for (int i = 0; i < 4; ++i)
       for (int j = 0; j < 4; ++j) m(i, j) = M(i, j);
     out.valid = r.valid;
+    out.declined = r.declined;
     out.confidence = r.confidence;
     out.message = r.message;
     out.method = name_;
@@ -202,8 +204,11 @@ PYBIND11_MODULE(hdmnet, m) {
   py::class_<Result>(m, "Result", "A registration: T_target_source maps source points into the target frame.")
       .def_readonly("T_target_source", &Result::T_target_source, "4 x 4 float64 array")
       .def_readonly("valid", &Result::valid, "False when the method failed (T is then not an estimate)")
+      .def_readonly("declined", &Result::declined,
+                    "valid is False, yet T_target_source is the estimate, declined as untrustworthy (HDMNet: "
+                    "confidence below the model's calibrated threshold)")
       .def_readonly("confidence", &Result::confidence,
-                    "HDMNet: mean correspondence confidence; ICP: fitness; RANSAC: inlier ratio")
+                    "HDMNet: mean layer-1 correspondence confidence; ICP: fitness; RANSAC: inlier ratio")
       .def_readonly("message", &Result::message, "Why it is not valid, or notes")
       .def_readonly("method", &Result::method)
       .def_readonly("timings_ms", &Result::timings_ms, "preprocess, method, end_to_end and the method's stages")

@@ -33,6 +33,13 @@ void print_outputs(const std::string& out, const EvalReport& r) {
       "recall_curves.png}\n",
       out.c_str());
   if (!r.complete) std::printf("note: the run is incomplete (not every pair has a record for every method)\n");
+  for (const auto& s : r.summaries) {  // the validity flag of the methods that declined some estimates
+    if (!s.flag.declined) continue;
+    std::printf(
+        "%s declined %zu of its %zu estimates: %zu of the %zu failures (flag recall %.1f%%), precision %.1f%%\n",
+        s.label.c_str(), s.flag.declined, s.flag.estimates, s.flag.declined_failures, s.flag.failures,
+        100 * s.flag.recall(), 100 * s.flag.precision());
+  }
 }
 
 }  // namespace

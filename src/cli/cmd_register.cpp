@@ -61,10 +61,18 @@ Command add_register_command(CLI::App& app) {
             const PointCloud target = read_point_cloud(a->target);
             const double read_ms = ms_since(t1);
             const auto t2 = SteadyClock::now();
-            const PreparedPair in = prepare_pair(source, target, method->preprocessing());
+            PreparedPair in;
+            try {
+              in = prepare_pair(source, target, method->preprocessing());
+            } catch (const Error& e) {  // a degenerate cloud: name its file
+              const std::string what = e.what();
+              throw FileError(what.rfind("target", 0) == 0 ? a->target : a->source, what);
+            }
             const double prep_ms = ms_since(t2);
             const RegistrationResult r = method->register_pair(in.source, in.target);
-            if (!r.valid) throw Error("register: " + method_name + " failed: " + r.message);
+            if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
+            const std::string reason = r.valid ? "" : r.message;  // declined: why the estimate is not trusted
+            const std::string note = r.valid ? r.message : "";
             const auto stage = [&r](const char* name) {
               const auto it = r.stage_times_ms.find(name);
               return it == r.stage_times_ms.end() ? 0.0 : it->second;
@@ -86,7 +94,8 @@ Command add_register_command(CLI::App& app) {
                                   {"confidence", r.confidence},
                                   {"refine", a->refine},
                                   {"valid", r.valid},
-                                  {"message", r.message},
+                                  {"reason", reason},
+                                  {"note", note},
                                   {"model", model_text},
                                   {"trained", trained},
                                   {"timings_ms",
@@ -104,7 +113,8 @@ Command add_register_command(CLI::App& app) {
               std::printf("confidence: %.4f (%s)\n", r.confidence,
                           a->refine == "icp" ? "ICP's fitness" : "the network's");
               if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
-              if (!r.message.empty()) std::printf("note:       %s\n", r.message.c_str());
+              std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
+              if (!note.empty()) std::printf("note:       %s\n", note.c_str());
               std::printf("model:      %s\n", model_text.c_str());
               char icp_text[32] = "";
               if (a->refine == "icp") std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);

@@ -1,5 +1,7 @@
 #include "hdmnet/core/preprocess.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -102,10 +104,42 @@ PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options)
   return out;
 }
 
+std::string registrable_problem(const PointCloud& voxelised) {
+  const std::size_t n = voxelised.size();
+  if (n < kMinRegistrationPoints)
+    return std::to_string(n) + " point" + (n == 1 ? "" : "s") + " after voxelisation, fewer than the " +
+           std::to_string(kMinRegistrationPoints) + " a registration needs";
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : voxelised.xyz) mean += p.cast<double>();
+  mean /= static_cast<double>(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : voxelised.xyz) {
+    const Eigen::Vector3d d = p.cast<double>() - mean;
+    cov += d * d.transpose();
+  }
+  cov /= static_cast<double>(n);
+  const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
+  const double spread = std::sqrt(std::max(0.0, ev(1)));  // ascending: ev(1) is the second largest
+  if (!(spread >= kMinRegistrationSpreadM)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the points lie on a line (spread %.3f m across it, under %.1f m)", spread,
+                  kMinRegistrationSpreadM);
+    return buf;
+  }
+  return {};
+}
+
 PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, const PreprocessOptions& options) {
-  PreprocessOptions t = options;
-  t.seed = options.seed + 1;
-  return {preprocess(source, options), preprocess(target, t)};
+  auto one = [&options](const PointCloud& cloud, uint64_t seed, const char* what) {
+    PointCloud v = options.voxel_size_m > 0 ? voxel_downsample(cloud, options.voxel_size_m, options.voxel_mode) : cloud;
+    const std::string problem = registrable_problem(v);
+    if (!problem.empty()) throw Error(std::string(what) + " cannot be registered: " + problem);
+    return options.num_points > 0 ? random_sample(v, options.num_points, seed) : v;
+  };
+  // The target's seed is the source's + 1, so that the two samples are independent.
+  PointCloud s = one(source, options.seed, "source");
+  PointCloud t = one(target, options.seed + 1, "target");
+  return {std::move(s), std::move(t)};
 }
 
 }  // namespace hdmnet

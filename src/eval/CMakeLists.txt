@@ -3,6 +3,7 @@
 # LibTorch (checked at the end of the top-level CMakeLists.txt).
 add_library(hdmnet_eval
   records.cpp
+  calibration.cpp
   evaluate.cpp
 )
 target_link_libraries(hdmnet_eval

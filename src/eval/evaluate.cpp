@@ -118,6 +118,12 @@ json summary_json(const std::vector<MethodSummary>& summaries, const json& optio
     m["rre_std_deg"] = number_or_null(s.errors.rre_std_deg);
     m["valid"] = s.valid;
     m["failed"] = s.failed;
+    m["validity_flag"] = {{"estimates", s.flag.estimates},
+                          {"failures", s.flag.failures},
+                          {"declined", s.flag.declined},
+                          {"declined_failures", s.flag.declined_failures},
+                          {"precision", number_or_null(s.flag.precision())},
+                          {"recall", number_or_null(s.flag.recall())}};
     m["time_ms_mean"] = number_or_null(s.end_to_end.mean_ms);  // end to end: read + voxelise + sample + method
     m["time_ms_median"] = number_or_null(s.end_to_end.median_ms);
     m["method_time_ms_mean"] = number_or_null(s.method_only.mean_ms);
@@ -455,13 +461,16 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
             r.valid = res.valid;
             r.confidence = res.confidence;
             r.inliers = res.inliers;
-            if (res.valid) {
+            if (res.valid || res.declined) {
+              // A declined estimate keeps its errors, so that the validity flag itself can be scored; it counts
+              // as a failure all the same (to_pair_error).
               const PairError e = evaluate_pair(res.T_target_source, p.T_target_source, o.criteria);
               r.rte_m = e.rte_m;
               r.rre_deg = e.rre_deg;
-              r.success = e.success;
+              r.success = res.valid && e.success;
               r.has_estimate = true;
               r.T_target_source = res.T_target_source;
+              if (!res.valid) r.error = res.message;
             } else {
               r.error = res.message.empty() ? "the method returned no estimate" : res.message;
             }

@@ -23,6 +23,13 @@ namespace hdmnet {
 
 namespace fs = std::filesystem;
 
+double MethodSummary::ValidityFlag::precision() const {
+  return declined ? static_cast<double>(declined_failures) / static_cast<double>(declined) : NAN;
+}
+double MethodSummary::ValidityFlag::recall() const {
+  return failures ? static_cast<double>(declined_failures) / static_cast<double>(failures) : NAN;
+}
+
 PairError to_pair_error(const PairRecord& r) {
   PairError e;
   if (!r.valid || !std::isfinite(r.rte_m) || !std::isfinite(r.rre_deg)) {
@@ -303,6 +310,13 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
       e.success = r->valid && e.rte_m < criteria.max_rte_m && e.rre_deg < criteria.max_rre_deg;
       errors.push_back(e);
       (r->valid ? s.valid : s.failed)++;
+      if (r->has_estimate && std::isfinite(r->rte_m) && std::isfinite(r->rre_deg)) {
+        const bool failure = !(r->rte_m < criteria.max_rte_m && r->rre_deg < criteria.max_rre_deg);
+        ++s.flag.estimates;
+        s.flag.failures += failure;
+        s.flag.declined += !r->valid;
+        s.flag.declined_failures += failure && !r->valid;
+      }
       e2e.push_back(r->time_end_to_end_ms);
       only.push_back(r->time_method_ms);
     }

@@ -2,6 +2,9 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
+#include <cstdio>
+
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/model/checkpoint.h"
@@ -65,11 +68,27 @@ std::string describe_text(const std::string& path, bool trained) {
 
 std::string describe_model(const std::string& path) { return describe_text(path, checkpoint_is_trained(path)); }
 
+void write_checkpoint_with_metadata(const std::string& in_path, const std::string& out_path, const std::string& key,
+                                    const std::string& value_json) {
+  nlohmann::json value;
+  try {
+    value = nlohmann::json::parse(value_json);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error("checkpoint metadata '" + key + "': not valid JSON: " + e.what());
+  }
+  CheckpointInfo info;
+  HDMNet net = load_checkpoint(in_path, torch::kCPU, &info);
+  info.metadata[key] = value;
+  save_checkpoint(out_path, net, info.metadata);
+}
+
 struct HDMNetRegistration::Impl {
   HDMNetRegistrationOptions options;
   CheckpointInfo info;
   torch::Device device{torch::kCPU};
   HDMNet net{nullptr};
+  double min_confidence = 0;
+  std::string min_confidence_source = "none calibrated";
 
   /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
   RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
@@ -89,7 +108,19 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.net->to(m.device);
   }
   m.net->eval();
+  if (!std::isnan(options.min_confidence)) {
+    if (!(options.min_confidence >= 0)) throw Error("hdmnet: min_confidence must be >= 0 (or NaN for the model's)");
+    m.min_confidence = options.min_confidence;
+    m.min_confidence_source = "given";
+  } else if (m.info.metadata.contains(kValidityMetadataKey)) {
+    const auto& v = m.info.metadata.at(kValidityMetadataKey);
+    m.min_confidence = v.value("min_confidence", 0.0);
+    m.min_confidence_source = v.value("description", std::string("calibrated"));
+  }
 }
+
+double HDMNetRegistration::min_confidence() const { return impl_->min_confidence; }
+const std::string& HDMNetRegistration::min_confidence_source() const { return impl_->min_confidence_source; }
 
 HDMNetRegistration::~HDMNetRegistration() = default;
 HDMNetRegistration::HDMNetRegistration(HDMNetRegistration&&) noexcept = default;
@@ -126,10 +157,26 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   const HDMNetOutput out = net->forward(src, tgt);
   RegistrationResult r;
   r.T_target_source = layer_transform(out.steps[0]);
+  // Confidence: the mean of the layer-1 correspondence confidences. (The share of coarse correspondences the estimate
+  // agrees with, within 1 m, separated failures worse on the simulated validation pairs and declined 11 of 41 good
+  // real pairs: docs/training.md "Validity".)
   r.confidence = out.steps[0].confidence.mean().item<double>();
-  r.valid = r.T_target_source.matrix().allFinite();
   r.inliers = static_cast<std::size_t>((out.steps[0].confidence > 0.5).sum().item<int64_t>());
   r.message = info.trained() ? "" : "random weights";
+  if (!r.T_target_source.matrix().allFinite()) {
+    r.valid = false;
+    r.message = "the weighted Kabsch solution is not finite";
+  } else if (r.confidence < min_confidence) {
+    // The calibrated threshold: below it, most results on the calibration pairs were failures.
+    r.valid = false;
+    r.declined = true;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "confidence %.4g is below the threshold %.4g (%s): likely failed", r.confidence,
+                  min_confidence, min_confidence_source.c_str());
+    r.message = buf;
+  } else {
+    r.valid = true;
+  }
   r.method_time_ms = ms_since(t0);
   if (details) {
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its

@@ -2,6 +2,7 @@
 #include "hdmnet/model/methods.h"
 
 #include <cstdio>
+#include <limits>
 
 #include "hdmnet/model/hdmnet_registration.h"
 
@@ -14,6 +15,8 @@ void add_model_methods(MethodRegistry& registry) {
     o.device = c.get_string("device", "cpu");
     o.seed = c.seed;
     o.num_threads = c.num_threads;
+    // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
+    o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
     auto method = std::make_unique<model::HDMNetRegistration>(o);
     if (!method->trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", method->describe().c_str());
     return method;

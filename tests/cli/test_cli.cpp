@@ -4,6 +4,8 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <tuple>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -175,4 +177,31 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
   const hdmnet::PairError refined = error_of(" --refine icp");
   EXPECT_LT(refined.rte_m, 0.1);
   EXPECT_LT(refined.rre_deg, 0.2);
+}
+
+TEST(Cli, DegenerateCloudsAreRefusedNamingTheFile) {
+  TempDir dir;
+  std::string scan, ten, repeated, zeros, line;
+  for (int i = 0; i < 20000; ++i) {  // a usable scan: a 40 m x 40 m floor with a wall
+    const float u = static_cast<float>(i % 200) * 0.2f - 20.f, v = static_cast<float>(i / 200) * 0.4f - 20.f;
+    for (float c : {u, v, i % 2 ? -1.7f : 3.f + 0.001f * v, 0.5f}) hdmnet::test::append_le(scan, c);
+    for (float c : {3.f, 4.f, 5.f, 0.5f}) hdmnet::test::append_le(repeated, c);
+    for (float c : {0.f, 0.f, 0.f, 0.f}) hdmnet::test::append_le(zeros, c);
+    for (float c : {0.01f * static_cast<float>(i), 0.f, 0.f, 0.f}) hdmnet::test::append_le(line, c);  // 200 m
+    if (i < 10)
+      for (float c : {static_cast<float>(i), 1.f, 2.f, 0.f}) hdmnet::test::append_le(ten, c);
+  }
+  write_bytes(dir.file("scan.bin"), scan);
+  for (const auto& [name, bytes, why] : std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"ten.bin", ten, "10 points after voxelisation"},
+           {"repeated.bin", repeated, "1 point after voxelisation"},
+           {"zeros.bin", zeros, "1 point after voxelisation"},
+           {"line.bin", line, "the points lie on a line"}}) {
+    write_bytes(dir.file(name), bytes);
+    const CliRun r = run("register " + dir.file("scan.bin") + " " + dir.file(name));
+    EXPECT_EQ(r.exit_code, 1) << name << ": " << r.output;
+    EXPECT_TRUE(contains(r.output, dir.file(name) + ": target cannot be registered: " + why)) << r.output;
+  }
+  const CliRun src = run("register " + dir.file("ten.bin") + " " + dir.file("scan.bin"));
+  EXPECT_TRUE(contains(src.output, dir.file("ten.bin") + ": source cannot be registered")) << src.output;
 }

@@ -155,3 +155,22 @@ TEST(Preprocess, PreparePairSamplesTheTargetWithTheNextSeed) {
   const PreparedPair same = prepare_pair(a, a, o);
   EXPECT_NE(same.source.xyz, same.target.xyz);
 }
+
+TEST(Preprocess, DegenerateCloudsAreNotRegistrable) {
+  // By hand: 99 well-spread points are too few, 100 are enough; a 100 m line has no spread across it.
+  PointCloud few = random_cloud(99, 21), enough = random_cloud(100, 21);
+  EXPECT_NE(registrable_problem(few).find("99 points after voxelisation, fewer than the 100"), std::string::npos);
+  EXPECT_EQ(registrable_problem(enough), "");
+  PointCloud line;
+  for (int i = 0; i < 1000; ++i) line.xyz.emplace_back(0.1f * static_cast<float>(i), 0.f, 0.01f * (i % 3));
+  EXPECT_NE(registrable_problem(line).find("lie on a line"), std::string::npos) << registrable_problem(line);
+  PreprocessOptions o;
+  o.num_points = 512;
+  EXPECT_THROW(prepare_pair(random_cloud(20000, 22), line, o), Error);
+  try {
+    prepare_pair(line, random_cloud(20000, 22), o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("source cannot be registered", 0), 0u) << e.what();
+  }
+}

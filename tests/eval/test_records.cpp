@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/eval/calibration.h"
 #include "hdmnet/eval/records.h"
 #include "hdmnet/methods/default_registry.h"
 #include "test_util.h"
@@ -196,6 +197,58 @@ TEST(Table, LaidOutLikeTable1) {
   EXPECT_NE(t.find("| ICP (point-to-plane) | 0.200 ± 0.100 | 2.000 ± 1.000 | 100.00% | 500 | 400 |"), std::string::npos)
       << t;
   EXPECT_NE(t.find("| Broken | – | – | 0.00% |"), std::string::npos) << t;
+}
+
+// A record with an estimate and a confidence; `declined`: the method returned it with valid = false.
+PairRecord scored(const std::string& id, double rte, double confidence, bool declined = false) {
+  PairRecord r = rec(id, "m", rte, 1.0, true);
+  r.confidence = confidence;
+  r.has_estimate = true;
+  if (declined) {
+    r.valid = false;
+    r.success = false;
+  }
+  return r;
+}
+
+TEST(ValidityFlag, ScoredAgainstTheTruthByHand) {
+  // Estimates: p1 success kept, p2 success declined, p3 failure (3 m) declined, p4 failure kept; p5 no estimate.
+  std::vector<PairRecord> r = {scored("p1", 0.1, 0.5), scored("p2", 0.2, 0.1, true), scored("p3", 3.0, 0.05, true),
+                               scored("p4", 4.0, 0.6), rec("p5", "m", 0, 0, false)};
+  const MethodSummary s = summarize_records(r, {"m"}).front();
+  EXPECT_EQ(s.errors.successes, 1u);  // a declined success does not count
+  EXPECT_EQ(s.flag.estimates, 4u);
+  EXPECT_EQ(s.flag.failures, 2u);
+  EXPECT_EQ(s.flag.declined, 2u);
+  EXPECT_EQ(s.flag.declined_failures, 1u);
+  EXPECT_DOUBLE_EQ(s.flag.precision(), 0.5);  // 1 of the 2 declined was a failure
+  EXPECT_DOUBLE_EQ(s.flag.recall(), 0.5);     // 1 of the 2 failures was declined
+}
+
+TEST(ValidityFlag, CalibrationDeclinesTheMostFailuresWithinTheBoundOnSuccesses) {
+  // Confidences of successes 0.2 0.3 0.4 0.5, of failures 0.05 0.1 0.35. By hand, declining below t:
+  //   t = 0.2: failures 2/3, successes 0/4; t = 0.3: 2/3, 1/4; t = 0.4: 3/3, 2/4.
+  //   Bound 5%: 0.2. Bound 25%: 0.2 (0.3 catches no more failures). Bound 50%: 0.4.
+  std::vector<PairRecord> r = {scored("a", 0.1, 0.2),  scored("b", 0.1, 0.3),     scored("c", 0.1, 0.4),
+                               scored("d", 0.1, 0.5),  scored("e", 5.0, 0.05),    scored("f", 5.0, 0.1),
+                               scored("g", 5.0, 0.35), rec("h", "m", 0, 0, false)};
+  const ConfidenceCalibration c = calibrate_min_confidence(r, "m");
+  EXPECT_DOUBLE_EQ(c.min_confidence, 0.2);
+  EXPECT_EQ(c.pairs, 7u);
+  EXPECT_EQ(c.failures, 3u);
+  EXPECT_EQ(c.failures_declined, 2u);
+  EXPECT_EQ(c.successes_declined, 0u);
+  ASSERT_EQ(c.thresholds.size(), 8u);  // 0 and the 7 distinct confidences
+  EXPECT_DOUBLE_EQ(calibrate_min_confidence(r, "m", {}, 0.25).min_confidence, 0.2);
+  const ConfidenceCalibration half = calibrate_min_confidence(r, "m", {}, 0.5);
+  EXPECT_DOUBLE_EQ(half.min_confidence, 0.4);
+  EXPECT_EQ(half.failures_declined, 3u);
+  EXPECT_EQ(half.successes_declined, 2u);
+  EXPECT_THROW(calibrate_min_confidence(r, "m", {}, 1.5), Error);
+  // No failure at all: nothing to separate, nothing declined.
+  const ConfidenceCalibration none = calibrate_min_confidence({scored("a", 0.1, 0.2), scored("b", 0.1, 0.3)}, "m");
+  EXPECT_EQ(none.min_confidence, 0.0);
+  EXPECT_THROW(calibrate_min_confidence(r, "other"), Error);
 }
 
 TEST(Registry, UnknownMethodsAndOptionsAreErrors) {

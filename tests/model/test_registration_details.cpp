@@ -147,3 +147,31 @@ TEST(HDMNetRegistration, FindShippedModelTakesTheFirstFolderThatHasIt) {
             fs::weakly_canonical(dir.file("b/hdmnet_kitti.pt")).string());
   EXPECT_EQ(find_shipped_model({dir.file("a")}), "");
 }
+
+TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(22);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
+  const PointCloud source = scene(1), target = scene(2);
+  HDMNetRegistration plain({dir.file("tiny.pt"), "cpu", 4});
+  const RegistrationResult r = plain.register_scans(source, target);
+  ASSERT_TRUE(r.valid) << r.message;  // no threshold stored: nothing declined
+  EXPECT_EQ(plain.min_confidence(), 0.0);
+  // A threshold above the result's confidence, stored with the model: the same estimate, declined, with the reason.
+  const double t = r.confidence * 2 + 1e-6;
+  write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("calibrated.pt"), kValidityMetadataKey,
+                                 "{\"min_confidence\": " + std::to_string(t) + ", \"description\": \"by hand\"}");
+  HDMNetRegistration calibrated({dir.file("calibrated.pt"), "cpu", 4});
+  EXPECT_DOUBLE_EQ(calibrated.min_confidence(), std::stod(std::to_string(t)));
+  const RegistrationResult d = calibrated.register_scans(source, target);
+  EXPECT_FALSE(d.valid);
+  EXPECT_TRUE(d.declined);
+  EXPECT_TRUE(d.T_target_source.isApprox(r.T_target_source, 1e-12));
+  EXPECT_NE(d.message.find("below the threshold"), std::string::npos) << d.message;
+  EXPECT_NE(d.message.find("by hand"), std::string::npos) << d.message;
+  // The caller's threshold wins: 0 never declines.
+  HDMNetRegistration off({dir.file("calibrated.pt"), "cpu", 4, 0, 0.0});
+  EXPECT_TRUE(off.register_scans(source, target).valid);
+  EXPECT_THROW(write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("x.pt"), "validity", "{oops"), Error);
+}

@@ -38,9 +38,21 @@ PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options)
 /// A pair's input, as every method and the evaluator prepare it: the source with `options.seed`, the target with
 /// `options.seed + 1`, so that the two clouds' random samples are independent (a shared seed would pick the same
 /// indices in both and make similar scans look more alike than they are).
+/// The clouds are voxelised, checked (registrable_problem), then sampled; throws Error naming the cloud ("source:" /
+/// "target:") when either is degenerate.
 struct PreparedPair {
   PointCloud source, target;
 };
 PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, const PreprocessOptions& options);
+
+/// Fewest points a voxelised cloud must keep to be registered: below it the correspondences of every method are
+/// too few to be trusted (a cloud of 10 points, one point repeated, all zeros).
+inline constexpr std::size_t kMinRegistrationPoints = 100;
+/// Smallest spread, metres, of a cloud across its main direction (the square root of the second eigenvalue of its
+/// covariance): below it the points lie on a line and the rotation about that line is undetermined.
+inline constexpr double kMinRegistrationSpreadM = 0.5;
+/// Why `voxelised` cannot be registered, or empty when it can: fewer than kMinRegistrationPoints points, or a spread
+/// below kMinRegistrationSpreadM.
+std::string registrable_problem(const PointCloud& voxelised);
 
 }  // namespace hdmnet

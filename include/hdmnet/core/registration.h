@@ -15,9 +15,12 @@ namespace hdmnet {
 struct RegistrationResult {
   Transform T_target_source = Transform::Identity();
   /// Method-specific confidence in [0, 1] where the method has one (ICP: fitness; RANSAC: inlier ratio; HDMNet:
-  /// mean correspondence confidence); NaN when it has none.
+  /// mean layer-1 correspondence confidence); NaN when it has none.
   double confidence = 0.0;
-  bool valid = false;         ///< false when the method failed or declined (T is then not an estimate)
+  bool valid = false;  ///< false when the method failed or declined its estimate; `message` says why
+  /// valid is false, yet T_target_source is the method's estimate, which it declined as untrustworthy (HDMNet: its
+  /// confidence is below the model's calibrated threshold). False whenever valid is true.
+  bool declined = false;
   std::string message;        ///< why it is not valid, or notes
   std::size_t inliers = 0;    ///< correspondences supporting the estimate, where the method counts them
   double method_time_ms = 0;  ///< time inside register_pair

@@ -27,7 +27,7 @@ struct PairRecord {
   /// Read + voxelise + sample + method, and the method alone (ms); NaN when the pair failed before the method ran.
   double time_end_to_end_ms = std::numeric_limits<double>::quiet_NaN();
   double time_method_ms = std::numeric_limits<double>::quiet_NaN();
-  bool has_estimate = false;  ///< T_target_source holds what the method returned
+  bool has_estimate = false;  ///< T_target_source holds what the method returned (valid, or declined)
   Transform T_target_source = Transform::Identity();
   std::string error;  ///< why it is not a valid estimate (the exception, the method's message); empty otherwise
 };
@@ -96,6 +96,14 @@ struct MethodSummary {
   std::size_t valid = 0;   ///< records with an estimate
   std::size_t failed = 0;  ///< records without one (method declined, exception, unreadable scan, ...)
   TimeStats end_to_end, method_only;
+  /// The validity flag scored against the truth, over records with an estimate (valid or declined): `failures` of
+  /// them miss the success criteria, the method declined `declined`, of which `declined_failures` were failures.
+  /// Precision = declined_failures / declined, recall = declined_failures / failures (NaN when 0 / 0).
+  struct ValidityFlag {
+    std::size_t estimates = 0, failures = 0, declined = 0, declined_failures = 0;
+    double precision() const;
+    double recall() const;
+  } flag;
   std::vector<double> recall_rte, recall_rre;  ///< at RecallCurveOptions' thresholds
 };
 

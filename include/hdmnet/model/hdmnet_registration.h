@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -21,7 +22,13 @@ struct HDMNetRegistrationOptions {
   std::string device = "cpu";
   uint64_t seed = 0;    ///< sampling seed (and the random initialisation when there are no weights)
   int num_threads = 0;  ///< LibTorch threads during each call (restored after); 0 = leave LibTorch's setting
+  /// Results whose confidence is below this are declined (valid = false, declined = true, the reason in message).
+  /// NaN: the threshold calibrated with the checkpoint (`hdmnet calibrate`; none = never decline); 0: never decline.
+  double min_confidence = std::numeric_limits<double>::quiet_NaN();
 };
+
+/// The checkpoint metadata key of the calibrated validity threshold: {"min_confidence": t, "pairs": n, ...}.
+inline constexpr const char* kValidityMetadataKey = "validity";
 
 /// The shipped model's file name, models/hdmnet_kitti.pt in a checkout and share/hdmnet/models/ when installed.
 inline constexpr const char* kShippedModelName = "hdmnet_kitti.pt";
@@ -34,6 +41,12 @@ bool checkpoint_is_trained(const std::string& path);
 /// "trained model <path>", or "RANDOM WEIGHTS (<path or: no trained model found>): ..." (HDMNetRegistration's
 /// describe() without loading the weights).
 std::string describe_model(const std::string& path);
+
+/// Writes `in_path`'s weights and options to `out_path` (atomically; `out_path` may be `in_path`) with
+/// metadata[key] = the JSON text `value_json`; the rest of the metadata is kept, a training run's extra archives
+/// (optimizer state) are not. Throws FileError naming the file that cannot be read or written, Error on bad JSON.
+void write_checkpoint_with_metadata(const std::string& in_path, const std::string& out_path, const std::string& key,
+                                    const std::string& value_json);
 
 class HDMNetRegistration : public RegistrationMethod {
  public:
@@ -59,6 +72,10 @@ class HDMNetRegistration : public RegistrationMethod {
   const std::string& model_path() const;
   /// "trained model <path>" or "RANDOM WEIGHTS (no trained model found): ..." for reports.
   std::string describe() const;
+  /// The confidence below which results are declined (0: never), and where it came from ("calibrated on 480
+  /// simulated validation pairs ...", "given", "none calibrated").
+  double min_confidence() const;
+  const std::string& min_confidence_source() const;
 
  private:
   struct Impl;

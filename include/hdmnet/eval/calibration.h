@@ -1,0 +1,36 @@
+// The validity flag's threshold: the confidence below which a method's estimate is more likely a failure than not,
+// chosen on records of simulated validation pairs (`hdmnet calibrate`) and stored with the model.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hdmnet/core/metrics.h"
+#include "hdmnet/eval/records.h"
+
+namespace hdmnet {
+
+struct ConfidenceCalibration {
+  /// Declining results with confidence < min_confidence declines the most failures among the thresholds that
+  /// decline at most `max_success_declined` of the successes; ties go to the lowest threshold. 0 when the records
+  /// hold no failure or no success (nothing to separate): then nothing is declined.
+  double min_confidence = 0;
+  std::size_t pairs = 0, failures = 0;  ///< records with a finite confidence and an estimate; of them, failures
+  std::size_t failures_declined = 0;    ///< failures with confidence < min_confidence
+  std::size_t successes_declined = 0;   ///< successes with confidence < min_confidence
+  /// The trade-off for the picture: at each candidate threshold, the fractions of failures and of successes declined.
+  std::vector<double> thresholds, failure_fraction, success_fraction;
+};
+
+/// Calibrates on `method`'s records (success by `criteria` from their errors; records without an estimate are
+/// skipped: they are failures whatever their confidence). Throws Error when no record of `method` qualifies.
+/// `max_success_declined`: the share of good registrations a user gives up to catch failures (a bound, because
+/// maximising Youden's J instead declined a fifth of the good pairs of a test split: docs/training.md "Validity").
+ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
+                                               const SuccessCriteria& criteria = {},
+                                               double max_success_declined = 0.05);
+
+/// calibration.png: failures and successes declined against the threshold, the chosen one marked.
+void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title);
+
+}  // namespace hdmnet

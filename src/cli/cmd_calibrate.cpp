@@ -1,0 +1,94 @@
+// hdmnet calibrate: the validity threshold of a model, chosen on simulated validation pairs and stored with it.
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "cli_util.h"
+#include "commands.h"
+#include "hdmnet/core/atomic_file.h"
+#include "hdmnet/core/error.h"
+#include "hdmnet/eval/calibration.h"
+#include "hdmnet/eval/evaluate.h"
+#include "hdmnet/methods/default_registry.h"
+#include "hdmnet/model/hdmnet_registration.h"
+
+namespace hdmnet::cli {
+
+namespace fs = std::filesystem;
+
+Command add_calibrate_command(CLI::App& app) {
+  struct Args {
+    EvalOptions o;
+    std::string model, out_model;
+    double max_success_declined = 0.05;
+  };
+  auto a = std::make_shared<Args>();
+  a->o.data.sequences = "06-07";
+  a->o.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  CLI::App* sub = app.add_subcommand(
+      "calibrate",
+      "Choose the confidence below which HDMNet declines a registration (valid = false), on simulated validation "
+      "pairs, and write it into a copy of the checkpoint");
+  sub->add_option("--model", a->model, "Checkpoint to calibrate (default: the shipped model)");
+  sub->add_option("--root", a->o.data.root, "KITTI-layout dataset of validation pairs (simulated: hdmnet simulate)")
+      ->required();
+  sub->add_option("--sequences", a->o.data.sequences, "Validation sequences")->capture_default_str();
+  sub->add_option("--gap", a->o.data.gap, "Pairs (i, i+gap)")->capture_default_str();
+  sub->add_option("--limit", a->o.limit, "The first N pairs only (0 = all)")->capture_default_str();
+  sub->add_option("--out", a->o.out_dir, "Folder for the evaluation of the pairs, calibration.json and .png")
+      ->required();
+  sub->add_option("--write-model", a->out_model,
+                  "Where to write the calibrated checkpoint (may be --model itself: it is replaced atomically)")
+      ->required();
+  sub->add_option("--max-success-declined", a->max_success_declined,
+                  "Share of the validation pairs' good registrations that may be declined (the threshold then "
+                  "declines as many failures as it can)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "LibTorch threads")->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "Sampling seed")->capture_default_str();
+
+  return {sub, [a] {
+            const std::string model = resolve_model(a->model);
+            if (model.empty()) throw Error("calibrate: no model given and no shipped model found");
+            if (!model::checkpoint_is_trained(model))
+              throw Error("calibrate: " + model + " is not a trained model: its confidence means nothing");
+            EvalOptions o = a->o;
+            o.methods = {"hdmnet"};
+            o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
+            o.preprocess.num_points = 16384;
+            o.title = "calibration, sequences " + o.data.sequences;
+            const EvalReport report = run_evaluation(o, default_method_registry());
+            const auto records = read_pairs_csv((fs::path(o.out_dir) / "pairs.csv").string()).records;
+            const ConfidenceCalibration c =
+                calibrate_min_confidence(records, "hdmnet", o.criteria, a->max_success_declined);
+            char description[256];
+            std::snprintf(description, sizeof description,
+                          "calibrated on %zu simulated validation pairs of %s, sequences %s: declines %zu of %zu "
+                          "failures and %zu of %zu successes",
+                          c.pairs, o.data.root.c_str(), o.data.sequences.c_str(), c.failures_declined, c.failures,
+                          c.successes_declined, c.pairs - c.failures);
+            const nlohmann::json validity = {
+                {"min_confidence", c.min_confidence},
+                {"pairs", c.pairs},
+                {"failures", c.failures},
+                {"failures_declined", c.failures_declined},
+                {"successes_declined", c.successes_declined},
+                {"criterion", "most failures declined, at most this share of successes declined"},
+                {"max_success_declined", a->max_success_declined},
+                {"data", o.data.root + " " + o.data.sequences},
+                {"description", description}};
+            model::write_checkpoint_with_metadata(model, a->out_model, model::kValidityMetadataKey, validity.dump());
+            const std::string json_path = (fs::path(o.out_dir) / "calibration.json").string();
+            const std::string png_path = (fs::path(o.out_dir) / "calibration.png").string();
+            write_file_atomically(json_path, validity.dump(2) + "\n");
+            write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
+            std::printf("%s\n", report.table_markdown.c_str());
+            std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
+            std::printf("wrote %s (model), %s, %s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str());
+            return 0;
+          }};
+}
+
+}  // namespace hdmnet::cli
