@@ -2,7 +2,7 @@
 # The measurements of the shipped model (docs/training.md, the README's results): HDMNet, HDMNet + ICP and the
 # classical baselines on the real KITTI 00 pairs, and on the simulated test split (sequences 08-10 of seed 7, never
 # trained on: the training data is seed 101).
-#   (a) real KITTI 00 pairs_refined, every method;
+#   (a) real KITTI 00 pairs_refined (10 pairs) and kitti00_50 (41 pairs i -> i+10), every method;
 #   (b) simulated 08-10, all 510 pairs: HDMNet, HDMNet + ICP, identity;
 #   (c) simulated 08-10, every 8th pair (--shard 0/8): every method in one run, for time ratios on one machine state.
 # The baselines on all 510 simulated pairs are in docs/baselines.md (about an hour of RANSAC on 2 cores).
@@ -19,6 +19,8 @@ all=hdmnet,hdmnet_icp,identity,icp_p2p,icp_p2pl,fgr,ransac
 if [ -d "$KITTI" ]; then
   "$HDMNET" eval --dataset kitti --root "$KITTI" --pairs-dir "$KITTI/pairs_refined" --sequences 00 --methods "$all" \
     --model "$MODEL" --out "$OUT/kitti00" --threads 2 --title "Real KITTI 00 (pairs_refined)"
+  "$HDMNET" eval --dataset kitti --root "${KITTI}_50" --pairs-dir "${KITTI}_50/pairs" --sequences 00 --methods "$all" \
+    --model "$MODEL" --out "$OUT/kitti00_50" --threads 2 --title "Real KITTI 00, frames 0-50 (i -> i+10)"
 else
   echo "eval_shipped_model: $KITTI not found: skipping the real pairs"
 fi

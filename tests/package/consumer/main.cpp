@@ -16,5 +16,6 @@ int main(int argc, char** argv) {
   const hdmnet::RegistrationResult r = method->register_pair(in.source, in.target);
   const Eigen::Matrix4d M = r.T_target_source.matrix();
   for (int i = 0; i < 4; ++i) std::printf("%.9f %.9f %.9f %.9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
-  return r.valid ? 0 : 1;
+  if (!r.valid) std::fprintf(stderr, "not valid: %s\n", r.message.c_str());  // declined: T is still the estimate
+  return r.valid || r.declined ? 0 : 1;
 }
