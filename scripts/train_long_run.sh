@@ -8,7 +8,8 @@
 # $INIT. Commit $RUN/last.pt, train_log.jsonl and curves.png before a session ends.
 # The run so far (docs/training.md "The long run"): runs/long (session 3, 1100 steps, detector frozen as in the spec),
 # then scripts/compare_detector_training.sh (0.55 h; the arm whose detector learns won), then runs/long_b from that
-# arm's checkpoint with --train-detector: the live run.
+# arm's checkpoint with --train-detector: the live run (session 4: to step 3044; its step 2000 is the shipped model).
+# INIT is read only when $RUN/last.pt is absent (the detector arm's checkpoint is no longer in the repository).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HDMNET=${HDMNET:-build/bin/hdmnet}
