@@ -94,9 +94,13 @@ class Registration {
   Registration(const std::string& method, const std::optional<std::string>& model,
                const std::optional<std::string>& refine, bool robust, uint64_t seed, int threads,
                const std::map<std::string, std::string>& options) {
-    if (robust)
-      throw py::value_error("robust=True: the robust mode (yaw and sampling hypotheses) is not part of this build yet");
     name_ = method;
+    if (robust) {
+      if (refine) throw py::value_error("robust=True and refine='icp' cannot be combined");
+      if (method != "hdmnet")
+        throw py::value_error("robust=True is the robust mode of method 'hdmnet' (as hdmnet_robust)");
+      name_ = "hdmnet_robust";
+    }
     if (refine) {
       if (*refine != "icp") throw py::value_error("refine must be None or 'icp', got '" + *refine + "'");
       if (method != "hdmnet") throw py::value_error("refine='icp' refines method 'hdmnet' (as hdmnet_icp)");
@@ -108,7 +112,7 @@ class Registration {
     config.seed = seed;
     config.num_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     config.settings = options;
-    if (name_ == "hdmnet" || name_ == "hdmnet_icp") {
+    if (hdmnet::method_uses_model(name_)) {
       if (model && options.count("model")) throw py::value_error("model given twice (model= and options['model'])");
       if (!options.count("model")) config.settings["model"] = model ? *model : shipped_model();
     } else if (model) {
@@ -225,7 +229,8 @@ PYBIND11_MODULE(hdmnet, m) {
            py::arg("robust") = false, py::arg("seed") = 0, py::arg("threads") = 0,
            py::arg("options") = std::map<std::string, std::string>{},
            "method: a name of hdmnet.methods(); model: an HDMNet checkpoint (default: the shipped one); refine: None "
-           "or 'icp'; threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
+           "or 'icp'; robust: the robust mode (hypotheses of sampling and yaw, RANSAC when none is confident); "
+           "threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
       .def("register", &Registration::run, py::arg("source"), py::arg("target"),
            "Registers two raw N x 3 / N x 4 float arrays (voxelised and sampled as the method expects).")
       .def_property_readonly("method", &Registration::name)

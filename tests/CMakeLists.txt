@@ -55,6 +55,9 @@ add_subdirectory(viz)
 add_subdirectory(eval)
 add_subdirectory(model)
 add_subdirectory(train)
+if(TARGET hdmnet_classical AND TARGET hdmnet_sim)  # the RANSAC fallback; simulated scans
+  add_subdirectory(methods)
+endif()
 
 # `import hdmnet` (python/): pytest over the module, against known transforms and the CLI.
 if(HDMNET_BUILD_PYTHON)

@@ -71,6 +71,7 @@ Command add_calibrate_command(CLI::App& app) {
                           c.successes_declined, c.pairs - c.failures);
             const nlohmann::json validity = {
                 {"min_confidence", c.min_confidence},
+                {"accept_confidence", c.accept_confidence},  // the robust mode's bar (calibration.h)
                 {"pairs", c.pairs},
                 {"failures", c.failures},
                 {"failures_declined", c.failures_declined},
@@ -86,6 +87,8 @@ Command add_calibrate_command(CLI::App& app) {
             write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
             std::printf("%s\n", report.table_markdown.c_str());
             std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
+            std::printf("accept_confidence = %.6g: the median confidence of the successes (the robust mode's bar)\n",
+                        c.accept_confidence);
             std::printf("wrote %s (model), %s, %s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str());
             return 0;
           }};

@@ -250,7 +250,7 @@ int run_demo(const DemoArgs& a) {
     config.preprocess.seed = a.seed;
     config.num_threads = threads;
     config.seed = a.seed;
-    if (name == "hdmnet_icp") config.settings["model"] = model_path;  // the weights of the HDMNet row
+    if (method_uses_model(name)) config.settings["model"] = model_path;  // the weights of the HDMNet row
     t0 = now_s();
     std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
     const PreprocessOptions p = method->preprocessing();

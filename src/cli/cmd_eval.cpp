@@ -103,6 +103,10 @@ Command add_eval_command(CLI::App& app) {
   sub->add_option("--title", a->o.title,
                   "Name of the data in the table caption and plot titles (default: KITTI "
                   "08-10, nuScenes test, ...)");
+  sub->add_option("--source-yaw-deg", a->o.source_yaw_deg,
+                  "Turn each source scan by this yaw (degrees, about the sensor's z axis) before registering; the "
+                  "ground truth is adjusted (tests how a method copes with relative yaw)")
+      ->capture_default_str();
   sub->add_flag("--drop-non-finite", a->o.drop_non_finite, "Drop NaN / inf points instead of failing the pair");
   sub->add_flag("--overwrite", a->o.overwrite, "Discard results already in --out and start afresh");
   sub->add_flag("--no-progress", a->no_progress, "No progress output");
@@ -127,23 +131,18 @@ Command add_eval_command(CLI::App& app) {
                 throw Error("--method-option must be METHOD.KEY=VALUE, got '" + kv + "'");
               o.method_options[kv.substr(0, eq)] = kv.substr(eq + 1);
             }
-            // --model applies to every selected method built on HDMNet (hdmnet, hdmnet_icp); without it they get
+            // --model applies to every selected method built on HDMNet (method_uses_model); without it they get
             // the shipped model (resolve_model), unless --method-option names another.
-            if (a->model.empty()) {
-              const std::string shipped = resolve_model("");
-              for (const char* m : {"hdmnet", "hdmnet_icp"})
-                if (std::find(o.methods.begin(), o.methods.end(), m) != o.methods.end() &&
-                    !o.method_options.count(std::string(m) + ".model"))
-                  o.method_options[std::string(m) + ".model"] = shipped;
-            } else {
-              bool used = false;
-              for (const char* m : {"hdmnet", "hdmnet_icp"})
-                if (std::find(o.methods.begin(), o.methods.end(), m) != o.methods.end()) {
-                  o.method_options[std::string(m) + ".model"] = a->model;
-                  used = true;
-                }
-              if (!used) throw Error("--model is for the methods hdmnet and hdmnet_icp; neither is among --methods");
-            }
+            const std::string model = a->model.empty() ? resolve_model("") : a->model;
+            bool used = false;
+            for (const std::string& m : o.methods)
+              if (method_uses_model(m)) {
+                used = true;
+                if (a->model.empty() && o.method_options.count(m + ".model")) continue;
+                o.method_options[m + ".model"] = model;
+              }
+            if (!a->model.empty() && !used)
+              throw Error("--model is for the methods hdmnet, hdmnet_icp and hdmnet_robust; none is among --methods");
             o.preprocess.voxel_mode = parse_voxel_mode(a->voxel_mode);
             o.preprocess.num_points = a->num_points ? a->num_points : (o.data.dataset == "nuscenes" ? 8192 : 16384);
             o.progress = !a->no_progress;

@@ -19,7 +19,7 @@ namespace hdmnet::cli {
 Command add_register_command(CLI::App& app) {
   struct Args {
     std::string source, target, model, out, device = "cpu", refine = "none";
-    bool json = false;
+    bool json = false, robust = false;
     int threads = 0;
     uint64_t seed = 0;
   };
@@ -40,10 +40,14 @@ Command add_register_command(CLI::App& app) {
                   "the scans voxelised at 0.3 m and sampled to 16384 points, as the hdmnet_icp method of hdmnet eval")
       ->check(CLI::IsMember({"none", "icp"}))
       ->capture_default_str();
+  sub->add_flag("--robust", a->robust,
+                "Robust mode (the hdmnet_robust method of hdmnet eval): the most confident of 3 samplings; when all "
+                "are declined, yaw hypotheses every 30 deg; when none is confident, RANSAC, and the output says so")
+      ->excludes(sub->get_option("--refine"));
 
   return {sub, [a] {
             model::configure_runtime(a->threads);
-            const std::string method_name = a->refine == "icp" ? "hdmnet_icp" : "hdmnet";
+            const std::string method_name = a->robust ? "hdmnet_robust" : a->refine == "icp" ? "hdmnet_icp" : "hdmnet";
             const MethodRegistry registry = default_method_registry();
             if (!registry.has(method_name))
               throw Error("--refine icp needs Open3D, which this training-only build of hdmnet leaves out");
@@ -77,7 +81,10 @@ Command add_register_command(CLI::App& app) {
               const auto it = r.stage_times_ms.find(name);
               return it == r.stage_times_ms.end() ? 0.0 : it->second;
             };
-            const double network_ms = method_name == "hdmnet" ? r.method_time_ms : stage("hdmnet");
+            const double network_ms = method_name == "hdmnet" ? r.method_time_ms
+                                      : a->robust             ? stage("samplings") + stage("yaw_hypotheses")
+                                                              : stage("hdmnet");
+            const double fallback_ms = stage("fallback");
             const double refine_ms = stage("icp");
             const double total_ms = read_ms + prep_ms + r.method_time_ms;
             const bool trained = model::checkpoint_is_trained(model_path);
@@ -93,6 +100,7 @@ Command add_register_command(CLI::App& app) {
                                   {"T_target_source", rows},
                                   {"confidence", r.confidence},
                                   {"refine", a->refine},
+                                  {"robust", a->robust},
                                   {"valid", r.valid},
                                   {"reason", reason},
                                   {"note", note},
@@ -103,6 +111,7 @@ Command add_register_command(CLI::App& app) {
                                     {"preprocess", prep_ms},
                                     {"network", network_ms},
                                     {"refine", refine_ms},
+                                    {"fallback", fallback_ms},
                                     {"end_to_end", total_ms},
                                     {"model_load", load_ms}}}};
               std::cout << j.dump(2) << "\n";
@@ -111,13 +120,16 @@ Command add_register_command(CLI::App& app) {
               for (int i = 0; i < 4; ++i)
                 std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
               std::printf("confidence: %.4f (%s)\n", r.confidence,
-                          a->refine == "icp" ? "ICP's fitness" : "the network's");
+                          a->refine == "icp" ? "ICP's fitness"
+                          : fallback_ms > 0  ? "RANSAC's inlier ratio"
+                                             : "the network's");
               if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
               std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
               if (!note.empty()) std::printf("note:       %s\n", note.c_str());
               std::printf("model:      %s\n", model_text.c_str());
               char icp_text[32] = "";
               if (a->refine == "icp") std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
+              if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);
               std::printf(
                   "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s); model load %.1f ms\n",
                   total_ms, read_ms, prep_ms, network_ms, icp_text, load_ms);

@@ -25,6 +25,12 @@ ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& re
   c.pairs = scored.size();
   for (const auto& s : scored) c.failures += !s.second;
   const std::size_t successes = c.pairs - c.failures;
+  std::vector<double> good;  // ascending, as scored
+  for (const auto& s : scored)
+    if (s.second) good.push_back(s.first);
+  if (!good.empty())
+    c.accept_confidence =
+        good.size() % 2 ? good[good.size() / 2] : 0.5 * (good[good.size() / 2 - 1] + good[good.size() / 2]);
   // Candidate thresholds: 0 (decline nothing) and each distinct confidence (decline everything below it).
   std::vector<double> candidates = {0.0};
   for (const auto& s : scored)

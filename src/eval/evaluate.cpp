@@ -15,6 +15,7 @@
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/core/transform.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/version.h"
 
@@ -326,6 +327,7 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
                            {"num_points", o.preprocess.num_points}};
   options["seed"] = o.seed;
   options["drop_non_finite"] = o.drop_non_finite;
+  if (o.source_yaw_deg != 0) options["source_yaw_deg"] = o.source_yaw_deg;  // absent when 0: older runs resume
   options["success_criteria"] = {{"max_rte_m", o.criteria.max_rte_m}, {"max_rre_deg", o.criteria.max_rre_deg}};
   options["recall_curves"] = {
       {"max_rte_m", o.curves.max_rte_m}, {"max_rre_deg", o.curves.max_rre_deg}, {"steps", o.curves.steps}};
@@ -414,6 +416,15 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
         read_error = std::string("reading the scans: ") + e.what();
       }
       const double read_ms = ms_since(t_read);
+      // --source-yaw-deg: the source turned about its sensor's vertical axis, so the ground truth becomes
+      // T_target_source * Rz(yaw)^-1 (a test of how far the methods depend on the relative yaw).
+      Transform T_gt = p.T_target_source;
+      if (o.source_yaw_deg != 0 && read_error.empty()) {
+        Transform Rz = Transform::Identity();
+        Rz.linear() = Eigen::AngleAxisd(o.source_yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        source_raw = transformed(source_raw, Rz);
+        T_gt = p.T_target_source * Rz.inverse();
+      }
       if (!read_error.empty()) {
         for (std::size_t m : needed) record_failure(p, m, read_error, std::numeric_limits<double>::quiet_NaN());
       } else {
@@ -464,7 +475,7 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
             if (res.valid || res.declined) {
               // A declined estimate keeps its errors, so that the validity flag itself can be scored; it counts
               // as a failure all the same (to_pair_error).
-              const PairError e = evaluate_pair(res.T_target_source, p.T_target_source, o.criteria);
+              const PairError e = evaluate_pair(res.T_target_source, T_gt, o.criteria);
               r.rte_m = e.rte_m;
               r.rre_deg = e.rre_deg;
               r.success = res.valid && e.success;

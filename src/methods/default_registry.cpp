@@ -1,5 +1,6 @@
 #include "hdmnet/methods/default_registry.h"
 
+#include "hdmnet/methods/robust_registration.h"
 #include "hdmnet/model/methods.h"
 #if HDMNET_WITH_CLASSICAL
 #include "hdmnet/classical/registry.h"
@@ -16,7 +17,12 @@ MethodRegistry default_method_registry() {
 #if HDMNET_WITH_CLASSICAL
   add_refined_method(r, "hdmnet_icp", "HDMNet + ICP", "hdmnet");
 #endif
+  add_robust_method(r);  // after ransac, its fallback
   return r;
+}
+
+bool method_uses_model(const std::string& name) {
+  return name == "hdmnet" || name == "hdmnet_icp" || name == "hdmnet_robust";
 }
 
 }  // namespace hdmnet

@@ -36,14 +36,28 @@ std::pair<PyramidOutput, PyramidOutput> HDMNetImpl::features(const torch::Tensor
   return {s, t};
 }
 
+PyramidOutput HDMNetImpl::pyramid_features(const torch::Tensor& xyz) {
+  TORCH_CHECK(xyz.dim() == 3 && xyz.size(2) == 3, "HDMNet: clouds should be [B, N, 3], got ", xyz.sizes());
+  return pyramid_->forward(xyz);
+}
+
 HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tensor& target,
                                  const std::function<void(const char*)>& finished) {
+  auto [s, t] = features(source, target);
+  if (finished) finished("pyramid");
+  return register_pyramids(std::move(s), std::move(t), finished);
+}
+
+HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput target,
+                                           const std::function<void(const char*)>& finished) {
   auto done = [&](const char* part) {
     if (finished) finished(part);
   };
+  TORCH_CHECK(source[0].keypoints.size(0) == target[0].keypoints.size(0),
+              "HDMNet: source and target pyramids of different batch sizes");
   HDMNetOutput out;
-  std::tie(out.source, out.target) = features(source, target);
-  done("pyramid");
+  out.source = std::move(source);
+  out.target = std::move(target);
   out.steps[2] = coarse_->forward(point_set(out.source[2]), point_set(out.target[2]));
   done("coarse");
   out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), out.steps[2]);

@@ -31,10 +31,10 @@ std::vector<Eigen::Vector3f> to_points(const torch::Tensor& xyz) {
   return out;
 }
 
-// One layer's (R, t) of batch element 0 as a Transform.
-Transform layer_transform(const RegistrationStep& step) {
-  const auto R = step.R[0].to(torch::kCPU, torch::kDouble).contiguous();
-  const auto t = step.t[0].to(torch::kCPU, torch::kDouble).contiguous();
+// One layer's (R, t) of batch element b as a Transform.
+Transform layer_transform(const RegistrationStep& step, int64_t b = 0) {
+  const auto R = step.R[b].to(torch::kCPU, torch::kDouble).contiguous();
+  const auto t = step.t[b].to(torch::kCPU, torch::kDouble).contiguous();
   const double* r = R.data_ptr<double>();
   const double* v = t.data_ptr<double>();
   Transform T = Transform::Identity();
@@ -89,9 +89,13 @@ struct HDMNetRegistration::Impl {
   HDMNet net{nullptr};
   double min_confidence = 0;
   std::string min_confidence_source = "none calibrated";
+  double accept_confidence = std::numeric_limits<double>::quiet_NaN();
 
   /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
   RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
+  /// The result of batch element b: estimate, confidence, and valid / declined by the threshold.
+  RegistrationResult result_of(const HDMNetOutput& out, int64_t b) const;
+  void check_size(const PointCloud& cloud, const char* what) const;
 };
 
 HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options) : impl_(std::make_unique<Impl>()) {
@@ -117,7 +121,12 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.min_confidence = v.value("min_confidence", 0.0);
     m.min_confidence_source = v.value("description", std::string("calibrated"));
   }
+  if (m.info.metadata.contains(kValidityMetadataKey))
+    m.accept_confidence =
+        m.info.metadata.at(kValidityMetadataKey).value("accept_confidence", std::numeric_limits<double>::quiet_NaN());
 }
+
+double HDMNetRegistration::accept_confidence() const { return impl_->accept_confidence; }
 
 double HDMNetRegistration::min_confidence() const { return impl_->min_confidence; }
 const std::string& HDMNetRegistration::min_confidence_source() const { return impl_->min_confidence_source; }
@@ -143,25 +152,21 @@ RegistrationResult HDMNetRegistration::register_pair(const PointCloud& source, c
   return impl_->run(source, target, nullptr);
 }
 
-RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const PointCloud& target,
-                                                 RegistrationDetails* details) {
+void HDMNetRegistration::Impl::check_size(const PointCloud& cloud, const char* what) const {
   const auto n = static_cast<std::size_t>(info.options.num_points);
-  if (source.size() != n || target.size() != n)
-    throw Error("hdmnet: the network takes " + std::to_string(n) + " points per cloud, got " +
-                std::to_string(source.size()) + " and " + std::to_string(target.size()) +
-                " (preprocess with preprocessing() first)");
-  const auto t0 = SteadyClock::now();
-  const ScopedThreads threads(options.num_threads);
-  torch::InferenceMode guard;
-  const auto src = to_tensor(source, device), tgt = to_tensor(target, device);
-  const HDMNetOutput out = net->forward(src, tgt);
+  if (cloud.size() != n)
+    throw Error(std::string("hdmnet: the network takes ") + std::to_string(n) + " points per cloud, the " + what +
+                " has " + std::to_string(cloud.size()) + " (preprocess with preprocessing() first)");
+}
+
+RegistrationResult HDMNetRegistration::Impl::result_of(const HDMNetOutput& out, int64_t b) const {
   RegistrationResult r;
-  r.T_target_source = layer_transform(out.steps[0]);
+  r.T_target_source = layer_transform(out.steps[0], b);
   // Confidence: the mean of the layer-1 correspondence confidences. (The share of coarse correspondences the estimate
   // agrees with, within 1 m, separated failures worse on the simulated validation pairs and declined 11 of 41 good
   // real pairs: docs/training.md "Validity".)
-  r.confidence = out.steps[0].confidence.mean().item<double>();
-  r.inliers = static_cast<std::size_t>((out.steps[0].confidence > 0.5).sum().item<int64_t>());
+  r.confidence = out.steps[0].confidence[b].mean().item<double>();
+  r.inliers = static_cast<std::size_t>((out.steps[0].confidence[b] > 0.5).sum().item<int64_t>());
   r.message = info.trained() ? "" : "random weights";
   if (!r.T_target_source.matrix().allFinite()) {
     r.valid = false;
@@ -177,6 +182,19 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   } else {
     r.valid = true;
   }
+  return r;
+}
+
+RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const PointCloud& target,
+                                                 RegistrationDetails* details) {
+  check_size(source, "source");
+  check_size(target, "target");
+  const auto t0 = SteadyClock::now();
+  const ScopedThreads threads(options.num_threads);
+  torch::InferenceMode guard;
+  const auto src = to_tensor(source, device), tgt = to_tensor(target, device);
+  const HDMNetOutput out = net->forward(src, tgt);
+  RegistrationResult r = result_of(out, 0);
   r.method_time_ms = ms_since(t0);
   if (details) {
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
@@ -195,6 +213,39 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
       details->coarse_matches[i] = {xs[i].cast<double>(), ys[i].cast<double>(), cp[i]};
   }
   return r;
+}
+
+std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::vector<PointCloud>& sources,
+                                                                     const PointCloud& target, std::size_t batch_size) {
+  Impl& m = *impl_;
+  m.check_size(target, "target");
+  for (const PointCloud& s : sources) m.check_size(s, "source");
+  if (batch_size == 0) throw Error("hdmnet: register_sources needs a batch size of at least 1");
+  const ScopedThreads threads(m.options.num_threads);
+  torch::InferenceMode guard;
+  const auto t0 = SteadyClock::now();
+  const PyramidOutput target_pyramid = m.net->pyramid_features(to_tensor(target, m.device));
+  std::vector<RegistrationResult> results;
+  results.reserve(sources.size());
+  for (std::size_t begin = 0; begin < sources.size(); begin += batch_size) {
+    const std::size_t end = std::min(sources.size(), begin + batch_size);
+    const auto B = static_cast<int64_t>(end - begin);
+    std::vector<torch::Tensor> batch;
+    for (std::size_t i = begin; i < end; ++i) batch.push_back(to_tensor(sources[i], m.device));
+    // The target's pyramid, shared by every source of the batch (a view; the matching only reads it).
+    PyramidOutput target_b;
+    for (std::size_t l = 0; l < 3; ++l) {
+      const PyramidLevel& t = target_pyramid[l];
+      target_b[l] = {t.keypoints.expand({B, -1, -1}), t.sigma.expand({B, -1}), t.descriptors.expand({B, -1, -1}),
+                     t.features.expand({B, -1, -1})};
+    }
+    const HDMNetOutput out = m.net->register_pyramids(m.net->pyramid_features(torch::cat(batch, 0)), target_b);
+    for (int64_t b = 0; b < B; ++b) results.push_back(m.result_of(out, b));
+  }
+  // Each hypothesis is charged an equal share of the whole call (the target's pyramid included).
+  const double share_ms = sources.empty() ? 0.0 : ms_since(t0) / static_cast<double>(sources.size());
+  for (RegistrationResult& r : results) r.method_time_ms = share_ms;
+  return results;
 }
 
 RegistrationResult HDMNetRegistration::register_scans(const PointCloud& source, const PointCloud& target) {

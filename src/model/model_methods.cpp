@@ -8,16 +8,20 @@
 
 namespace hdmnet {
 
+model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
+  HDMNetRegistrationOptions o;
+  o.model_path = c.get_string("model", "");  // `hdmnet eval --model PATH` sets hdmnet.model
+  o.device = c.get_string("device", "cpu");
+  o.seed = c.seed;
+  o.num_threads = c.num_threads;
+  // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
+  o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
+  return o;
+}
+
 void add_model_methods(MethodRegistry& registry) {
   registry.add("hdmnet", "HDMNet", [](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
-    model::HDMNetRegistrationOptions o;
-    o.model_path = c.get_string("model", "");  // `hdmnet eval --model PATH` sets hdmnet.model
-    o.device = c.get_string("device", "cpu");
-    o.seed = c.seed;
-    o.num_threads = c.num_threads;
-    // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
-    o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
-    auto method = std::make_unique<model::HDMNetRegistration>(o);
+    auto method = std::make_unique<model::HDMNetRegistration>(model::registration_options(c));
     if (!method->trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", method->describe().c_str());
     return method;
   });

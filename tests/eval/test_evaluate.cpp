@@ -117,6 +117,31 @@ TEST(Evaluate, WritesEveryOutputWithItsFields) {
   EXPECT_EQ(size_of(out.file("recall_curves.png")), std::make_pair(1600u, 600u));
 }
 
+TEST(Evaluate, SourceYawTurnsTheSourceAndItsGroundTruth) {
+  // The identity's errors against T_target_source * Rz(yaw)^-1, computed here from the poses (Tr = identity).
+  test::TempDir out;
+  EvalOptions o = base_options(out.path().string());
+  o.methods = {"identity"};
+  o.source_yaw_deg = 30;
+  run_evaluation(o, default_method_registry());
+  const auto records = read_pairs_csv(out.file("pairs.csv")).records;
+  ASSERT_EQ(records.size(), 5u);
+  Transform Rz = Transform::Identity();
+  Rz.linear() = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    EXPECT_EQ(records[i].id, "00/" + frame_name(static_cast<int>(i)) + "-" + frame_name(static_cast<int>(i) + 2));
+    const Transform truth = mini().poses[i + 2].inverse() * mini().poses[i] * Rz.inverse();
+    const PairError e = evaluate_pair(Transform::Identity(), truth);
+    EXPECT_NEAR(records[i].rre_deg, e.rre_deg, 1e-6) << records[i].id;
+    EXPECT_NEAR(records[i].rte_m, e.rte_m, 1e-6) << records[i].id;
+    EXPECT_GT(records[i].rre_deg, 20) << "the turn shows in the identity's rotation error";
+  }
+  // The turn is part of the run's options: a run without it does not resume this one.
+  EXPECT_EQ(read_json(out.file("options.json"))["source_yaw_deg"], 30.0);
+  o.source_yaw_deg = 0;
+  EXPECT_THROW(run_evaluation(o, default_method_registry()), Error);
+}
+
 // Bit-identical with one thread per method: with more, Open3D's OpenMP reductions sum in a varying order, and any
 // two runs (sharded or not) differ in the last digits (~1e-11 deg).
 TEST(Evaluate, ShardsMergedEqualASingleRun) {

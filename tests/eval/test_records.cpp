@@ -238,7 +238,8 @@ TEST(ValidityFlag, CalibrationDeclinesTheMostFailuresWithinTheBoundOnSuccesses) 
   EXPECT_EQ(c.failures, 3u);
   EXPECT_EQ(c.failures_declined, 2u);
   EXPECT_EQ(c.successes_declined, 0u);
-  ASSERT_EQ(c.thresholds.size(), 8u);  // 0 and the 7 distinct confidences
+  ASSERT_EQ(c.thresholds.size(), 8u);           // 0 and the 7 distinct confidences
+  EXPECT_DOUBLE_EQ(c.accept_confidence, 0.35);  // the successes' median: (0.3 + 0.4) / 2
   EXPECT_DOUBLE_EQ(calibrate_min_confidence(r, "m", {}, 0.25).min_confidence, 0.2);
   const ConfidenceCalibration half = calibrate_min_confidence(r, "m", {}, 0.5);
   EXPECT_DOUBLE_EQ(half.min_confidence, 0.4);

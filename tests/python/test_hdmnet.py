@@ -91,7 +91,7 @@ def test_bad_files_and_arrays_are_clear_errors(tmp_path):
 
 def test_methods_lists_the_classical_ones_and_hdmnet():
     names = [n for n, _ in hdmnet.methods()]
-    for n in ["identity", "icp_p2p", "icp_p2pl", "fgr", "ransac", "hdmnet", "hdmnet_icp"]:
+    for n in ["identity", "icp_p2p", "icp_p2pl", "fgr", "ransac", "hdmnet", "hdmnet_icp", "hdmnet_robust"]:
         assert n in names
 
 
@@ -131,6 +131,29 @@ def test_hdmnet_equals_the_command_line_tool(tmp_path):
         np.testing.assert_allclose(r.T_target_source, np.array(out["T_target_source"]), atol=1e-6)
         assert r.confidence == pytest.approx(out["confidence"], abs=1e-6)
         assert r.valid == out["valid"]
+
+
+def test_the_robust_mode_is_the_command_line_tools(tmp_path):
+    """register(robust=True) is `hdmnet register --robust`: the same hypotheses, the same one kept."""
+    source, target = scene(6), moved(scene(6), transform(60.0, [0.5, 0.2, 0.0]))
+    source.tofile(tmp_path / "s.bin")
+    target.tofile(tmp_path / "t.bin")
+    cli = os.environ.get("HDMNET_CLI")
+    if not cli:
+        pytest.skip("HDMNET_CLI is not set (ctest sets it)")
+    r = hdmnet.register(hdmnet.read_point_cloud(str(tmp_path / "s.bin")),
+                        hdmnet.read_point_cloud(str(tmp_path / "t.bin")), robust=True, seed=2)
+    assert r.method == "hdmnet_robust"
+    assert "hypotheses" in r.message or "fallback" in r.message, r.message
+    assert "samplings" in r.timings_ms or "method" in r.timings_ms
+    out = json.loads(subprocess.run([cli, "register", str(tmp_path / "s.bin"), str(tmp_path / "t.bin"), "--json",
+                                     "--robust", "--seed", "2"], check=True, capture_output=True, text=True).stdout)
+    assert out["robust"] and out["method"] == "hdmnet_robust"
+    if "fallback" not in r.message:  # RANSAC's OpenMP threads may pick other samples: compare the network's only
+        np.testing.assert_allclose(r.T_target_source, np.array(out["T_target_source"]), atol=1e-6)
+        assert r.confidence == pytest.approx(out["confidence"], abs=1e-6)
+    with pytest.raises(ValueError, match="robust"):
+        hdmnet.Registration("hdmnet", robust=True, refine="icp")
 
 
 def test_a_registration_object_is_reusable_and_deterministic():

@@ -18,6 +18,10 @@ struct ConfidenceCalibration {
   std::size_t pairs = 0, failures = 0;  ///< records with a finite confidence and an estimate; of them, failures
   std::size_t failures_declined = 0;    ///< failures with confidence < min_confidence
   std::size_t successes_declined = 0;   ///< successes with confidence < min_confidence
+  /// The median confidence of the successes (0 when there are none): a result at least this confident is as sure as
+  /// a typical good registration. The robust mode accepts such a result without trying more hypotheses, and
+  /// searches below it, where the wrong but not declined estimates lie.
+  double accept_confidence = 0;
   /// The trade-off for the picture: at each candidate threshold, the fractions of failures and of successes declined.
   std::vector<double> thresholds, failure_fraction, success_fraction;
 };

@@ -48,6 +48,9 @@ struct EvalOptions {
   PreprocessOptions preprocess;  ///< voxel 0.3 m; num_points 16384 (KITTI) / 8192 (nuScenes)
   uint64_t seed = 0;             ///< sampling seed (mixed with each pair's id, so pairs do not depend on order)
   bool drop_non_finite = false;  ///< drop NaN / inf points of the scans instead of failing the pair
+  /// Turn every source scan by this yaw (degrees, about its sensor's z axis) before registration, the ground truth
+  /// adjusted: how far a method depends on the relative yaw (the robust mode's test). 0 = as recorded.
+  double source_yaw_deg = 0;
   SuccessCriteria criteria;
   RecallCurveOptions curves;
   RecallPlotOptions plots;

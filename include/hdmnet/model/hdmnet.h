@@ -32,6 +32,13 @@ class HDMNetImpl : public torch::nn::Module {
                        const std::function<void(const char* part)>& finished = nullptr);
   /// Only the feature pyramid of both clouds (training stages 1a and 1b).
   std::pair<PyramidOutput, PyramidOutput> features(const torch::Tensor& source, const torch::Tensor& target);
+  /// The feature pyramid of clouds [B, N, 3], one by one (the network has no randomness: a cloud's pyramid does not
+  /// depend on the others in the batch, nor on the cloud it is matched with).
+  PyramidOutput pyramid_features(const torch::Tensor& xyz);
+  /// Registration from pyramids already computed (same batch size): forward() after features(). Lets one target's
+  /// pyramid serve several source hypotheses (the robust mode).
+  HDMNetOutput register_pyramids(PyramidOutput source, PyramidOutput target,
+                                 const std::function<void(const char* part)>& finished = nullptr);
 
   const HDMNetOptions& options() const { return options_; }
   FeaturePyramid& pyramid() { return pyramid_; }

@@ -60,6 +60,12 @@ class HDMNetRegistration : public RegistrationMethod {
   PreprocessOptions preprocessing() const override;
   /// Clouds already voxelised and sampled to preprocessing().num_points (prepare_pair with preprocessing()).
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
+  /// Registers each of `sources` onto `target` (all preprocessed to preprocessing().num_points) in batches of
+  /// `batch_size`, with the target's feature pyramid computed once: the hypotheses of the robust mode (other
+  /// samplings, the source turned by a yaw). Result i is what register_pair(sources[i], target) returns, to float
+  /// rounding; each is charged an equal share of the call's time.
+  std::vector<RegistrationResult> register_sources(const std::vector<PointCloud>& sources, const PointCloud& target,
+                                                   std::size_t batch_size = 4);
   /// Raw scans: voxelise, sample (prepare_pair), register (what a user with two scans calls).
   RegistrationResult register_scans(const PointCloud& source, const PointCloud& target);
   /// register_scans plus what the network saw and matched (its input, keypoints of layers 1-3, the coarse
@@ -76,6 +82,9 @@ class HDMNetRegistration : public RegistrationMethod {
   /// simulated validation pairs ...", "given", "none calibrated").
   double min_confidence() const;
   const std::string& min_confidence_source() const;
+  /// The calibrated median confidence of good registrations (`hdmnet calibrate`: the robust mode accepts a result
+  /// this confident without trying more hypotheses); NaN when the checkpoint has none.
+  double accept_confidence() const;
 
  private:
   struct Impl;

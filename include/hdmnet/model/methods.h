@@ -2,8 +2,15 @@
 #pragma once
 
 #include "hdmnet/core/method_registry.h"
+#include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet {
+
+namespace model {
+/// HDMNet's options as the "hdmnet" method reads them from a MethodConfig (model, device, min_confidence; seed and
+/// threads from the config), for methods that build an HDMNetRegistration of their own (the robust mode).
+HDMNetRegistrationOptions registration_options(MethodConfig& config);
+}  // namespace model
 
 /// Adds "hdmnet". Options: hdmnet.model (a checkpoint; empty = random weights, with a warning on stderr),
 /// hdmnet.device (cpu, or cuda with a CUDA LibTorch). MethodConfig::num_threads is LibTorch's thread count during

@@ -1,0 +1,66 @@
+// The robust mode (`hdmnet register --robust`, eval method hdmnet_robust, Python register(robust=True)): HDMNet tried
+// on several hypotheses of the source, the most confident kept, and RANSAC when none is confident.
+//
+//   1. `samplings` random samplings of the source (yaw 0), batched against one sampling of the target whose
+//      features are computed once. Most pairs stop here: the most confident estimate is at least as confident as
+//      a typical good registration (the model's calibrated accept_confidence, the median of the calibration
+//      successes).
+//   2. Otherwise the source turned about the sensor's vertical axis (z through the origin) by every `yaw_step_deg` (30,
+//   60,
+//      ..., 330 deg): the network is trained for relative yaws of about +-20 deg, so a grid of 30 deg leaves every
+//      true yaw within 15 deg of a hypothesis. The most confident of all hypotheses is kept. (Searching only when
+//      every sampling is declined is not enough: with the source turned by 90 deg, wrong estimates came out just
+//      above the validity threshold, the right yaw hypothesis 4-7x above it.)
+//   3. When the one kept is declined (below the validity threshold), the fallback method (RANSAC on FPFH, which
+//      does not depend on yaw) registers the first sampling, and the message says so.
+// The hypotheses are scored by the network's confidence only: it is what both thresholds are calibrated on.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "hdmnet/core/method_registry.h"
+#include "hdmnet/model/hdmnet_registration.h"
+
+namespace hdmnet {
+
+struct RobustRegistrationOptions {
+  int samplings = 3;         ///< source samplings tried first, at yaw 0 (>= 1)
+  double yaw_step_deg = 30;  ///< spacing of the yaw hypotheses tried below accept_confidence; 0 = none
+  /// A sampling at least this confident is kept without yaw hypotheses. NaN: the model's calibrated value; when the
+  /// model has none, the yaw hypotheses are always tried.
+  double accept_confidence = std::numeric_limits<double>::quiet_NaN();
+  std::size_t batch_size = 4;  ///< sources per batched forward pass
+  uint64_t seed = 0;           ///< mixed with each cloud's content, so that each pair has its own fixed samplings
+};
+
+class RobustRegistration : public RegistrationMethod {
+ public:
+  /// `fallback` may be null (a build without the classical methods): then a pair with no confident hypothesis
+  /// returns the most confident one, declined.
+  RobustRegistration(std::unique_ptr<model::HDMNetRegistration> network, std::unique_ptr<RegistrationMethod> fallback,
+                     const RobustRegistrationOptions& options = {});
+
+  std::string name() const override { return "hdmnet_robust"; }
+  /// The network's voxel size without sampling: the method draws its own samplings of the voxelised clouds.
+  PreprocessOptions preprocessing() const override;
+  /// Voxelised clouds (prepare_pair with preprocessing()). stage_times_ms: "samplings", "yaw_hypotheses",
+  /// "fallback" (those that ran); `message` names the hypothesis kept, or the fallback and why.
+  RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
+
+  const model::HDMNetRegistration& network() const { return *network_; }
+
+ private:
+  std::unique_ptr<model::HDMNetRegistration> network_;
+  std::unique_ptr<RegistrationMethod> fallback_;
+  RobustRegistrationOptions options_;
+};
+
+/// Adds "hdmnet_robust": the "hdmnet" method's options (model, device, min_confidence) plus samplings,
+/// yaw_step_deg, accept_confidence and batch_size; the fallback is the registry's "ransac" when it has one, built from
+/// the same config.
+void add_robust_method(MethodRegistry& registry);
+
+}  // namespace hdmnet

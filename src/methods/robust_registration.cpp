@@ -1,0 +1,146 @@
+// The robust mode (include/hdmnet/methods/robust_registration.h).
+#include "hdmnet/methods/robust_registration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+
+#include "hdmnet/core/error.h"
+#include "hdmnet/core/timing.h"
+#include "hdmnet/core/transform.h"
+#include "hdmnet/model/methods.h"
+
+namespace hdmnet {
+
+namespace {
+
+// FNV-1a over the cloud's size and coordinates: a seed of its own for each cloud, so that a pair's samplings do not
+// depend on which pairs came before it.
+uint64_t content_hash(const PointCloud& cloud) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  const uint64_t n = cloud.size();
+  mix(&n, sizeof n);
+  mix(cloud.xyz.data(), cloud.xyz.size() * sizeof(Eigen::Vector3f));
+  return h;
+}
+
+// The rotation by `yaw_deg` about the sensor's vertical axis (the z axis through the origin: the network works in
+// the sensor's frame, so turning about the sensor leaves the translation to estimate as it was; turning about the
+// cloud's centroid moved it by metres and doubled the error on real pairs).
+Transform yaw_about_sensor(double yaw_deg) {
+  Transform H = Transform::Identity();
+  H.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return H;
+}
+
+struct Hypothesis {
+  std::string label;
+  Transform H = Transform::Identity();  ///< applied to the source before the network (identity: none)
+};
+
+}  // namespace
+
+RobustRegistration::RobustRegistration(std::unique_ptr<model::HDMNetRegistration> network,
+                                       std::unique_ptr<RegistrationMethod> fallback,
+                                       const RobustRegistrationOptions& options)
+    : network_(std::move(network)), fallback_(std::move(fallback)), options_(options) {
+  if (!network_) throw Error("hdmnet_robust: no network");
+  if (options_.samplings < 1) throw Error("hdmnet_robust: samplings must be at least 1");
+  if (!(options_.yaw_step_deg >= 0) || options_.yaw_step_deg >= 360)
+    throw Error("hdmnet_robust: yaw_step_deg must be in [0, 360)");
+  if (options_.batch_size < 1) throw Error("hdmnet_robust: batch_size must be at least 1");
+}
+
+PreprocessOptions RobustRegistration::preprocessing() const {
+  PreprocessOptions p = network_->preprocessing();
+  p.num_points = 0;  // voxelised only: register_pair draws the samplings
+  return p;
+}
+
+RegistrationResult RobustRegistration::register_pair(const PointCloud& source, const PointCloud& target) {
+  const auto t0 = SteadyClock::now();
+  const std::size_t n = network_->preprocessing().num_points;
+  const uint64_t seed = options_.seed ^ content_hash(source) ^ (content_hash(target) * 31);
+  // Target: one sampling; source: `samplings` of them (seeds as prepare_pair's: source s, target s + 1).
+  const PointCloud target_n = random_sample(target, n, seed + 1);
+  std::vector<PointCloud> sources;
+  std::vector<Hypothesis> hypotheses;
+  for (int k = 0; k < options_.samplings; ++k) {
+    sources.push_back(random_sample(source, n, seed + 2 * static_cast<uint64_t>(k)));
+    hypotheses.push_back({"sampling " + std::to_string(k + 1), Transform::Identity()});
+  }
+  std::vector<RegistrationResult> results = network_->register_sources(sources, target_n, options_.batch_size);
+  std::size_t best = 0;
+  auto pick_best = [&] {
+    for (std::size_t i = 0; i < results.size(); ++i)
+      if (results[i].confidence > results[best].confidence) best = i;
+  };
+  pick_best();
+  std::map<std::string, double> stages{{"samplings", ms_since(t0)}};
+
+  double accept = options_.accept_confidence;
+  if (std::isnan(accept)) accept = network_->accept_confidence();
+  if (std::isnan(accept)) accept = std::numeric_limits<double>::infinity();  // not calibrated: always search
+  if (!(results[best].valid && results[best].confidence >= accept) && options_.yaw_step_deg > 0) {
+    // Less sure than a typical good registration: perhaps a relative yaw beyond what the network was trained for.
+    const auto t1 = SteadyClock::now();
+    std::vector<PointCloud> turned;
+    for (double yaw = options_.yaw_step_deg; yaw < 360 - 1e-9; yaw += options_.yaw_step_deg) {
+      char label[48];
+      std::snprintf(label, sizeof label, "yaw %+.0f deg", yaw > 180 ? yaw - 360 : yaw);
+      hypotheses.push_back({label, yaw_about_sensor(yaw)});
+      turned.push_back(transformed(sources.front(), hypotheses.back().H));
+    }
+    std::vector<RegistrationResult> more = network_->register_sources(turned, target_n, options_.batch_size);
+    for (RegistrationResult& r : more) results.push_back(std::move(r));
+    pick_best();
+    stages["yaw_hypotheses"] = ms_since(t1);
+  }
+
+  RegistrationResult r = results[best];
+  // The network registered H * source: T_target_source = T' * H.
+  r.T_target_source = r.T_target_source * hypotheses[best].H;
+  char text[256];
+  std::snprintf(text, sizeof text, "%s kept: the most confident of %zu hypotheses (confidence %.4g)",
+                hypotheses[best].label.c_str(), results.size(), r.confidence);
+  if (r.valid) {
+    r.message = text;
+  } else if (fallback_) {
+    const auto t2 = SteadyClock::now();
+    const PointCloud source_n = sources.front();
+    RegistrationResult f = fallback_->register_pair(source_n, target_n);
+    stages["fallback"] = ms_since(t2);
+    f.message = "no hypothesis was confident (" + r.message + "): " + fallback_->name() + " fallback" +
+                (f.message.empty() ? std::string() : ": " + f.message);
+    r = std::move(f);
+  } else {
+    r.message = std::string(text) + "; " + r.message + "; no fallback method in this build";
+  }
+  r.stage_times_ms = stages;
+  r.method_time_ms = ms_since(t0);
+  return r;
+}
+
+void add_robust_method(MethodRegistry& registry) {
+  const bool has_ransac = registry.has("ransac");
+  MethodFactory ransac = has_ransac ? registry.factory("ransac") : MethodFactory();
+  registry.add("hdmnet_robust", "HDMNet (robust)", [ransac](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
+    RobustRegistrationOptions o;
+    o.samplings = c.get_int("samplings", o.samplings);
+    o.yaw_step_deg = c.get_double("yaw_step_deg", o.yaw_step_deg);
+    o.accept_confidence = c.get_double("accept_confidence", o.accept_confidence);
+    o.batch_size = static_cast<std::size_t>(std::max(1, c.get_int("batch_size", static_cast<int>(o.batch_size))));
+    o.seed = c.seed;
+    auto network = std::make_unique<model::HDMNetRegistration>(model::registration_options(c));
+    if (!network->trained()) std::fprintf(stderr, "hdmnet_robust: warning: %s\n", network->describe().c_str());
+    return std::make_unique<RobustRegistration>(std::move(network), ransac ? ransac(c) : nullptr, o);
+  });
+}
+
+}  // namespace hdmnet

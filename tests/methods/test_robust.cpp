@@ -1,0 +1,162 @@
+// The robust mode (hdmnet_robust) on simulated scans ~10 m apart, with the shipped model: batched hypotheses equal
+// single passes, a source turned by a large yaw is recovered against the known transform, the accept bar decides
+// whether yaw hypotheses run, and with nothing confident RANSAC takes over and says so.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "hdmnet/classical/methods.h"
+#include "hdmnet/core/io.h"
+#include "hdmnet/core/metrics.h"
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/eval/evaluate.h"
+#include "hdmnet/methods/robust_registration.h"
+#include "hdmnet/sim/simulate.h"
+#include "test_util.h"
+
+using namespace hdmnet;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kModel = std::string(HDMNET_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
+
+Transform yaw(double deg) {
+  Transform R = Transform::Identity();
+  R.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return R;
+}
+
+// One simulated KITTI-layout pair, frames 0 and 10 of an urban sequence (about 10 m apart), read once.
+struct SimPair {
+  PointCloud source, target;
+  Transform T_target_source;
+};
+const SimPair& sim_pair() {
+  static const SimPair pair = [] {
+    const hdmnet::test::TempDir dir;
+    sim::SimulateOptions o;
+    o.out_dir = dir.path().string();
+    o.sequences = {8};
+    o.frames = 11;
+    o.scene = "urban";
+    sim::simulate_dataset(o);
+    DatasetOptions d;
+    d.root = o.out_dir;
+    d.sequences = "08";
+    d.gap = 10;
+    const std::vector<ScanPair> pairs = load_eval_pairs(d);
+    SimPair p;
+    p.source = read_point_cloud(pairs.at(0).source_path);
+    p.target = read_point_cloud(pairs.at(0).target_path);
+    p.T_target_source = pairs.at(0).T_target_source;
+    return p;
+  }();
+  return pair;
+}
+
+std::unique_ptr<model::HDMNetRegistration> network(double min_confidence = std::nan("")) {
+  model::HDMNetRegistrationOptions o;
+  o.model_path = kModel;
+  o.num_threads = 2;
+  o.min_confidence = min_confidence;
+  return std::make_unique<model::HDMNetRegistration>(o);
+}
+
+PairError error_of(const RegistrationResult& r, const Transform& truth) {
+  return evaluate_pair(r.T_target_source, truth);
+}
+
+}  // namespace
+
+class Robust : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kModel)) GTEST_SKIP() << "no shipped model at " << kModel;
+  }
+};
+
+TEST_F(Robust, BatchedHypothesesEqualSinglePasses) {
+  auto net = network();
+  const PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, net->preprocessing());
+  const PointCloud turned = transformed(in.source, yaw(45));
+  const std::vector<RegistrationResult> batch = net->register_sources({in.source, turned}, in.target, 2);
+  ASSERT_EQ(batch.size(), 2u);
+  const RegistrationResult one = net->register_pair(in.source, in.target);
+  const RegistrationResult two = net->register_pair(turned, in.target);
+  EXPECT_TRUE(batch[0].T_target_source.isApprox(one.T_target_source, 1e-4));
+  EXPECT_TRUE(batch[1].T_target_source.isApprox(two.T_target_source, 1e-4));
+  EXPECT_NEAR(batch[0].confidence, one.confidence, 1e-4 * one.confidence);
+  EXPECT_NEAR(batch[1].confidence, two.confidence, 1e-4 * two.confidence);
+  EXPECT_EQ(batch[0].valid, one.valid);
+}
+
+TEST_F(Robust, RecoversASourceTurnedByALargeYaw) {
+  RobustRegistration robust(network(), nullptr);
+  for (const double deg : {90.0, 180.0, 240.0}) {
+    // The source turned about its sensor: the ground truth becomes T * Rz^-1.
+    const PointCloud source = transformed(sim_pair().source, yaw(deg));
+    const Transform truth = sim_pair().T_target_source * yaw(deg).inverse();
+    const PreparedPair in = prepare_pair(source, sim_pair().target, robust.preprocessing());
+    const RegistrationResult r = robust.register_pair(in.source, in.target);
+    const PairError e = error_of(r, truth);
+    EXPECT_TRUE(r.valid) << deg << " deg: " << r.message;
+    EXPECT_TRUE(e.success) << deg << " deg: RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg; " << r.message;
+    EXPECT_NE(r.message.find("yaw"), std::string::npos) << deg << " deg: a yaw hypothesis is kept: " << r.message;
+    EXPECT_TRUE(r.stage_times_ms.count("yaw_hypotheses")) << deg;
+  }
+}
+
+TEST_F(Robust, TheAcceptBarDecidesWhetherYawHypothesesRun) {
+  const SimPair& p = sim_pair();
+  RobustRegistrationOptions never;
+  never.accept_confidence = 0;  // any valid sampling is kept
+  RobustRegistration quick(network(), nullptr, never);
+  const PreparedPair in = prepare_pair(p.source, p.target, quick.preprocessing());
+  const RegistrationResult a = quick.register_pair(in.source, in.target);
+  ASSERT_TRUE(a.valid) << a.message;
+  EXPECT_FALSE(a.stage_times_ms.count("yaw_hypotheses"));
+  EXPECT_NE(a.message.find("of 3 hypotheses"), std::string::npos) << a.message;
+  EXPECT_TRUE(error_of(a, p.T_target_source).success);
+
+  RobustRegistrationOptions always;
+  always.accept_confidence = std::numeric_limits<double>::infinity();
+  RobustRegistration thorough(network(), nullptr, always);
+  const RegistrationResult b = thorough.register_pair(in.source, in.target);
+  EXPECT_TRUE(b.stage_times_ms.count("yaw_hypotheses"));
+  EXPECT_NE(b.message.find("of 14 hypotheses"), std::string::npos) << b.message;  // 3 samplings + 11 yaws
+  EXPECT_GE(b.confidence, a.confidence);  // the most confident of more hypotheses
+  EXPECT_TRUE(error_of(b, p.T_target_source).success) << b.message;
+}
+
+TEST_F(Robust, WithNothingConfidentRansacTakesOverAndSaysSo) {
+  const SimPair& p = sim_pair();
+  // A threshold no estimate reaches: every hypothesis is declined.
+  RobustRegistration with_fallback(network(1.0), make_ransac_method());
+  const PreparedPair in = prepare_pair(p.source, p.target, with_fallback.preprocessing());
+  const RegistrationResult r = with_fallback.register_pair(in.source, in.target);
+  EXPECT_NE(r.message.find("ransac fallback"), std::string::npos) << r.message;
+  EXPECT_TRUE(r.stage_times_ms.count("fallback"));
+  EXPECT_TRUE(r.valid) << r.message;
+  const PairError e = error_of(r, p.T_target_source);
+  EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " RRE " << e.rre_deg;
+
+  RobustRegistration alone(network(1.0), nullptr);
+  const RegistrationResult d = alone.register_pair(in.source, in.target);
+  EXPECT_FALSE(d.valid);
+  EXPECT_TRUE(d.declined);
+  EXPECT_NE(d.message.find("no fallback"), std::string::npos) << d.message;
+}
+
+TEST(RobustOptions, BadOptionsAreErrors) {
+  if (!fs::exists(kModel)) GTEST_SKIP() << "no shipped model at " << kModel;
+  RobustRegistrationOptions o;
+  o.samplings = 0;
+  EXPECT_THROW(RobustRegistration(network(), nullptr, o), Error);
+  o = {};
+  o.yaw_step_deg = 400;
+  EXPECT_THROW(RobustRegistration(network(), nullptr, o), Error);
+  EXPECT_THROW(RobustRegistration(nullptr, nullptr), Error);
+}
