@@ -18,3 +18,13 @@ add_executable(bench_classical bench_classical.cpp)
 target_link_libraries(bench_classical PRIVATE hdmnet_classical benchmark::benchmark)
 target_compile_options(bench_classical PRIVATE ${HDMNET_WARNINGS})
 target_compile_definitions(bench_classical PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
+
+# Refinement variants on the real KITTI pairs, from the shipped network's estimate (a plain program: it reports errors
+# beside times). Needs the classical methods and the network.
+if(TARGET hdmnet_classical)
+  add_executable(bench_refine bench_refine.cpp)
+  target_link_libraries(bench_refine PRIVATE hdmnet_classical hdmnet_model hdmnet_eval)
+  target_compile_options(bench_refine PRIVATE ${HDMNET_WARNINGS})
+  target_compile_definitions(bench_refine PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}"
+                                                  HDMNET_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

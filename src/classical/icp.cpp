@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include <open3d/pipelines/registration/GeneralizedICP.h>
 #include <open3d/pipelines/registration/Registration.h>
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 
@@ -31,15 +32,22 @@ void check_options(const IcpOptions& o, bool plane) {
   if (o.num_threads < 0) throw Error("ICP num_threads must be >= 0, got " + std::to_string(o.num_threads));
 }
 
+enum class IcpKind { kPoint, kPlane, kGeneralized };
+
 // One Open3D ICP run on already converted clouds.
 RegistrationResult run_icp(const open3d::geometry::PointCloud& source, const open3d::geometry::PointCloud& target,
-                           const Transform& T_init, double max_distance_m, const IcpOptions& o, bool plane) {
+                           const Transform& T_init, double max_distance_m, const IcpOptions& o, IcpKind kind) {
   const o3r::ICPConvergenceCriteria criteria(o.relative_fitness, o.relative_rmse, o.max_iterations);
-  const o3r::RegistrationResult r =
-      plane ? o3r::RegistrationICP(source, target, max_distance_m, T_init.matrix(),
-                                   o3r::TransformationEstimationPointToPlane(), criteria)
-            : o3r::RegistrationICP(source, target, max_distance_m, T_init.matrix(),
-                                   o3r::TransformationEstimationPointToPoint(false), criteria);
+  o3r::RegistrationResult r;
+  if (kind == IcpKind::kPlane)
+    r = o3r::RegistrationICP(source, target, max_distance_m, T_init.matrix(),
+                             o3r::TransformationEstimationPointToPlane(), criteria);
+  else if (kind == IcpKind::kPoint)
+    r = o3r::RegistrationICP(source, target, max_distance_m, T_init.matrix(),
+                             o3r::TransformationEstimationPointToPoint(false), criteria);
+  else
+    r = o3r::RegistrationGeneralizedICP(source, target, max_distance_m, T_init.matrix(),
+                                        o3r::TransformationEstimationForGeneralizedICP(), criteria);
   RegistrationResult out;
   out.inliers = r.correspondence_set_.size();
   out.confidence = r.fitness_;
@@ -62,14 +70,16 @@ RegistrationResult run_icp(const open3d::geometry::PointCloud& source, const ope
 }
 
 RegistrationResult icp(const PointCloud& source, const PointCloud& target, const Transform& T_init,
-                       const IcpOptions& options, bool plane) {
+                       const IcpOptions& options, IcpKind kind) {
   const auto t0 = std::chrono::steady_clock::now();
-  check_options(options, plane);
+  check_options(options, kind != IcpKind::kPoint);
   const ScopedOpen3DSettings settings(options.num_threads);
   const auto src = to_open3d(source, "ICP source cloud");
   const auto tgt = to_open3d(target, "ICP target cloud");
-  if (plane) estimate_normals(*tgt, options.normals_radius_m, options.normals_max_nn);
-  RegistrationResult r = run_icp(*src, *tgt, T_init, options.max_correspondence_distance_m, options, plane);
+  if (kind != IcpKind::kPoint) estimate_normals(*tgt, options.normals_radius_m, options.normals_max_nn);
+  // GICP's covariances come from the normals' neighbourhoods (Open3D computes them from the normals when present).
+  if (kind == IcpKind::kGeneralized) estimate_normals(*src, options.normals_radius_m, options.normals_max_nn);
+  RegistrationResult r = run_icp(*src, *tgt, T_init, options.max_correspondence_distance_m, options, kind);
   r.method_time_ms = ms_since(t0);
   return r;
 }
@@ -78,12 +88,17 @@ RegistrationResult icp(const PointCloud& source, const PointCloud& target, const
 
 RegistrationResult icp_point_to_plane(const PointCloud& source, const PointCloud& target,
                                       const Transform& T_init_target_source, const IcpOptions& options) {
-  return icp(source, target, T_init_target_source, options, true);
+  return icp(source, target, T_init_target_source, options, IcpKind::kPlane);
 }
 
 RegistrationResult icp_point_to_point(const PointCloud& source, const PointCloud& target,
                                       const Transform& T_init_target_source, const IcpOptions& options) {
-  return icp(source, target, T_init_target_source, options, false);
+  return icp(source, target, T_init_target_source, options, IcpKind::kPoint);
+}
+
+RegistrationResult icp_generalized(const PointCloud& source, const PointCloud& target,
+                                   const Transform& T_init_target_source, const IcpOptions& options) {
+  return icp(source, target, T_init_target_source, options, IcpKind::kGeneralized);
 }
 
 RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const PointCloud& target,
@@ -103,7 +118,7 @@ RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const
   std::map<std::string, double> stages;
   for (double d : distances_m) {
     const auto ts = std::chrono::steady_clock::now();
-    RegistrationResult stage = run_icp(*src, *tgt, result.T_target_source, d, base, true);
+    RegistrationResult stage = run_icp(*src, *tgt, result.T_target_source, d, base, IcpKind::kPlane);
     char key[32];
     std::snprintf(key, sizeof key, "icp_%.2fm", d);
     stages[key] = ms_since(ts);

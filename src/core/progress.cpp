@@ -19,10 +19,11 @@ std::string format_duration(double s) {
   return buf;
 }
 
-ProgressBar::ProgressBar(std::string label, std::size_t total, double plain_interval_s)
+ProgressBar::ProgressBar(std::string label, std::size_t total, double plain_interval_s, std::size_t initial)
     : label_(std::move(label)),
       total_(total),
       plain_interval_s_(plain_interval_s),
+      initial_(initial),
       terminal_(::isatty(STDERR_FILENO) == 1),
       start_(std::chrono::steady_clock::now()),
       last_draw_(start_ - std::chrono::hours(1)) {}
@@ -51,7 +52,8 @@ void ProgressBar::finish(const std::string& status) {
 
 void ProgressBar::draw(std::size_t done, const std::string& status, bool final) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+  const std::size_t done_now = done > initial_ ? done - initial_ : 0;  // by this process
+  const double rate = elapsed > 0 ? static_cast<double>(done_now) / elapsed : 0.0;
   const double eta = (total_ && rate > 0) ? static_cast<double>(total_ - std::min(done, total_)) / rate : NAN;
   std::string bar;
   if (terminal_ && total_) {

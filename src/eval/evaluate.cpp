@@ -482,6 +482,7 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
               r.has_estimate = true;
               r.T_target_source = res.T_target_source;
               if (!res.valid) r.error = res.message;
+              if (res.valid) r.note = res.message;
             } else {
               r.error = res.message.empty() ? "the method returned no estimate" : res.message;
             }

@@ -56,8 +56,10 @@ const char* kColumns[] = {"id",
                           "time_end_to_end_ms",
                           "time_method_ms",
                           "T_target_source",
-                          "error"};
+                          "error",
+                          "note"};
 constexpr std::size_t kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
+constexpr std::size_t kColumnsBeforeNote = kNumColumns - 1;  // the layout before the note column
 
 // %.17g round-trips every double, so numbers read back from pairs.csv equal those of the run that wrote them.
 std::string num(double v) {
@@ -130,11 +132,11 @@ bool parse_bool(const std::string& s, const std::string& path, int line, const c
   throw FileError(path, std::string("column ") + column + ": expected 0 or 1, got '" + s + "'", line);
 }
 
-PairRecord parse_row(const std::string& line, const std::string& path, int line_no) {
+PairRecord parse_row(const std::string& line, const std::string& path, int line_no, bool with_note) {
   const auto f = split_csv_line(line, path, line_no);
-  if (f.size() != kNumColumns)
-    throw FileError(path, "expected " + std::to_string(kNumColumns) + " columns, got " + std::to_string(f.size()),
-                    line_no);
+  const std::size_t columns = with_note ? kNumColumns : kColumnsBeforeNote;
+  if (f.size() != columns)
+    throw FileError(path, "expected " + std::to_string(columns) + " columns, got " + std::to_string(f.size()), line_no);
   PairRecord r;
   r.id = f[0];
   r.method = f[1];
@@ -162,18 +164,20 @@ PairRecord parse_row(const std::string& line, const std::string& path, int line_
     r.has_estimate = true;
   }
   r.error = f[11];
+  if (with_note) r.note = f[12];
   return r;
 }
 
 }  // namespace
 
-std::string pairs_csv_header() {
+std::string pairs_csv_header(bool with_note) {
   std::string h;
-  for (std::size_t i = 0; i < kNumColumns; ++i) h += (i ? "," : "") + std::string(kColumns[i]);
+  for (std::size_t i = 0; i < (with_note ? kNumColumns : kColumnsBeforeNote); ++i)
+    h += (i ? "," : "") + std::string(kColumns[i]);
   return h + "\n";
 }
 
-std::string format_pairs_csv_row(const PairRecord& r) {
+std::string format_pairs_csv_row(const PairRecord& r, bool with_note) {
   std::string t;
   if (r.has_estimate) {
     const auto m = transform_to_3x4(r.T_target_source);
@@ -182,7 +186,7 @@ std::string format_pairs_csv_row(const PairRecord& r) {
   std::string row = csv_field(r.id) + "," + csv_field(r.method) + "," + num(r.rte_m) + "," + num(r.rre_deg) + "," +
                     (r.success ? "1" : "0") + "," + (r.valid ? "1" : "0") + "," + num(r.confidence) + "," +
                     std::to_string(r.inliers) + "," + num(r.time_end_to_end_ms) + "," + num(r.time_method_ms) + "," +
-                    t + "," + csv_field(r.error) + "\n";
+                    t + "," + csv_field(r.error) + (with_note ? "," + csv_field(r.note) : std::string()) + "\n";
   return row;
 }
 
@@ -206,10 +210,12 @@ PairsCsvContent read_pairs_csv(const std::string& path) {
     const std::string line = text.substr(pos, nl - pos);
     ++line_no;
     if (line_no == 1) {
-      if (line + "\n" != pairs_csv_header())
+      if (line + "\n" == pairs_csv_header(false))
+        out.with_note = false;
+      else if (line + "\n" != pairs_csv_header())
         throw FileError(path, "not an hdmnet pairs.csv (unexpected header '" + line + "')", 1);
     } else if (!line.empty()) {
-      out.records.push_back(parse_row(line, path, line_no));
+      out.records.push_back(parse_row(line, path, line_no, out.with_note));
     }
     pos = nl + 1;
     out.complete_bytes = pos;
@@ -228,6 +234,7 @@ PairsCsvAppender::PairsCsvAppender(const std::string& path) : path_(path) {
   try {
     PairsCsvContent content = read_pairs_csv(path);
     existing_ = std::move(content.records);
+    with_note_ = content.with_note;
     // Drop a partial last line so that the next row starts on a line of its own; write the header into a new file.
     if (::ftruncate(fd_, static_cast<off_t>(content.complete_bytes)) != 0)
       throw FileError(path, std::string("cannot cut off a partial last line: ") + std::strerror(errno));
@@ -249,7 +256,7 @@ PairsCsvAppender::~PairsCsvAppender() {
 }
 
 void PairsCsvAppender::append(const PairRecord& r) {
-  const std::string row = format_pairs_csv_row(r);
+  const std::string row = format_pairs_csv_row(r, with_note_);
   const off_t end = ::lseek(fd_, 0, SEEK_END);
   if (end < 0) throw FileError(path_, std::string("cannot seek: ") + std::strerror(errno));
   // One pwrite per row, then fsync: an interruption leaves at most this row partial, which the reader ignores.

@@ -8,6 +8,7 @@
 #include <map>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/metrics.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/core/transform.h"
 #include "hdmnet/model/methods.h"
@@ -84,10 +85,24 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   pick_best();
   std::map<std::string, double> stages{{"samplings", ms_since(t0)}};
 
+  // The accept bar: the model's calibrated median confidence of good registrations; without one, the validity
+  // threshold (then only the samplings' agreement decides whether to search).
   double accept = options_.accept_confidence;
   if (std::isnan(accept)) accept = network_->accept_confidence();
-  if (std::isnan(accept)) accept = std::numeric_limits<double>::infinity();  // not calibrated: always search
-  if (!(results[best].valid && results[best].confidence >= accept) && options_.yaw_step_deg > 0) {
+  if (std::isnan(accept)) accept = network_->min_confidence();
+  // How far the samplings' estimates lie from the most confident one: a sure registration does not depend on the
+  // sampling, a wrong one usually does.
+  double spread_m = 0, spread_deg = 0;
+  for (const RegistrationResult& x : results) {
+    spread_m = std::max(spread_m, rte_m(x.T_target_source, results[best].T_target_source));
+    spread_deg = std::max(spread_deg, rre_deg(x.T_target_source, results[best].T_target_source));
+  }
+  const bool agree = spread_m <= options_.agree_rte_m && spread_deg <= options_.agree_rre_deg;
+  char agreement[128];
+  std::snprintf(agreement, sizeof agreement, "the %d samplings %s: up to %.2f m, %.2f deg apart", options_.samplings,
+                agree ? "agree" : "disagree", spread_m, spread_deg);
+  const bool sure = results[best].valid && results[best].confidence >= accept && agree;
+  if (!sure && options_.yaw_step_deg > 0) {
     // Less sure than a typical good registration: perhaps a relative yaw beyond what the network was trained for.
     const auto t1 = SteadyClock::now();
     std::vector<PointCloud> turned;
@@ -106,21 +121,24 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   RegistrationResult r = results[best];
   // The network registered H * source: T_target_source = T' * H.
   r.T_target_source = r.T_target_source * hypotheses[best].H;
-  char text[256];
-  std::snprintf(text, sizeof text, "%s kept: the most confident of %zu hypotheses (confidence %.4g)",
-                hypotheses[best].label.c_str(), results.size(), r.confidence);
-  if (r.valid) {
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "%s kept: the most confident of %zu hypotheses (confidence %.4g, accept bar %.4g; %s)",
+                hypotheses[best].label.c_str(), results.size(), r.confidence, accept, agreement);
+  const bool confident = r.valid && (sure || r.confidence >= accept);
+  if (confident) {
     r.message = text;
   } else if (fallback_) {
+    // Below the accept bar after every hypothesis (or declined): RANSAC, whose answer does not depend on yaw.
     const auto t2 = SteadyClock::now();
     const PointCloud source_n = sources.front();
     RegistrationResult f = fallback_->register_pair(source_n, target_n);
     stages["fallback"] = ms_since(t2);
-    f.message = "no hypothesis was confident (" + r.message + "): " + fallback_->name() + " fallback" +
-                (f.message.empty() ? std::string() : ": " + f.message);
+    f.message = std::string("no hypothesis was confident (") + text + (r.valid ? "" : "; " + r.message) +
+                "): " + fallback_->name() + " fallback" + (f.message.empty() ? std::string() : ": " + f.message);
     r = std::move(f);
   } else {
-    r.message = std::string(text) + "; " + r.message + "; no fallback method in this build";
+    r.message = std::string(text) + (r.valid ? "" : "; " + r.message) + "; no fallback method in this build";
   }
   r.stage_times_ms = stages;
   r.method_time_ms = ms_since(t0);

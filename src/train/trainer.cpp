@@ -598,7 +598,10 @@ bool Trainer::run() {
                                     : s.train_loader->samples_per_epoch();
   const std::size_t steps_per_epoch = (per_epoch + s.o.batch_size - 1) / s.o.batch_size;
   const std::size_t total_steps = steps_per_epoch * static_cast<std::size_t>(s.o.epochs);
-  ProgressBar bar(std::string("train ") + stage_name(s.o.stage), total_steps);
+  // A resumed run's steps so far count towards the total, not towards the rate.
+  const std::size_t resumed_steps =
+      static_cast<std::size_t>(s.epoch) * steps_per_epoch + (s.position + s.o.batch_size - 1) / s.o.batch_size;
+  ProgressBar bar(std::string("train ") + stage_name(s.o.stage), total_steps, 10.0, resumed_steps);
   int64_t steps_this_run = 0;
   bool stop = false;
 

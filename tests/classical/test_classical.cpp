@@ -98,6 +98,18 @@ TEST(Icp, MultiscaleRecordsStagesAndConverges) {
   EXPECT_LT(rre_deg(r.T_target_source, pair.T_target_source), 0.2);
 }
 
+TEST(Icp, GeneralizedRecoversASmallOffset) {
+  // A refinement's job: from 2 deg / 0.6 m off to the known transform.
+  const auto pair = synthetic_pair(make_transform(2, 0, 0, 0.5, 0.3, 0.0));
+  IcpOptions o;
+  o.num_threads = 2;
+  const RegistrationResult r = icp_generalized(pair.source, pair.target, Transform::Identity(), o);
+  ASSERT_TRUE(r.valid) << r.message;
+  EXPECT_LT(rte_m(r.T_target_source, pair.T_target_source), 0.05);
+  EXPECT_LT(rre_deg(r.T_target_source, pair.T_target_source), 0.2);
+  EXPECT_GT(r.confidence, 0.5);
+}
+
 TEST(Icp, NoCorrespondenceIsInvalidNotSilent) {
   const auto pair = synthetic_pair(Transform::Identity());
   Transform far = Transform::Identity();

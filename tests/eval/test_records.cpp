@@ -108,6 +108,7 @@ TEST(PairsCsv, RoundTripsEveryField) {
   r.has_estimate = true;
   r.T_target_source.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   r.T_target_source.translation() = Eigen::Vector3d(1.0 / 7, -2, 3e-9);
+  r.note = "yaw +90 deg kept, of 14 hypotheses";
   PairRecord bad = rec("x,\"y\"", "icp_p2p", 0, 0, false, kNaN, kNaN);
   bad.error = "reading the scans: a \"quoted\", comma\nand newline";
 
@@ -128,6 +129,7 @@ TEST(PairsCsv, RoundTripsEveryField) {
   EXPECT_EQ(a.time_end_to_end_ms, 123.456);
   ASSERT_TRUE(a.has_estimate);
   EXPECT_TRUE(a.T_target_source.isApprox(r.T_target_source, 1e-15));
+  EXPECT_EQ(a.note, r.note);
   const PairRecord& b = content.records[1];
   EXPECT_EQ(b.id, "x,\"y\"");
   EXPECT_FALSE(b.valid);
@@ -137,7 +139,21 @@ TEST(PairsCsv, RoundTripsEveryField) {
   EXPECT_EQ(b.error, "reading the scans: a \"quoted\", comma and newline");
   EXPECT_EQ(pairs_csv_header(),
             "id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,"
-            "T_target_source,error\n");
+            "T_target_source,error,note\n");
+  // A file of the layout before the note column: read, notes empty, and appended to in its own layout.
+  test::write_bytes(path, pairs_csv_header(false) + format_pairs_csv_row(r, false));
+  EXPECT_EQ(test::read_bytes(path).find("note"), std::string::npos);
+  {
+    PairsCsvAppender old(path);
+    ASSERT_EQ(old.existing().size(), 1u);
+    EXPECT_EQ(old.existing()[0].note, "");
+    EXPECT_EQ(old.existing()[0].rte_m, r.rte_m);
+    old.append(bad);
+  }
+  const auto old_content = read_pairs_csv(path);
+  EXPECT_FALSE(old_content.with_note);
+  ASSERT_EQ(old_content.records.size(), 2u);
+  EXPECT_EQ(old_content.records[1].error, b.error);
 }
 
 TEST(PairsCsv, TruncatedLastLineIsIgnoredOtherDamageIsAnError) {

@@ -109,7 +109,7 @@ TEST_F(Robust, RecoversASourceTurnedByALargeYaw) {
   }
 }
 
-TEST_F(Robust, TheAcceptBarDecidesWhetherYawHypothesesRun) {
+TEST_F(Robust, TheAcceptBarAndTheSamplingsAgreementDecideWhetherYawHypothesesRun) {
   const SimPair& p = sim_pair();
   RobustRegistrationOptions never;
   never.accept_confidence = 0;  // any valid sampling is kept
@@ -120,6 +120,15 @@ TEST_F(Robust, TheAcceptBarDecidesWhetherYawHypothesesRun) {
   EXPECT_FALSE(a.stage_times_ms.count("yaw_hypotheses"));
   EXPECT_NE(a.message.find("of 3 hypotheses"), std::string::npos) << a.message;
   EXPECT_TRUE(error_of(a, p.T_target_source).success);
+  EXPECT_NE(a.message.find("samplings agree"), std::string::npos) << a.message;
+
+  // Samplings that must agree exactly never do (their estimates differ by float noise at least): search.
+  RobustRegistrationOptions strict = never;
+  strict.agree_rte_m = 0;
+  RobustRegistration picky(network(), nullptr, strict);
+  const RegistrationResult c = picky.register_pair(in.source, in.target);
+  EXPECT_TRUE(c.stage_times_ms.count("yaw_hypotheses"));
+  EXPECT_NE(c.message.find("disagree"), std::string::npos) << c.message;
 
   RobustRegistrationOptions always;
   always.accept_confidence = std::numeric_limits<double>::infinity();

@@ -41,6 +41,11 @@ RegistrationResult icp_point_to_plane(const PointCloud& source, const PointCloud
 RegistrationResult icp_point_to_point(const PointCloud& source, const PointCloud& target,
                                       const Transform& T_init_target_source, const IcpOptions& options = {});
 
+/// Generalized ICP (Segal, Haehnel, Thrun, RSS 2009; Open3D's): plane-to-plane, each point's covariance from its
+/// `normals_max_nn` neighbours within `normals_radius_m`, in both clouds. Same contract as icp_point_to_plane.
+RegistrationResult icp_generalized(const PointCloud& source, const PointCloud& target,
+                                   const Transform& T_init_target_source, const IcpOptions& options = {});
+
 /// Coarse-to-fine point-to-plane ICP: one run per distance in `distances_m` (default 1.0 -> 0.5 -> 0.3 m, how
 /// the benchmarks refine KITTI ground truth), each started from the previous result. `base` supplies the other
 /// options (its max_correspondence_distance_m is ignored). Target normals are computed once. The result carries

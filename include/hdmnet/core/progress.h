@@ -12,7 +12,9 @@ namespace hdmnet {
 class ProgressBar {
  public:
   /// `total` units of work (0 = unknown); writes to stderr. `plain_interval_s`: seconds between plain lines.
-  ProgressBar(std::string label, std::size_t total, double plain_interval_s = 10.0);
+  /// `initial`: units already done before this process started (a resumed run): they count towards the total, not
+  /// towards the rate and the ETA.
+  ProgressBar(std::string label, std::size_t total, double plain_interval_s = 10.0, std::size_t initial = 0);
   ~ProgressBar();  ///< finishes the line
   /// Sets the number of finished units and an optional status text (e.g. "loss 0.31 recall 98.2%").
   /// Thread-safe; redraws at most 10 times a second.
@@ -25,6 +27,7 @@ class ProgressBar {
   std::string label_;
   std::size_t total_;
   double plain_interval_s_;
+  std::size_t initial_;
   bool terminal_;
   bool finished_ = false;
   std::chrono::steady_clock::time_point start_, last_draw_;

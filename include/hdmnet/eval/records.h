@@ -30,23 +30,27 @@ struct PairRecord {
   bool has_estimate = false;  ///< T_target_source holds what the method returned (valid, or declined)
   Transform T_target_source = Transform::Identity();
   std::string error;  ///< why it is not a valid estimate (the exception, the method's message); empty otherwise
+  /// The method's message on a valid estimate (the robust mode: the hypothesis kept, or the RANSAC fallback).
+  std::string note;
 };
 
 /// The metric part of a record: an invalid record counts as an infinite error (so it fails every threshold).
 PairError to_pair_error(const PairRecord& r);
 
 /// pairs.csv: a header line, then one line per record. Columns:
-/// id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,T_target_source,error
-/// (T_target_source: the 12 numbers of the 3x4 row-major estimate, space-separated, empty without one; error: a
-/// quoted CSV field).
-std::string pairs_csv_header();
-/// One line, newline included.
-std::string format_pairs_csv_row(const PairRecord& r);
+/// id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,T_target_source,error,
+/// note (T_target_source: the 12 numbers of the 3x4 row-major estimate, space-separated, empty without one; error
+/// and note: quoted CSV fields). Files written before the note column are read (their notes empty) and appended to
+/// in their own layout.
+std::string pairs_csv_header(bool with_note = true);
+/// One line, newline included; without the note column for a file of the older layout.
+std::string format_pairs_csv_row(const PairRecord& r, bool with_note = true);
 
 struct PairsCsvContent {
   std::vector<PairRecord> records;
   std::size_t complete_bytes = 0;  ///< length of the header and every complete line
   bool truncated_tail = false;     ///< the file ended in a partial line (an interrupted write), ignored
+  bool with_note = true;           ///< false: a file of the layout before the note column
 };
 /// Reads pairs.csv. A missing file yields no records. A last line without its newline is ignored (the run was
 /// interrupted while writing it); any other malformed line throws FileError naming the line.
@@ -68,6 +72,7 @@ class PairsCsvAppender {
  private:
   std::string path_;
   int fd_ = -1;
+  bool with_note_ = true;  ///< the file's layout (an older file keeps its own)
   std::vector<PairRecord> existing_;
 };
 

@@ -4,14 +4,16 @@
 //   1. `samplings` random samplings of the source (yaw 0), batched against one sampling of the target whose
 //      features are computed once. Most pairs stop here: the most confident estimate is at least as confident as
 //      a typical good registration (the model's calibrated accept_confidence, the median of the calibration
-//      successes).
+//      successes), and the other samplings agree with it (within agree_rte_m / agree_rre_deg: a sure
+//      registration does not depend on the sampling; on real pairs with the source turned by 30 deg, wrong
+//      estimates just above the accept bar were kept without this check).
 //   2. Otherwise the source turned about the sensor's vertical axis (z through the origin) by every `yaw_step_deg` (30,
 //   60,
 //      ..., 330 deg): the network is trained for relative yaws of about +-20 deg, so a grid of 30 deg leaves every
 //      true yaw within 15 deg of a hypothesis. The most confident of all hypotheses is kept. (Searching only when
 //      every sampling is declined is not enough: with the source turned by 90 deg, wrong estimates came out just
 //      above the validity threshold, the right yaw hypothesis 4-7x above it.)
-//   3. When the one kept is declined (below the validity threshold), the fallback method (RANSAC on FPFH, which
+//   3. When the one kept is still below the accept bar (or declined), the fallback method (RANSAC on FPFH, which
 //      does not depend on yaw) registers the first sampling, and the message says so.
 // The hypotheses are scored by the network's confidence only: it is what both thresholds are calibrated on.
 #pragma once
@@ -29,9 +31,14 @@ namespace hdmnet {
 struct RobustRegistrationOptions {
   int samplings = 3;         ///< source samplings tried first, at yaw 0 (>= 1)
   double yaw_step_deg = 30;  ///< spacing of the yaw hypotheses tried below accept_confidence; 0 = none
-  /// A sampling at least this confident is kept without yaw hypotheses. NaN: the model's calibrated value; when the
-  /// model has none, the yaw hypotheses are always tried.
+  /// A sampling at least this confident (and agreeing with the others) is kept without yaw hypotheses; a result
+  /// below it after every hypothesis goes to the fallback. NaN: the model's calibrated value; when the model has
+  /// none, its validity threshold.
   double accept_confidence = std::numeric_limits<double>::quiet_NaN();
+  /// The samplings agree when each estimate is within these of the most confident one: half the success
+  /// criteria (2 m, 5 deg), several times the spread of good registrations (~0.1 m, ~0.5 deg on real pairs).
+  double agree_rte_m = 1.0;
+  double agree_rre_deg = 2.0;
   std::size_t batch_size = 4;  ///< sources per batched forward pass
   uint64_t seed = 0;           ///< mixed with each cloud's content, so that each pair has its own fixed samplings
 };
@@ -59,8 +66,8 @@ class RobustRegistration : public RegistrationMethod {
 };
 
 /// Adds "hdmnet_robust": the "hdmnet" method's options (model, device, min_confidence) plus samplings,
-/// yaw_step_deg, accept_confidence and batch_size; the fallback is the registry's "ransac" when it has one, built from
-/// the same config.
+/// yaw_step_deg, accept_confidence, agree_rte_m, agree_rre_deg and batch_size; the fallback is the registry's "ransac"
+/// when it has one, built from the same config.
 void add_robust_method(MethodRegistry& registry);
 
 }  // namespace hdmnet

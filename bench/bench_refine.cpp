@@ -1,0 +1,136 @@
+// Refinement variants measured side by side (issue 12 item 4: a refinement of at most 40 ms at RTE <= 0.04 m): on
+// every real KITTI pair of ../shared (kitti00 pairs_refined and kitti00_50), each pair prepared as the evaluation
+// prepares it (0.3 m voxels, 16384 points, the pair's own seeds), the shipped network's estimate refined by Open3D's
+// point-to-plane ICP and GICP at several sizes, scales and stopping rules, all in one run so that the times compare.
+// Prints a markdown table: time per refinement (conversion and normals included, as the refined method pays them)
+// and the errors against the ground truth.
+//   bench_refine [MODEL] [THREADS]      (default: models/hdmnet_kitti.pt of the source tree, 2 threads)
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hdmnet/classical/icp.h"
+#include "hdmnet/core/io.h"
+#include "hdmnet/core/metrics.h"
+#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/timing.h"
+#include "hdmnet/eval/evaluate.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/runtime.h"
+
+using namespace hdmnet;
+
+namespace {
+
+struct Variant {
+  std::string name;
+  std::function<RegistrationResult(const PointCloud&, const PointCloud&, const Transform&)> run;
+  std::vector<double> ms, rte, rre;
+  int failures = 0;
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string shared = HDMNET_BENCH_SHARED_DIR;
+  const std::string model = argc > 1 ? argv[1] : std::string(HDMNET_BENCH_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
+  const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : 2;
+  if (!std::filesystem::exists(shared + "/data/kitti00_50")) {
+    std::fprintf(stderr, "bench_refine: %s/data/kitti00 and kitti00_50 are needed\n", shared.c_str());
+    return 77;
+  }
+  model::configure_runtime(threads);
+  std::vector<ScanPair> pairs;
+  for (const auto& [dir, lists] :
+       {std::pair<std::string, std::string>{"kitti00", "pairs_refined"}, {"kitti00_50", "pairs"}}) {
+    DatasetOptions d;
+    d.root = shared + "/data/" + dir;
+    d.pairs_dir = d.root + "/" + lists;
+    d.sequences = "00";
+    for (ScanPair p : load_eval_pairs(d)) {
+      p.id = dir + ":" + p.id;
+      pairs.push_back(p);
+    }
+  }
+  model::HDMNetRegistrationOptions mo;
+  mo.model_path = model;
+  mo.num_threads = threads;
+  model::HDMNetRegistration net(mo);
+
+  IcpOptions base;
+  base.num_threads = threads;
+  IcpOptions loose = base;  // stop when an iteration changes fitness and RMSE by < 0.01% (instead of 1e-6)
+  loose.relative_fitness = loose.relative_rmse = 1e-4;
+  auto subsample = [](const PointCloud& c, std::size_t n) { return n >= c.size() ? c : random_sample(c, n, 11); };
+  auto multiscale = [](std::vector<double> d, std::size_t ns, std::size_t nt, IcpOptions o, auto sub) {
+    return [=](const PointCloud& s, const PointCloud& t, const Transform& T0) {
+      return icp_point_to_plane_multiscale(sub(s, ns), sub(t, nt), T0, d, o);
+    };
+  };
+  auto gicp = [](double d, std::size_t ns, std::size_t nt, IcpOptions o, auto sub) {
+    o.max_correspondence_distance_m = d;
+    return [=](const PointCloud& s, const PointCloud& t, const Transform& T0) {
+      return icp_generalized(sub(s, ns), sub(t, nt), T0, o);
+    };
+  };
+  std::vector<Variant> variants = {
+      {"p2pl 1.0/0.5/0.3 m, 16384 / 16384 (hdmnet_icp today)",
+       multiscale({1.0, 0.5, 0.3}, 16384, 16384, base, subsample)},
+      {"p2pl 1.0/0.5/0.3 m, 4096 / 16384", multiscale({1.0, 0.5, 0.3}, 4096, 16384, base, subsample)},
+      {"p2pl 1.0/0.5/0.3 m, 4096 / 8192", multiscale({1.0, 0.5, 0.3}, 4096, 8192, base, subsample)},
+      {"p2pl 0.5/0.3 m, 4096 / 16384, stop at 1e-4", multiscale({0.5, 0.3}, 4096, 16384, loose, subsample)},
+      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192, stop at 1e-4", multiscale({1.0, 0.5, 0.3}, 2048, 8192, loose, subsample)},
+      {"GICP 1.0 m, 16384 / 16384", gicp(1.0, 16384, 16384, base, subsample)},
+      {"GICP 1.0 m, 4096 / 16384", gicp(1.0, 4096, 16384, base, subsample)},
+      {"GICP 1.0 m, 4096 / 8192, stop at 1e-4", gicp(1.0, 4096, 8192, loose, subsample)},
+      {"GICP 0.5 m, 2048 / 8192, stop at 1e-4", gicp(0.5, 2048, 8192, loose, subsample)},
+  };
+  std::vector<double> net_ms, net_rte;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const ScanPair& p = pairs[i];
+    PreprocessOptions po = net.preprocessing();
+    po.seed = eval_pair_seed(p.id, 0);
+    const PreparedPair in = prepare_pair(read_point_cloud(p.source_path), read_point_cloud(p.target_path), po);
+    const RegistrationResult r0 = net.register_pair(in.source, in.target);
+    net_ms.push_back(r0.method_time_ms);
+    net_rte.push_back(evaluate_pair(r0.T_target_source, p.T_target_source).rte_m);
+    for (Variant& v : variants) {
+      const auto t0 = SteadyClock::now();
+      const RegistrationResult r = v.run(in.source, in.target, r0.T_target_source);
+      v.ms.push_back(ms_since(t0));
+      const PairError e = evaluate_pair(r.T_target_source, p.T_target_source);
+      if (!r.valid || !e.success) {
+        ++v.failures;
+        continue;
+      }
+      v.rte.push_back(e.rte_m);
+      v.rre.push_back(e.rre_deg);
+    }
+    std::fprintf(stderr, "\rbench_refine: %zu/%zu pairs", i + 1, pairs.size());
+  }
+  std::fprintf(stderr, "\n");
+  std::printf("%zu real KITTI pairs; from HDMNet's estimate (network %.0f ms mean, RTE %.3f m mean); %d threads\n\n",
+              pairs.size(), mean(net_ms), mean(net_rte), threads);
+  std::printf(
+      "| refinement (source / target points) | mean ms | median ms | RTE (m) | max RTE (m) | RRE (deg) | failed |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const Variant& v : variants)
+    std::printf("| %s | %.1f | %.1f | %.3f | %.3f | %.3f | %d |\n", v.name.c_str(), mean(v.ms), median(v.ms),
+                mean(v.rte), v.rte.empty() ? 0.0 : *std::max_element(v.rte.begin(), v.rte.end()), mean(v.rre),
+                v.failures);
+  return 0;
+}

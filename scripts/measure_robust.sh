@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# The robust mode's figures (README "Robust mode", issue 12 item 2), on the real KITTI pairs of ../shared (kitti00
+# pairs_refined, 10 pairs; kitti00_50, 41 pairs):
+#   (a) hdmnet, hdmnet_robust and RANSAC in one run per set: recall, and the time ratio robust / RANSAC measured on
+#       one machine state;
+#   (b) hdmnet and hdmnet_robust with every source turned by 30, 60, ..., 330 deg about its sensor (eval
+#       --source-yaw-deg); yaw 0 is (a).
+# Writes $OUT/{kitti00,kitti00_50}/, $OUT/yaw/<deg>/<set>/ and $OUT/yaw_sweep.md (the table), and prints the table.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+HDMNET=${HDMNET:-build/bin/hdmnet}
+MODEL=${MODEL:-models/hdmnet_kitti.pt}
+OUT=${OUT:-runs/robust}
+SHARED=${SHARED:-../shared/data}
+THREADS=${THREADS:-2}
+YAWS=${YAWS:-"30 60 90 120 150 180 210 240 270 300 330"}
+
+if [ ! -d "$SHARED/kitti00" ] || [ ! -d "$SHARED/kitti00_50" ]; then
+  echo "measure_robust: $SHARED/kitti00 and kitti00_50 are needed (the real pairs)" >&2
+  exit 1
+fi
+declare -A root=([kitti00]="$SHARED/kitti00" [kitti00_50]="$SHARED/kitti00_50")
+declare -A pairs=([kitti00]="$SHARED/kitti00/pairs_refined" [kitti00_50]="$SHARED/kitti00_50/pairs")
+for set in kitti00 kitti00_50; do
+  "$HDMNET" eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
+    --methods hdmnet,hdmnet_robust,ransac --model "$MODEL" --out "$OUT/$set" --threads "$THREADS" \
+    --title "Real KITTI 00 ($set)"
+done
+for yaw in $YAWS; do
+  for set in kitti00 kitti00_50; do
+    "$HDMNET" eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
+      --methods hdmnet,hdmnet_robust --model "$MODEL" --source-yaw-deg "$yaw" --out "$OUT/yaw/$yaw/$set" \
+      --threads "$THREADS" --title "Real KITTI 00 ($set), source turned by $yaw deg" --no-progress
+  done
+done
+
+python3 - "$OUT" $YAWS <<'EOF'
+import csv, json, os, sys
+out, yaws = sys.argv[1], [0] + [int(y) for y in sys.argv[2:]]
+def rows(d):
+    return list(csv.DictReader(open(os.path.join(d, "pairs.csv"))))
+def stats(records, method):
+    r = [x for x in records if x["method"] == method]
+    ok = sum(x["success"] == "1" for x in r)
+    ms = [float(x["time_end_to_end_ms"]) for x in r]
+    fallback = sum("fallback" in x.get("note", "") + x.get("error", "") for x in r)
+    yaw = sum("yaw" in x.get("note", "") for x in r)
+    return len(r), ok, sum(ms) / len(ms), fallback, yaw
+lines = ["| source yaw (deg) | pairs | HDMNet recall | robust recall | robust mean time (ms) | yaw hypothesis kept | RANSAC fallback |",
+         "|---|---|---|---|---|---|---|"]
+total = {}
+for yaw in yaws:
+    recs = []
+    for s in ("kitti00", "kitti00_50"):
+        recs += rows(os.path.join(out, s) if yaw == 0 else os.path.join(out, "yaw", str(yaw), s))
+    n, ok_h, _, _, _ = stats(recs, "hdmnet")
+    n_r, ok_r, ms_r, fb, yk = stats(recs, "hdmnet_robust")
+    lines.append(f"| {yaw} | {n} | {100 * ok_h / n:.1f}% | {100 * ok_r / n_r:.1f}% | {ms_r:.0f} | {yk} | {fb} |")
+    for k, v in (("n", n_r), ("ok", ok_r)):
+        total[k] = total.get(k, 0) + v
+lines.append(f"| all | {total['n']} | | {100 * total['ok'] / total['n']:.1f}% | | | |")
+recs = rows(os.path.join(out, "kitti00")) + rows(os.path.join(out, "kitti00_50"))
+n, ok_r, ms_r, fb, _ = stats(recs, "hdmnet_robust")
+_, ok_s, ms_s, _, _ = stats(recs, "ransac")
+_, ok_h, ms_h, _, _ = stats(recs, "hdmnet")
+head = [f"Unturned, one run ({n} pairs): HDMNet {100 * ok_h / n:.1f}% in {ms_h:.0f} ms, robust {100 * ok_r / n:.1f}% in "
+        f"{ms_r:.0f} ms, RANSAC {100 * ok_s / n:.1f}% in {ms_s:.0f} ms: robust / RANSAC time = {ms_r / ms_s:.2f}",
+        ""]
+text = "\n".join(head + lines) + "\n"
+open(os.path.join(out, "yaw_sweep.md"), "w").write(text)
+print(text)
+EOF
