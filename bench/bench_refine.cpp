@@ -4,7 +4,10 @@
 // point-to-plane ICP and GICP at several sizes, scales and stopping rules, all in one run so that the times compare.
 // Prints a markdown table: time per refinement (conversion and normals included, as the refined method pays them)
 // and the errors against the ground truth.
-//   bench_refine [MODEL] [THREADS]      (default: models/hdmnet_kitti.pt of the source tree, 2 threads)
+//   bench_refine [--sim ROOT SEQUENCES N] [--model M] [--threads T]
+// --sim: the first N pairs (i, i + 10) of a simulated KITTI-layout dataset instead (the validation sequences of the
+// training data, to choose a refinement without looking at the real pairs). Defaults: the real pairs, the shipped
+// model of the source tree, 2 threads.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -47,23 +50,51 @@ double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   const std::string shared = HDMNET_BENCH_SHARED_DIR;
-  const std::string model = argc > 1 ? argv[1] : std::string(HDMNET_BENCH_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
-  const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : 2;
-  if (!std::filesystem::exists(shared + "/data/kitti00_50")) {
-    std::fprintf(stderr, "bench_refine: %s/data/kitti00 and kitti00_50 are needed\n", shared.c_str());
-    return 77;
+  std::string model = std::string(HDMNET_BENCH_SOURCE_DIR) + "/models/hdmnet_kitti.pt", sim_root, sim_sequences;
+  std::size_t sim_pairs = 0;
+  int threads = 2;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--sim" && i + 3 < argc) {
+      sim_root = argv[++i];
+      sim_sequences = argv[++i];
+      sim_pairs = static_cast<std::size_t>(std::atol(argv[++i]));
+    } else if (a == "--model" && i + 1 < argc) {
+      model = argv[++i];
+    } else if (a == "--threads" && i + 1 < argc) {
+      threads = std::max(1, std::atoi(argv[++i]));
+    } else {
+      std::fprintf(stderr, "usage: bench_refine [--sim ROOT SEQUENCES N] [--model M] [--threads T]\n");
+      return 2;
+    }
   }
   model::configure_runtime(threads);
   std::vector<ScanPair> pairs;
-  for (const auto& [dir, lists] :
-       {std::pair<std::string, std::string>{"kitti00", "pairs_refined"}, {"kitti00_50", "pairs"}}) {
+  if (!sim_root.empty()) {
     DatasetOptions d;
-    d.root = shared + "/data/" + dir;
-    d.pairs_dir = d.root + "/" + lists;
-    d.sequences = "00";
-    for (ScanPair p : load_eval_pairs(d)) {
-      p.id = dir + ":" + p.id;
-      pairs.push_back(p);
+    d.root = sim_root;
+    d.sequences = sim_sequences;
+    pairs = load_eval_pairs(d);
+    // Every k-th pair, so that the N spread over the sequences.
+    std::vector<ScanPair> spread;
+    const std::size_t step = std::max<std::size_t>(1, pairs.size() / std::max<std::size_t>(1, sim_pairs));
+    for (std::size_t i = 0; i < pairs.size() && spread.size() < sim_pairs; i += step) spread.push_back(pairs[i]);
+    pairs = spread;
+  } else {
+    if (!std::filesystem::exists(shared + "/data/kitti00_50")) {
+      std::fprintf(stderr, "bench_refine: %s/data/kitti00 and kitti00_50 are needed\n", shared.c_str());
+      return 77;
+    }
+    for (const auto& [dir, lists] :
+         {std::pair<std::string, std::string>{"kitti00", "pairs_refined"}, {"kitti00_50", "pairs"}}) {
+      DatasetOptions d;
+      d.root = shared + "/data/" + dir;
+      d.pairs_dir = d.root + "/" + lists;
+      d.sequences = "00";
+      for (ScanPair p : load_eval_pairs(d)) {
+        p.id = dir + ":" + p.id;
+        pairs.push_back(p);
+      }
     }
   }
   model::HDMNetRegistrationOptions mo;
@@ -98,6 +129,9 @@ int main(int argc, char** argv) {
       {"GICP 1.0 m, 4096 / 16384", gicp(1.0, 4096, 16384, base, subsample)},
       {"GICP 1.0 m, 4096 / 8192, stop at 1e-4", gicp(1.0, 4096, 8192, loose, subsample)},
       {"GICP 0.5 m, 2048 / 8192, stop at 1e-4", gicp(0.5, 2048, 8192, loose, subsample)},
+      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192", multiscale({1.0, 0.5, 0.3}, 2048, 8192, base, subsample)},
+      {"GICP 1.0 m, 2048 / 8192, stop at 1e-4", gicp(1.0, 2048, 8192, loose, subsample)},
+      {"GICP 1.0 m, 2048 / 4096, stop at 1e-4", gicp(1.0, 2048, 4096, loose, subsample)},
   };
   std::vector<double> net_ms, net_rte;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
@@ -123,8 +157,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "\rbench_refine: %zu/%zu pairs", i + 1, pairs.size());
   }
   std::fprintf(stderr, "\n");
-  std::printf("%zu real KITTI pairs; from HDMNet's estimate (network %.0f ms mean, RTE %.3f m mean); %d threads\n\n",
-              pairs.size(), mean(net_ms), mean(net_rte), threads);
+  std::printf("%zu %s pairs; from HDMNet's estimate (network %.0f ms mean, RTE %.3f m mean); %d threads\n\n",
+              pairs.size(),
+              sim_root.empty() ? "real KITTI" : ("simulated (" + sim_root + " " + sim_sequences + ")").c_str(),
+              mean(net_ms), mean(net_rte), threads);
   std::printf(
       "| refinement (source / target points) | mean ms | median ms | RTE (m) | max RTE (m) | RRE (deg) | failed |\n");
   std::printf("|---|---|---|---|---|---|---|\n");

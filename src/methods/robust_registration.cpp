@@ -90,17 +90,22 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   double accept = options_.accept_confidence;
   if (std::isnan(accept)) accept = network_->accept_confidence();
   if (std::isnan(accept)) accept = network_->min_confidence();
-  // How far the samplings' estimates lie from the most confident one: a sure registration does not depend on the
-  // sampling, a wrong one usually does.
+  // Do the samplings agree? A sure registration does not depend on the sampling, a wrong one usually does. The
+  // most confident estimate needs one other sampling within agree_rte_m / agree_rre_deg (a majority of 3: one
+  // sampling gone astray does not make the search necessary; all astray does).
+  int agreeing = 0;
   double spread_m = 0, spread_deg = 0;
-  for (const RegistrationResult& x : results) {
-    spread_m = std::max(spread_m, rte_m(x.T_target_source, results[best].T_target_source));
-    spread_deg = std::max(spread_deg, rre_deg(x.T_target_source, results[best].T_target_source));
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const double dm = rte_m(results[i].T_target_source, results[best].T_target_source);
+    const double dd = rre_deg(results[i].T_target_source, results[best].T_target_source);
+    spread_m = std::max(spread_m, dm);
+    spread_deg = std::max(spread_deg, dd);
+    if (i != best && dm <= options_.agree_rte_m && dd <= options_.agree_rre_deg) ++agreeing;
   }
-  const bool agree = spread_m <= options_.agree_rte_m && spread_deg <= options_.agree_rre_deg;
-  char agreement[128];
-  std::snprintf(agreement, sizeof agreement, "the %d samplings %s: up to %.2f m, %.2f deg apart", options_.samplings,
-                agree ? "agree" : "disagree", spread_m, spread_deg);
+  const bool agree = options_.samplings == 1 || agreeing >= 1;
+  char agreement[160];
+  std::snprintf(agreement, sizeof agreement, "%d of the other %d samplings agree with it; all within %.2f m, %.2f deg",
+                agreeing, options_.samplings - 1, spread_m, spread_deg);
   const bool sure = results[best].valid && results[best].confidence >= accept && agree;
   if (!sure && options_.yaw_step_deg > 0) {
     // Less sure than a typical good registration: perhaps a relative yaw beyond what the network was trained for.

@@ -120,7 +120,7 @@ TEST_F(Robust, TheAcceptBarAndTheSamplingsAgreementDecideWhetherYawHypothesesRun
   EXPECT_FALSE(a.stage_times_ms.count("yaw_hypotheses"));
   EXPECT_NE(a.message.find("of 3 hypotheses"), std::string::npos) << a.message;
   EXPECT_TRUE(error_of(a, p.T_target_source).success);
-  EXPECT_NE(a.message.find("samplings agree"), std::string::npos) << a.message;
+  EXPECT_NE(a.message.find("2 of the other 2 samplings agree"), std::string::npos) << a.message;
 
   // Samplings that must agree exactly never do (their estimates differ by float noise at least): search.
   RobustRegistrationOptions strict = never;
@@ -128,7 +128,7 @@ TEST_F(Robust, TheAcceptBarAndTheSamplingsAgreementDecideWhetherYawHypothesesRun
   RobustRegistration picky(network(), nullptr, strict);
   const RegistrationResult c = picky.register_pair(in.source, in.target);
   EXPECT_TRUE(c.stage_times_ms.count("yaw_hypotheses"));
-  EXPECT_NE(c.message.find("disagree"), std::string::npos) << c.message;
+  EXPECT_NE(c.message.find("0 of the other 2 samplings agree"), std::string::npos) << c.message;
 
   RobustRegistrationOptions always;
   always.accept_confidence = std::numeric_limits<double>::infinity();

@@ -4,9 +4,9 @@
 //   1. `samplings` random samplings of the source (yaw 0), batched against one sampling of the target whose
 //      features are computed once. Most pairs stop here: the most confident estimate is at least as confident as
 //      a typical good registration (the model's calibrated accept_confidence, the median of the calibration
-//      successes), and the other samplings agree with it (within agree_rte_m / agree_rre_deg: a sure
-//      registration does not depend on the sampling; on real pairs with the source turned by 30 deg, wrong
-//      estimates just above the accept bar were kept without this check).
+//      successes), and another sampling agrees with it (within agree_rte_m / agree_rre_deg: a sure registration
+//      does not depend on the sampling; on real pairs with the source turned by 30 deg, wrong estimates just above
+//      the accept bar were kept without this check).
 //   2. Otherwise the source turned about the sensor's vertical axis (z through the origin) by every `yaw_step_deg` (30,
 //   60,
 //      ..., 330 deg): the network is trained for relative yaws of about +-20 deg, so a grid of 30 deg leaves every
@@ -35,7 +35,7 @@ struct RobustRegistrationOptions {
   /// below it after every hypothesis goes to the fallback. NaN: the model's calibrated value; when the model has
   /// none, its validity threshold.
   double accept_confidence = std::numeric_limits<double>::quiet_NaN();
-  /// The samplings agree when each estimate is within these of the most confident one: half the success
+  /// Another sampling agrees with the most confident one when its estimate is within these of it: half the success
   /// criteria (2 m, 5 deg), several times the spread of good registrations (~0.1 m, ~0.5 deg on real pairs).
   double agree_rte_m = 1.0;
   double agree_rre_deg = 2.0;
