@@ -1,6 +1,8 @@
 // The classical methods' registry entries and the ICP refinement wrapper (include/hdmnet/classical/registry.h).
 #include "hdmnet/classical/registry.h"
 
+#include <algorithm>
+
 #include "hdmnet/classical/methods.h"
 #include "hdmnet/core/timing.h"
 
@@ -75,8 +77,9 @@ RansacMethodOptions read_ransac(MethodConfig& c) {
 class RefinedMethod : public RegistrationMethod {
  public:
   RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, PreprocessOptions preprocess,
-                IcpOptions icp)
-      : name_(std::move(name)), base_(std::move(base)), preprocess_(preprocess), icp_(icp) {
+                RefinementOptions refinement)
+      : name_(std::move(name)), base_(std::move(base)), preprocess_(preprocess), refinement_(std::move(refinement)) {
+    if (refinement_.distances_m.empty()) throw Error(name_ + ": the refinement needs at least one distance");
     const PreprocessOptions b = base_->preprocessing();
     if (b.voxel_size_m != preprocess_.voxel_size_m)
       throw Error(name_ + ": the base method voxelises at " + std::to_string(b.voxel_size_m) +
@@ -98,7 +101,7 @@ class RefinedMethod : public RegistrationMethod {
       coarse = base_->register_pair(source, target);
     const double base_ms = ms_since(t0);
     if (!coarse.valid) return coarse;
-    RegistrationResult r = icp_point_to_plane_multiscale(source, target, coarse.T_target_source, {1.0, 0.5, 0.3}, icp_);
+    RegistrationResult r = refine(source, target, coarse.T_target_source);
     if (!r.valid) {
       coarse.message = "ICP refinement found no correspondences; the base estimate is returned";
       return coarse;
@@ -110,29 +113,56 @@ class RefinedMethod : public RegistrationMethod {
   }
 
  private:
+  RegistrationResult refine(const PointCloud& source, const PointCloud& target, const Transform& T0) const {
+    // Subsamples with fixed seeds: the refinement of a pair does not depend on the pairs before it.
+    auto subsample = [](const PointCloud& c, std::size_t n, uint64_t seed) {
+      return n == 0 || n >= c.size() ? c : random_sample(c, n, seed);
+    };
+    const PointCloud s = subsample(source, refinement_.source_points, preprocess_.seed + 11);
+    const PointCloud t = subsample(target, refinement_.target_points, preprocess_.seed + 12);
+    if (refinement_.kind == RefinementOptions::Kind::kGeneralized) {
+      IcpOptions o = refinement_.icp;
+      o.max_correspondence_distance_m = refinement_.distances_m.front();
+      return icp_generalized(s, t, T0, o);
+    }
+    return icp_point_to_plane_multiscale(s, t, T0, refinement_.distances_m, refinement_.icp);
+  }
+
   std::string name_;
   std::unique_ptr<RegistrationMethod> base_;
   PreprocessOptions preprocess_;
-  IcpOptions icp_;
+  RefinementOptions refinement_;
 };
 
 }  // namespace
 
+RefinementOptions::Kind parse_refinement_kind(const std::string& name) {
+  if (name == "p2pl") return RefinementOptions::Kind::kPointToPlane;
+  if (name == "gicp") return RefinementOptions::Kind::kGeneralized;
+  throw Error("refinement kind must be p2pl or gicp, got '" + name + "'");
+}
+
 std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
                                                         std::unique_ptr<RegistrationMethod> base,
-                                                        const PreprocessOptions& preprocess, const IcpOptions& icp) {
+                                                        const PreprocessOptions& preprocess,
+                                                        const RefinementOptions& refinement) {
   if (!base) throw Error(name + ": no base method");
-  return std::make_unique<RefinedMethod>(name, std::move(base), preprocess, icp);
+  return std::make_unique<RefinedMethod>(name, std::move(base), preprocess, refinement);
 }
 
 void add_refined_method(MethodRegistry& r, const std::string& name, const std::string& label, const std::string& base) {
   MethodFactory base_factory = r.factory(base);
   r.add(name, label, [name, base_factory](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
-    IcpOptions icp;
+    RefinementOptions f;
+    f.kind = parse_refinement_kind(c.get_string("icp_kind", "p2pl"));
+    f.source_points = static_cast<std::size_t>(std::max(0, c.get_int("icp_source_points", 0)));
+    f.target_points = static_cast<std::size_t>(std::max(0, c.get_int("icp_target_points", 0)));
+    IcpOptions& icp = f.icp;
     icp.max_iterations = c.get_int("icp_max_iterations", icp.max_iterations);
+    icp.relative_fitness = icp.relative_rmse = c.get_double("icp_relative", icp.relative_fitness);
     icp.normals_radius_m = c.get_double("icp_normals_radius_m", icp.normals_radius_m);
     icp.num_threads = c.num_threads;
-    return make_refined_method(name, base_factory(c), c.preprocess, icp);
+    return make_refined_method(name, base_factory(c), c.preprocess, f);
   });
 }
 

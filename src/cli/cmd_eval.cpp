@@ -137,6 +137,9 @@ Command add_eval_command(CLI::App& app) {
             bool used = false;
             for (const std::string& m : o.methods)
               if (method_uses_model(m)) {
+                // nuScenes scans are in LIDAR_TOP's axes (x right, y forward), the network's are KITTI's.
+                if (o.data.dataset == "nuscenes" && !o.method_options.count(m + ".sensor_mounting"))
+                  o.method_options[m + ".sensor_mounting"] = "nuscenes";
                 used = true;
                 if (a->model.empty() && o.method_options.count(m + ".model")) continue;
                 o.method_options[m + ".model"] = model;

@@ -18,7 +18,7 @@ namespace hdmnet::cli {
 
 Command add_register_command(CLI::App& app) {
   struct Args {
-    std::string source, target, model, out, device = "cpu", refine = "none";
+    std::string source, target, model, out, device = "cpu", refine = "none", mounting = "kitti";
     bool json = false, robust = false;
     int threads = 0;
     uint64_t seed = 0;
@@ -40,6 +40,11 @@ Command add_register_command(CLI::App& app) {
                   "the scans voxelised at 0.3 m and sampled to 16384 points, as the hdmnet_icp method of hdmnet eval")
       ->check(CLI::IsMember({"none", "icp"}))
       ->capture_default_str();
+  sub->add_option("--sensor-mounting", a->mounting,
+                  "The scans' axes: kitti (x forward, y left) or nuscenes (LIDAR_TOP: x right, y forward); the network "
+                  "was trained in KITTI's, the result is in the scans' own")
+      ->check(CLI::IsMember({"kitti", "nuscenes"}))
+      ->capture_default_str();
   sub->add_flag("--robust", a->robust,
                 "Robust mode (the hdmnet_robust method of hdmnet eval): the most confident of 3 samplings; when all "
                 "are declined, yaw hypotheses every 30 deg; when none is confident, RANSAC, and the output says so")
@@ -56,7 +61,7 @@ Command add_register_command(CLI::App& app) {
             config.preprocess.seed = a->seed;
             config.seed = a->seed;
             config.num_threads = model::runtime_threads();
-            config.settings = {{"model", model_path}, {"device", a->device}};
+            config.settings = {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}};
             const auto t0 = SteadyClock::now();
             const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
             const double load_ms = ms_since(t0);

@@ -7,6 +7,7 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/core/transform.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/runtime.h"
 
@@ -45,6 +46,17 @@ Transform layer_transform(const RegistrationStep& step, int64_t b = 0) {
   return T;
 }
 }  // namespace
+
+Transform sensor_mounting(const std::string& name) {
+  Transform M = Transform::Identity();
+  if (name == "kitti") return M;
+  if (name == "nuscenes") {
+    // LIDAR_TOP's forward is its +y: the network's x = sensor y, y = -sensor x.
+    M.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    return M;
+  }
+  throw Error("unknown sensor mounting '" + name + "' (known: kitti, nuscenes)");
+}
 
 std::string find_shipped_model(const std::vector<fs::path>& dirs) {
   std::error_code ec;
@@ -90,6 +102,19 @@ struct HDMNetRegistration::Impl {
   double min_confidence = 0;
   std::string min_confidence_source = "none calibrated";
   double accept_confidence = std::numeric_limits<double>::quiet_NaN();
+  bool mounted = false;  ///< options.T_kitti_sensor is not the identity
+
+  /// A cloud as the network takes it: in KITTI's axes (the mounting applied), on the device, [1, N, 3].
+  torch::Tensor input(const PointCloud& cloud) const {
+    return to_tensor(mounted ? transformed(cloud, options.T_kitti_sensor) : cloud, device);
+  }
+  /// An estimate in the network's axes back in the scans': M^-1 T' M.
+  Transform in_scan_axes(const Transform& T) const {
+    return mounted ? Transform(options.T_kitti_sensor.inverse() * T * options.T_kitti_sensor) : T;
+  }
+  Eigen::Vector3f point_in_scan_axes(const Eigen::Vector3f& p) const {
+    return mounted ? (options.T_kitti_sensor.inverse() * p.cast<double>()).cast<float>() : p;
+  }
 
   /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
   RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
@@ -112,6 +137,7 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.net->to(m.device);
   }
   m.net->eval();
+  m.mounted = !options.T_kitti_sensor.isApprox(Transform::Identity(), 1e-12);
   if (!std::isnan(options.min_confidence)) {
     if (!(options.min_confidence >= 0)) throw Error("hdmnet: min_confidence must be >= 0 (or NaN for the model's)");
     m.min_confidence = options.min_confidence;
@@ -161,7 +187,7 @@ void HDMNetRegistration::Impl::check_size(const PointCloud& cloud, const char* w
 
 RegistrationResult HDMNetRegistration::Impl::result_of(const HDMNetOutput& out, int64_t b) const {
   RegistrationResult r;
-  r.T_target_source = layer_transform(out.steps[0], b);
+  r.T_target_source = in_scan_axes(layer_transform(out.steps[0], b));
   // Confidence: the mean of the layer-1 correspondence confidences. (The share of coarse correspondences the estimate
   // agrees with, within 1 m, separated failures worse on the simulated validation pairs and declined 11 of 41 good
   // real pairs: docs/training.md "Validity".)
@@ -192,20 +218,24 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   const auto t0 = SteadyClock::now();
   const ScopedThreads threads(options.num_threads);
   torch::InferenceMode guard;
-  const auto src = to_tensor(source, device), tgt = to_tensor(target, device);
-  const HDMNetOutput out = net->forward(src, tgt);
+  const HDMNetOutput out = net->forward(input(source), input(target));
   RegistrationResult r = result_of(out, 0);
   r.method_time_ms = ms_since(t0);
   if (details) {
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
-    // keypoints and correspondences need no mapping back.
+    // keypoints and correspondences need no mapping back other than the sensor's mounting.
+    auto points = [this](const torch::Tensor& xyz) {
+      std::vector<Eigen::Vector3f> v = to_points(xyz);
+      for (auto& p : v) p = point_in_scan_axes(p);
+      return v;
+    };
     for (std::size_t l = 0; l < 3; ++l) {
-      details->layer_T_target_source[l] = layer_transform(out.steps[l]);
-      details->source_keypoints[l] = to_points(out.source[l].keypoints[0]);
-      details->target_keypoints[l] = to_points(out.target[l].keypoints[0]);
+      details->layer_T_target_source[l] = in_scan_axes(layer_transform(out.steps[l]));
+      details->source_keypoints[l] = points(out.source[l].keypoints[0]);
+      details->target_keypoints[l] = points(out.target[l].keypoints[0]);
     }
-    const std::vector<Eigen::Vector3f> xs = to_points(out.steps[2].source[0]);
-    const std::vector<Eigen::Vector3f> ys = to_points(out.steps[2].correspondence[0]);
+    const std::vector<Eigen::Vector3f> xs = points(out.steps[2].source[0]);
+    const std::vector<Eigen::Vector3f> ys = points(out.steps[2].correspondence[0]);
     const auto c = out.steps[2].confidence[0].to(torch::kCPU, torch::kDouble).contiguous();
     const double* cp = c.data_ptr<double>();
     details->coarse_matches.resize(xs.size());
@@ -224,14 +254,14 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
   const ScopedThreads threads(m.options.num_threads);
   torch::InferenceMode guard;
   const auto t0 = SteadyClock::now();
-  const PyramidOutput target_pyramid = m.net->pyramid_features(to_tensor(target, m.device));
+  const PyramidOutput target_pyramid = m.net->pyramid_features(m.input(target));
   std::vector<RegistrationResult> results;
   results.reserve(sources.size());
   for (std::size_t begin = 0; begin < sources.size(); begin += batch_size) {
     const std::size_t end = std::min(sources.size(), begin + batch_size);
     const auto B = static_cast<int64_t>(end - begin);
     std::vector<torch::Tensor> batch;
-    for (std::size_t i = begin; i < end; ++i) batch.push_back(to_tensor(sources[i], m.device));
+    for (std::size_t i = begin; i < end; ++i) batch.push_back(m.input(sources[i]));
     // The target's pyramid, shared by every source of the batch (a view; the matching only reads it).
     PyramidOutput target_b;
     for (std::size_t l = 0; l < 3; ++l) {

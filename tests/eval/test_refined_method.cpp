@@ -78,6 +78,31 @@ TEST(RefinedMethod, IcpTakesAnEstimateInItsBasinToTheTruth) {
   EXPECT_TRUE(r.stage_times_ms.count("fixed") && r.stage_times_ms.count("icp"));
 }
 
+TEST(RefinedMethod, GicpOnSubsamplesAlsoReachesTheTruth) {
+  Fixture f;
+  Transform start = f.T_gt;
+  start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
+  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  for (const char* kind : {"gicp", "p2pl"}) {
+    std::size_t seen = 0;
+    MethodConfig c;
+    c.preprocess.num_points = 8000;
+    c.settings = {
+        {"icp_kind", kind}, {"icp_source_points", "2000"}, {"icp_target_points", "4000"}, {"icp_relative", "1e-4"}};
+    auto m = registry_with(start, true, &seen).create("fixed_icp", c);
+    const RegistrationResult r = m->register_pair(f.source, f.target);
+    ASSERT_TRUE(r.valid) << kind << ": " << r.message;
+    const PairError after = evaluate_pair(r.T_target_source, f.T_gt);
+    EXPECT_LT(after.rte_m, 0.1) << kind;
+    EXPECT_LT(after.rre_deg, 0.3) << kind;
+    EXPECT_LE(r.inliers, 2000u) << kind << ": ICP ran on the 2000-point subsample";
+  }
+  MethodConfig bad;
+  bad.settings = {{"icp_kind", "ndt"}};
+  std::size_t seen = 0;
+  EXPECT_THROW(registry_with(start, true, &seen).create("fixed_icp", bad), Error);
+}
+
 TEST(RefinedMethod, AFailedBaseEstimateIsPassedOnNotRefined) {
   Fixture f;
   std::size_t seen = 0;

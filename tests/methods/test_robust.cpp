@@ -159,6 +159,28 @@ TEST_F(Robust, WithNothingConfidentRansacTakesOverAndSaysSo) {
   EXPECT_NE(d.message.find("no fallback"), std::string::npos) << d.message;
 }
 
+TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
+  // The same pair in nuScenes LIDAR_TOP axes (x right, y forward): p_nus = M^-1 p_kitti. Told the mounting, the
+  // network sees the KITTI-axes clouds again, so its estimate is the KITTI one moved into nuScenes axes.
+  const Transform M = model::sensor_mounting("nuscenes");
+  EXPECT_TRUE((M * Eigen::Vector3d(0, 1, 0)).isApprox(Eigen::Vector3d(1, 0, 0), 1e-12)) << "LIDAR_TOP's y is forward";
+  auto kitti = network();
+  const PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, kitti->preprocessing());
+  const RegistrationResult a = kitti->register_pair(in.source, in.target);
+  model::HDMNetRegistrationOptions o;
+  o.model_path = kModel;
+  o.num_threads = 2;
+  o.T_kitti_sensor = M;
+  model::HDMNetRegistration nus(o);
+  const RegistrationResult b =
+      nus.register_pair(transformed(in.source, M.inverse()), transformed(in.target, M.inverse()));
+  EXPECT_TRUE(b.T_target_source.isApprox(M.inverse() * a.T_target_source * M, 1e-4));
+  EXPECT_NEAR(b.confidence, a.confidence, 1e-4 * a.confidence);
+  const Transform truth = M.inverse() * sim_pair().T_target_source * M;
+  EXPECT_EQ(error_of(b, truth).success, error_of(a, sim_pair().T_target_source).success);
+  EXPECT_THROW(model::sensor_mounting("velodyne"), Error);
+}
+
 TEST(RobustOptions, BadOptionsAreErrors) {
   if (!fs::exists(kModel)) GTEST_SKIP() << "no shipped model at " << kModel;
   RobustRegistrationOptions o;

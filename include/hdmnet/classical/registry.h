@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "hdmnet/classical/icp.h"
 #include "hdmnet/core/method_registry.h"
@@ -13,17 +14,36 @@ namespace hdmnet {
 /// identity, icp_p2p, icp_p2pl, fgr, ransac (options read through MethodConfig, see docs/baselines.md).
 void add_classical_methods(MethodRegistry& registry);
 
-/// `base` followed by coarse-to-fine point-to-plane ICP (1.0 -> 0.5 -> 0.3 m) started at the base's estimate.
+/// How the refinement runs: which ICP, at which correspondence distances, on how many points.
+struct RefinementOptions {
+  enum class Kind {
+    kPointToPlane,  ///< coarse-to-fine point-to-plane ICP, one run per distance (target normals computed once)
+    kGeneralized,   ///< GICP (icp_generalized) at the first distance
+  };
+  Kind kind = Kind::kPointToPlane;
+  std::vector<double> distances_m = {1.0, 0.5, 0.3};
+  /// Random subsamples of the refined input (seeded, 0 = all of it): ICP's cost grows with both, its accuracy
+  /// hardly below a few thousand points (docs/baselines.md "Refinement").
+  std::size_t source_points = 0, target_points = 0;
+  IcpOptions icp;
+};
+/// "p2pl" / "gicp" <-> Kind; throws Error on other names.
+RefinementOptions::Kind parse_refinement_kind(const std::string& name);
+
+/// `base` followed by the refinement started at the base's estimate.
 /// Input: `preprocess` (what ICP refines); the base gets a random subsample of it when it takes fewer points (seeds:
 /// source preprocess.seed, target + 1, as prepare_pair). When the base fails, its result is returned; when ICP finds
 /// no correspondences, the base's estimate is returned with a message saying so. Throws Error when the base
-/// voxelises at another size than `preprocess`.
+/// voxelises at another size than `preprocess`, or on bad options.
 std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
                                                         std::unique_ptr<RegistrationMethod> base,
-                                                        const PreprocessOptions& preprocess, const IcpOptions& icp);
+                                                        const PreprocessOptions& preprocess,
+                                                        const RefinementOptions& refinement);
 
 /// Adds `name`: make_refined_method around the registered method `base`, with the dataset's preprocessing
-/// (MethodConfig::preprocess). Options: the base's own keys, plus icp_max_iterations and icp_normals_radius_m.
+/// (MethodConfig::preprocess). Options: the base's own keys, plus icp_kind (p2pl or gicp), icp_source_points,
+/// icp_target_points, icp_max_iterations, icp_relative (convergence: relative change of fitness and RMSE) and
+/// icp_normals_radius_m.
 void add_refined_method(MethodRegistry& registry, const std::string& name, const std::string& label,
                         const std::string& base);
 

@@ -25,7 +25,16 @@ struct HDMNetRegistrationOptions {
   /// Results whose confidence is below this are declined (valid = false, declined = true, the reason in message).
   /// NaN: the threshold calibrated with the checkpoint (`hdmnet calibrate`; none = never decline); 0: never decline.
   double min_confidence = std::numeric_limits<double>::quiet_NaN();
+  /// The sensor's mounting: the rigid motion from the scans' axes to the axes the network was trained in, KITTI's
+  /// (x forward, y left, z up, origin at the sensor). Both clouds are moved by it before the network and the
+  /// estimate is moved back (T = M^-1 T' M), so the result is in the scans' own frames. sensor_mounting("nuscenes")
+  /// for nuScenes' LIDAR_TOP (x right, y forward).
+  Transform T_kitti_sensor = Transform::Identity();
 };
+
+/// A named mounting for HDMNetRegistrationOptions::T_kitti_sensor: "kitti" (identity) or "nuscenes" (LIDAR_TOP: a
+/// yaw of -90 deg, x right and y forward). Throws Error naming the known ones otherwise.
+Transform sensor_mounting(const std::string& name);
 
 /// The checkpoint metadata key of the calibrated validity threshold: {"min_confidence": t, "pairs": n, ...}.
 inline constexpr const char* kValidityMetadataKey = "validity";
