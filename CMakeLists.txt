@@ -22,7 +22,21 @@ option(HDMNET_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${HDMNET
 # header-only dependencies from HDMNET_THIRD_PARTY_DIR (scripts/bundle_headers.sh) and liblzf / Cairo optional.
 option(HDMNET_BUILD_PYTHON "Build the Python module (import hdmnet; Debian pybind11-dev)" ON)
 option(HDMNET_TRAIN_ONLY "Build only the training and registration tool (no Open3D, Embree, tests)" OFF)
+# libFuzzer targets of every reader (fuzz/), with clang: core and the model (checkpoints) built with ASan + UBSan, and
+# nothing else (scripts/run_fuzzers.sh configures, builds and runs them).
+option(HDMNET_BUILD_FUZZERS "Build only the readers' libFuzzer targets (clang; ASan + UBSan)" OFF)
 set(HDMNET_THIRD_PARTY_DIR "" CACHE PATH "Folder with include/ of Eigen, nanoflann, CLI11, nlohmann-json (bundled)")
+if(HDMNET_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HDMNET_BUILD_FUZZERS needs clang (libFuzzer): CC=clang-14 CXX=clang++-14 cmake ...")
+  endif()
+  set(HDMNET_BUILD_TESTS OFF CACHE BOOL "" FORCE)
+  set(HDMNET_BUILD_BENCHMARKS OFF CACHE BOOL "" FORCE)
+  set(HDMNET_BUILD_PYTHON OFF CACHE BOOL "" FORCE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(HDMNET_TRAIN_ONLY)
   set(HDMNET_BUILD_TESTS OFF CACHE BOOL "" FORCE)
   set(HDMNET_BUILD_BENCHMARKS OFF CACHE BOOL "" FORCE)
@@ -76,6 +90,12 @@ set(HDMNET_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The project'
 configure_file(include/hdmnet/version.h.in ${PROJECT_BINARY_DIR}/generated/hdmnet/version.h @ONLY)
 
 add_subdirectory(src/core)
+if(HDMNET_BUILD_FUZZERS)
+  find_package(Torch REQUIRED)
+  add_subdirectory(src/model)
+  add_subdirectory(fuzz)
+  return()
+endif()
 add_subdirectory(src/data)
 if(NOT HDMNET_TRAIN_ONLY)
   add_subdirectory(src/sim)

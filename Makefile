@@ -4,7 +4,7 @@ BUILD_TYPE ?= Release
 JOBS ?= $(shell nproc)
 GENERATOR := $(shell command -v ninja >/dev/null 2>&1 && echo "-G Ninja")
 
-.PHONY: deps configure build demo test bench clean
+.PHONY: deps configure build demo test bench fuzz fuzz-build clean
 
 deps:
 	bash scripts/install-deps.sh
@@ -25,5 +25,12 @@ test: build
 bench: build
 	$(BUILD_DIR)/bin/bench_core
 
+# The readers' libFuzzer targets, built with clang into build-fuzz/ (docs/data_formats.md "Fuzzing the readers").
+fuzz-build: deps
+	BUILD_ONLY=1 JOBS=$(JOBS) bash scripts/run_fuzzers.sh
+
+fuzz: deps
+	JOBS=$(JOBS) bash scripts/run_fuzzers.sh
+
 clean:
-	rm -rf $(BUILD_DIR)
+	rm -rf $(BUILD_DIR) build-fuzz

@@ -10,6 +10,8 @@ packages=(
   libtorch-dev libgloo-dev libopen3d-dev libcairo2-dev libembree-dev liblzf-dev
   # The Python module (import hdmnet) and its tests.
   python3-dev pybind11-dev python3-numpy python3-pytest
+  # The readers' libFuzzer targets (scripts/run_fuzzers.sh): clang with libFuzzer, the sanitizers and its OpenMP.
+  clang-14 libclang-rt-14-dev libomp-14-dev
   # libtorch-dev only *recommends* a BLAS; without OpenBLAS its matrix products run ~20x slower.
   libopenblas0-openmp libopenblas-openmp-dev
 )

@@ -26,6 +26,7 @@ hdmnet_add_test(test_core
     core/test_kabsch.cpp
     core/test_metrics.cpp
     core/test_real_kitti.cpp
+    core/test_fuzz_regressions.cpp
   LIBS hdmnet_core liblzf::liblzf)
 
 hdmnet_add_test(test_data SOURCES data/test_kitti_dataset.cpp LIBS hdmnet_data)

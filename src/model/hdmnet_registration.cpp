@@ -102,18 +102,20 @@ struct HDMNetRegistration::Impl {
   double min_confidence = 0;
   std::string min_confidence_source = "none calibrated";
   double accept_confidence = std::numeric_limits<double>::quiet_NaN();
-  bool mounted = false;  ///< options.T_kitti_sensor is not the identity
+  /// From the scans' axes to the network's: T_network_kitti * T_kitti_sensor.
+  Transform T_network_scan = Transform::Identity();
+  bool mounted = false;  ///< T_network_scan is not the identity
 
-  /// A cloud as the network takes it: in KITTI's axes (the mounting applied), on the device, [1, N, 3].
+  /// A cloud as the network takes it: in the axes it was trained in (the mounting applied), on the device.
   torch::Tensor input(const PointCloud& cloud) const {
-    return to_tensor(mounted ? transformed(cloud, options.T_kitti_sensor) : cloud, device);
+    return to_tensor(mounted ? transformed(cloud, T_network_scan) : cloud, device);
   }
   /// An estimate in the network's axes back in the scans': M^-1 T' M.
   Transform in_scan_axes(const Transform& T) const {
-    return mounted ? Transform(options.T_kitti_sensor.inverse() * T * options.T_kitti_sensor) : T;
+    return mounted ? Transform(T_network_scan.inverse() * T * T_network_scan) : T;
   }
   Eigen::Vector3f point_in_scan_axes(const Eigen::Vector3f& p) const {
-    return mounted ? (options.T_kitti_sensor.inverse() * p.cast<double>()).cast<float>() : p;
+    return mounted ? (T_network_scan.inverse() * p.cast<double>()).cast<float>() : p;
   }
 
   /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
@@ -137,7 +139,9 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.net->to(m.device);
   }
   m.net->eval();
-  m.mounted = !options.T_kitti_sensor.isApprox(Transform::Identity(), 1e-12);
+  const std::string axes = m.info.metadata.value("sensor_axes", std::string("kitti"));
+  m.T_network_scan = sensor_mounting(axes).inverse() * options.T_kitti_sensor;
+  m.mounted = !m.T_network_scan.isApprox(Transform::Identity(), 1e-12);
   if (!std::isnan(options.min_confidence)) {
     if (!(options.min_confidence >= 0)) throw Error("hdmnet: min_confidence must be >= 0 (or NaN for the model's)");
     m.min_confidence = options.min_confidence;

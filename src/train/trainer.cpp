@@ -346,8 +346,14 @@ struct Trainer::State {
                             {"best_val_loss", best_val_loss},
                             {"stage", stage_name(o.stage)},
                             {"world_size", dist ? dist->world_size() : 1}};
-    nlohmann::json meta = {{"trained", true}, {"stage", stage_name(o.stage)},    {"step", step},
-                           {"epoch", epoch},  {"train_data", o.train_data.root}, {"seed", o.seed}};
+    nlohmann::json meta = {{"trained", true},
+                           {"stage", stage_name(o.stage)},
+                           {"step", step},
+                           {"epoch", epoch},
+                           {"train_data", o.train_data.root},
+                           {"seed", o.seed},
+                           // The axes of the training scans: what HDMNetRegistration turns other scans into.
+                           {"sensor_axes", o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes" : "kitti"}};
     model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
       torch::serialize::OutputArchive opt;
       optimizer->save(opt);

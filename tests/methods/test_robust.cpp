@@ -179,6 +179,19 @@ TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
   const Transform truth = M.inverse() * sim_pair().T_target_source * M;
   EXPECT_EQ(error_of(b, truth).success, error_of(a, sim_pair().T_target_source).success);
   EXPECT_THROW(model::sensor_mounting("velodyne"), Error);
+
+  // A model trained in nuScenes axes (the trainer writes metadata sensor_axes): nuScenes scans go in unturned.
+  const hdmnet::test::TempDir dir;
+  model::write_checkpoint_with_metadata(kModel, dir.file("nus.pt"), "sensor_axes", "\"nuscenes\"");
+  o.model_path = dir.file("nus.pt");
+  model::HDMNetRegistration trained_in_nus(o);
+  const PointCloud s_nus = transformed(in.source, M.inverse()), t_nus = transformed(in.target, M.inverse());
+  const RegistrationResult c = trained_in_nus.register_pair(s_nus, t_nus);
+  model::HDMNetRegistrationOptions plain;
+  plain.model_path = kModel;
+  plain.num_threads = 2;
+  const RegistrationResult d = model::HDMNetRegistration(plain).register_pair(s_nus, t_nus);
+  EXPECT_TRUE(c.T_target_source.isApprox(d.T_target_source, 1e-6));
 }
 
 TEST(RobustOptions, BadOptionsAreErrors) {

@@ -25,10 +25,11 @@ struct HDMNetRegistrationOptions {
   /// Results whose confidence is below this are declined (valid = false, declined = true, the reason in message).
   /// NaN: the threshold calibrated with the checkpoint (`hdmnet calibrate`; none = never decline); 0: never decline.
   double min_confidence = std::numeric_limits<double>::quiet_NaN();
-  /// The sensor's mounting: the rigid motion from the scans' axes to the axes the network was trained in, KITTI's
-  /// (x forward, y left, z up, origin at the sensor). Both clouds are moved by it before the network and the
-  /// estimate is moved back (T = M^-1 T' M), so the result is in the scans' own frames. sensor_mounting("nuscenes")
-  /// for nuScenes' LIDAR_TOP (x right, y forward).
+  /// The sensor's mounting: the rigid motion from the scans' axes to KITTI's (x forward, y left, z up, origin at
+  /// the sensor). With the checkpoint's own axes (metadata "sensor_axes", written by the trainer: kitti, or
+  /// nuscenes for a model trained on nuScenes-layout data), the clouds are turned into the axes the network was
+  /// trained in and the estimate turned back (T = M^-1 T' M), so the result is in the scans' own frames.
+  /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward).
   Transform T_kitti_sensor = Transform::Identity();
 };
 

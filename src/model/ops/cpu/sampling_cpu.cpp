@@ -59,9 +59,13 @@ void fps_one(const float* xyz, const float* weights, int64_t n, int64_t m, int64
     }
     float best = -3.f;
     int32_t best_i = 0;
-    for (int l = 0; l < 4; ++l)
-      for (const auto& [v, i] : {std::pair<float, int32_t>{best0[l], bi0[l]}, {best1[l], bi1[l]}})
+    for (int l = 0; l < 4; ++l) {
+      // Vector elements copied out first: clang binds no reference to them.
+      const float v0 = best0[l], v1 = best1[l];
+      const int32_t i0 = bi0[l], i1 = bi1[l];
+      for (const auto& [v, i] : {std::pair<float, int32_t>{v0, i0}, {v1, i1}})
         if (v > best || (v == best && i < best_i)) best = v, best_i = i;
+    }
     out[s] = last = best_i;
   }
 }
