@@ -112,14 +112,19 @@ def test_classical_methods_recover_a_known_transform(method, max_rte_m, max_rre_
     np.testing.assert_allclose(r3.T_target_source, r.T_target_source, atol=1e-6)
 
 
-def test_hdmnet_equals_the_command_line_tool(tmp_path):
-    """The module and `hdmnet register --json` are one code path: same files, same seed, same transform."""
-    source, target = scene(4), moved(scene(4), transform(2.0, [0.8, 0.3, 0.0]))
-    source.tofile(tmp_path / "s.bin")
-    target.tofile(tmp_path / "t.bin")
+def pair_files_and_cli(tmp_path, seed, yaw_deg, t):
+    """A scene and its moved copy written as KITTI .bin files, and the CLI to compare with (skips without it)."""
+    scene(seed).tofile(tmp_path / "s.bin")
+    moved(scene(seed), transform(yaw_deg, t)).tofile(tmp_path / "t.bin")
     cli = os.environ.get("HDMNET_CLI")
     if not cli:
         pytest.skip("HDMNET_CLI is not set (ctest sets it)")
+    return cli
+
+
+def test_hdmnet_equals_the_command_line_tool(tmp_path):
+    """The module and `hdmnet register --json` are one code path: same files, same seed, same transform."""
+    cli = pair_files_and_cli(tmp_path, 4, 2.0, [0.8, 0.3, 0.0])
     for refine in [None, "icp"]:
         args = [cli, "register", str(tmp_path / "s.bin"), str(tmp_path / "t.bin"), "--json", "--seed", "5"]
         if refine:
@@ -135,12 +140,7 @@ def test_hdmnet_equals_the_command_line_tool(tmp_path):
 
 def test_the_robust_mode_is_the_command_line_tools(tmp_path):
     """register(robust=True) is `hdmnet register --robust`: the same hypotheses, the same one kept."""
-    source, target = scene(6), moved(scene(6), transform(60.0, [0.5, 0.2, 0.0]))
-    source.tofile(tmp_path / "s.bin")
-    target.tofile(tmp_path / "t.bin")
-    cli = os.environ.get("HDMNET_CLI")
-    if not cli:
-        pytest.skip("HDMNET_CLI is not set (ctest sets it)")
+    cli = pair_files_and_cli(tmp_path, 6, 60.0, [0.5, 0.2, 0.0])
     r = hdmnet.register(hdmnet.read_point_cloud(str(tmp_path / "s.bin")),
                         hdmnet.read_point_cloud(str(tmp_path / "t.bin")), robust=True, seed=2)
     assert r.method == "hdmnet_robust"
