@@ -23,29 +23,48 @@ void save_checkpoint(const std::string& path, HDMNet& model, const nlohmann::jso
 }
 
 namespace {
+// LibTorch's readers throw c10::Error, but also torch::jit::ErrorReport and others that are not c10::Errors (a
+// damaged archive's TorchScript type names: found by fuzz_checkpoint): every one becomes a FileError naming the file.
+template <class F>
+auto torch_reading(const std::string& path, const char* what, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const Error&) {
+    throw;
+  } catch (const c10::Error& e) {
+    throw FileError(path, std::string(what) + ": " + e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    // TorchScript reports start with a line break and run over many lines: keep their first line.
+    std::string why = e.what();
+    const auto begin = why.find_first_not_of("\n ");
+    why = begin == std::string::npos ? std::string() : why.substr(begin);
+    why = why.substr(0, why.find('\n'));
+    throw FileError(path, std::string(what) + ": " + why);
+  }
+}
+
 torch::serialize::InputArchive open_archive(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FileError(path, "no such file");
   torch::serialize::InputArchive archive;
-  try {
-    archive.load_from(path);
-  } catch (const c10::Error& e) {
-    throw FileError(path, "not an hdmnet checkpoint (torch archive could not be read)");
-  }
+  torch_reading(path, "not an hdmnet checkpoint (torch archive could not be read)", [&] { archive.load_from(path); });
   return archive;
 }
 
 CheckpointInfo read_info(torch::serialize::InputArchive& archive, const std::string& path) {
   c10::IValue version, options, metadata;
-  if (!archive.try_read("format_version", version) || !version.isInt())
+  auto try_read = [&](const char* key, c10::IValue& v) {
+    return torch_reading(path, "checkpoint damaged", [&] { return archive.try_read(key, v); });
+  };
+  if (!try_read("format_version", version) || !version.isInt())
     throw FileError(path, "not an hdmnet checkpoint (no format_version)");
   if (version.toInt() != kCheckpointFormatVersion)
     throw FileError(path, "checkpoint format version " + std::to_string(version.toInt()) + ", this build reads " +
                               std::to_string(kCheckpointFormatVersion));
-  if (!archive.try_read("options", options) || !options.isString()) throw FileError(path, "checkpoint has no options");
+  if (!try_read("options", options) || !options.isString()) throw FileError(path, "checkpoint has no options");
   CheckpointInfo info;
   try {
     info.options = HDMNetOptions::from_json(nlohmann::json::parse(options.toStringRef()));
-    if (archive.try_read("metadata", metadata) && metadata.isString())
+    if (try_read("metadata", metadata) && metadata.isString())
       info.metadata = nlohmann::json::parse(metadata.toStringRef());
   } catch (const std::exception& e) {
     throw FileError(path, std::string("checkpoint options unreadable: ") + e.what());
@@ -74,13 +93,10 @@ HDMNet load_checkpoint(const std::string& path, const torch::Device& device, Che
   }
   HDMNet model(info.options);
   torch::serialize::InputArchive weights;
-  if (!archive.try_read("model", weights)) throw FileError(path, "checkpoint has no weights");
-  try {
-    model->load(weights);
-  } catch (const c10::Error& e) {
-    throw FileError(path, std::string("weights do not fit the checkpoint's options: ") + e.what_without_backtrace());
-  }
-  if (extra) extra(archive);
+  if (!torch_reading(path, "checkpoint damaged", [&] { return archive.try_read("model", weights); }))
+    throw FileError(path, "checkpoint has no weights");
+  torch_reading(path, "weights do not fit the checkpoint's options", [&] { model->load(weights); });
+  if (extra) torch_reading(path, "checkpoint damaged", [&] { extra(archive); });
   model->to(device);
   if (info_out) *info_out = info;
   return model;

@@ -270,3 +270,28 @@ TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
     EXPECT_TRUE(torch::allclose(g1[1], g2[1], 1e-4, 1e-5));
   }
 }
+
+// Checkpoints the fuzzer found (tests/fixtures/fuzz_regressions/checkpoint/): each is refused with a FileError naming
+// the file, by both readers (before: a torch::jit::ErrorReport escaped, and `hdmnet register` said "internal error").
+TEST(HDMNet, DamagedCheckpointsFoundByTheFuzzerAreFileErrors) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(HDMNET_TEST_FIXTURES_DIR) / "fuzz_regressions" / "checkpoint";
+  ASSERT_TRUE(fs::is_directory(dir));
+  int n = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string path = entry.path().string();
+    for (int reader = 0; reader < 2; ++reader) {
+      try {
+        if (reader == 0)
+          (void)read_checkpoint_info(path);
+        else
+          (void)load_checkpoint(path, torch::kCPU);
+        ADD_FAILURE() << path << " was read";
+      } catch (const hdmnet::FileError& e) {
+        EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      }
+    }
+    ++n;
+  }
+  EXPECT_GE(n, 1);
+}
