@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The readers' libFuzzer targets (fuzz/, issue 12 item 5): configure and build them with clang into build-fuzz/ (ASan +
 # UBSan), then run each for SECONDS (default 600) from its seeds (fuzz/seeds/<name>/, grown into
-# build-fuzz/corpus/<name>/). Crashes, hangs (-timeout 10 s), leaks and out-of-memory (-rss_limit_mb) stop a target
+# build-fuzz/corpus/<name>/). Crashes, hangs (-timeout TIMEOUT s, default 10), leaks and out-of-memory (-rss_limit_mb) stop a target
 # and are left as build-fuzz/findings/<name>/crash-* etc.; copy each into tests/fixtures/fuzz_regressions/ so that it
 # becomes a regression test. BUILD_ONLY=1 builds without running (CI). TARGETS limits the set.
 set -euo pipefail
@@ -24,7 +24,7 @@ for t in $TARGETS; do
   [ -d "fuzz/seeds/$t" ] && cp -n fuzz/seeds/"$t"/* "$corpus"/ 2>/dev/null || true
   [ "$t" = checkpoint ] && export HDMNET_FUZZ_SEED_DIR=$corpus
   echo "run_fuzzers: $t for ${SECONDS_EACH} s"
-  if ! build-fuzz/bin/fuzz_"$t" "$corpus" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=4096 \
+  if ! build-fuzz/bin/fuzz_"$t" "$corpus" -max_total_time="$SECONDS_EACH" -timeout="${TIMEOUT:-10}" -rss_limit_mb=4096 \
        -artifact_prefix="$findings/" -print_final_stats=1 > "build-fuzz/$t.log" 2>&1; then
     echo "run_fuzzers: $t FOUND SOMETHING: see build-fuzz/$t.log and $findings/"
     status=1
