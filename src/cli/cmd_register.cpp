@@ -93,7 +93,7 @@ Command add_register_command(CLI::App& app) {
             const double refine_ms = stage("icp");
             const double total_ms = read_ms + prep_ms + r.method_time_ms;
             const bool trained = model::checkpoint_is_trained(model_path);
-            const std::string model_text = model::describe_model(model_path);
+            const std::string model_text = model::describe_model(model_path, trained);
             if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
             const Eigen::Matrix4d M = r.T_target_source.matrix();
             if (a->json) {

@@ -421,7 +421,7 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
       Transform T_gt = p.T_target_source;
       if (o.source_yaw_deg != 0 && read_error.empty()) {
         Transform Rz = Transform::Identity();
-        Rz.linear() = Eigen::AngleAxisd(o.source_yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        Rz.linear() = rotation_from_ypr(o.source_yaw_deg * M_PI / 180.0, 0, 0);
         source_raw = transformed(source_raw, Rz);
         T_gt = p.T_target_source * Rz.inverse();
       }

@@ -36,7 +36,7 @@ uint64_t content_hash(const PointCloud& cloud) {
 // cloud's centroid moved it by metres and doubled the error on real pairs).
 Transform yaw_about_sensor(double yaw_deg) {
   Transform H = Transform::Identity();
-  H.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  H.linear() = rotation_from_ypr(yaw_deg * M_PI / 180.0, 0, 0);
   return H;
 }
 

@@ -52,7 +52,7 @@ Transform sensor_mounting(const std::string& name) {
   if (name == "kitti") return M;
   if (name == "nuscenes") {
     // LIDAR_TOP's forward is its +y: the network's x = sensor y, y = -sensor x.
-    M.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    M.linear() = rotation_from_ypr(-M_PI / 2, 0, 0);
     return M;
   }
   throw Error("unknown sensor mounting '" + name + "' (known: kitti, nuscenes)");
@@ -79,6 +79,7 @@ std::string describe_text(const std::string& path, bool trained) {
 }  // namespace
 
 std::string describe_model(const std::string& path) { return describe_text(path, checkpoint_is_trained(path)); }
+std::string describe_model(const std::string& path, bool trained) { return describe_text(path, trained); }
 
 void write_checkpoint_with_metadata(const std::string& in_path, const std::string& out_path, const std::string& key,
                                     const std::string& value_json) {

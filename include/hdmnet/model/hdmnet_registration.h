@@ -51,6 +51,8 @@ bool checkpoint_is_trained(const std::string& path);
 /// "trained model <path>", or "RANDOM WEIGHTS (<path or: no trained model found>): ..." (HDMNetRegistration's
 /// describe() without loading the weights).
 std::string describe_model(const std::string& path);
+/// The same text when the caller already knows whether the checkpoint is trained (no second read of its header).
+std::string describe_model(const std::string& path, bool trained);
 
 /// Writes `in_path`'s weights and options to `out_path` (atomically; `out_path` may be `in_path`) with
 /// metadata[key] = the JSON text `value_json`; the rest of the metadata is kept, a training run's extra archives
