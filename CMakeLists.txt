@@ -76,12 +76,20 @@ if(HDMNET_TRAIN_ONLY)
   endif()
   find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp HINTS "${_bundled}" REQUIRED)
   find_package(liblzf QUIET)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(LIBZIP QUIET IMPORTED_TARGET libzip)
+  endif()
 else()
   find_package(Eigen3 3.3 REQUIRED NO_MODULE)
   find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
   find_package(liblzf REQUIRED)
   find_package(CLI11 REQUIRED)
   find_package(nlohmann_json 3 REQUIRED)
+  # Checkpoints are read whole before LibTorch reads them (src/model/pickle_check.h). Through pkg-config: Debian's
+  # libzip CMake config also wants the zipcmp tools, which are another package.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 endif()
 
 # Where the shared validation data lives (../shared next to the checkout); tests skip when it is absent.

@@ -11,11 +11,10 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <functional>
 #include <string>
 #include <vector>
 
-#include "hdmnet/classical/icp.h"
+#include "hdmnet/classical/registry.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/metrics.h"
 #include "hdmnet/core/preprocess.h"
@@ -29,8 +28,9 @@ using namespace hdmnet;
 namespace {
 
 struct Variant {
+  Variant(std::string n, RefinementOptions r) : name(std::move(n)), refinement(std::move(r)) {}
   std::string name;
-  std::function<RegistrationResult(const PointCloud&, const PointCloud&, const Transform&)> run;
+  RefinementOptions refinement;
   std::vector<double> ms, rte, rre;
   int failures = 0;
 };
@@ -102,36 +102,33 @@ int main(int argc, char** argv) {
   mo.num_threads = threads;
   model::HDMNetRegistration net(mo);
 
-  IcpOptions base;
-  base.num_threads = threads;
-  IcpOptions loose = base;  // stop when an iteration changes fitness and RMSE by < 0.01% (instead of 1e-6)
-  loose.relative_fitness = loose.relative_rmse = 1e-4;
-  auto subsample = [](const PointCloud& c, std::size_t n) { return n >= c.size() ? c : random_sample(c, n, 11); };
-  auto multiscale = [](std::vector<double> d, std::size_t ns, std::size_t nt, IcpOptions o, auto sub) {
-    return [=](const PointCloud& s, const PointCloud& t, const Transform& T0) {
-      return icp_point_to_plane_multiscale(sub(s, ns), sub(t, nt), T0, d, o);
-    };
+  // Each variant is a RefinementOptions, run by refine_registration: the code hdmnet_icp runs.
+  auto variant = [threads](RefinementOptions::Kind kind, std::vector<double> distances, std::size_t ns, std::size_t nt,
+                           double relative) {
+    RefinementOptions r;
+    r.kind = kind;
+    r.distances_m = std::move(distances);
+    r.source_points = ns;
+    r.target_points = nt;
+    r.icp.num_threads = threads;
+    if (relative > 0) r.icp.relative_fitness = r.icp.relative_rmse = relative;  // stop early (default 1e-6)
+    return r;
   };
-  auto gicp = [](double d, std::size_t ns, std::size_t nt, IcpOptions o, auto sub) {
-    o.max_correspondence_distance_m = d;
-    return [=](const PointCloud& s, const PointCloud& t, const Transform& T0) {
-      return icp_generalized(sub(s, ns), sub(t, nt), T0, o);
-    };
-  };
+  const auto p2pl = RefinementOptions::Kind::kPointToPlane, gicp = RefinementOptions::Kind::kGeneralized;
   std::vector<Variant> variants = {
-      {"p2pl 1.0/0.5/0.3 m, 16384 / 16384 (hdmnet_icp today)",
-       multiscale({1.0, 0.5, 0.3}, 16384, 16384, base, subsample)},
-      {"p2pl 1.0/0.5/0.3 m, 4096 / 16384", multiscale({1.0, 0.5, 0.3}, 4096, 16384, base, subsample)},
-      {"p2pl 1.0/0.5/0.3 m, 4096 / 8192", multiscale({1.0, 0.5, 0.3}, 4096, 8192, base, subsample)},
-      {"p2pl 0.5/0.3 m, 4096 / 16384, stop at 1e-4", multiscale({0.5, 0.3}, 4096, 16384, loose, subsample)},
-      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192, stop at 1e-4", multiscale({1.0, 0.5, 0.3}, 2048, 8192, loose, subsample)},
-      {"GICP 1.0 m, 16384 / 16384", gicp(1.0, 16384, 16384, base, subsample)},
-      {"GICP 1.0 m, 4096 / 16384", gicp(1.0, 4096, 16384, base, subsample)},
-      {"GICP 1.0 m, 4096 / 8192, stop at 1e-4", gicp(1.0, 4096, 8192, loose, subsample)},
-      {"GICP 0.5 m, 2048 / 8192, stop at 1e-4", gicp(0.5, 2048, 8192, loose, subsample)},
-      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192", multiscale({1.0, 0.5, 0.3}, 2048, 8192, base, subsample)},
-      {"GICP 1.0 m, 2048 / 8192, stop at 1e-4", gicp(1.0, 2048, 8192, loose, subsample)},
-      {"GICP 1.0 m, 2048 / 4096, stop at 1e-4", gicp(1.0, 2048, 4096, loose, subsample)},
+      {"p2pl 1.0/0.5/0.3 m, 16384 / 16384 (hdmnet_icp's default)", variant(p2pl, {1.0, 0.5, 0.3}, 0, 0, 0)},
+      {"p2pl 1.0/0.5/0.3 m, 4096 / 16384", variant(p2pl, {1.0, 0.5, 0.3}, 4096, 16384, 0)},
+      {"p2pl 1.0/0.5/0.3 m, 4096 / 8192", variant(p2pl, {1.0, 0.5, 0.3}, 4096, 8192, 0)},
+      {"p2pl 0.5/0.3 m, 4096 / 16384, stop at 1e-4", variant(p2pl, {0.5, 0.3}, 4096, 16384, 1e-4)},
+      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192", variant(p2pl, {1.0, 0.5, 0.3}, 2048, 8192, 0)},
+      {"p2pl 1.0/0.5/0.3 m, 2048 / 8192, stop at 1e-4", variant(p2pl, {1.0, 0.5, 0.3}, 2048, 8192, 1e-4)},
+      {"GICP 1.0 m, 16384 / 16384", variant(gicp, {1.0}, 0, 0, 0)},
+      {"GICP 1.0 m, 4096 / 16384", variant(gicp, {1.0}, 4096, 16384, 0)},
+      {"GICP 1.0 m, 4096 / 8192, stop at 1e-4", variant(gicp, {1.0}, 4096, 8192, 1e-4)},
+      {"GICP 1.0 m, 2048 / 8192, stop at 1e-4", variant(gicp, {1.0}, 2048, 8192, 1e-4)},
+      {"GICP 0.5 m, 2048 / 8192, stop at 1e-4", variant(gicp, {0.5}, 2048, 8192, 1e-4)},
+      {"GICP 1.0 m, 2048 / 4096, stop at 1e-4", variant(gicp, {1.0}, 2048, 4096, 1e-4)},
+      {"GICP 1.0 m, 1024 / 4096, stop at 1e-4", variant(gicp, {1.0}, 1024, 4096, 1e-4)},
   };
   std::vector<double> net_ms, net_rte;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
@@ -144,7 +141,7 @@ int main(int argc, char** argv) {
     net_rte.push_back(evaluate_pair(r0.T_target_source, p.T_target_source).rte_m);
     for (Variant& v : variants) {
       const auto t0 = SteadyClock::now();
-      const RegistrationResult r = v.run(in.source, in.target, r0.T_target_source);
+      const RegistrationResult r = refine_registration(in.source, in.target, r0.T_target_source, v.refinement, po.seed);
       v.ms.push_back(ms_since(t0));
       const PairError e = evaluate_pair(r.T_target_source, p.T_target_source);
       if (!r.valid || !e.success) {

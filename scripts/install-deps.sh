@@ -8,6 +8,8 @@ packages=(
   libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev
   libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev
   libtorch-dev libgloo-dev libopen3d-dev libcairo2-dev libembree-dev liblzf-dev
+  # Checkpoints are read whole, CRC-checked, before LibTorch reads them (src/model/pickle_check.h).
+  libzip-dev
   # The Python module (import hdmnet) and its tests.
   python3-dev pybind11-dev python3-numpy python3-pytest
   # The readers' libFuzzer targets (scripts/run_fuzzers.sh): clang with libFuzzer, the sanitizers and its OpenMP.

@@ -101,7 +101,7 @@ class RefinedMethod : public RegistrationMethod {
       coarse = base_->register_pair(source, target);
     const double base_ms = ms_since(t0);
     if (!coarse.valid) return coarse;
-    RegistrationResult r = refine(source, target, coarse.T_target_source);
+    RegistrationResult r = refine_registration(source, target, coarse.T_target_source, refinement_, preprocess_.seed);
     if (!r.valid) {
       coarse.message = "ICP refinement found no correspondences; the base estimate is returned";
       return coarse;
@@ -113,21 +113,6 @@ class RefinedMethod : public RegistrationMethod {
   }
 
  private:
-  RegistrationResult refine(const PointCloud& source, const PointCloud& target, const Transform& T0) const {
-    // Subsamples with fixed seeds: the refinement of a pair does not depend on the pairs before it.
-    auto subsample = [](const PointCloud& c, std::size_t n, uint64_t seed) {
-      return n == 0 || n >= c.size() ? c : random_sample(c, n, seed);
-    };
-    const PointCloud s = subsample(source, refinement_.source_points, preprocess_.seed + 11);
-    const PointCloud t = subsample(target, refinement_.target_points, preprocess_.seed + 12);
-    if (refinement_.kind == RefinementOptions::Kind::kGeneralized) {
-      IcpOptions o = refinement_.icp;
-      o.max_correspondence_distance_m = refinement_.distances_m.front();
-      return icp_generalized(s, t, T0, o);
-    }
-    return icp_point_to_plane_multiscale(s, t, T0, refinement_.distances_m, refinement_.icp);
-  }
-
   std::string name_;
   std::unique_ptr<RegistrationMethod> base_;
   PreprocessOptions preprocess_;
@@ -135,6 +120,22 @@ class RefinedMethod : public RegistrationMethod {
 };
 
 }  // namespace
+
+RegistrationResult refine_registration(const PointCloud& source, const PointCloud& target, const Transform& T0,
+                                       const RefinementOptions& refinement, uint64_t seed) {
+  if (refinement.distances_m.empty()) throw Error("the refinement needs at least one distance");
+  auto subsample = [](const PointCloud& c, std::size_t n, uint64_t s) {
+    return n == 0 || n >= c.size() ? c : random_sample(c, n, s);
+  };
+  const PointCloud s = subsample(source, refinement.source_points, seed + 11);
+  const PointCloud t = subsample(target, refinement.target_points, seed + 12);
+  if (refinement.kind == RefinementOptions::Kind::kGeneralized) {
+    IcpOptions o = refinement.icp;
+    o.max_correspondence_distance_m = refinement.distances_m.front();
+    return icp_generalized(s, t, T0, o);
+  }
+  return icp_point_to_plane_multiscale(s, t, T0, refinement.distances_m, refinement.icp);
+}
 
 RefinementOptions::Kind parse_refinement_kind(const std::string& name) {
   if (name == "p2pl") return RefinementOptions::Kind::kPointToPlane;

@@ -8,6 +8,7 @@
 #include <open3d/geometry/KDTreeSearchParam.h>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/random.h"
 
 namespace hdmnet::classical_detail {
 
@@ -36,12 +37,8 @@ ScopedOpen3DSettings::~ScopedOpen3DSettings() {
 }
 
 int content_seed(const PointCloud& source, const PointCloud& target, uint64_t seed) {
-  uint64_t h = 1469598103934665603ull ^ seed;  // FNV-1a over the coordinates' bytes
-  for (const PointCloud* c : {&source, &target}) {
-    const auto* bytes = reinterpret_cast<const unsigned char*>(c->xyz.data());
-    const std::size_t n = c->xyz.size() * sizeof(Eigen::Vector3f);
-    for (std::size_t i = 0; i < n; ++i) h = (h ^ bytes[i]) * 1099511628211ull;
-  }
+  uint64_t h = kFnv1aOffset ^ seed;  // over both clouds' coordinates
+  for (const PointCloud* c : {&source, &target}) h = fnv1a(c->xyz.data(), c->xyz.size() * sizeof(Eigen::Vector3f), h);
   return static_cast<int>((h ^ (h >> 32)) & 0x7fffffff);
 }
 

@@ -9,6 +9,7 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/metrics.h"
+#include "hdmnet/core/random.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/core/transform.h"
 #include "hdmnet/model/methods.h"
@@ -20,15 +21,8 @@ namespace {
 // FNV-1a over the cloud's size and coordinates: a seed of its own for each cloud, so that a pair's samplings do not
 // depend on which pairs came before it.
 uint64_t content_hash(const PointCloud& cloud) {
-  uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  };
   const uint64_t n = cloud.size();
-  mix(&n, sizeof n);
-  mix(cloud.xyz.data(), cloud.xyz.size() * sizeof(Eigen::Vector3f));
-  return h;
+  return fnv1a(cloud.xyz.data(), cloud.xyz.size() * sizeof(Eigen::Vector3f), fnv1a(&n, sizeof n));
 }
 
 // The rotation by `yaw_deg` about the sensor's vertical axis (the z axis through the origin: the network works in

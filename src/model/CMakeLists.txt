@@ -18,6 +18,7 @@ add_library(hdmnet_model
   hdmnet.cpp
   losses.cpp
   checkpoint.cpp
+  pickle_check.cpp
   hdmnet_registration.cpp
   runtime.cpp
   model_methods.cpp
@@ -26,5 +27,14 @@ add_library(hdmnet_model
 find_package(OpenMP REQUIRED)
 target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 target_compile_options(hdmnet_model PRIVATE ${HDMNET_WARNINGS})
+# libzip reads a checkpoint whole before LibTorch does (src/model/pickle_check.h). The train-only build may lack it
+# (a GPU machine without Debian's packages): it then checks the pickles through LibTorch's own zip reader.
+if(TARGET PkgConfig::LIBZIP)
+  target_link_libraries(hdmnet_model PRIVATE PkgConfig::LIBZIP)
+  target_compile_definitions(hdmnet_model PRIVATE HDMNET_HAVE_LIBZIP=1)
+else()
+  message(STATUS "hdmnet: libzip not found: checkpoints are checked through LibTorch's zip reader")
+  target_compile_definitions(hdmnet_model PRIVATE HDMNET_HAVE_LIBZIP=0)
+endif()
 # LibTorch's headers dominate compile time (~15 s a file): parse them once.
 target_precompile_headers(hdmnet_model PRIVATE <torch/torch.h>)

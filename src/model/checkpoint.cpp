@@ -4,6 +4,7 @@
 
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "pickle_check.h"
 
 namespace hdmnet::model {
 
@@ -46,7 +47,10 @@ auto torch_reading(const std::string& path, const char* what, F&& f) -> decltype
 torch::serialize::InputArchive open_archive(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FileError(path, "no such file");
   torch::serialize::InputArchive archive;
-  torch_reading(path, "not an hdmnet checkpoint (torch archive could not be read)", [&] { archive.load_from(path); });
+  torch_reading(path, "not an hdmnet checkpoint (torch archive could not be read)", [&] {
+    detail::check_archive(path);  // before LibTorch's zip reader and unpickler, which trust what they read
+    archive.load_from(path);
+  });
   return archive;
 }
 

@@ -593,9 +593,14 @@ bool Trainer::run() {
   if (s.o.out_dir.empty()) throw Error("train: --out is required");
   if (s.is_root) {
     fs::create_directories(s.o.out_dir);
-    write_file_atomically((fs::path(s.o.out_dir) / "options.json").string(), s.o.to_json().dump(2) + "\n");
+    // options.json describes the run as it was started (its init checkpoint, its sizes): a resumed run keeps it and
+    // logs the resuming command's options instead, which leave those empty.
+    const std::string options_path = (fs::path(s.o.out_dir) / "options.json").string();
+    const bool keep_options = s.o.resume && fs::exists(options_path);
+    if (!keep_options) write_file_atomically(options_path, s.o.to_json().dump(2) + "\n");
     s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
     if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
+    if (keep_options) s.log_line({{"type", "resume"}, {"step", s.step}, {"options", s.o.to_json()}});
   }
   const auto t_start = std::chrono::steady_clock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0

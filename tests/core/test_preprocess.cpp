@@ -174,3 +174,13 @@ TEST(Preprocess, DegenerateCloudsAreNotRegistrable) {
     EXPECT_EQ(std::string(e.what()).rfind("source cannot be registered", 0), 0u) << e.what();
   }
 }
+
+// FNV-1a against the published 64-bit test vectors (from FNV's reference page), with the standard offset basis;
+// chaining two calls equals one call over the concatenated bytes.
+TEST(Random, Fnv1aMatchesTheReferenceVectors) {
+  constexpr uint64_t kStandardOffset = 14695981039346656037ull;
+  EXPECT_EQ(hdmnet::fnv1a("", 0, kStandardOffset), 0xcbf29ce484222325ull);
+  EXPECT_EQ(hdmnet::fnv1a("a", 1, kStandardOffset), 0xaf63dc4c8601ec8cull);
+  EXPECT_EQ(hdmnet::fnv1a("foobar", 6, kStandardOffset), 0x85944171f73967e8ull);
+  EXPECT_EQ(hdmnet::fnv1a("bar", 3, hdmnet::fnv1a("foo", 3)), hdmnet::fnv1a("foobar", 6));
+}

@@ -273,8 +273,9 @@ TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
 
 // Checkpoints the fuzzer found (tests/fixtures/fuzz_regressions/checkpoint/): each is refused with a FileError naming
 // the file, by both readers (before: a torch::jit::ErrorReport escaped, and `hdmnet register` said "internal error").
-// pickle_length_slow.pt takes LibTorch's unpickler ~10 s (a damaged length: it allocates gigabytes before finding
-// the archive too short), so it is read once, by the reader both share.
+// The pickle_* ones have a damaged length or memo index in data.pkl, on which LibTorch's unpickler allocated 1.6 and
+// 16 GB; the whole-archive check before LibTorch (src/model/pickle_check.cpp) now refuses each in milliseconds (see
+// test_checkpoint_damage.cpp for the pickle checks themselves, on archives whose CRCs are right).
 TEST(HDMNet, DamagedCheckpointsFoundByTheFuzzerAreFileErrors) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::path(HDMNET_TEST_FIXTURES_DIR) / "fuzz_regressions" / "checkpoint";
@@ -282,8 +283,7 @@ TEST(HDMNet, DamagedCheckpointsFoundByTheFuzzerAreFileErrors) {
   int n = 0;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string path = entry.path().string();
-    const int readers = entry.path().filename().string().find("slow") != std::string::npos ? 1 : 2;
-    for (int reader = 0; reader < readers; ++reader) {
+    for (int reader = 0; reader < 2; ++reader) {
       try {
         if (reader == 0)
           (void)read_checkpoint_info(path);

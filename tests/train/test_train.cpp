@@ -106,12 +106,17 @@ TEST(Train, InterruptedRunResumesExactly) {
     train::Trainer b(o);
     EXPECT_FALSE(b.run());  // stopped early
   }
+  const std::string options_b = read_text(dir.file("b/options.json"));
   {
     auto o = options(dir.file("b"), 2);
     o.resume = true;
+    o.log_every_steps = 7;  // the resuming command's options differ from the run's
     train::Trainer b(o);
     EXPECT_TRUE(b.run());
   }
+  // options.json still describes the run as started; the resuming command's options are in the log.
+  EXPECT_EQ(read_text(dir.file("b/options.json")), options_b);
+  EXPECT_NE(read_text(dir.file("b/train_log.jsonl")).find("\"type\":\"resume\""), std::string::npos);
   const auto wa = weights(dir.file("a/last.pt")), wb = weights(dir.file("b/last.pt"));
   EXPECT_LT(max_difference(wa, wb), 1e-6);
   // Training moved the weights away from their initialisation (same seed, same init).

@@ -30,7 +30,12 @@ struct RefinementOptions {
 /// "p2pl" / "gicp" <-> Kind; throws Error on other names.
 RefinementOptions::Kind parse_refinement_kind(const std::string& name);
 
-/// `base` followed by the refinement started at the base's estimate.
+/// The refinement alone, from T0: ICP on random subsamples of `source` and `target` (seeds seed + 11 and seed + 12,
+/// so that a pair's refinement does not depend on the pairs before it). Invalid when ICP finds no correspondences.
+RegistrationResult refine_registration(const PointCloud& source, const PointCloud& target, const Transform& T0,
+                                       const RefinementOptions& refinement, uint64_t seed);
+
+/// `base` followed by the refinement started at the base's estimate (refine_registration, seeded by preprocess.seed).
 /// Input: `preprocess` (what ICP refines); the base gets a random subsample of it when it takes fewer points (seeds:
 /// source preprocess.seed, target + 1, as prepare_pair). When the base fails, its result is returned; when ICP finds
 /// no correspondences, the base's estimate is returned with a message saying so. Throws Error when the base

@@ -2,6 +2,7 @@
 // is implementation-defined, so it is not used where results must be reproducible byte for byte).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <random>
 
@@ -13,6 +14,19 @@ inline uint64_t splitmix64(uint64_t x) {
   x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
   x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
   return x ^ (x >> 31);
+}
+
+/// The starting value of our content seeds. FNV-1a's offset basis is 14695981039346656037; this one lost its last
+/// digit when it was first written, and is kept so that every seed, hence every published RANSAC and robust-mode
+/// result, stays as it was. Any start mixes as well.
+inline constexpr uint64_t kFnv1aOffset = 1469598103934665603ull;
+
+/// FNV-1a over `n` bytes, continuing from `h`: seeds derived from content (a pair's samplings that do not depend on
+/// which pairs came before it).
+inline uint64_t fnv1a(const void* data, std::size_t n, uint64_t h = kFnv1aOffset) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
 }
 
 class Rng {
