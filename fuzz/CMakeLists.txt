@@ -4,7 +4,7 @@
 set(_targets
   "kitti_bin;.bin;POINT_CLOUD" "nuscenes_bin;.pcd.bin;POINT_CLOUD" "pcd;.pcd;POINT_CLOUD" "ply;.ply;POINT_CLOUD"
   "pair_list;.txt;PAIR_LIST" "poses;.txt;POSES" "calib;.txt;CALIB" "transform;.txt;TRANSFORM"
-  "checkpoint;.pt;CHECKPOINT")
+  "checkpoint;.pt;CHECKPOINT" "checkpoint_pickle;.pkl;CHECKPOINT_PICKLE")
 list(LENGTH _targets _n)
 math(EXPR _last "${_n} - 1")
 foreach(i RANGE 0 ${_last} 3)
@@ -16,8 +16,8 @@ foreach(i RANGE 0 ${_last} 3)
   add_executable(fuzz_${name} fuzz_readers.cpp)
   target_compile_definitions(fuzz_${name} PRIVATE HDMNET_FUZZ_${kind}=1 HDMNET_FUZZ_SUFFIX=${suffix})
   target_link_libraries(fuzz_${name} PRIVATE hdmnet_core)
-  if(kind STREQUAL "CHECKPOINT")
-    target_link_libraries(fuzz_${name} PRIVATE hdmnet_model)
+  if(kind MATCHES "^CHECKPOINT")
+    target_link_libraries(fuzz_${name} PRIVATE hdmnet_model PkgConfig::LIBZIP)
   endif()
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_compile_options(fuzz_${name} PRIVATE ${HDMNET_WARNINGS})

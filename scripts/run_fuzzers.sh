@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${SECONDS_EACH:-600}
 JOBS=${JOBS:-2}
-TARGETS=${TARGETS:-"kitti_bin nuscenes_bin pcd ply pair_list poses calib transform checkpoint"}
+TARGETS=${TARGETS:-"kitti_bin nuscenes_bin pcd ply pair_list poses calib transform checkpoint checkpoint_pickle"}
 mkdir -p build-fuzz
 CC=${CC:-clang-14} CXX=${CXX:-clang++-14} cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DHDMNET_BUILD_FUZZERS=ON > build-fuzz/build.log || { tail -20 build-fuzz/build.log; exit 1; }
@@ -22,7 +22,7 @@ for t in $TARGETS; do
   corpus=build-fuzz/corpus/$t findings=build-fuzz/findings/$t
   mkdir -p "$corpus" "$findings"
   [ -d "fuzz/seeds/$t" ] && cp -n fuzz/seeds/"$t"/* "$corpus"/ 2>/dev/null || true
-  [ "$t" = checkpoint ] && export HDMNET_FUZZ_SEED_DIR=$corpus
+  case $t in checkpoint*) export HDMNET_FUZZ_SEED_DIR=$corpus ;; esac
   echo "run_fuzzers: $t for ${SECONDS_EACH} s"
   if ! build-fuzz/bin/fuzz_"$t" "$corpus" -max_total_time="$SECONDS_EACH" -timeout="${TIMEOUT:-10}" -rss_limit_mb=4096 \
        -artifact_prefix="$findings/" -print_final_stats=1 > "build-fuzz/$t.log" 2>&1; then
