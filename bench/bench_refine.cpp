@@ -159,11 +159,15 @@ int main(int argc, char** argv) {
               sim_root.empty() ? "real KITTI" : ("simulated (" + sim_root + " " + sim_sequences + ")").c_str(),
               mean(net_ms), mean(net_rte), threads);
   std::printf(
-      "| refinement (source / target points) | mean ms | median ms | RTE (m) | max RTE (m) | RRE (deg) | failed |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
-  for (const Variant& v : variants)
-    std::printf("| %s | %.1f | %.1f | %.3f | %.3f | %.3f | %d |\n", v.name.c_str(), mean(v.ms), median(v.ms),
-                mean(v.rte), v.rte.empty() ? 0.0 : *std::max_element(v.rte.begin(), v.rte.end()), mean(v.rre),
-                v.failures);
+      "| refinement (source / target points) | mean ms | median ms | RTE (m) | median RTE (m) | RTE > 0.1 m | max RTE "
+      "(m) "
+      "| RRE (deg) | failed |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  for (const Variant& v : variants) {
+    const auto rough = std::count_if(v.rte.begin(), v.rte.end(), [](double e) { return e > 0.1; });
+    std::printf("| %s | %.1f | %.1f | %.3f | %.3f | %ld | %.3f | %.3f | %d |\n", v.name.c_str(), mean(v.ms),
+                median(v.ms), mean(v.rte), median(v.rte), static_cast<long>(rough),
+                v.rte.empty() ? 0.0 : *std::max_element(v.rte.begin(), v.rte.end()), mean(v.rre), v.failures);
+  }
   return 0;
 }

@@ -102,9 +102,11 @@ class Registration {
       name_ = "hdmnet_robust";
     }
     if (refine) {
-      if (*refine != "icp") throw py::value_error("refine must be None or 'icp', got '" + *refine + "'");
-      if (method != "hdmnet") throw py::value_error("refine='icp' refines method 'hdmnet' (as hdmnet_icp)");
-      name_ = "hdmnet_icp";
+      if (*refine != "icp" && *refine != "icp_fast")
+        throw py::value_error("refine must be None, 'icp' or 'icp_fast', got '" + *refine + "'");
+      if (method != "hdmnet")
+        throw py::value_error("refine='" + *refine + "' refines method 'hdmnet' (as hdmnet_" + *refine + ")");
+      name_ = "hdmnet_" + *refine;
     }
     const hdmnet::MethodRegistry registry = hdmnet::default_method_registry();
     hdmnet::MethodConfig config;
@@ -229,7 +231,8 @@ PYBIND11_MODULE(hdmnet, m) {
            py::arg("robust") = false, py::arg("seed") = 0, py::arg("threads") = 0,
            py::arg("options") = std::map<std::string, std::string>{},
            "method: a name of hdmnet.methods(); model: an HDMNet checkpoint (default: the shipped one); refine: None "
-           "or 'icp'; robust: the robust mode (hypotheses of sampling and yaw, RANSAC when none is confident); "
+           "or 'icp' / 'icp_fast' (hdmnet_icp / hdmnet_icp_fast); robust: the robust mode (hypotheses of sampling and "
+           "yaw, RANSAC when none is confident); "
            "threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
       .def("register", &Registration::run, py::arg("source"), py::arg("target"),
            "Registers two raw N x 3 / N x 4 float arrays (voxelised and sampled as the method expects).")
@@ -245,6 +248,7 @@ PYBIND11_MODULE(hdmnet, m) {
       },
       py::arg("source"), py::arg("target"), py::arg("model") = py::none(), py::arg("refine") = py::none(),
       py::arg("robust") = false, py::arg("method") = "hdmnet", py::arg("seed") = 0, py::arg("threads") = 0,
-      "T_target_source of two scans (N x 3 or N x 4 float arrays) with HDMNet (refine='icp': refined by ICP) or a "
+      "T_target_source of two scans (N x 3 or N x 4 float arrays) with HDMNet (refine='icp' or 'icp_fast': refined by "
+      "ICP) or a "
       "classical method by name. For many pairs, build an hdmnet.Registration once.");
 }

@@ -151,13 +151,25 @@ std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
   return std::make_unique<RefinedMethod>(name, std::move(base), preprocess, refinement);
 }
 
-void add_refined_method(MethodRegistry& r, const std::string& name, const std::string& label, const std::string& base) {
+RefinementOptions fast_refinement() {
+  RefinementOptions f;
+  f.source_points = 2048;
+  f.target_points = 8192;
+  f.icp.relative_fitness = f.icp.relative_rmse = 1e-4;
+  return f;
+}
+
+void add_refined_method(MethodRegistry& r, const std::string& name, const std::string& label, const std::string& base,
+                        const RefinementOptions& defaults) {
   MethodFactory base_factory = r.factory(base);
-  r.add(name, label, [name, base_factory](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
-    RefinementOptions f;
-    f.kind = parse_refinement_kind(c.get_string("icp_kind", "p2pl"));
-    f.source_points = static_cast<std::size_t>(std::max(0, c.get_int("icp_source_points", 0)));
-    f.target_points = static_cast<std::size_t>(std::max(0, c.get_int("icp_target_points", 0)));
+  r.add(name, label, [name, base_factory, defaults](MethodConfig& c) -> std::unique_ptr<RegistrationMethod> {
+    RefinementOptions f = defaults;
+    f.kind = parse_refinement_kind(
+        c.get_string("icp_kind", f.kind == RefinementOptions::Kind::kGeneralized ? "gicp" : "p2pl"));
+    f.source_points =
+        static_cast<std::size_t>(std::max(0, c.get_int("icp_source_points", static_cast<int>(f.source_points))));
+    f.target_points =
+        static_cast<std::size_t>(std::max(0, c.get_int("icp_target_points", static_cast<int>(f.target_points))));
     IcpOptions& icp = f.icp;
     icp.max_iterations = c.get_int("icp_max_iterations", icp.max_iterations);
     icp.relative_fitness = icp.relative_rmse = c.get_double("icp_relative", icp.relative_fitness);

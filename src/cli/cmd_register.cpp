@@ -37,8 +37,10 @@ Command add_register_command(CLI::App& app) {
   sub->add_option("--device", a->device, "cpu, or cuda when built against a CUDA LibTorch")->capture_default_str();
   sub->add_option("--refine", a->refine,
                   "icp: refine the network's estimate by coarse-to-fine point-to-plane ICP (1.0 -> 0.5 -> 0.3 m) on "
-                  "the scans voxelised at 0.3 m and sampled to 16384 points, as the hdmnet_icp method of hdmnet eval")
-      ->check(CLI::IsMember({"none", "icp"}))
+                  "the scans voxelised at 0.3 m and sampled to 16384 points, as the hdmnet_icp method of hdmnet eval; "
+                  "icp_fast: the same on 2048 / 8192 of those points, stopping earlier (hdmnet_icp_fast: ~5x faster, "
+                  "converges less often from a poor start)")
+      ->check(CLI::IsMember({"none", "icp", "icp_fast"}))
       ->capture_default_str();
   sub->add_option("--sensor-mounting", a->mounting,
                   "The scans' axes: kitti (x forward, y left) or nuscenes (LIDAR_TOP: x right, y forward); the network "
@@ -50,98 +52,101 @@ Command add_register_command(CLI::App& app) {
                 "are declined, yaw hypotheses every 30 deg; when none is confident, RANSAC, and the output says so")
       ->excludes(sub->get_option("--refine"));
 
-  return {sub, [a] {
-            model::configure_runtime(a->threads);
-            const std::string method_name = a->robust ? "hdmnet_robust" : a->refine == "icp" ? "hdmnet_icp" : "hdmnet";
-            const MethodRegistry registry = default_method_registry();
-            if (!registry.has(method_name))
-              throw Error("--refine icp needs Open3D, which this training-only build of hdmnet leaves out");
-            const std::string model_path = resolve_model(a->model);
-            MethodConfig config;  // the dataset's input (voxel 0.3 m, 16384 points), as hdmnet eval prepares it
-            config.preprocess.seed = a->seed;
-            config.seed = a->seed;
-            config.num_threads = model::runtime_threads();
-            config.settings = {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}};
-            const auto t0 = SteadyClock::now();
-            const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
-            const double load_ms = ms_since(t0);
-            const auto t1 = SteadyClock::now();
-            const PointCloud source = read_point_cloud(a->source);
-            const PointCloud target = read_point_cloud(a->target);
-            const double read_ms = ms_since(t1);
-            const auto t2 = SteadyClock::now();
-            PreparedPair in;
-            try {
-              in = prepare_pair(source, target, method->preprocessing());
-            } catch (const Error& e) {  // a degenerate cloud: name its file
-              const std::string what = e.what();
-              throw FileError(what.rfind("target", 0) == 0 ? a->target : a->source, what);
-            }
-            const double prep_ms = ms_since(t2);
-            const RegistrationResult r = method->register_pair(in.source, in.target);
-            if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
-            const std::string reason = r.valid ? "" : r.message;  // declined: why the estimate is not trusted
-            const std::string note = r.valid ? r.message : "";
-            const auto stage = [&r](const char* name) {
-              const auto it = r.stage_times_ms.find(name);
-              return it == r.stage_times_ms.end() ? 0.0 : it->second;
-            };
-            const double network_ms = method_name == "hdmnet" ? r.method_time_ms
-                                      : a->robust             ? stage("samplings") + stage("yaw_hypotheses")
-                                                              : stage("hdmnet");
-            const double fallback_ms = stage("fallback");
-            const double refine_ms = stage("icp");
-            const double total_ms = read_ms + prep_ms + r.method_time_ms;
-            const bool trained = model::checkpoint_is_trained(model_path);
-            const std::string model_text = model::describe_model(model_path, trained);
-            if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
-            const Eigen::Matrix4d M = r.T_target_source.matrix();
-            if (a->json) {
-              nlohmann::json rows = nlohmann::json::array();
-              for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-              nlohmann::json j = {{"source", a->source},
-                                  {"target", a->target},
-                                  {"method", method_name},
-                                  {"T_target_source", rows},
-                                  {"confidence", r.confidence},
-                                  {"refine", a->refine},
-                                  {"robust", a->robust},
-                                  {"valid", r.valid},
-                                  {"reason", reason},
-                                  {"note", note},
-                                  {"model", model_text},
-                                  {"trained", trained},
-                                  {"timings_ms",
-                                   {{"read", read_ms},
-                                    {"preprocess", prep_ms},
-                                    {"network", network_ms},
-                                    {"refine", refine_ms},
-                                    {"fallback", fallback_ms},
-                                    {"end_to_end", total_ms},
-                                    {"model_load", load_ms}}}};
-              std::cout << j.dump(2) << "\n";
-            } else {
-              std::printf("T_target_source =\n");
-              for (int i = 0; i < 4; ++i)
-                std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
-              std::printf("confidence: %.4f (%s)\n", r.confidence,
-                          a->refine == "icp" ? "ICP's fitness"
-                          : fallback_ms > 0  ? "RANSAC's inlier ratio"
-                                             : "the network's");
-              if (a->refine == "icp") std::printf("refined:    by point-to-plane ICP in %.1f ms\n", refine_ms);
-              std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
-              if (!note.empty()) std::printf("note:       %s\n", note.c_str());
-              std::printf("model:      %s\n", model_text.c_str());
-              char icp_text[32] = "";
-              if (a->refine == "icp") std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
-              if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);
-              std::printf(
-                  "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s); model load %.1f ms\n",
-                  total_ms, read_ms, prep_ms, network_ms, icp_text, load_ms);
-              if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
-            }
-            return 0;
-          }};
+  return {
+      sub, [a] {
+        model::configure_runtime(a->threads);
+        const bool refined = a->refine != "none";
+        const std::string method_name = a->robust ? "hdmnet_robust" : refined ? "hdmnet_" + a->refine : "hdmnet";
+        const MethodRegistry registry = default_method_registry();
+        if (!registry.has(method_name))
+          throw Error("--refine " + a->refine + " needs Open3D, which this training-only build of hdmnet leaves out");
+        const std::string model_path = resolve_model(a->model);
+        MethodConfig config;  // the dataset's input (voxel 0.3 m, 16384 points), as hdmnet eval prepares it
+        config.preprocess.seed = a->seed;
+        config.seed = a->seed;
+        config.num_threads = model::runtime_threads();
+        config.settings = {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}};
+        const auto t0 = SteadyClock::now();
+        const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
+        const double load_ms = ms_since(t0);
+        const auto t1 = SteadyClock::now();
+        const PointCloud source = read_point_cloud(a->source);
+        const PointCloud target = read_point_cloud(a->target);
+        const double read_ms = ms_since(t1);
+        const auto t2 = SteadyClock::now();
+        PreparedPair in;
+        try {
+          in = prepare_pair(source, target, method->preprocessing());
+        } catch (const Error& e) {  // a degenerate cloud: name its file
+          const std::string what = e.what();
+          throw FileError(what.rfind("target", 0) == 0 ? a->target : a->source, what);
+        }
+        const double prep_ms = ms_since(t2);
+        const RegistrationResult r = method->register_pair(in.source, in.target);
+        if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
+        const std::string reason = r.valid ? "" : r.message;  // declined: why the estimate is not trusted
+        const std::string note = r.valid ? r.message : "";
+        const auto stage = [&r](const char* name) {
+          const auto it = r.stage_times_ms.find(name);
+          return it == r.stage_times_ms.end() ? 0.0 : it->second;
+        };
+        const double network_ms = method_name == "hdmnet" ? r.method_time_ms
+                                  : a->robust             ? stage("samplings") + stage("yaw_hypotheses")
+                                                          : stage("hdmnet");
+        const double fallback_ms = stage("fallback");
+        const double refine_ms = stage("icp");
+        const double total_ms = read_ms + prep_ms + r.method_time_ms;
+        const bool trained = model::checkpoint_is_trained(model_path);
+        const std::string model_text = model::describe_model(model_path, trained);
+        if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
+        const Eigen::Matrix4d M = r.T_target_source.matrix();
+        if (a->json) {
+          nlohmann::json rows = nlohmann::json::array();
+          for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
+          nlohmann::json j = {{"source", a->source},
+                              {"target", a->target},
+                              {"method", method_name},
+                              {"T_target_source", rows},
+                              {"confidence", r.confidence},
+                              {"refine", a->refine},
+                              {"robust", a->robust},
+                              {"valid", r.valid},
+                              {"reason", reason},
+                              {"note", note},
+                              {"model", model_text},
+                              {"trained", trained},
+                              {"timings_ms",
+                               {{"read", read_ms},
+                                {"preprocess", prep_ms},
+                                {"network", network_ms},
+                                {"refine", refine_ms},
+                                {"fallback", fallback_ms},
+                                {"end_to_end", total_ms},
+                                {"model_load", load_ms}}}};
+          std::cout << j.dump(2) << "\n";
+        } else {
+          std::printf("T_target_source =\n");
+          for (int i = 0; i < 4; ++i) std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
+          std::printf("confidence: %.4f (%s)\n", r.confidence,
+                      refined           ? "ICP's fitness"
+                      : fallback_ms > 0 ? "RANSAC's inlier ratio"
+                                        : "the network's");
+          if (refined)
+            std::printf("refined:    by point-to-plane ICP%s in %.1f ms\n",
+                        a->refine == "icp_fast" ? " (fast preset)" : "", refine_ms);
+          std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
+          if (!note.empty()) std::printf("note:       %s\n", note.c_str());
+          std::printf("model:      %s\n", model_text.c_str());
+          char icp_text[32] = "";
+          if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
+          if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);
+          std::printf(
+              "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s); model load %.1f ms\n",
+              total_ms, read_ms, prep_ms, network_ms, icp_text, load_ms);
+          if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
+        }
+        return 0;
+      }};
 }
 
 }  // namespace hdmnet::cli

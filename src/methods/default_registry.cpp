@@ -16,13 +16,14 @@ MethodRegistry default_method_registry() {
   add_model_methods(r);
 #if HDMNET_WITH_CLASSICAL
   add_refined_method(r, "hdmnet_icp", "HDMNet + ICP", "hdmnet");
+  add_refined_method(r, "hdmnet_icp_fast", "HDMNet + fast ICP", "hdmnet", fast_refinement());
 #endif
   add_robust_method(r);  // after ransac, its fallback
   return r;
 }
 
 bool method_uses_model(const std::string& name) {
-  return name == "hdmnet" || name == "hdmnet_icp" || name == "hdmnet_robust";
+  return name == "hdmnet" || name == "hdmnet_icp" || name == "hdmnet_icp_fast" || name == "hdmnet_robust";
 }
 
 }  // namespace hdmnet

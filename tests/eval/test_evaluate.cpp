@@ -355,5 +355,29 @@ TEST(Evaluate, KittiPairListsAndNuScenesLists) {
   EXPECT_EQ(r.summaries[1].errors.successes, 1u);
 }
 
+// method_uses_model decides which methods get `--model` or the shipped model; a network method missing from it would
+// silently run with random weights. Independent check: the methods that read a "model" setting are exactly those
+// that fail on a missing checkpoint file; every other method refuses "model" as an unknown option.
+TEST(Evaluate, MethodUsesModelNamesExactlyTheMethodsThatReadACheckpoint) {
+  const MethodRegistry registry = default_method_registry();
+  int network_methods = 0;
+  for (const std::string& name : registry.names()) {
+    MethodConfig c;
+    c.settings = {{"model", "/nonexistent/hdmnet_model.pt"}};
+    bool reads_checkpoint = false;
+    try {
+      (void)registry.create(name, c);
+      ADD_FAILURE() << name << " was created from a checkpoint that does not exist";
+    } catch (const FileError& e) {
+      reads_checkpoint = std::string(e.what()).find("/nonexistent/hdmnet_model.pt") != std::string::npos;
+    } catch (const Error&) {
+      // "model" is not one of this method's options
+    }
+    EXPECT_EQ(method_uses_model(name), reads_checkpoint) << name;
+    network_methods += reads_checkpoint;
+  }
+  EXPECT_GE(network_methods, 4);  // hdmnet, hdmnet_icp, hdmnet_icp_fast, hdmnet_robust
+}
+
 }  // namespace
 }  // namespace hdmnet

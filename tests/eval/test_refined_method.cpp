@@ -103,6 +103,31 @@ TEST(RefinedMethod, GicpOnSubsamplesAlsoReachesTheTruth) {
   EXPECT_THROW(registry_with(start, true, &seen).create("fixed_icp", bad), Error);
 }
 
+// The fast preset (hdmnet_icp_fast): its defaults are the preset's, options still override them, and from the same
+// start it reaches the truth on its subsamples.
+TEST(RefinedMethod, TheFastPresetRefinesOnItsSubsamplesAndOptionsOverrideIt) {
+  Fixture f;
+  Transform start = f.T_gt;
+  start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
+  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  std::size_t seen = 0;
+  MethodRegistry reg;
+  reg.add("fixed", "Fixed", [&](MethodConfig&) { return std::make_unique<FixedEstimate>(start, true, 2000, &seen); });
+  add_refined_method(reg, "fixed_icp_fast", "Fixed + fast ICP", "fixed", fast_refinement());
+  MethodConfig c;
+  c.preprocess.num_points = 8000;
+  const RegistrationResult r = reg.create("fixed_icp_fast", c)->register_pair(f.source, f.target);
+  ASSERT_TRUE(r.valid) << r.message;
+  const PairError after = evaluate_pair(r.T_target_source, f.T_gt);
+  EXPECT_LT(after.rte_m, 0.1);
+  EXPECT_LT(after.rre_deg, 0.3);
+  EXPECT_LE(r.inliers, 2048u) << "ICP ran on the preset's 2048-point source subsample";
+  c.settings = {{"icp_source_points", "1000"}};
+  const RegistrationResult r1000 = reg.create("fixed_icp_fast", c)->register_pair(f.source, f.target);
+  ASSERT_TRUE(r1000.valid) << r1000.message;
+  EXPECT_LE(r1000.inliers, 1000u) << "the option overrides the preset";
+}
+
 TEST(RefinedMethod, AFailedBaseEstimateIsPassedOnNotRefined) {
   Fixture f;
   std::size_t seen = 0;

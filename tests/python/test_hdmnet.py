@@ -91,7 +91,8 @@ def test_bad_files_and_arrays_are_clear_errors(tmp_path):
 
 def test_methods_lists_the_classical_ones_and_hdmnet():
     names = [n for n, _ in hdmnet.methods()]
-    for n in ["identity", "icp_p2p", "icp_p2pl", "fgr", "ransac", "hdmnet", "hdmnet_icp", "hdmnet_robust"]:
+    for n in ["identity", "icp_p2p", "icp_p2pl", "fgr", "ransac", "hdmnet", "hdmnet_icp", "hdmnet_icp_fast",
+              "hdmnet_robust"]:
         assert n in names
 
 
@@ -125,14 +126,14 @@ def pair_files_and_cli(tmp_path, seed, yaw_deg, t):
 def test_hdmnet_equals_the_command_line_tool(tmp_path):
     """The module and `hdmnet register --json` are one code path: same files, same seed, same transform."""
     cli = pair_files_and_cli(tmp_path, 4, 2.0, [0.8, 0.3, 0.0])
-    for refine in [None, "icp"]:
+    for refine in [None, "icp", "icp_fast"]:
         args = [cli, "register", str(tmp_path / "s.bin"), str(tmp_path / "t.bin"), "--json", "--seed", "5"]
         if refine:
             args += ["--refine", refine]
         out = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
         r = hdmnet.register(hdmnet.read_point_cloud(str(tmp_path / "s.bin")),
                             hdmnet.read_point_cloud(str(tmp_path / "t.bin")), refine=refine, seed=5)
-        assert r.method == ("hdmnet_icp" if refine else "hdmnet")
+        assert r.method == ("hdmnet_" + refine if refine else "hdmnet")
         np.testing.assert_allclose(r.T_target_source, np.array(out["T_target_source"]), atol=1e-6)
         assert r.confidence == pytest.approx(out["confidence"], abs=1e-6)
         assert r.valid == out["valid"]

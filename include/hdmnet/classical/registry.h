@@ -27,6 +27,12 @@ struct RefinementOptions {
   std::size_t source_points = 0, target_points = 0;
   IcpOptions icp;
 };
+/// The fast preset (hdmnet_icp_fast, `--refine icp_fast`): the same coarse-to-fine point-to-plane ICP on 2048 source
+/// and 8192 target points, stopping when an iteration changes fitness and RMSE by less than 1e-4. Measured by
+/// bench_refine (docs/baselines.md "Refinement"): about 5x faster than the full refinement at the same median error,
+/// but from a poor start it converges less often (more pairs left above 0.1 m on simulated validation pairs).
+RefinementOptions fast_refinement();
+
 /// "p2pl" / "gicp" <-> Kind; throws Error on other names.
 RefinementOptions::Kind parse_refinement_kind(const std::string& name);
 
@@ -46,10 +52,10 @@ std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
                                                         const RefinementOptions& refinement);
 
 /// Adds `name`: make_refined_method around the registered method `base`, with the dataset's preprocessing
-/// (MethodConfig::preprocess). Options: the base's own keys, plus icp_kind (p2pl or gicp), icp_source_points,
-/// icp_target_points, icp_max_iterations, icp_relative (convergence: relative change of fitness and RMSE) and
-/// icp_normals_radius_m.
+/// (MethodConfig::preprocess), and `defaults` where the options say nothing. Options: the base's own keys, plus
+/// icp_kind (p2pl or gicp), icp_source_points, icp_target_points, icp_max_iterations, icp_relative (convergence:
+/// relative change of fitness and RMSE) and icp_normals_radius_m.
 void add_refined_method(MethodRegistry& registry, const std::string& name, const std::string& label,
-                        const std::string& base);
+                        const std::string& base, const RefinementOptions& defaults = {});
 
 }  // namespace hdmnet

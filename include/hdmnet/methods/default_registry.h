@@ -14,7 +14,8 @@ namespace hdmnet {
 MethodRegistry default_method_registry();
 
 /// True for the methods of default_method_registry() that run the network and read a checkpoint from their "model"
-/// setting (hdmnet, hdmnet_icp, hdmnet_robust): the ones a front end gives its --model or the shipped model.
+/// setting (hdmnet, hdmnet_icp, hdmnet_icp_fast, hdmnet_robust): the ones a front end gives its --model or the
+/// shipped model.
 bool method_uses_model(const std::string& name);
 
 }  // namespace hdmnet
