@@ -8,6 +8,8 @@
 // --sim: the first N pairs (i, i + 10) of a simulated KITTI-layout dataset instead (the validation sequences of the
 // training data, to choose a refinement without looking at the real pairs). Defaults: the real pairs, the shipped
 // model of the source tree, 2 threads.
+#include <malloc.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -69,6 +71,9 @@ int main(int argc, char** argv) {
     }
   }
   model::configure_runtime(threads);
+  // Allocations kept for reuse, as `hdmnet` keeps them (fresh memory is slow to touch here: docs/model.md).
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   std::vector<ScanPair> pairs;
   if (!sim_root.empty()) {
     DatasetOptions d;
