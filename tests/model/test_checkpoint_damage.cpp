@@ -31,6 +31,14 @@ void replace_record(const std::string& path, const std::string& name, const std:
   ASSERT_EQ(zip_close(z), 0) << zip_strerror(z);
 }
 
+std::string save_tiny_checkpoint(const hdmnet::test::TempDir& dir) {
+  torch::manual_seed(1);
+  HDMNet net(hdmnet::model::test::tiny_options());
+  const std::string path = dir.file("good.pt");
+  save_checkpoint(path, net, {{"trained", false}});
+  return path;
+}
+
 std::string refusal(const std::string& path) {
   try {
     (void)read_checkpoint_info(path);
@@ -44,11 +52,8 @@ std::string refusal(const std::string& path) {
 
 TEST(CheckpointDamage, PicklesWithImpossibleFramingAreRefusedNamingTheRecordAndByte) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(1);
-  HDMNet net(hdmnet::model::test::tiny_options());
-  const std::string good = dir.file("good.pt");
-  save_checkpoint(good, net, {{"trained", false}});
-  // The untouched checkpoint reads (no false alarm on LibTorch's own pickles), and so does one rewritten by libzip.
+  const std::string good = save_tiny_checkpoint(dir);
+  // The untouched checkpoint reads: no false alarm on LibTorch's own pickles.
   EXPECT_NO_THROW((void)read_checkpoint_info(good));
 
   struct Case {
@@ -92,10 +97,7 @@ TEST(CheckpointDamage, PicklesWithImpossibleFramingAreRefusedNamingTheRecordAndB
 
 TEST(CheckpointDamage, ArchivesThatAreNotWholeAreRefused) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(1);
-  HDMNet net(hdmnet::model::test::tiny_options());
-  const std::string good = dir.file("good.pt");
-  save_checkpoint(good, net, {{"trained", false}});
+  const std::string good = save_tiny_checkpoint(dir);
   std::string bytes;
   {
     std::ifstream in(good, std::ios::binary);
