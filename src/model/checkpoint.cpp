@@ -1,6 +1,7 @@
 #include "hdmnet/model/checkpoint.h"
 
 #include <filesystem>
+#include <sstream>
 
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
@@ -48,8 +49,9 @@ torch::serialize::InputArchive open_archive(const std::string& path) {
   if (!std::filesystem::exists(path)) throw FileError(path, "no such file");
   torch::serialize::InputArchive archive;
   torch_reading(path, "not an hdmnet checkpoint (torch archive could not be read)", [&] {
-    detail::check_archive(path);  // before LibTorch's zip reader and unpickler, which trust what they read
-    archive.load_from(path);
+    // Checked before LibTorch's zip reader and unpickler, which trust what they read; loaded from the same bytes.
+    std::istringstream in(detail::read_checked_archive(path));
+    archive.load_from(in);
   });
   return archive;
 }

@@ -9,7 +9,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <memory>
+#include <sstream>
 #include <string_view>
 #include <vector>
 
@@ -123,6 +126,12 @@ std::string pickle_framing_problem(const std::uint8_t* data, std::size_t size) {
 
 namespace {
 
+std::string read_file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw FileError(path, "cannot open for reading");
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
 bool is_pickle(const std::string& name) { return name.size() >= 3 && name.compare(name.size() - 3, 3, "pkl") == 0; }
 
 void check_pickle(const std::string& path, const std::string& name, const std::uint8_t* data, std::size_t size) {
@@ -134,19 +143,23 @@ void check_pickle(const std::string& path, const std::string& name, const std::u
 
 #if HDMNET_HAVE_LIBZIP
 
-void check_archive(const std::string& path) {
+std::string read_checked_archive(const std::string& path) {
   const auto fail = [&path](const std::string& why) {
     throw FileError(path, "not an hdmnet checkpoint (" + why + ")");
   };
-  int code = 0;
-  std::unique_ptr<zip_t, void (*)(zip_t*)> zip(zip_open(path.c_str(), ZIP_RDONLY | ZIP_CHECKCONS, &code), zip_discard);
-  if (!zip) {
-    zip_error_t e;
-    zip_error_init_with_code(&e, code);
-    const std::string why = zip_error_strerror(&e);
-    zip_error_fini(&e);
+  std::string bytes = read_file_bytes(path);
+  zip_error_t error;
+  zip_error_init(&error);
+  zip_source_t* source = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &error);
+  zip_t* opened = source ? zip_open_from_source(source, ZIP_RDONLY | ZIP_CHECKCONS, &error) : nullptr;
+  if (!opened) {
+    if (source) zip_source_free(source);
+    const std::string why = zip_error_strerror(&error);
+    zip_error_fini(&error);
     fail("not a torch archive: " + why);
   }
+  zip_error_fini(&error);
+  std::unique_ptr<zip_t, void (*)(zip_t*)> zip(opened, zip_discard);  // owns the source now
   const zip_int64_t n = zip_get_num_entries(zip.get(), 0);
   if (n <= 0) fail("an empty archive");
   std::string folder, version;
@@ -182,17 +195,21 @@ void check_archive(const std::string& path) {
   if (version.empty() || !end || *end != '\0' || v < caffe2::serialize::kMinSupportedFileFormatVersion ||
       v > caffe2::serialize::kMaxSupportedFileFormatVersion)
     fail("no torch archive version LibTorch reads: '" + version.substr(0, 20) + "'");
+  return bytes;
 }
 
 #else
 
-void check_archive(const std::string& path) {
-  caffe2::serialize::PyTorchStreamReader reader(path);
+std::string read_checked_archive(const std::string& path) {
+  std::string bytes = read_file_bytes(path);
+  std::istringstream in(bytes);
+  caffe2::serialize::PyTorchStreamReader reader(&in);
   for (const auto& name : reader.getAllRecords()) {
     if (!is_pickle(name)) continue;
-    auto [bytes, size] = reader.getRecord(name);
-    check_pickle(path, name, static_cast<const std::uint8_t*>(bytes.get()), size);
+    auto [data, size] = reader.getRecord(name);
+    check_pickle(path, name, static_cast<const std::uint8_t*>(data.get()), size);
   }
+  return bytes;
 }
 
 #endif

@@ -15,13 +15,15 @@ namespace hdmnet::model::detail {
 // numbers its memo entries from 0, at most one per opcode), and it ends with STOP. Otherwise what is wrong and where.
 std::string pickle_framing_problem(const std::uint8_t* data, std::size_t size);
 
-// Reads the whole torch archive at `path` before LibTorch does, and throws FileError naming the file, the record and
-// the problem unless: it is a zip archive whose records all read back with their CRC-32 (libzip), the first record
-// lies in a folder (LibTorch's archive name), a version record holds a format version LibTorch reads, and every
-// pickle (*.pkl, *.debug_pkl) is well framed (pickle_framing_problem). LibTorch 1.13's zip reader leaks its zip state
+// Reads the whole torch archive at `path` into memory before LibTorch reads it, and throws FileError naming the file,
+// the record and the problem unless: it is a zip archive whose records all read back with their CRC-32 (libzip), the
+// first record lies in a folder (LibTorch's archive name), a version record holds a format version LibTorch reads, and
+// every pickle (*.pkl, *.debug_pkl) is well framed (pickle_framing_problem). LibTorch 1.13's zip reader leaks its zip
+// state
 // (~50 kB) when it refuses an archive after opening it (found by fuzz_checkpoint): so it only sees archives that pass.
 // Without libzip (HDMNET_HAVE_LIBZIP 0: the train-only build on machines without Debian's packages) the records are
 // read through LibTorch's reader and only the pickles are checked.
-void check_archive(const std::string& path);
+// Returns the archive's bytes, read once: LibTorch then reads exactly the bytes that were checked (not the file again).
+std::string read_checked_archive(const std::string& path);
 
 }  // namespace hdmnet::model::detail
