@@ -1,6 +1,8 @@
 // hdmnet curves: validation recall and RTE of training runs against their training hours, in one picture.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 
 #include "commands.h"
 #include "hdmnet/train/training_curves.h"
@@ -11,6 +13,9 @@ Command add_curves_command(CLI::App& app) {
   struct Args {
     std::vector<std::string> runs;
     std::string out = "budget.png";
+    bool lineage = false;
+    double project = 0;
+    double start_hours = 0;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("curves",
@@ -18,6 +23,17 @@ Command add_curves_command(CLI::App& app) {
                                      "hours (an equal-budget comparison)");
   sub->add_option("runs", a->runs, "Run folders (each with train_log.jsonl); labelled by folder name")->required();
   sub->add_option("--out", a->out, "PNG to write")->capture_default_str();
+  sub->add_flag("--lineage", a->lineage,
+                "The runs are stages of one lineage, in order (each continued the previous one's weights): lay "
+                "them end to end on one cumulative hours axis");
+  sub->add_option("--start-hours", a->start_hours,
+                  "With --lineage: training hours before the first run drawn (earlier stages whose validations "
+                  "are not comparable)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--project", a->project,
+                  "Fit each validation metric of the last run against log10(training hours) and extrapolate it "
+                  "to this many times the training time so far (an extrapolation, not a measurement)")
+      ->check(CLI::Range(1.0, 1000.0));
   return {sub, [a] {
             std::vector<train::BudgetCurve> curves;
             for (const auto& run : a->runs) {
@@ -25,15 +41,46 @@ Command add_curves_command(CLI::App& app) {
               curves.push_back(train::read_budget_curve(
                   (dir / "train_log.jsonl").string(),
                   dir.filename().empty() ? dir.parent_path().filename().string() : dir.filename().string()));
-              const auto& c = curves.back();
-              std::printf("%s: %zu validations over %.2f h", c.label.c_str(), c.hours.size(),
-                          c.hours.empty() ? 0.0 : c.hours.back());
+            }
+            if (a->lineage) train::chain_budget_curves(curves, a->start_hours);
+            for (const auto& c : curves) {
+              std::printf("%s: %zu validations, hours %.2f to %.2f", c.label.c_str(), c.hours.size(),
+                          c.hours.empty() ? 0.0 : c.hours.front(), c.end_hours);
               if (!c.hours.empty())
                 std::printf(", last: step %.0f, recall %.3f, RTE %.3f m, RRE %.3f deg", c.step.back(), c.recall.back(),
                             c.rte_m.back(), c.rre_deg.back());
               std::printf("\n");
             }
-            train::write_budget_png(a->out, curves);
+            std::unique_ptr<train::TrendLine> trend;
+            if (a->project > 0) {
+              const auto& last = curves.back();
+              const double now = last.end_hours, later = a->project * now;
+              std::printf("\ntrend of %s's validations against training hours (%s), extrapolated:\n",
+                          last.label.c_str(), a->lineage ? "the lineage's" : "the run's own");
+              std::printf(
+                  "| metric | fit | fitted at %.1f h | at %.0f h (x%g) | factor per 10x hours | sd about "
+                  "the fit | points |\n|---|---|---|---|---|---|---|\n",
+                  now, later, a->project);
+              auto row = [&](const char* name, const std::vector<double>& y, bool power_law) {
+                const auto t = train::fit_log_trend(last.hours, y, power_law);
+                if (power_law)
+                  std::printf("| %s | power law | %.4f | %.4f | x%.3f | x%.2f | %zu |\n", name, t.at(now), t.at(later),
+                              std::pow(10.0, t.slope_per_decade), std::pow(10.0, t.residual_sd), t.points);
+                else
+                  std::printf("| %s | log-linear | %.4f | %.4f | %+.4f | %.4f | %zu |\n", name, t.at(now), t.at(later),
+                              t.slope_per_decade, t.residual_sd, t.points);
+                return t;
+              };
+              trend = std::make_unique<train::TrendLine>();
+              trend->label = "trend of " + last.label;
+              trend->miss_rate = row("miss rate (1 - recall + 0.5 / pairs)", train::miss_rates(last), true);
+              trend->rte_m = row("RTE (m)", last.rte_m, true);
+              row("RRE (deg)", last.rre_deg, true);
+              row("validation loss", last.loss, false);
+              trend->from_hours = last.hours.empty() ? now : last.hours.front();
+              trend->to_hours = later;
+            }
+            train::write_budget_png(a->out, curves, trend.get());
             std::printf("wrote %s\n", a->out.c_str());
             return 0;
           }};

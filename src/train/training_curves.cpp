@@ -1,5 +1,6 @@
 #include "hdmnet/train/training_curves.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -79,17 +80,70 @@ BudgetCurve read_budget_curve(const std::string& log_path, const std::string& la
     c.recall.push_back(number("recall"));
     c.rte_m.push_back(number("rte_mean_m"));
     c.rre_deg.push_back(number("rre_mean_deg"));
+    c.loss.push_back(number("loss"));
+    c.pairs.push_back(number("pairs"));
   }
+  c.end_hours = (offset_s + last_s) / 3600.0;
   return c;
+}
+
+void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours) {
+  double start = start_hours;
+  for (auto& r : runs) {
+    for (double& h : r.hours) h += start;
+    r.end_hours += start;
+    start = r.end_hours;
+  }
+}
+
+double LogTrend::at(double hours) const {
+  const double v = intercept + slope_per_decade * std::log10(hours);
+  return power_law ? std::pow(10.0, v) : v;
+}
+
+LogTrend fit_log_trend(const std::vector<double>& hours, const std::vector<double>& y, bool power_law) {
+  if (hours.size() != y.size())
+    throw Error("fit_log_trend: " + std::to_string(hours.size()) + " hours but " + std::to_string(y.size()) +
+                " values");
+  std::vector<double> u, v;
+  for (std::size_t i = 0; i < hours.size(); ++i) {
+    const bool usable = hours[i] > 0 && std::isfinite(hours[i]) && std::isfinite(y[i]) && (!power_law || y[i] > 0);
+    if (usable) u.push_back(std::log10(hours[i])), v.push_back(power_law ? std::log10(y[i]) : y[i]);
+  }
+  if (u.size() < 3) throw Error("fit_log_trend: " + std::to_string(u.size()) + " usable points, 3 needed");
+  const double n = static_cast<double>(u.size());
+  double mu = 0, mv = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) mu += u[i] / n, mv += v[i] / n;
+  double suu = 0, suv = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) suu += (u[i] - mu) * (u[i] - mu), suv += (u[i] - mu) * (v[i] - mv);
+  if (!(suu > 0)) throw Error("fit_log_trend: every point has the same training time");
+  LogTrend t;
+  t.power_law = power_law;
+  t.slope_per_decade = suv / suu;
+  t.intercept = mv - t.slope_per_decade * mu;
+  t.points = u.size();
+  double ss = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) ss += std::pow(v[i] - (t.intercept + t.slope_per_decade * u[i]), 2);
+  t.residual_sd = std::sqrt(ss / std::max(1.0, n - 2));  // two fitted parameters
+  return t;
+}
+
+std::vector<double> miss_rates(const BudgetCurve& run) {
+  std::vector<double> m;
+  for (std::size_t i = 0; i < run.recall.size(); ++i) {
+    const double pairs = i < run.pairs.size() ? run.pairs[i] : NAN;
+    m.push_back(std::isfinite(pairs) && pairs > 0 ? 1.0 - run.recall[i] + 0.5 / pairs : NAN);
+  }
+  return m;
 }
 
 #if !HDMNET_HAVE_VIZ
 void TrainingCurves::write_png(const std::string&) const {}  // built without Cairo: the curves stay in the log
-void write_budget_png(const std::string& path, const std::vector<BudgetCurve>&) {
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>&, const TrendLine*) {
   throw FileError(path, "this build has no plotting (Cairo)");
 }
 #else
-void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs) {
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs, const TrendLine* trend) {
   using namespace hdmnet::viz;
   Plot recall, rte;
   recall.title = "validation recall (RTE < 2 m, RRE < 5 deg)";
@@ -106,6 +160,23 @@ void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& r
   for (const auto& r : runs) {
     recall.series.push_back({r.label, r.hours, r.recall});
     rte.series.push_back({r.label, r.hours, r.rte_m});
+  }
+  if (trend) {
+    // The fitted lines are straight on a log10(hours) axis; sampled densely so that they stay straight there.
+    Series fr{trend->label, {}, {}}, ft{trend->label, {}, {}};
+    const int n = 32;
+    for (int i = 0; i <= n; ++i) {
+      const double h = trend->from_hours * std::pow(trend->to_hours / trend->from_hours, double(i) / n);
+      fr.x.push_back(h), ft.x.push_back(h);
+      fr.y.push_back(std::clamp(1.0 - trend->miss_rate.at(h), 0.0, 1.0));
+      ft.y.push_back(std::max(0.0, trend->rte_m.at(h)));
+    }
+    fr.dashed = ft.dashed = true;
+    fr.color = ft.color = Color{0, 0, 0, 0.8};
+    recall.series.push_back(fr);
+    rte.series.push_back(ft);
+    recall.x.log_scale = rte.x.log_scale = true;
+    recall.x.label = rte.x.label = "training hours (log scale)";
   }
   ImageOptions io;
   io.width_px = 640;

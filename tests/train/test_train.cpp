@@ -217,6 +217,49 @@ TEST(Train, BudgetCurveLaysResumedSegmentsEndToEnd) {
   }
 }
 
+TEST(Train, LineageStagesAreLaidEndToEndAndTheLogTrendIsTheLeastSquaresLine) {
+  // Two stages after 1 h of earlier training: the first ends at 1 + 2 h, so the second's validations move by 3 h.
+  std::vector<train::BudgetCurve> runs(2);
+  runs[0].hours = {1.0};
+  runs[0].end_hours = 2.0;
+  runs[1].hours = {0.5, 3.0};
+  runs[1].end_hours = 3.0;
+  train::chain_budget_curves(runs, 1.0);
+  EXPECT_EQ(runs[0].hours, (std::vector<double>{2.0}));
+  EXPECT_EQ(runs[1].hours, (std::vector<double>{3.5, 6.0}));
+  EXPECT_DOUBLE_EQ(runs[1].end_hours, 6.0);
+
+  // Points on y = 0.3 - 0.1 log10(h) at 1, 10, 100 h, plus a NaN (skipped): the line itself, no residual.
+  const auto exact = train::fit_log_trend({1, 10, 100, 50}, {0.3, 0.2, 0.1, NAN});
+  EXPECT_EQ(exact.points, 3u);
+  EXPECT_NEAR(exact.intercept, 0.3, 1e-12);
+  EXPECT_NEAR(exact.slope_per_decade, -0.1, 1e-12);
+  EXPECT_NEAR(exact.residual_sd, 0.0, 1e-12);
+  EXPECT_NEAR(exact.at(1000), 0.0, 1e-12);
+  // By hand: u = log10 h = 0, 1, 2 with y = 1, 0, 1 -> slope 0, intercept 2/3; residuals 1/3, -2/3, 1/3 -> sd
+  // sqrt((1/9 + 4/9 + 1/9) / (3 - 2)).
+  const auto bent = train::fit_log_trend({1, 10, 100}, {1, 0, 1});
+  EXPECT_NEAR(bent.slope_per_decade, 0.0, 1e-12);
+  EXPECT_NEAR(bent.intercept, 2.0 / 3, 1e-12);
+  EXPECT_NEAR(bent.residual_sd, std::sqrt(6.0 / 9), 1e-12);
+  // A power law y = 0.2 h^-0.5 through 1, 100, 10000 h; the non-positive point is skipped.
+  const auto power = train::fit_log_trend({1, 100, 10000, 5}, {0.2, 0.02, 0.002, 0.0}, true);
+  EXPECT_EQ(power.points, 3u);
+  EXPECT_NEAR(power.slope_per_decade, -0.5, 1e-12);
+  EXPECT_NEAR(power.at(1e6), 0.0002, 1e-15);
+  // Miss rates: 1 - recall + 0.5 / pairs; a validation without pairs has none.
+  train::BudgetCurve run;
+  run.recall = {1.0, 0.75, 0.5};
+  run.pairs = {10, 4, NAN};
+  const auto m = train::miss_rates(run);
+  EXPECT_DOUBLE_EQ(m[0], 0.05);
+  EXPECT_DOUBLE_EQ(m[1], 0.375);
+  EXPECT_TRUE(std::isnan(m[2]));
+  EXPECT_THROW(train::fit_log_trend({1, 2}, {0.1, 0.2}), Error);                    // too few points
+  EXPECT_THROW(train::fit_log_trend({4, 4, 4}, {0.1, 0.2, 0.3}), Error);            // one training time
+  EXPECT_THROW(train::fit_log_trend({1, 10, 100}, {0.1, -0.2, 0.3}, true), Error);  // 2 positive values
+}
+
 TEST(TrainDistributed, LauncherVariablesAreReadFromWhatTheCallerPasses) {
   // No WORLD_SIZE, or 1: not distributed.
   EXPECT_EQ(train::Distributed::from_variables([](const char*) -> const char* { return nullptr; }), nullptr);

@@ -27,11 +27,41 @@ class TrainingCurves {
 /// holds one segment per invocation, each timed from its own start; the segments are laid end to end).
 struct BudgetCurve {
   std::string label;
-  std::vector<double> hours, step, recall, rte_m, rre_deg;
+  std::vector<double> hours, step, recall, rte_m, rre_deg, loss, pairs;
+  double end_hours = 0;  ///< where the log's last timed record lies (the run's whole training time)
 };
 /// Throws FileError naming the log and line when a line is not JSON.
 BudgetCurve read_budget_curve(const std::string& log_path, const std::string& label);
-/// Two panels, validation recall and RTE against training hours, one line per run (equal-budget comparisons).
-void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs);
+/// Stages of one lineage (each run continues the previous one's weights): shifts each run's hours to start where
+/// the previous run ended (the first at start_hours), so that the x axis is the lineage's cumulative training time.
+void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours = 0);
+
+/// The trend of a validation metric against training time, for asking what more compute would buy (an
+/// extrapolation, not a measurement), fitted by least squares to the finite points with hours > 0:
+/// linear:    y        = intercept + slope_per_decade * log10(hours);
+/// power law: log10(y) = intercept + slope_per_decade * log10(hours), i.e. y ~ hours^slope (errors, miss rates).
+struct LogTrend {
+  bool power_law = false;
+  double intercept = 0, slope_per_decade = 0;
+  double residual_sd = 0;  ///< standard deviation about the line, in the fitted scale (log10 units for a power law)
+  std::size_t points = 0;
+  double at(double hours) const;
+};
+/// Throws hdmnet::Error when fewer than 3 usable points (a power law uses only y > 0) or their hours do not differ.
+LogTrend fit_log_trend(const std::vector<double>& hours, const std::vector<double>& y, bool power_law = false);
+/// A run's validation miss rate, 1 - recall, with half a pair added (0.5 / pairs) so that a validation that missed
+/// no pair still has a finite logarithm: the quantity to fit a power law to.
+std::vector<double> miss_rates(const BudgetCurve& run);
+
+/// A metric's fitted trend drawn as a dashed line from `from_hours` to `to_hours` (budget_png's projection).
+struct TrendLine {
+  std::string label;
+  LogTrend miss_rate, rte_m;  ///< recall is drawn as 1 - miss_rate
+  double from_hours = 0, to_hours = 0;
+};
+
+/// Two panels, validation recall and RTE against training hours, one line per run (equal-budget comparisons);
+/// with a trend, its dashed lines too, on a logarithmic hours axis.
+void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& runs, const TrendLine* trend = nullptr);
 
 }  // namespace hdmnet::train
