@@ -7,7 +7,8 @@ target_compile_definitions(bench_core PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_
 add_executable(bench_model bench_model.cpp)
 target_link_libraries(bench_model PRIVATE hdmnet_model benchmark::benchmark)
 target_compile_options(bench_model PRIVATE ${HDMNET_WARNINGS})
-target_compile_definitions(bench_model PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
+target_compile_definitions(bench_model PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}"
+                                               HDMNET_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_precompile_headers(bench_model PRIVATE <torch/torch.h>)
 
 add_executable(bench_sim bench_sim.cpp)

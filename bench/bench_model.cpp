@@ -1,15 +1,21 @@
 // Google Benchmark of the network's ops and of the whole forward pass at the paper preset (16384 points per cloud,
-// batch 1), with the analytic MAC count of its 1x1-conv MLPs beside the time.
+// batch 1), with the analytic MAC count of its 1x1-conv MLPs beside the time; and the shipped model's forward pass,
+// part by part.
 // Threads: HDMNET_THREADS (default: all cores). Allocations are kept for reuse (mallopt) as in `hdmnet`.
 #include <benchmark/benchmark.h>
 #include <malloc.h>
 #include <torch/torch.h>
 
+#include <torch/csrc/autograd/profiler_legacy.h>
+
+#include <chrono>
 #include <filesystem>
+#include <map>
 #include <thread>
 
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/preprocess.h"
+#include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet.h"
 #include "hdmnet/model/ops/kabsch.h"
 #include "hdmnet/model/ops/knn.h"
@@ -135,6 +141,47 @@ static void BM_HDMNetForward_Paper(benchmark::State& state) {
   state.counters["GFLOP/s"] = benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_HDMNetForward_Paper)->Unit(benchmark::kMillisecond)->MinTime(5.0);
+
+// The shipped model (models/hdmnet_kitti.pt: its own widths and sampling) on the real pair, with the time of each part
+// (counters, ms per forward): where the network's share of `hdmnet register` goes.
+static void BM_HDMNetForward_Shipped(benchmark::State& state) {
+  const std::string path = std::string(HDMNET_BENCH_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
+  if (!std::filesystem::exists(path)) {
+    state.SkipWithError("models/hdmnet_kitti.pt absent");
+    return;
+  }
+  HDMNet net = load_checkpoint(path, torch::kCPU);
+  net->eval();
+  const int n = static_cast<int>(net->options().num_points);
+  auto cloud = [&](const std::string& scan, uint64_t seed) {
+    PreprocessOptions p;
+    p.num_points = n;
+    p.seed = seed;
+    if (!std::filesystem::exists(scan)) return torch::randn({1, n, 3}) * torch::tensor({30.f, 30.f, 2.f});
+    PointCloud c = preprocess(read_point_cloud(scan), p);
+    return torch::from_blob(c.xyz.data(), {1, n, 3}, torch::kFloat).clone();
+  };
+  const auto src = cloud(kScan, 1), tgt = cloud(kScan2, 2);
+  torch::InferenceMode guard;
+  std::map<std::string, double> part_s;
+  auto last = std::chrono::steady_clock::now();
+  const auto finished = [&](const char* part) {
+    const auto now = std::chrono::steady_clock::now();
+    part_s[part] += std::chrono::duration<double>(now - last).count();
+    last = now;
+  };
+  for (auto _ : state) {
+    last = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(net->forward(src, tgt, finished));
+  }
+  for (const auto& [part, s] : part_s) state.counters[part + "_ms"] = 1e3 * s / static_cast<double>(state.iterations());
+  // HDMNET_BENCH_TRACE=FILE: LibTorch's op-level profile of 3 more forwards (chrome://tracing JSON).
+  if (const char* trace = std::getenv("HDMNET_BENCH_TRACE")) {
+    torch::autograd::profiler::RecordProfile record(trace);
+    for (int i = 0; i < 3; ++i) benchmark::DoNotOptimize(net->forward(src, tgt));
+  }
+}
+BENCHMARK(BM_HDMNetForward_Shipped)->Unit(benchmark::kMillisecond)->MinTime(5.0);
 
 // End to end as the paper times it: read two scans + voxelise + sample + network.
 static void BM_EndToEnd_Paper(benchmark::State& state) {

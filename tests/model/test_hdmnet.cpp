@@ -241,6 +241,35 @@ TEST(HDMNet, FoldedBatchNormInEvalEqualsTheUnfoldedLayers) {
   EXPECT_TRUE(torch::allclose(mlp->forward(x), y.view({2, 6, 7, 3}), 1e-5, 1e-5));
 }
 
+TEST(HDMNet, PointwiseConvWithoutAutogradEqualsLibTorchsConvolution) {
+  // The BLAS path (no autograd, two or more clouds, <= 64 channels out) against torch::conv1d itself: with and without
+  // a bias, a weight that is a column slice of a wider one (as the descriptor's first layer uses), a strided input,
+  // under NoGradGuard and InferenceMode, and the paths it leaves to conv1d (one cloud, wide, autograd on).
+  torch::manual_seed(15);
+  const auto wide = torch::randn({16, 30, 1});
+  const auto W = wide.slice(1, 10, 20);  // [16, 10, 1], not contiguous
+  const auto b = torch::randn({16});
+  const auto x = torch::randn({3, 40, 10}).transpose(1, 2);  // [3, 10, 40], not contiguous
+  const auto expected = torch::conv1d(x, W, b), expected_nobias = torch::conv1d(x, W);
+  {
+    torch::NoGradGuard no_grad;
+    EXPECT_TRUE(torch::allclose(pointwise_conv(x, W, b), expected, 1e-5, 1e-5));
+    EXPECT_TRUE(torch::allclose(pointwise_conv(x, W), expected_nobias, 1e-5, 1e-5));
+    EXPECT_TRUE(torch::allclose(pointwise_conv(x.slice(0, 0, 1), W, b), expected.slice(0, 0, 1), 1e-5, 1e-5));
+    const auto W_wide = torch::randn({80, 10, 1});
+    EXPECT_TRUE(torch::allclose(pointwise_conv(x, W_wide), torch::conv1d(x, W_wide), 1e-5, 1e-5));
+  }
+  {
+    torch::InferenceMode inference;
+    const auto xi = torch::randn({2, 10, 40});
+    EXPECT_TRUE(torch::allclose(pointwise_conv(xi, W, b), torch::conv1d(xi, W, b), 1e-5, 1e-5));
+  }
+  const auto xg = x.detach().clone().requires_grad_(true);
+  const auto yg = pointwise_conv(xg, W, b);
+  EXPECT_TRUE(yg.requires_grad());  // autograd on: LibTorch's convolution, differentiable
+  EXPECT_TRUE(torch::allclose(yg, expected, 1e-5, 1e-5));
+}
+
 TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
   // The piecewise first layer must equal the MLP applied to [max_k(x1) broadcast, x1, E * a]
   // (docs/model.md "Descriptor").

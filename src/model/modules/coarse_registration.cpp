@@ -29,14 +29,14 @@ torch::Tensor neighborhood_consensus(const torch::Tensor& src_xyz, const torch::
 
 torch::Tensor feature_consistency_similarity(const torch::Tensor& src_desc, const torch::Tensor& cand_desc) {
   const auto s = (unit(src_desc).unsqueeze(2) * unit(cand_desc)).sum(-1, true);  // [B, N, k, 1]
-  return s / (std::get<0>(s.max(2, true)) + kEps);
+  return s / (s.amax(2, true) + kEps);
 }
 
 torch::Tensor bilateral_consensus(const torch::Tensor& src_desc, const torch::Tensor& cand_desc,
                                   const torch::Tensor& idx) {
   const auto C = torch::bmm(unit(src_desc), unit(cand_desc).transpose(1, 2));  // [B, N, Nc]
-  const auto row_max = std::get<0>(C.max(2, true));                            // best over all candidates
-  const auto col_max = std::get<0>(C.max(1));                                  // [B, Nc] best over all sources
+  const auto row_max = C.amax(2, true);                                        // best over all candidates
+  const auto col_max = C.amax(1);                                              // [B, Nc] best over all sources
   const auto c_ij = torch::gather(C, 2, idx);                                  // [B, N, k]
   const auto src_side = c_ij / (row_max + kEps);
   const auto tgt_side = c_ij / (torch::gather(col_max.unsqueeze(1).expand({-1, idx.size(1), -1}), 2, idx) + kEps);

@@ -15,7 +15,7 @@ DescriptorImpl::DescriptorImpl(const PyramidLayerOptions& layer, int in_features
 torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch::Tensor& E, const torch::Tensor& a) {
   const auto x1 = grouping_->forward(grouped);  // [B, C, M, k]
   const int64_t B = x1.size(0), C = x1.size(1), M = x1.size(2), k = x1.size(3);
-  const auto pooled = std::get<0>(x1.max(-1));  // [B, C, M]
+  const auto pooled = x1.amax(-1);  // [B, C, M]
   // First layer on the concatenation [max_k(x1) broadcast to k, x1, E * a] (docs/model.md "Descriptor"), computed
   // without building the 3C-channel tensor: W [p | x | e] applied piecewise, W_p on the M pooled columns only, and
   // W_e (E * a) = a * (W_e E) since a is one scalar per column. Exact; about half the arithmetic and memory.
@@ -23,15 +23,15 @@ torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch:
   const bool fold = !is_training();
   if (fold) std::tie(W, bias) = fold_batch_norm(first_, first_norm_);
   const auto Wp = W.slice(1, 0, C), Wx = W.slice(1, C, 2 * C), We = W.slice(1, 2 * C, 3 * C);
-  auto y = torch::conv1d(x1.view({B, C, M * k}), Wx);
-  y.add_(torch::conv1d(E.reshape({B, C, M * k}), We).mul_(a.reshape({B, 1, M * k})));
-  y = y.view({B, -1, M, k}).add_(torch::conv1d(pooled, Wp).unsqueeze(-1));
+  auto y = pointwise_conv(x1.view({B, C, M * k}), Wx);
+  y.add_(pointwise_conv(E.reshape({B, C, M * k}), We).mul_(a.reshape({B, 1, M * k})));
+  y = y.view({B, -1, M, k}).add_(pointwise_conv(pooled, Wp).unsqueeze(-1));
   if (fold)
     y.add_(bias.view({1, -1, 1, 1})).relu_();
   else
     y = first_norm_->forward(y.view({B, y.size(1), M * k})).relu_().view({B, -1, M, k});
   if (!rest_.is_empty()) y = rest_->forward(y);
-  return std::get<0>(y.max(-1));  // [B, D, M]
+  return y.amax(-1);  // [B, D, M]
 }
 
 }  // namespace hdmnet::model

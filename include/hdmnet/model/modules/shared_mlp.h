@@ -30,6 +30,13 @@ class SharedMLPImpl : public torch::nn::Module {
 };
 TORCH_MODULE(SharedMLP);
 
+/// A 1x1 convolution, x [B, C_in, N] -> [B, C_out, N] with weight [C_out, C_in, 1] and an optional bias [C_out]. With
+/// autograd off, two or more clouds and few output channels it runs as one BLAS product per cloud, a cloud per thread:
+/// measured on this project's 2-core CPU, LibTorch's oneDNN path is 1.2-1.8x slower than that for the pyramid's narrow
+/// layers (<= 64 channels out over 8k-65k positions) and slightly faster for wider ones (docs/model.md "Performance").
+/// Same result to rounding.
+torch::Tensor pointwise_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias = {});
+
 /// The single conv equivalent to `norm(conv(x))` with the norm's running statistics (inference): (weight, bias).
 std::pair<torch::Tensor, torch::Tensor> fold_batch_norm(torch::nn::Conv1d& conv, torch::nn::BatchNorm1d& norm);
 
