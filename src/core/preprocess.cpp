@@ -3,7 +3,10 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
+#include <future>
 #include <numeric>
 
 #include "hdmnet/core/error.h"
@@ -21,24 +24,52 @@ PointCloud voxel_downsample(const PointCloud& cloud, double voxel_size_m, VoxelM
   if (!(voxel_size_m > 0.0)) throw Error("voxel size must be positive, got " + std::to_string(voxel_size_m));
   cloud.check_consistent("voxel_downsample");
   const std::size_t n = cloud.size();
-  // Sort (voxel key, index) pairs: a stable order that groups each voxel's points with the first one leading.
-  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  // Integer voxel coordinates, checked, and their range per axis.
   const double inv = 1.0 / voxel_size_m;
-  constexpr int64_t kOffset = int64_t{1} << 20;  // 21 bits per axis: +-1M voxels, 300 km at 0.3 m
+  constexpr int64_t kLimit = int64_t{1} << 20;  // +-1M voxels per axis (21 bits), 300 km at 0.3 m
+  std::vector<std::array<int32_t, 3>> coords(n);
+  std::array<int64_t, 3> lo{kLimit, kLimit, kLimit}, hi{-kLimit, -kLimit, -kLimit};
   for (std::size_t i = 0; i < n; ++i) {
     const auto& p = cloud.xyz[i];
     if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
       throw Error("voxel_downsample: point " + std::to_string(i) + " has a non-finite coordinate");
-    uint64_t key = 0;
     for (int a = 0; a < 3; ++a) {
-      const int64_t c = static_cast<int64_t>(std::floor(p[a] * inv)) + kOffset;
-      if (c < 0 || c >= 2 * kOffset)
+      const int64_t c = static_cast<int64_t>(std::floor(p[a] * inv));
+      if (c < -kLimit || c >= kLimit)
         throw Error("voxel_downsample: point " + std::to_string(i) + " lies beyond the voxel grid's range");
-      key = (key << 21) | static_cast<uint64_t>(c);
+      coords[i][a] = static_cast<int32_t>(c);
+      lo[a] = std::min(lo[a], c);
+      hi[a] = std::max(hi[a], c);
     }
-    keyed[i] = {key, static_cast<uint32_t>(i)};
   }
-  std::sort(keyed.begin(), keyed.end());
+  // Sort (voxel key, index) pairs: a stable order that groups each voxel's points with the first one leading. When
+  // the keys relative to the cloud's own extent and the index fit in 64 bits together (a LiDAR scan at 0.3 m: about
+  // 30 + 17 bits), one packed integer per point is sorted, about twice as fast as the pairs; otherwise the pairs with
+  // 21 bits per axis.
+  auto bits = [](uint64_t v) { return v == 0 ? 0 : 64 - __builtin_clzll(v); };
+  std::array<int, 3> axis_bits{};
+  for (int a = 0; a < 3; ++a) axis_bits[a] = bits(static_cast<uint64_t>(hi[a] - lo[a]));
+  const int index_bits = bits(n == 0 ? 0 : n - 1);
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  if (axis_bits[0] + axis_bits[1] + axis_bits[2] + index_bits <= 64) {
+    std::vector<uint64_t> packed(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      uint64_t key = 0;
+      for (int a = 0; a < 3; ++a) key = (key << axis_bits[a]) | static_cast<uint64_t>(coords[i][a] - lo[a]);
+      packed[i] = (key << index_bits) | i;
+    }
+    std::sort(packed.begin(), packed.end());
+    const uint64_t index_mask = (uint64_t{1} << index_bits) - 1;
+    for (std::size_t i = 0; i < n; ++i)
+      keyed[i] = {packed[i] >> index_bits, static_cast<uint32_t>(packed[i] & index_mask)};
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      uint64_t key = 0;
+      for (int a = 0; a < 3; ++a) key = (key << 21) | static_cast<uint64_t>(coords[i][a] + kLimit);
+      keyed[i] = {key, static_cast<uint32_t>(i)};
+    }
+    std::sort(keyed.begin(), keyed.end());
+  }
 
   // One group per voxel; emitted in the order of each group's first (smallest) index.
   struct Group {
@@ -136,10 +167,12 @@ PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, co
     if (!problem.empty()) throw Error(std::string(what) + " cannot be registered: " + problem);
     return options.num_points > 0 ? random_sample(v, options.num_points, seed) : v;
   };
-  // The target's seed is the source's + 1, so that the two samples are independent.
+  // The target's seed is the source's + 1, so that the two samples are independent. The two clouds are prepared on
+  // two threads (each step is a pure function of its cloud): half the wait on a 2-core machine.
+  // (A std::async future waits for its thread when destroyed, so a throwing source still waits for the target's.)
+  auto t = std::async(std::launch::async, one, std::cref(target), options.seed + 1, "target");
   PointCloud s = one(source, options.seed, "source");
-  PointCloud t = one(target, options.seed + 1, "target");
-  return {std::move(s), std::move(t)};
+  return {std::move(s), t.get()};
 }
 
 }  // namespace hdmnet

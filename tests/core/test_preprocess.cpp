@@ -45,6 +45,26 @@ TEST(Voxel, FirstPointModeKeepsTheFirstOriginalPointOfEachVoxel) {
   for (std::size_t i = 0; i < d.size(); ++i) EXPECT_EQ(d.xyz[i], c.xyz[static_cast<std::size_t>(d.intensity[i])]);
 }
 
+TEST(Voxel, CloudsTooWideForPackedKeysGiveTheSameVoxels) {
+  // A scan's keys relative to its extent and its indices pack into one 64-bit integer; two points 580 km apart need
+  // 21 bits per axis, too many with 15 index bits, and take the other path. Both must equal the brute force.
+  PointCloud c = random_cloud(20000, 2);
+  c.xyz[100] = {-290000.f, -290000.f, -290000.f};
+  c.xyz[7000] = {290000.f, 290000.f, 290000.f};
+  const double v = 0.3;
+  const PointCloud d = voxel_downsample(c, v, VoxelMode::kFirstPoint);
+  std::set<std::tuple<long, long, long>> seen;
+  std::vector<float> expected_ids;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (seen.insert(voxel_of(c.xyz[i], v)).second) expected_ids.push_back(c.intensity[i]);
+  EXPECT_EQ(d.intensity, expected_ids);
+  // A single point and an empty cloud (0 index bits, no points).
+  PointCloud one;
+  one.xyz = {{1.f, 2.f, 3.f}};
+  EXPECT_EQ(voxel_downsample(one, v).xyz, one.xyz);
+  EXPECT_EQ(voxel_downsample(PointCloud{}, v).size(), 0u);
+}
+
 TEST(Voxel, CentroidModeAveragesEachVoxel) {
   PointCloud c;
   c.xyz = {{0.05f, 0.05f, 0.05f}, {0.25f, 0.15f, 0.05f}, {1.0f, 1.0f, 1.0f}, {0.15f, 0.25f, 0.2f}};
