@@ -3,8 +3,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "commands.h"
+#include "hdmnet/core/error.h"
 #include "hdmnet/train/training_curves.h"
 
 namespace hdmnet::cli {
@@ -23,13 +25,15 @@ Command add_curves_command(CLI::App& app) {
                                      "hours (an equal-budget comparison)");
   sub->add_option("runs", a->runs, "Run folders (each with train_log.jsonl); labelled by folder name")->required();
   sub->add_option("--out", a->out, "PNG to write")->capture_default_str();
-  sub->add_flag("--lineage", a->lineage,
-                "The runs are stages of one lineage, in order (each continued the previous one's weights): lay "
-                "them end to end on one cumulative hours axis");
+  CLI::Option* lineage =
+      sub->add_flag("--lineage", a->lineage,
+                    "The runs are stages of one lineage, in order (each continued the previous one's weights): lay "
+                    "them end to end on one cumulative hours axis");
   sub->add_option("--start-hours", a->start_hours,
                   "With --lineage: training hours before the first run drawn (earlier stages whose validations "
                   "are not comparable)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->needs(lineage);
   sub->add_option("--project", a->project,
                   "Fit each validation metric of the last run against log10(training hours) and extrapolate it "
                   "to this many times the training time so far (an extrapolation, not a measurement)")
@@ -54,6 +58,9 @@ Command add_curves_command(CLI::App& app) {
             std::unique_ptr<train::TrendLine> trend;
             if (a->project > 0) {
               const auto& last = curves.back();
+              if (last.hours.size() < 3)
+                throw Error("--project fits the validations of the last run, " + a->runs.back() + ", which has " +
+                            std::to_string(last.hours.size()) + " (3 needed)");
               const double now = last.end_hours, later = a->project * now;
               std::printf("\ntrend of %s's validations against training hours (%s), extrapolated:\n",
                           last.label.c_str(), a->lineage ? "the lineage's" : "the run's own");
@@ -61,15 +68,23 @@ Command add_curves_command(CLI::App& app) {
                   "| metric | fit | fitted at %.1f h | at %.0f h (x%g) | factor per 10x hours | sd about "
                   "the fit | points |\n|---|---|---|---|---|---|---|\n",
                   now, later, a->project);
-              auto row = [&](const char* name, const std::vector<double>& y, bool power_law) {
-                const auto t = train::fit_log_trend(last.hours, y, power_law);
-                if (power_law)
-                  std::printf("| %s | power law | %.4f | %.4f | x%.3f | x%.2f | %zu |\n", name, t.at(now), t.at(later),
-                              std::pow(10.0, t.slope_per_decade), std::pow(10.0, t.residual_sd), t.points);
-                else
-                  std::printf("| %s | log-linear | %.4f | %.4f | %+.4f | %.4f | %zu |\n", name, t.at(now), t.at(later),
-                              t.slope_per_decade, t.residual_sd, t.points);
-                return t;
+              // A metric that cannot be fitted (e.g. no successful pair, so no RTE) is said so; the others go on.
+              auto row = [&](const char* name, const std::vector<double>& y,
+                             bool power_law) -> std::optional<train::LogTrend> {
+                try {
+                  const auto t = train::fit_log_trend(last.hours, y, power_law);
+                  if (power_law)
+                    std::printf("| %s | power law | %.4f | %.4f | x%.3f | x%.2f | %zu |\n", name, t.at(now),
+                                t.at(later), std::pow(10.0, t.slope_per_decade), std::pow(10.0, t.residual_sd),
+                                t.points);
+                  else
+                    std::printf("| %s | log-linear | %.4f | %.4f | %+.4f | %.4f | %zu |\n", name, t.at(now),
+                                t.at(later), t.slope_per_decade, t.residual_sd, t.points);
+                  return t;
+                } catch (const Error& e) {
+                  std::printf("| %s | not fitted: %s | | | | | |\n", name, e.what());
+                  return std::nullopt;
+                }
               };
               trend = std::make_unique<train::TrendLine>();
               trend->label = "trend of " + last.label;
@@ -77,7 +92,14 @@ Command add_curves_command(CLI::App& app) {
               trend->rte_m = row("RTE (m)", last.rte_m, true);
               row("RRE (deg)", last.rre_deg, true);
               row("validation loss", last.loss, false);
-              trend->from_hours = last.hours.empty() ? now : last.hours.front();
+              const std::vector<double> misses = train::miss_rates(last);
+              trend->miss_offset = misses.empty() || !std::isfinite(misses.back()) ? 0.0 : 0.5 / last.pairs.back();
+              trend->from_hours = now;
+              for (double h : last.hours)
+                if (h > 0) {
+                  trend->from_hours = h;
+                  break;
+                }
               trend->to_hours = later;
             }
             train::write_budget_png(a->out, curves, trend.get());

@@ -8,6 +8,8 @@
 #include <functional>
 #include <future>
 #include <numeric>
+#include <system_error>
+#include <thread>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
@@ -167,12 +169,20 @@ PreparedPair prepare_pair(const PointCloud& source, const PointCloud& target, co
     if (!problem.empty()) throw Error(std::string(what) + " cannot be registered: " + problem);
     return options.num_points > 0 ? random_sample(v, options.num_points, seed) : v;
   };
-  // The target's seed is the source's + 1, so that the two samples are independent. The two clouds are prepared on
-  // two threads (each step is a pure function of its cloud): half the wait on a 2-core machine.
-  // (A std::async future waits for its thread when destroyed, so a throwing source still waits for the target's.)
-  auto t = std::async(std::launch::async, one, std::cref(target), options.seed + 1, "target");
+  // The target's seed is the source's + 1, so that the two samples are independent. With voxels to compute and more
+  // than one core, the two clouds are prepared on two threads (each step is a pure function of its cloud): half the
+  // wait on a 2-core machine. (A std::async future waits for its thread when destroyed, so a throwing source still
+  // waits for the target's.)
+  std::future<PointCloud> t;
+  if (options.voxel_size_m > 0 && std::thread::hardware_concurrency() > 1) {
+    try {
+      t = std::async(std::launch::async, one, std::cref(target), options.seed + 1, "target");
+    } catch (const std::system_error&) {
+      // no thread to be had: prepare the target after the source
+    }
+  }
   PointCloud s = one(source, options.seed, "source");
-  return {std::move(s), t.get()};
+  return {std::move(s), t.valid() ? t.get() : one(target, options.seed + 1, "target")};
 }
 
 }  // namespace hdmnet

@@ -167,14 +167,19 @@ void write_budget_png(const std::string& path, const std::vector<BudgetCurve>& r
     const int n = 32;
     for (int i = 0; i <= n; ++i) {
       const double h = trend->from_hours * std::pow(trend->to_hours / trend->from_hours, double(i) / n);
-      fr.x.push_back(h), ft.x.push_back(h);
-      fr.y.push_back(std::clamp(1.0 - trend->miss_rate.at(h), 0.0, 1.0));
-      ft.y.push_back(std::max(0.0, trend->rte_m.at(h)));
+      if (trend->miss_rate) {
+        fr.x.push_back(h);
+        fr.y.push_back(std::clamp(1.0 - (trend->miss_rate->at(h) - trend->miss_offset), 0.0, 1.0));
+      }
+      if (trend->rte_m) {
+        ft.x.push_back(h);
+        ft.y.push_back(std::max(0.0, trend->rte_m->at(h)));
+      }
     }
     fr.dashed = ft.dashed = true;
     fr.color = ft.color = Color{0, 0, 0, 0.8};
-    recall.series.push_back(fr);
-    rte.series.push_back(ft);
+    if (!fr.x.empty()) recall.series.push_back(fr);
+    if (!ft.x.empty()) rte.series.push_back(ft);
     recall.x.log_scale = rte.x.log_scale = true;
     recall.x.label = rte.x.label = "training hours (log scale)";
   }

@@ -58,7 +58,7 @@ TEST(Voxel, CloudsTooWideForPackedKeysGiveTheSameVoxels) {
   for (std::size_t i = 0; i < c.size(); ++i)
     if (seen.insert(voxel_of(c.xyz[i], v)).second) expected_ids.push_back(c.intensity[i]);
   EXPECT_EQ(d.intensity, expected_ids);
-  // A single point and an empty cloud (0 index bits, no points).
+  // A single point (0 index bits) and an empty cloud (no extent: the pairs' path).
   PointCloud one;
   one.xyz = {{1.f, 2.f, 3.f}};
   EXPECT_EQ(voxel_downsample(one, v).xyz, one.xyz);

@@ -239,6 +239,8 @@ TEST(HDMNet, FoldedBatchNormInEvalEqualsTheUnfoldedLayers) {
     y = torch::relu(y);
   }
   EXPECT_TRUE(torch::allclose(mlp->forward(x), y.view({2, 6, 7, 3}), 1e-5, 1e-5));
+  torch::InferenceMode inference;  // autograd off, two clouds: pointwise_conv's BLAS path
+  EXPECT_TRUE(torch::allclose(mlp->forward(x), y.view({2, 6, 7, 3}), 1e-5, 1e-5));
 }
 
 TEST(HDMNet, PointwiseConvWithoutAutogradEqualsLibTorchsConvolution) {
@@ -298,6 +300,23 @@ TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
     EXPECT_TRUE(torch::allclose(g1[0], g2[0], 1e-4, 1e-5));
     EXPECT_TRUE(torch::allclose(g1[1], g2[1], 1e-4, 1e-5));
   }
+  // Inference (autograd off, two clouds): the piecewise layer through pointwise_conv's BLAS path, on column slices of
+  // the folded weight, against the concatenation through LibTorch's convolution.
+  desc->eval();
+  torch::Tensor expected;
+  {
+    torch::NoGradGuard no_grad;
+    auto children = desc->named_children();
+    const auto x1 = children["grouping"]->as<SharedMLPImpl>()->forward(grouped);
+    const auto cat = torch::cat({std::get<0>(x1.max(-1, true)).expand_as(x1), x1, E * a.unsqueeze(1)}, 1);
+    auto first = children["first"]->as<torch::nn::Conv1dImpl>();
+    auto norm = children["first_norm"]->as<torch::nn::BatchNorm1dImpl>();
+    auto y = torch::conv1d(cat.view({2, 36, -1}), first->weight);
+    y = norm->forward(y).relu().view({2, 10, 16, 8});
+    expected = std::get<0>(children["rest"]->as<SharedMLPImpl>()->forward(y).max(-1));
+  }
+  torch::InferenceMode inference;
+  EXPECT_TRUE(torch::allclose(desc->forward(grouped, E, a), expected, 1e-4, 1e-5));
 }
 
 // Checkpoints the fuzzer found (tests/fixtures/fuzz_regressions/checkpoint/): each is refused with a FileError naming

@@ -39,8 +39,8 @@ PointCloud preprocess(const PointCloud& cloud, const PreprocessOptions& options)
 /// `options.seed + 1`, so that the two clouds' random samples are independent (a shared seed would pick the same
 /// indices in both and make similar scans look more alike than they are).
 /// The clouds are voxelised, checked (registrable_problem), then sampled; throws Error naming the cloud ("source:" /
-/// "target:") when either is degenerate (the source's error when both are). The target is prepared on a second thread
-/// while the caller prepares the source.
+/// "target:") when either is degenerate (the source's error when both are). On a machine with more than one core the
+/// target is voxelised on a second thread while the caller prepares the source.
 struct PreparedPair {
   PointCloud source, target;
 };

@@ -1,6 +1,7 @@
 // The loss and validation curves of a training run, kept in the checkpoint and drawn as one PNG.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,7 +57,8 @@ std::vector<double> miss_rates(const BudgetCurve& run);
 /// A metric's fitted trend drawn as a dashed line from `from_hours` to `to_hours` (budget_png's projection).
 struct TrendLine {
   std::string label;
-  LogTrend miss_rate, rte_m;  ///< recall is drawn as 1 - miss_rate
+  std::optional<LogTrend> miss_rate, rte_m;  ///< either may be missing (not fitted); recall is drawn as
+  double miss_offset = 0;                    ///< 1 - (miss_rate - miss_offset): the fit's half pair taken off again
   double from_hours = 0, to_hours = 0;
 };
 

@@ -3,6 +3,8 @@
 #include <ATen/Parallel.h>
 #include <ATen/ThreadLocalState.h>
 
+#include <algorithm>
+
 namespace hdmnet::model {
 
 std::pair<torch::Tensor, torch::Tensor> fold_batch_norm(torch::nn::Conv1d& conv, torch::nn::BatchNorm1d& norm) {
@@ -15,9 +17,11 @@ std::pair<torch::Tensor, torch::Tensor> fold_batch_norm(torch::nn::Conv1d& conv,
 
 torch::Tensor pointwise_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
   constexpr int64_t kMaxBlasOutChannels = 64;
+  // Two clouds on two threads (this project's 2-core machine); with more threads than clouds oneDNN's threaded
+  // convolution is left to use them.
   const bool blas = !torch::GradMode::is_enabled() && x.device().is_cpu() && x.scalar_type() == torch::kFloat &&
-                    weight.scalar_type() == torch::kFloat && weight.size(0) <= kMaxBlasOutChannels &&
-                    x.size(0) >= 2;  // one cloud: a threaded oneDNN call beats a single-threaded product
+                    weight.scalar_type() == torch::kFloat && x.dim() == 3 && weight.dim() == 3 && weight.size(2) == 1 &&
+                    weight.size(0) <= kMaxBlasOutChannels && x.size(0) >= std::max(2, at::get_num_threads());
   if (!blas) return torch::conv1d(x, weight, bias);
   const auto W = weight.squeeze(2);  // a view; may be a column slice of a wider weight (the descriptor)
   const auto X = x.contiguous();

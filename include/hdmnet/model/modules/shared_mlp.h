@@ -1,5 +1,6 @@
-// Shared MLP = a stack of 1x1 convolutions over [B, C, ...]. Run as Conv1d on the flattened trailing dims: measured
-// on this project's 2-core CPU, conv1d beats mm ~5x for these shapes (docs/model.md "Conventions").
+// Shared MLP = a stack of 1x1 convolutions over [B, C, ...], run on the flattened trailing dims: as Conv1d in training
+// (measured on this project's 2-core CPU, ~5x faster than one mm over the points-by-channels matrix, docs/model.md
+// "Conventions"), and at inference as pointwise_conv below (one channels-by-points product per cloud).
 #pragma once
 
 #include <torch/torch.h>
@@ -31,7 +32,8 @@ class SharedMLPImpl : public torch::nn::Module {
 TORCH_MODULE(SharedMLP);
 
 /// A 1x1 convolution, x [B, C_in, N] -> [B, C_out, N] with weight [C_out, C_in, 1] and an optional bias [C_out]. With
-/// autograd off, two or more clouds and few output channels it runs as one BLAS product per cloud, a cloud per thread:
+/// autograd off, at least as many clouds as threads (and two) and few output channels it runs as one BLAS product per
+/// cloud, a cloud per thread:
 /// measured on this project's 2-core CPU, LibTorch's oneDNN path is 1.2-1.8x slower than that for the pyramid's narrow
 /// layers (<= 64 channels out over 8k-65k positions) and slightly faster for wider ones (docs/model.md "Performance").
 /// Same result to rounding.
