@@ -29,18 +29,23 @@ std::tuple<long, long, long> voxel_of(const Eigen::Vector3f& p, double v) {
   return {static_cast<long>(std::floor(p.x() / v)), static_cast<long>(std::floor(p.y() / v)),
           static_cast<long>(std::floor(p.z() / v))};
 }
+// Brute-force reference of first-point voxels: walk the input, keep a point when its voxel is new; returns the kept
+// points' intensities (which carry the original index).
+std::vector<float> first_point_voxel_ids(const PointCloud& c, double v) {
+  std::set<std::tuple<long, long, long>> seen;
+  std::vector<float> ids;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (seen.insert(voxel_of(c.xyz[i], v)).second) ids.push_back(c.intensity[i]);
+  return ids;
+}
 }  // namespace
 
 TEST(Voxel, FirstPointModeKeepsTheFirstOriginalPointOfEachVoxel) {
   const PointCloud c = random_cloud(20000, 1);
   const double v = 0.3;
   const PointCloud d = voxel_downsample(c, v, VoxelMode::kFirstPoint);
-  // Brute-force reference: walk the input, keep a point when its voxel is new.
-  std::set<std::tuple<long, long, long>> seen;
-  std::vector<float> expected_ids;
-  for (std::size_t i = 0; i < c.size(); ++i)
-    if (seen.insert(voxel_of(c.xyz[i], v)).second) expected_ids.push_back(c.intensity[i]);
-  ASSERT_EQ(d.size(), seen.size());
+  const std::vector<float> expected_ids = first_point_voxel_ids(c, v);
+  ASSERT_EQ(d.size(), expected_ids.size());
   EXPECT_EQ(d.intensity, expected_ids);  // intensity carries the original index: same points, same order
   for (std::size_t i = 0; i < d.size(); ++i) EXPECT_EQ(d.xyz[i], c.xyz[static_cast<std::size_t>(d.intensity[i])]);
 }
@@ -52,12 +57,7 @@ TEST(Voxel, CloudsTooWideForPackedKeysGiveTheSameVoxels) {
   c.xyz[100] = {-290000.f, -290000.f, -290000.f};
   c.xyz[7000] = {290000.f, 290000.f, 290000.f};
   const double v = 0.3;
-  const PointCloud d = voxel_downsample(c, v, VoxelMode::kFirstPoint);
-  std::set<std::tuple<long, long, long>> seen;
-  std::vector<float> expected_ids;
-  for (std::size_t i = 0; i < c.size(); ++i)
-    if (seen.insert(voxel_of(c.xyz[i], v)).second) expected_ids.push_back(c.intensity[i]);
-  EXPECT_EQ(d.intensity, expected_ids);
+  EXPECT_EQ(voxel_downsample(c, v, VoxelMode::kFirstPoint).intensity, first_point_voxel_ids(c, v));
   // A single point (0 index bits) and an empty cloud (no extent: the pairs' path).
   PointCloud one;
   one.xyz = {{1.f, 2.f, 3.f}};
