@@ -29,16 +29,18 @@ namespace {
 const std::string kScan = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/000000.bin";
 const std::string kScan2 = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/000005.bin";
 
-torch::Tensor cloud_tensor(const std::string& path, uint64_t seed) {
-  PointCloud c;
-  if (std::filesystem::exists(path)) {
-    c = preprocess(read_point_cloud(path), PreprocessOptions{});
-  } else {
+// A scan prepared as the network takes it (0.3 m voxels, n points sampled with `sampling_seed`), as [1, n, 3]; without
+// ../shared a random cloud of that size drawn from `seed`.
+torch::Tensor cloud_tensor(const std::string& path, uint64_t seed, int64_t n = 16384, uint64_t sampling_seed = 0) {
+  if (!std::filesystem::exists(path)) {
     torch::manual_seed(seed);
-    return torch::randn({1, 16384, 3}) * torch::tensor({30.f, 30.f, 2.f});
+    return torch::randn({1, n, 3}) * torch::tensor({30.f, 30.f, 2.f});
   }
-  (void)seed;
-  return torch::from_blob(c.xyz.data(), {1, 16384, 3}, torch::kFloat).clone();
+  PreprocessOptions p;
+  p.num_points = static_cast<std::size_t>(n);
+  p.seed = sampling_seed;
+  PointCloud c = preprocess(read_point_cloud(path), p);
+  return torch::from_blob(c.xyz.data(), {1, n, 3}, torch::kFloat).clone();
 }
 
 // MACs of a shared MLP applied at `positions` positions.
@@ -152,16 +154,8 @@ static void BM_HDMNetForward_Shipped(benchmark::State& state) {
   }
   HDMNet net = load_checkpoint(path, torch::kCPU);
   net->eval();
-  const int n = static_cast<int>(net->options().num_points);
-  auto cloud = [&](const std::string& scan, uint64_t seed) {
-    PreprocessOptions p;
-    p.num_points = n;
-    p.seed = seed;
-    if (!std::filesystem::exists(scan)) return torch::randn({1, n, 3}) * torch::tensor({30.f, 30.f, 2.f});
-    PointCloud c = preprocess(read_point_cloud(scan), p);
-    return torch::from_blob(c.xyz.data(), {1, n, 3}, torch::kFloat).clone();
-  };
-  const auto src = cloud(kScan, 1), tgt = cloud(kScan2, 2);
+  const int64_t n = net->options().num_points;
+  const auto src = cloud_tensor(kScan, 1, n, 1), tgt = cloud_tensor(kScan2, 2, n, 2);
   torch::InferenceMode guard;
   std::map<std::string, double> part_s;
   auto last = std::chrono::steady_clock::now();

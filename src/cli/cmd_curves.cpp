@@ -88,11 +88,11 @@ Command add_curves_command(CLI::App& app) {
               };
               trend = std::make_unique<train::TrendLine>();
               trend->label = "trend of " + last.label;
-              trend->miss_rate = row("miss rate (1 - recall + 0.5 / pairs)", train::miss_rates(last), true);
+              const std::vector<double> misses = train::miss_rates(last);
+              trend->miss_rate = row("miss rate (1 - recall + 0.5 / pairs)", misses, true);
               trend->rte_m = row("RTE (m)", last.rte_m, true);
               row("RRE (deg)", last.rre_deg, true);
               row("validation loss", last.loss, false);
-              const std::vector<double> misses = train::miss_rates(last);
               trend->miss_offset = misses.empty() || !std::isfinite(misses.back()) ? 0.0 : 0.5 / last.pairs.back();
               trend->from_hours = now;
               for (double h : last.hours)
