@@ -36,7 +36,8 @@ Command add_calibrate_command(CLI::App& app) {
   sub->add_option("--sequences", a->o.data.sequences, "Validation sequences")->capture_default_str();
   sub->add_option("--gap", a->o.data.gap, "Pairs (i, i+gap)")->capture_default_str();
   sub->add_option("--limit", a->o.limit, "The first N pairs only (0 = all)")->capture_default_str();
-  sub->add_option("--out", a->o.out_dir, "Folder for the evaluation of the pairs, calibration.json and .png")
+  sub->add_option("--out", a->o.out_dir,
+                  "Folder for the evaluation of the pairs, calibration.json and .png (rewritten)")
       ->required();
   sub->add_option("--write-model", a->out_model,
                   "Where to write the calibrated checkpoint (may be --model itself: it is replaced atomically)")
@@ -58,6 +59,9 @@ Command add_calibrate_command(CLI::App& app) {
             o.methods = {"hdmnet"};
             o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
             o.preprocess.num_points = 16384;
+            // --write-model is usually --model itself, so the model's fingerprint changes with every calibration:
+            // the evaluation of the pairs starts afresh each time instead of refusing to resume.
+            o.overwrite = true;
             o.title = "calibration, sequences " + o.data.sequences;
             const EvalReport report = run_evaluation(o, default_method_registry());
             const auto records = read_pairs_csv((fs::path(o.out_dir) / "pairs.csv").string()).records;

@@ -5,6 +5,7 @@ add_library(hdmnet_core
   progress.cpp
   transform.cpp
   atomic_file.cpp
+  file_fingerprint.cpp
   io.cpp
   io_pcd.cpp
   io_ply.cpp

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/file_fingerprint.h"
 #include "hdmnet/core/io.h"
 #include "test_util.h"
 
@@ -889,6 +890,36 @@ TEST(WritePointCloud, OverwriteReplacesCompletely) {
   }
   EXPECT_EQ(files_in(dir).size(), 3u);
   EXPECT_EQ(read_bytes(dir.file("scan.bin")).size(), 2u * 16u);
+}
+
+// ---------------------------------------------------------------- file fingerprints
+
+TEST(FileFingerprint, IsFnv1a64OfTheBytesAndTheSize) {
+  TempDir dir;
+  // FNV-1a 64 reference values: the offset basis for no bytes; "a" and "foobar" from the published test vectors.
+  write_bytes(dir.file("empty"), "");
+  write_bytes(dir.file("a"), "a");
+  write_bytes(dir.file("foobar"), "foobar");
+  EXPECT_EQ(file_fingerprint(dir.file("empty")), "fnv1a64:cbf29ce484222325:0");
+  EXPECT_EQ(file_fingerprint(dir.file("a")), "fnv1a64:af63dc4c8601ec8c:1");
+  EXPECT_EQ(file_fingerprint(dir.file("foobar")), "fnv1a64:85944171f73967e8:6");
+}
+
+TEST(FileFingerprint, ChangesWithOneByteAcrossReadBlocks) {
+  TempDir dir;
+  std::string bytes(200000, 'x');  // longer than one 64 KiB read
+  write_bytes(dir.file("m1"), bytes);
+  bytes[150000] = 'y';
+  write_bytes(dir.file("m2"), bytes);
+  EXPECT_NE(file_fingerprint(dir.file("m1")), file_fingerprint(dir.file("m2")));
+  EXPECT_EQ(file_fingerprint(dir.file("m1")), file_fingerprint(dir.file("m1")));
+}
+
+TEST(FileFingerprint, MissingFileNamesIt) {
+  TempDir dir;
+  const std::string path = dir.file("absent.pt");
+  FileError e = file_error_of([&] { file_fingerprint(path); });
+  EXPECT_EQ(e.path(), path);
 }
 
 // ---------------------------------------------------------------- a real KITTI scan (skipped without ../shared)

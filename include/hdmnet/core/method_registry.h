@@ -72,6 +72,9 @@ class MethodConfig {
     resolved_[key] = v;
     return v;
   }
+  /// A value the method derived from its settings rather than read (e.g. "model_fingerprint", the model file's
+  /// content): kept with the resolved options, so an evaluation with another file under the same path is not resumed.
+  void record_derived(const std::string& key, const std::string& value) { resolved_[key] = value; }
   /// Every key a getter resolved, with its value as text.
   const std::map<std::string, std::string>& resolved() const { return resolved_; }
   /// Settings that no getter asked for.
