@@ -118,11 +118,12 @@ Command add_train_command(CLI::App& app) {
             o.keypoints = a->keypoints;
             o.cache_bytes = static_cast<std::size_t>(a->cache_gib * (1ull << 30));
             if (a->benchmark == 0 && o.out_dir.empty()) throw Error("train: --out is required");
-            o.model.double_matching = !a->no_dm;
-            o.model.sparse_to_denser = !a->no_std;
-            o.model.feature_similarity = !a->no_fs;
-            o.model.mask = !a->no_mask;
-            o.model.hregnet_mode = a->hregnet;
+            // Only the switches given: with --init the checkpoint's own architecture is kept otherwise.
+            if (a->no_dm) o.architecture.double_matching = false;
+            if (a->no_std) o.architecture.sparse_to_denser = false;
+            if (a->no_fs) o.architecture.feature_similarity = false;
+            if (a->no_mask) o.architecture.mask = false;
+            if (a->hregnet) o.architecture.hregnet_mode = true;
             auto spec = [&](const std::string& root, const std::string& sequences) {
               DatasetSpec d;
               d.format = parse_dataset_format(a->dataset);

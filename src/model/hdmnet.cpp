@@ -85,4 +85,23 @@ HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options) {
   return out;
 }
 
+HDMNet with_architecture(HDMNet& net, const HDMNetOptions& options, std::vector<std::string>* fresh) {
+  HDMNet out(options);
+  torch::NoGradGuard no_grad;
+  auto copy = [&](const auto& from, const auto& to) {
+    for (const auto& item : to) {
+      const torch::Tensor* source = from.find(item.key());
+      if (source && source->sizes() == item.value().sizes())
+        item.value().copy_(*source);
+      else if (fresh)
+        fresh->push_back(item.key());
+    }
+  };
+  copy(net->named_parameters(), out->named_parameters());
+  copy(net->named_buffers(), out->named_buffers());
+  out->to(net->parameters().front().device());
+  out->train(net->is_training());
+  return out;
+}
+
 }  // namespace hdmnet::model

@@ -27,6 +27,24 @@ namespace fs = std::filesystem;
 using model::HDMNet;
 using model::HDMNetOutput;
 
+void ArchitectureSwitches::apply(model::HDMNetOptions& m) const {
+  if (double_matching) m.double_matching = *double_matching;
+  if (sparse_to_denser) m.sparse_to_denser = *sparse_to_denser;
+  if (feature_similarity) m.feature_similarity = *feature_similarity;
+  if (mask) m.mask = *mask;
+  if (hregnet_mode) m.hregnet_mode = *hregnet_mode;
+}
+
+std::string ArchitectureSwitches::first_conflict(const model::HDMNetOptions& m) const {
+  auto differs = [](const std::optional<bool>& want, bool have) { return want && *want != have; };
+  if (differs(double_matching, m.double_matching)) return "double_matching";
+  if (differs(sparse_to_denser, m.sparse_to_denser)) return "sparse_to_denser";
+  if (differs(feature_similarity, m.feature_similarity)) return "feature_similarity";
+  if (differs(mask, m.mask)) return "mask";
+  if (differs(hregnet_mode, m.hregnet_mode)) return "hregnet_mode";
+  return "";
+}
+
 Stage parse_stage(const std::string& name) {
   if (name == "detector") return Stage::kDetector;
   if (name == "descriptor") return Stage::kDescriptor;
@@ -477,9 +495,22 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
         s.curves = TrainingCurves::from_json(nlohmann::json::parse(curves.toStringRef()));
       a.read("optimizer", optimizer_state);
     });
+    const std::string conflict = s.o.architecture.first_conflict(s.net->options());
+    if (!conflict.empty())
+      throw FileError(last, "--resume: the run was trained with " + conflict + " otherwise; drop the switch");
   } else if (!s.o.init_checkpoint.empty()) {
     s.net = model::load_checkpoint(s.o.init_checkpoint, s.device);
+    if (!s.o.architecture.first_conflict(s.net->options()).empty()) {
+      model::HDMNetOptions m = s.net->options();
+      s.o.architecture.apply(m);
+      std::vector<std::string> fresh;
+      s.net = model::with_architecture(s.net, m, &fresh);
+      if (s.is_root)
+        std::printf("init: %s with the switches given; %zu weights start fresh (%s%s)\n", s.o.init_checkpoint.c_str(),
+                    fresh.size(), fresh.empty() ? "" : fresh.front().c_str(), fresh.size() > 1 ? ", ..." : "");
+    }
   } else {
+    s.o.architecture.apply(s.o.model);
     s.net = HDMNet(s.o.model);
     s.net->to(s.device);
   }

@@ -187,6 +187,40 @@ TEST(HDMNet, WithSamplingKeepsTheWeightsAtOtherSizes) {
   EXPECT_THROW(with_sampling(net, wider), hdmnet::Error);
 }
 
+TEST(HDMNet, WithArchitectureKeepsThePyramidAndStartsTheChangedPartsFresh) {
+  torch::manual_seed(14);
+  HDMNet net(tiny());
+  // Without the mask: the fine layers' mask weights go, every other weight is carried over unchanged.
+  HDMNetOptions no_mask = tiny();
+  no_mask.mask = false;
+  std::vector<std::string> fresh;
+  HDMNet a = with_architecture(net, no_mask, &fresh);
+  EXPECT_FALSE(a->options().mask);
+  EXPECT_TRUE(fresh.empty()) << fresh.front();  // nothing new: the mask's weights are only dropped
+  const auto p0 = net->named_parameters();
+  for (const auto& item : a->named_parameters()) {
+    ASSERT_NE(p0.find(item.key()), nullptr) << item.key();
+    EXPECT_TRUE(torch::equal(item.value(), p0[item.key()])) << item.key();
+  }
+  EXPECT_LT(a->named_parameters().size(), p0.size());
+  // Without f_s (eq. 2-3) the coarse matching MLP takes one input channel fewer: its first layer starts fresh, the
+  // pyramid is the same.
+  HDMNetOptions no_fs = tiny();
+  no_fs.feature_similarity = false;
+  fresh.clear();
+  HDMNet b = with_architecture(net, no_fs, &fresh);
+  EXPECT_FALSE(b->options().feature_similarity);
+  ASSERT_FALSE(fresh.empty());
+  for (const auto& name : fresh) EXPECT_EQ(name.rfind("coarse.", 0), 0u) << name;
+  for (const auto& item : b->named_parameters())
+    if (item.key().rfind("pyramid.", 0) == 0) EXPECT_TRUE(torch::equal(item.value(), p0[item.key()])) << item.key();
+  // The same options: an exact copy.
+  fresh.clear();
+  HDMNet c = with_architecture(net, tiny(), &fresh);
+  EXPECT_TRUE(fresh.empty());
+  for (const auto& item : c->named_parameters()) EXPECT_TRUE(torch::equal(item.value(), p0[item.key()]));
+}
+
 TEST(HDMNet, CheckpointRoundTripAndMismatchMessage) {
   hdmnet::test::TempDir dir;
   torch::manual_seed(12);

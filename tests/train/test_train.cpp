@@ -162,6 +162,40 @@ TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   }
 }
 
+TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
+  // Table 2's protocol: one stage-1 checkpoint, then stage full with a switch off. The switch must hold (it was once
+  // silently replaced by --init's options), the pyramid must start from the checkpoint, and a resumed run with a
+  // contradicting switch is refused.
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(3);
+  model::HDMNet start(tiny_model());
+  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  auto o = options(dir.file("no_fs"), 2);
+  o.init_checkpoint = dir.file("start.pt");
+  o.max_steps_per_epoch = 1;
+  o.epochs = 1;
+  o.architecture.feature_similarity = false;
+  o.architecture.mask = false;
+  {
+    train::Trainer t(o);
+    EXPECT_TRUE(t.run());
+  }
+  auto trained = model::load_checkpoint(dir.file("no_fs/last.pt"), torch::kCPU);
+  EXPECT_FALSE(trained->options().feature_similarity);
+  EXPECT_FALSE(trained->options().mask);
+  EXPECT_TRUE(trained->options().double_matching);  // not switched: the checkpoint's
+  // The detector is frozen in stage full (no --train-detector): its weights are exactly the checkpoint's.
+  std::vector<torch::Tensor> a, b;
+  for (auto& p : start->pyramid()->detector_parameters()) a.push_back(p.detach().clone());
+  for (auto& p : trained->pyramid()->detector_parameters()) b.push_back(p.detach().clone());
+  EXPECT_EQ(max_difference(a, b), 0.0);
+  auto again = o;
+  again.resume = true;
+  again.architecture = {};
+  again.architecture.feature_similarity = true;
+  EXPECT_THROW({ train::Trainer t(again); }, FileError);
+}
+
 TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
   hdmnet::test::TempDir dir;
   auto o = options(dir.file("bench"), 2);

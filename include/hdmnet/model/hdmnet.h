@@ -6,6 +6,8 @@
 
 #include <array>
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "hdmnet/model/modules/coarse_registration.h"
 #include "hdmnet/model/modules/feature_pyramid.h"
@@ -56,6 +58,11 @@ TORCH_MODULE(HDMNet);
 /// not depend on; e.g. a model trained at 4096 points continued at 16384. Throws hdmnet::Error naming the first
 /// weight whose shape differs (the options change a width or a switch).
 HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options);
+
+/// A network of other architecture switches (the ablations of Table 2, the HRegNet mode) that keeps every weight of
+/// `net` whose name and shape it shares; the others keep their fresh initialisation, and their names are appended to
+/// `fresh` when given. The pyramid is shared by every variant, so a stage-1 checkpoint starts each one's stage 2.
+HDMNet with_architecture(HDMNet& net, const HDMNetOptions& options, std::vector<std::string>* fresh = nullptr);
 
 /// channels-last view of a pyramid level, as the matching consumes it.
 PointSet point_set(const PyramidLevel& level);

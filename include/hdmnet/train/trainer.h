@@ -5,6 +5,7 @@
 #include <array>
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +26,17 @@ enum class Stage {
 Stage parse_stage(const std::string& name);  ///< "detector", "descriptor", "full"
 const char* stage_name(Stage stage);
 
+/// The architecture switches of Table 2 (ablations) and the HRegNet mode, each applied on top of the preset or of the
+/// --init checkpoint's options; unset = keep theirs. With --init, the weights that the switch leaves in place (the
+/// pyramid, for every switch) are carried over and the others start fresh (model::with_architecture): a shared
+/// stage-1 pyramid, then each variant's stage 2, as the paper's ablations are trained.
+struct ArchitectureSwitches {
+  std::optional<bool> double_matching, sparse_to_denser, feature_similarity, mask, hregnet_mode;
+  void apply(model::HDMNetOptions& m) const;
+  /// The first switch that `m` does not already have ("" when it has them all).
+  std::string first_conflict(const model::HDMNetOptions& m) const;
+};
+
 struct TrainOptions {
   Stage stage = Stage::kFull;
   model::HDMNetOptions model = model::HDMNetOptions::small();
@@ -33,6 +45,7 @@ struct TrainOptions {
   /// weights do not depend on them, so a model can continue at more points (model::with_sampling).
   int num_points = 0;
   std::vector<int> keypoints;  ///< layers 1, 2, 3
+  ArchitectureSwitches architecture;
   DatasetSpec train_data, val_data;
   std::string out_dir;
 
