@@ -180,4 +180,35 @@ Command add_eval_merge_command(CLI::App& app) {
           }};
 }
 
+Command add_eval_compare_command(CLI::App& app) {
+  struct Args {
+    std::string out, method = "hdmnet", title;
+    std::vector<std::string> runs;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "eval-compare",
+      "Put one method's results from several `hdmnet eval` runs over the same pairs side by side (e.g. the models of "
+      "an ablation): one table and one set of recall curves");
+  sub->add_option("--out", a->out, "Output folder: summary.json, table.md, recall curves")->required();
+  sub->add_option("--method", a->method, "The method whose records are compared")->capture_default_str();
+  sub->add_option("--title", a->title, "Title of the table and the curves (default: the first run's)");
+  sub->add_option("RUN", a->runs, "OUTDIR or OUTDIR=LABEL of each run, in the table's order")->required();
+  return {
+      sub, [a] {
+        std::vector<ComparedRun> runs;
+        for (const auto& r : a->runs) {
+          const auto eq = r.find('=');
+          runs.push_back(eq == std::string::npos ? ComparedRun{r, ""} : ComparedRun{r.substr(0, eq), r.substr(eq + 1)});
+        }
+        const EvalReport r = compare_evaluations(runs, a->method, a->out, a->title);
+        std::printf("\n%s\n", r.table_markdown.c_str());
+        std::printf(
+            "wrote %s/{summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
+            "recall_curves.png}\n",
+            a->out.c_str());
+        return 0;
+      }};
+}
+
 }  // namespace hdmnet::cli

@@ -23,6 +23,7 @@ Command add_simulate_command(CLI::App& app);
 Command add_pairs_command(CLI::App& app);
 Command add_eval_command(CLI::App& app);
 Command add_eval_merge_command(CLI::App& app);
+Command add_eval_compare_command(CLI::App& app);
 Command add_calibrate_command(CLI::App& app);
 
 }  // namespace hdmnet::cli

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
     hdmnet::cli::add_pairs_command(app),
     hdmnet::cli::add_eval_command(app),
     hdmnet::cli::add_eval_merge_command(app),
+    hdmnet::cli::add_eval_compare_command(app),
     hdmnet::cli::add_calibrate_command(app),
 #endif
   };

@@ -604,4 +604,73 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
   return report;
 }
 
+EvalReport compare_evaluations(const std::vector<ComparedRun>& runs, const std::string& method,
+                               const std::string& out_dir, const std::string& title) {
+  if (runs.size() < 2) throw Error("eval-compare: give at least two run folders");
+  if (out_dir.empty()) throw Error("eval-compare: no output folder given (--out)");
+  // Runs compare only over the same pairs, judged by the same criteria: everything but the methods, their options
+  // and the bookkeeping must agree.
+  const auto bookkeeping = {"methods", "method_labels", "method_options", "threads",
+                            "title",   "out_dir",       "hdmnet_version"};
+  json first;
+  std::set<std::string> first_ids;
+  std::vector<PairRecord> records;
+  std::vector<std::string> methods, labels;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const std::string& dir = runs[i].dir;
+    const std::string options_path = (fs::path(dir) / "options.json").string();
+    const json o = read_json(options_path);
+    if (o.value("command", "") != "eval") throw FileError(options_path, "not the options of an `hdmnet eval` run");
+    const auto run_methods = o.at("methods").get<std::vector<std::string>>();
+    if (std::find(run_methods.begin(), run_methods.end(), method) == run_methods.end())
+      throw FileError(options_path, "the run has no method '" + method + "'");
+    if (first.is_null()) {
+      first = o;
+    } else {
+      const std::string d = first_difference(without(first, bookkeeping), without(o, bookkeeping));
+      if (!d.empty())
+        throw Error("eval-compare: " + dir + " ran on other pairs or criteria than " + runs.front().dir + " (" + d +
+                    ")");
+    }
+    std::set<std::string> ids;
+    const std::string name = "run" + std::to_string(i);  // distinct names: the runs may share the method's name
+    for (const auto& r : read_pairs_csv((fs::path(dir) / "pairs.csv").string()).records) {
+      if (r.method != method || !ids.insert(r.id).second) continue;  // a duplicate row of a resumed run
+      records.push_back(r);
+      records.back().method = name;
+    }
+    const std::size_t expected = o.at("num_pairs_shard").get<std::size_t>();
+    if (ids.size() != expected)
+      throw Error("eval-compare: " + dir + " has " + std::to_string(ids.size()) + " of its " +
+                  std::to_string(expected) + " " + method + " records: finish it with the same `hdmnet eval` command");
+    if (i == 0) first_ids = ids;
+    methods.push_back(name);
+    labels.push_back(runs[i].label.empty() ? fs::path(dir).lexically_normal().filename().string() : runs[i].label);
+  }
+
+  fs::create_directories(out_dir);
+  json options = first;
+  options["methods"] = methods;
+  options["method_labels"] = json::object();
+  for (std::size_t i = 0; i < methods.size(); ++i) options["method_labels"][methods[i]] = labels[i];
+  options.erase("method_options");
+  options["compared_method"] = method;
+  json from = json::array();
+  for (const auto& r : runs) from.push_back(fs::absolute(r.dir).lexically_normal().string());
+  options["compared_from"] = from;
+  if (!title.empty()) options["title"] = title;
+  options["out_dir"] = fs::absolute(out_dir).lexically_normal().string();
+  write_file_atomically((fs::path(out_dir) / "options.json").string(), options.dump(2) + "\n");
+
+  EvalReport report;
+  report.pairs = first_ids.size();
+  report.rows_resumed = records.size();
+  report.complete = true;
+  const RecallCurveOptions curves = curves_of(first);
+  report.summaries = summarize_records(records, methods, labels, criteria_of(first), curves);
+  write_reports(out_dir, report.summaries, options, report.pairs, true, curves, RecallPlotOptions{},
+                report.table_markdown);
+  return report;
+}
+
 }  // namespace hdmnet

@@ -131,5 +131,56 @@ TEST(EvalCli, HdmnetRunsThroughTheCommonInterface) {
   EXPECT_TRUE(contains(stray.output, "--model")) << stray.output;
 }
 
+TEST(EvalCli, CompareRunsOfOneMethodWithOtherOptions) {
+  // Two runs of ICP that differ only in the method's options, side by side; each row equals its own run's.
+  test::TempDir out;
+  const std::string a = out.file("a"), b = out.file("b");
+  ASSERT_EQ(run("eval " + dataset_args() + " --methods icp_p2pl --no-progress --out " + a).exit_code, 0);
+  ASSERT_EQ(run("eval " + dataset_args() +
+                " --methods identity,icp_p2pl --method-option icp_p2pl.max_iterations=1 "
+                "--no-progress --out " +
+                b)
+                .exit_code,
+            0);
+  const CliRun r = run("eval-compare --method icp_p2pl --out " + out.file("cmp") + " " + a + "=thirty " + b + "=one");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "| thirty |")) << r.output;
+  EXPECT_TRUE(contains(r.output, "| one |")) << r.output;
+  for (const char* f : {"summary.json", "table.md", "recall_curves.png"}) EXPECT_TRUE(fs::exists(out.file("cmp/") + f));
+  const auto own_a = methods_without_times(a + "/summary.json"), own_b = methods_without_times(b + "/summary.json");
+  const auto cmp = methods_without_times(out.file("cmp/summary.json"));
+  for (const char* k : {"recall", "rte_mean_m", "rre_mean_deg", "pairs"}) {
+    EXPECT_EQ(cmp["run0"][k], own_a["icp_p2pl"][k]) << k;
+    EXPECT_EQ(cmp["run1"][k], own_b["icp_p2pl"][k]) << k;
+  }
+  // Other pairs, or a method the run lacks, are refused with the folder named.
+  const std::string c = out.file("c");
+  ASSERT_EQ(run("eval " + dataset_args() + " --methods icp_p2pl --limit 2 --no-progress --out " + c).exit_code, 0);
+  const CliRun other = run("eval-compare --method icp_p2pl --out " + out.file("cmp2") + " " + a + " " + c);
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_TRUE(contains(other.output, c)) << other.output;
+  const CliRun lacks = run("eval-compare --method identity --out " + out.file("cmp3") + " " + b + " " + a);
+  EXPECT_NE(lacks.exit_code, 0);
+  EXPECT_TRUE(contains(lacks.output, "no method 'identity'")) << lacks.output;
+}
+
+TEST(EvalCli, AnotherModelUnderTheSamePathIsNotResumed) {
+  // Replacing (or recalibrating) the model file must not let a second run reuse the first model's records.
+  test::TempDir out;
+  const std::string model = out.file("model.pt");
+  test::write_untrained_checkpoint(model, 1);
+  const std::string args = "eval " + dataset_args() + " --methods hdmnet --model " + model +
+                           " --limit 1 --no-progress --out " + out.file("run");
+  ASSERT_EQ(run(args).exit_code, 0);
+  const CliRun same = run(args);
+  EXPECT_EQ(same.exit_code, 0) << same.output;
+  EXPECT_TRUE(contains(same.output, "resumed: 1 records")) << same.output;
+  test::write_untrained_checkpoint(model, 2);  // other weights, same path
+  const CliRun other = run(args);
+  EXPECT_NE(other.exit_code, 0) << other.output;
+  EXPECT_TRUE(contains(other.output, "model_fingerprint")) << other.output;
+  EXPECT_TRUE(contains(other.output, "--overwrite")) << other.output;
+}
+
 }  // namespace
 }  // namespace hdmnet

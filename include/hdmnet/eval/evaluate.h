@@ -81,6 +81,18 @@ EvalReport run_evaluation(const EvalOptions& options, const MethodRegistry& regi
 EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const std::string& out_dir,
                              bool allow_partial = false);
 
+/// One run of a comparison: an `hdmnet eval` output folder and its label (empty: the folder's name).
+struct ComparedRun {
+  std::string dir, label;
+};
+
+/// Puts one method's records from several complete runs over the same pairs side by side in `out_dir` (summary.json,
+/// table.md, recall curves): e.g. the variants of Table 2, each a model evaluated as `hdmnet`. Throws Error when the
+/// runs differ in anything that changes a record but the method's options (data, sampling, criteria), or when one
+/// lacks records.
+EvalReport compare_evaluations(const std::vector<ComparedRun>& runs, const std::string& method,
+                               const std::string& out_dir, const std::string& title = "");
+
 /// "2/8" -> (2, 8), 0-based; throws Error unless 0 <= i < n.
 std::pair<int, int> parse_shard(const std::string& text);
 
