@@ -15,6 +15,7 @@ Command add_train_command(CLI::App& app) {
   struct Args {
     train::TrainOptions o;
     std::string stage = "full", dataset = "kitti", root, val_root, pairs_dir, preset = "small";
+    std::string nuscenes_version = "v1.0-trainval";
     std::string train_sequences = "00-05", val_sequences = "06-07";
     int gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
     std::vector<int> keypoints;
@@ -31,6 +32,11 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--root", a->root, "Dataset root (KITTI odometry layout, real or simulated)")->required();
   sub->add_option("--val-root", a->val_root, "Validation dataset root (default: --root)");
   sub->add_option("--pairs-dir", a->pairs_dir, "HRegNet pair lists instead of pairs from the poses");
+  sub->add_option("--nuscenes-version", a->nuscenes_version, "nuScenes tables folder (simulated: v1.0-sim)")
+      ->capture_default_str();
+  sub->add_option("--sensor-mounting", a->o.sensor_mounting,
+                  "The scans' mounting (kitti, nuscenes): train in KITTI's axes, turning the scans (default: the "
+                  "data's own axes)");
   sub->add_option("--train-sequences", a->train_sequences, "e.g. 00-05")->capture_default_str();
   sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
@@ -130,6 +136,7 @@ Command add_train_command(CLI::App& app) {
               d.root = root;
               if (d.format == DatasetFormat::kKitti) d.sequences = parse_sequence_list(sequences);
               d.pair_lists = a->pairs_dir;
+              d.nuscenes_version = a->nuscenes_version;
               d.gap = a->gap;
               return d;
             };

@@ -4,6 +4,7 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/core/transform.h"
 #include "hdmnet/data/nuscenes_dataset.h"
 
 namespace hdmnet {
@@ -136,6 +137,12 @@ PairSample PairLoader::load(std::size_t position) {
     const std::size_t n = options_.preprocess.num_points;
     (which == 0 ? s.source : s.target) =
         n > 0 ? random_sample(*cloud, n, pair_seed(options_.seed, epoch_, index, which)) : *cloud;
+  }
+  const Transform& M = options_.T_network_sensor;
+  if (!M.isApprox(Transform::Identity(), 1e-12)) {  // after sampling: the same points, fewer to turn
+    s.source = transformed(s.source, M);
+    s.target = transformed(s.target, M);
+    s.T_target_source = M * s.T_target_source * M.inverse();
   }
   return s;
 }

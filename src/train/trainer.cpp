@@ -17,6 +17,7 @@
 #include "hdmnet/core/random.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/model/checkpoint.h"
+#include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/losses.h"
 #include "hdmnet/model/runtime.h"
 #include "hdmnet/train/training_curves.h"
@@ -75,6 +76,7 @@ nlohmann::json TrainOptions::to_json() const {
   return {{"stage", stage_name(stage)},
           {"model", model.to_json()},
           {"init_checkpoint", init_checkpoint},
+          {"sensor_mounting", sensor_mounting},
           {"num_points", num_points},
           {"keypoints", keypoints},
           {"train_data", data(train_data)},
@@ -371,7 +373,9 @@ struct Trainer::State {
                            {"train_data", o.train_data.root},
                            {"seed", o.seed},
                            // The axes of the training scans: what HDMNetRegistration turns other scans into.
-                           {"sensor_axes", o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes" : "kitti"}};
+                           {"sensor_axes", !o.sensor_mounting.empty()                         ? "kitti"
+                                           : o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes"
+                                                                                             : "kitti"}};
     model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
       torch::serialize::OutputArchive opt;
       optimizer->save(opt);
@@ -563,6 +567,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   lo.rank = s.dist ? s.dist->rank() : 0;
   lo.world_size = s.dist ? s.dist->world_size() : 1;
   lo.cache_bytes = s.o.cache_bytes;
+  if (!s.o.sensor_mounting.empty()) lo.T_network_sensor = model::sensor_mounting(s.o.sensor_mounting);
   if (!s.o.val_data.root.empty()) {
     std::vector<ScanPair> pairs = load_scan_pairs(s.o.val_data);
     if (s.o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))

@@ -94,6 +94,36 @@ TEST(PairLoader, PreprocessesDeterministicallyWhateverTheThreads) {
   EXPECT_TRUE(same_points(drain(four, 1)[0].source, a1[0].source));
 }
 
+TEST(PairLoader, AMountingTurnsBothCloudsAndConjugatesTheTruth) {
+  hdmnet::test::TempDir dir;
+  auto pairs = make_dataset(dir.path(), 4);
+  for (auto& p : pairs) p.T_target_source.linear() = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).matrix();
+  LoaderOptions o;
+  o.preprocess.voxel_size_m = 0.5;
+  o.preprocess.num_points = 256;
+  o.num_threads = 1;
+  PairLoader plain(pairs, o);
+  // nuScenes' LIDAR_TOP into KITTI's axes, by hand: x_kitti = y_sensor, y_kitti = -x_sensor.
+  Transform M = Transform::Identity();
+  M.linear() << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+  M.translation() = Eigen::Vector3d(0.5, 0, 1.8);
+  o.T_network_sensor = M;
+  PairLoader mounted(pairs, o);
+  const auto a = drain(plain, 0), b = drain(mounted, 0);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    ASSERT_EQ(b[k].source.size(), a[k].source.size());
+    for (std::size_t i = 0; i < a[k].source.size(); ++i) {
+      const Eigen::Vector3d p = a[k].source.xyz[i].cast<double>();
+      const Eigen::Vector3d q = b[k].source.xyz[i].cast<double>();
+      EXPECT_LT((q - Eigen::Vector3d(p.y() + 0.5, -p.x(), p.z() + 1.8)).norm(), 1e-4);
+      // The truth moves the turned source where M puts the truly moved point.
+      EXPECT_LT((b[k].T_target_source * q - M * (a[k].T_target_source * p)).norm(), 1e-4);
+    }
+    EXPECT_LT((b[k].target.xyz[0].cast<double>() - M * a[k].target.xyz[0].cast<double>()).norm(), 1e-4);
+  }
+}
+
 TEST(PairLoader, ShufflesPerEpochAndShardsByRank) {
   hdmnet::test::TempDir dir;
   const auto pairs = make_dataset(dir.path(), 12);

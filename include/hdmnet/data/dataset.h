@@ -17,6 +17,7 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/point_cloud.h"
 #include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/transform.h"
 #include "hdmnet/data/kitti_dataset.h"
 
 namespace hdmnet {
@@ -55,6 +56,9 @@ struct LoaderOptions {
   /// epoch. Reading and voxelising a 120k-point scan is most of a loader's work, and training reads every scan
   /// in every epoch.
   std::size_t cache_bytes = 0;
+  /// Applied to both clouds of every sample, and conjugated into its ground truth (M T M^-1): scans of another
+  /// mounting (nuScenes' LIDAR_TOP) delivered in the axes a network trains in (KITTI's). Identity: as read.
+  Transform T_network_sensor = Transform::Identity();
 };
 
 struct PairSample {

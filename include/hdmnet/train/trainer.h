@@ -47,6 +47,11 @@ struct TrainOptions {
   std::vector<int> keypoints;  ///< layers 1, 2, 3
   ArchitectureSwitches architecture;
   DatasetSpec train_data, val_data;
+  /// The training scans' mounting (model::sensor_mounting: "kitti", "nuscenes"). Given, the loaders turn every scan
+  /// into KITTI's axes (LoaderOptions::T_network_sensor) and the checkpoint says it was trained in them, so a model
+  /// trained on nuScenes-layout scans starts from, and stays compatible with, a KITTI model. Empty: the data's own
+  /// axes (the checkpoint records them: nuscenes for nuScenes-layout data).
+  std::string sensor_mounting;
   std::string out_dir;
 
   int epochs = 20;
