@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# The nuScenes model of Table 1 (docs/paper_tables.md): HDMNet for 32-beam scans, trained on simulated HDL-32E
+# scans in the nuScenes layout (seed 101, scenes 00-05; validation: scenes 06-07 of their own root, in both
+# directions) with the paper's nuScenes settings: 8192 points, alpha = 2.1, pairs (k, k+2) of key frames. It starts
+# from the shipped KITTI model (same widths; the paper trains each dataset from scratch, which our budget does not
+# allow) and trains in KITTI's axes (--sensor-mounting nuscenes turns LIDAR_TOP's x-right / y-forward scans), so it
+# registers nuScenes scans with the mounting `hdmnet eval --dataset nuscenes` sets. Two Gloo ranks with one LibTorch
+# thread each, as the long run. Resumable: each invocation continues $RUN/last.pt for MAX_HOURS.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+HDMNET=${HDMNET:-build/bin/hdmnet}
+DATA=${DATA:-../data/sim_nus_train}
+VAL=${VAL:-../data/sim_nus_val}
+RUN=${RUN:-runs/nuscenes}
+INIT=${INIT:-models/hdmnet_kitti.pt}
+MAX_HOURS=${MAX_HOURS:-0.4}
+PORT=${PORT:-29543}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
+
+[ -f "$DATA/v1.0-sim/sample.json" ] ||
+  "$HDMNET" simulate --layout nuscenes --out "$DATA" --sequences 00-05 --frames 200 --seed 101 --threads 2
+[ -f "$VAL/v1.0-sim/sample.json" ] ||
+  "$HDMNET" simulate --layout nuscenes --out "$VAL" --sequences 06-07 --frames 40 --seed 101 --threads 2
+args=(train --dataset nuscenes --nuscenes-version v1.0-sim --root "$DATA" --val-root "$VAL" --sensor-mounting nuscenes
+      --stage full --gap 2 --alpha 2.1 --batch-size 2 --lr 0.0005 --descriptor-loss nce --full-matching-weight 1
+      --augment-yaw-deg 20 --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 100
+      --max-val-pairs 40 --val-both-directions --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1
+      --max-hours "$MAX_HOURS" --out "$RUN")
+if [ -f "$RUN/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points 8192); fi
+mkdir -p "$RUN"
+pids=()
+for rank in 0 1; do
+  RANK=$rank WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$PORT "$HDMNET" "${args[@]}" >> "$RUN/rank$rank.out" 2>&1 &
+  pids+=($!)
+done
+rc=0
+for p in "${pids[@]}"; do wait "$p" || rc=$?; done
+[ "$rc" -eq 75 ] && { echo "train_nuscenes_model: stopped after MAX_HOURS=$MAX_HOURS; run it again to continue"; exit 0; }
+exit "$rc"
