@@ -373,7 +373,7 @@ struct Trainer::State {
                            {"train_data", o.train_data.root},
                            {"seed", o.seed},
                            // The axes of the training scans: what HDMNetRegistration turns other scans into.
-                           {"sensor_axes", !o.sensor_mounting.empty()                         ? "kitti"
+                           {"sensor_axes", !o.sensor_mounting.empty()                        ? "kitti"
                                            : o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes"
                                                                                              : "kitti"}};
     model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
