@@ -30,13 +30,4 @@ if [ -f "$RUN/last.pt" ]; then
 else
   args+=(--init "$INIT" --num-points 16384 --keypoints 1024,512,256)
 fi
-mkdir -p "$RUN"
-pids=()
-for rank in 0 1; do
-  RANK=$rank WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$PORT "$HDMNET" "${args[@]}" >> "$RUN/rank$rank.out" 2>&1 &
-  pids+=($!)
-done
-rc=0
-for p in "${pids[@]}"; do wait "$p" || rc=$?; done
-[ "$rc" -eq 75 ] && { echo "train_long_run: stopped after MAX_HOURS=$MAX_HOURS; run it again to continue"; exit 0; }
-exit "$rc"
+exec scripts/two_ranks.sh "$RUN" "$PORT" "$HDMNET" "${args[@]}"

@@ -27,13 +27,4 @@ args=(train --dataset nuscenes --nuscenes-version v1.0-sim --root "$DATA" --val-
       --max-val-pairs 40 --val-both-directions --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1
       --max-hours "$MAX_HOURS" --out "$RUN")
 if [ -f "$RUN/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points 8192); fi
-mkdir -p "$RUN"
-pids=()
-for rank in 0 1; do
-  RANK=$rank WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$PORT "$HDMNET" "${args[@]}" >> "$RUN/rank$rank.out" 2>&1 &
-  pids+=($!)
-done
-rc=0
-for p in "${pids[@]}"; do wait "$p" || rc=$?; done
-[ "$rc" -eq 75 ] && { echo "train_nuscenes_model: stopped after MAX_HOURS=$MAX_HOURS; run it again to continue"; exit 0; }
-exit "$rc"
+exec scripts/two_ranks.sh "$RUN" "$PORT" "$HDMNET" "${args[@]}"

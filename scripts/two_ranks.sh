@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Runs one training command as two c10d/Gloo ranks on this machine (docs/training.md "Training throughput": two ranks
+# with one LibTorch thread each beat one process with two threads), appending rank r's output to RUN/rank<r>.out.
+# Exits 0 when the run stopped at its --max-hours (the trainer's exit code 75: run the caller again to continue),
+# else with the ranks' status. Usage: scripts/two_ranks.sh RUN PORT HDMNET ARGS...
+set -euo pipefail
+run=$1 port=$2 hdmnet=$3
+shift 3
+mkdir -p "$run"
+pids=()
+for rank in 0 1; do
+  RANK=$rank WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=$port "$hdmnet" "$@" >> "$run/rank$rank.out" 2>&1 &
+  pids+=($!)
+done
+rc=0
+for p in "${pids[@]}"; do wait "$p" || rc=$?; done
+[ "$rc" -eq 75 ] && { echo "$(basename "$run"): stopped at --max-hours; run it again to continue"; exit 0; }
+exit "$rc"
