@@ -213,7 +213,9 @@ TEST(HDMNet, WithArchitectureKeepsThePyramidAndStartsTheChangedPartsFresh) {
   ASSERT_FALSE(fresh.empty());
   for (const auto& name : fresh) EXPECT_EQ(name.rfind("coarse.", 0), 0u) << name;
   for (const auto& item : b->named_parameters())
-    if (item.key().rfind("pyramid.", 0) == 0) EXPECT_TRUE(torch::equal(item.value(), p0[item.key()])) << item.key();
+    if (item.key().rfind("pyramid.", 0) == 0) {
+      EXPECT_TRUE(torch::equal(item.value(), p0[item.key()])) << item.key();
+    }
   // The same options: an exact copy.
   fresh.clear();
   HDMNet c = with_architecture(net, tiny(), &fresh);
