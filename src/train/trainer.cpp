@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <set>
 
 #include "hdmnet/core/atomic_file.h"
@@ -272,6 +273,12 @@ struct Trainer::State {
   // keypoints and from its own chamfer loss, which pulls each keypoint towards a counterpart in the other scan
   // (keypoint repeatability: the coarse layer can only match keypoints that repeat).
   bool detector_learns() const { return o.stage == Stage::kFull && o.train_detector; }
+  /// The axes the network trains in (checkpoint metadata "sensor_axes"): KITTI's when the scans are turned into them
+  /// (--sensor-mounting), else the data's own.
+  std::string sensor_axes() const {
+    if (!o.sensor_mounting.empty() || o.train_data.format != DatasetFormat::kNuscenes) return "kitti";
+    return "nuscenes";
+  }
 
   // Which modules learn in this stage, and in which mode they run.
   void set_modes() {
@@ -365,6 +372,7 @@ struct Trainer::State {
                             {"step", step},
                             {"best_val_loss", best_val_loss},
                             {"stage", stage_name(o.stage)},
+                            {"sensor_mounting", o.sensor_mounting},
                             {"world_size", dist ? dist->world_size() : 1}};
     nlohmann::json meta = {{"trained", true},
                            {"stage", stage_name(o.stage)},
@@ -373,9 +381,7 @@ struct Trainer::State {
                            {"train_data", o.train_data.root},
                            {"seed", o.seed},
                            // The axes of the training scans: what HDMNetRegistration turns other scans into.
-                           {"sensor_axes", !o.sensor_mounting.empty()                        ? "kitti"
-                                           : o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes"
-                                                                                             : "kitti"}};
+                           {"sensor_axes", sensor_axes()}};
     model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
       torch::serialize::OutputArchive opt;
       optimizer->save(opt);
@@ -479,6 +485,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   // Weights: from the run being resumed, from the previous stage, or fresh.
   torch::serialize::InputArchive optimizer_state;
   if (s.o.resume) {
+    std::optional<std::string> resumed_mounting;  // absent in runs from before the option: not checked
     s.net = model::load_checkpoint(last, s.device, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
       c10::IValue state, curves;
       if (!a.try_read("train_state", state)) throw FileError(last, "not a training checkpoint (no train_state)");
@@ -489,6 +496,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       s.epoch = j.at("epoch");
       s.position = j.at("position");
       s.step = j.at("step");
+      if (j.contains("sensor_mounting")) resumed_mounting = j.at("sensor_mounting").get<std::string>();
       // JSON has no infinity: "no validation yet" is stored as null.
       s.best_val_loss = j.at("best_val_loss").is_null() ? std::numeric_limits<double>::infinity()
                                                         : j.at("best_val_loss").get<double>();
@@ -502,6 +510,10 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     const std::string conflict = s.o.architecture.first_conflict(s.net->options());
     if (!conflict.empty())
       throw FileError(last, "--resume: the run was trained with " + conflict + " otherwise; drop the switch");
+    // Resuming with another mounting would train on differently turned scans without a word.
+    if (resumed_mounting && *resumed_mounting != s.o.sensor_mounting)
+      throw FileError(last, "--resume: the run was trained with --sensor-mounting '" + *resumed_mounting +
+                                "', this command gives '" + s.o.sensor_mounting + "'");
   } else if (!s.o.init_checkpoint.empty()) {
     s.net = model::load_checkpoint(s.o.init_checkpoint, s.device);
     if (!s.o.architecture.first_conflict(s.net->options()).empty()) {
@@ -541,7 +553,13 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   }
   s.optimizer = std::make_unique<torch::optim::Adam>(s.trainable, torch::optim::AdamOptions(s.o.lr));
   if (s.o.resume) {
-    s.optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
+    try {
+      s.optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
+    } catch (const c10::Error&) {
+      throw FileError(last,
+                      "--resume: its optimizer state does not fit the parameters this command trains (resume "
+                      "with the run's own options, OUT/options.json: --stage, --train-detector, ...)");
+    }
     for (auto& [key, state] : s.optimizer->state()) {
       auto& adam = static_cast<torch::optim::AdamParamState&>(*state);
       adam.exp_avg(adam.exp_avg().to(s.device));

@@ -194,6 +194,15 @@ TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
   again.architecture = {};
   again.architecture.feature_similarity = true;
   EXPECT_THROW({ train::Trainer t(again); }, FileError);
+  // Nor may a resume change the axes the run trains in.
+  auto turned = o;
+  turned.resume = true;
+  turned.architecture = {};
+  turned.sensor_mounting = "nuscenes";
+  EXPECT_THROW({ train::Trainer t(turned); }, FileError);
+  auto same = turned;
+  same.sensor_mounting = "";  // as the run was trained: resumes
+  EXPECT_NO_THROW({ train::Trainer t(same); });
 }
 
 TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
