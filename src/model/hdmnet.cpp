@@ -68,20 +68,11 @@ HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput t
 }
 
 HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options) {
-  HDMNet out(options);
-  torch::NoGradGuard no_grad;
-  auto copy = [](const auto& from, const auto& to) {
-    for (const auto& item : to) {
-      const torch::Tensor* source = from.find(item.key());
-      if (!source || source->sizes() != item.value().sizes())
-        throw Error("with_sampling: the options change the weight " + item.key() + ", not only sampling sizes");
-      item.value().copy_(*source);
-    }
-  };
-  copy(net->named_parameters(), out->named_parameters());
-  copy(net->named_buffers(), out->named_buffers());
-  out->to(net->parameters().front().device());
-  out->train(net->is_training());
+  // The same copy as with_architecture, where every weight must carry over.
+  std::vector<std::string> fresh;
+  HDMNet out = with_architecture(net, options, &fresh);
+  if (!fresh.empty())
+    throw Error("with_sampling: the options change the weight " + fresh.front() + ", not only sampling sizes");
   return out;
 }
 
