@@ -10,6 +10,9 @@
 # then scripts/compare_detector_training.sh (0.55 h; the arm whose detector learns won), then runs/long_b from that
 # arm's checkpoint with --train-detector: the live run (session 4: to step 3044; its step 2000 is the shipped model).
 # INIT is read only when $RUN/last.pt is absent (the detector arm's checkpoint is no longer in the repository).
+# From session 9 the training pairs are every spacing from MIN_GAP to 10 frames (--min-gap; validation stays at 10):
+# pairs always 10 frames apart taught the network their motion as a prior, and it missed consecutive real frames.
+# MIN_GAP=0 trains on spacing 10 alone, as sessions 3-8 did.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HDMNET=${HDMNET:-build/bin/hdmnet}
@@ -17,6 +20,7 @@ DATA=${DATA:-../data/sim_train}
 RUN=${RUN:-runs/long_b}
 INIT=${INIT:-runs/detector_ab/learns/last.pt}
 MAX_HOURS=${MAX_HOURS:-1}
+MIN_GAP=${MIN_GAP:-1}
 PORT=${PORT:-29541}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 
@@ -25,6 +29,7 @@ args=(train --stage full --root "$DATA" --train-sequences 00-05 --val-sequences 
       --lr 0.0005 --lr-step-epochs 50 --descriptor-loss nce --full-matching-weight 1 --augment-yaw-deg 20
       --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
       --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1 --max-hours "$MAX_HOURS" --out "$RUN")
+[ "$MIN_GAP" -gt 0 ] && args+=(--min-gap "$MIN_GAP")
 if [ -f "$RUN/last.pt" ]; then
   args+=(--resume)
 else

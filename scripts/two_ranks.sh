@@ -14,5 +14,5 @@ for rank in 0 1; do
 done
 rc=0
 for p in "${pids[@]}"; do wait "$p" || rc=$?; done
-[ "$rc" -eq 75 ] && { echo "$(basename "$run"): stopped at --max-hours; run it again to continue"; exit 0; }
+[ "$rc" -eq 75 ] && { echo "$(basename "$run"): stopped at --max-hours or --max-steps; run it again to continue"; exit 0; }
 exit "$rc"

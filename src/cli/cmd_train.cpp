@@ -17,7 +17,7 @@ Command add_train_command(CLI::App& app) {
     std::string stage = "full", dataset = "kitti", root, val_root, pairs_dir, preset = "small";
     std::string nuscenes_version = "v1.0-trainval";
     std::string train_sequences = "00-05", val_sequences = "06-07";
-    int gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
+    int gap = 0, min_gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
     std::vector<int> keypoints;
     std::string profile_trace;
     double cache_gib = 4;
@@ -40,6 +40,9 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--train-sequences", a->train_sequences, "e.g. 00-05")->capture_default_str();
   sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
+  sub->add_option("--min-gap", a->min_gap,
+                  "Training pairs at every spacing from this to --gap (varied spacing; validation keeps --gap)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--out", a->o.out_dir,
                   "Run folder: last.pt, best.pt, train_log.jsonl, curves.png (required unless "
                   "--benchmark)");
@@ -141,6 +144,7 @@ Command add_train_command(CLI::App& app) {
               return d;
             };
             o.train_data = spec(a->root, a->train_sequences);
+            o.train_data.min_gap = a->min_gap;
             if (a->val_sequences != "none")
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             train::Trainer trainer(o, train::Distributed::from_variables(std::getenv));

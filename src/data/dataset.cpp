@@ -19,13 +19,27 @@ DatasetFormat parse_dataset_format(const std::string& name) {
 
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
   if (spec.root.empty()) throw Error("dataset: no root folder");
-  if (spec.format == DatasetFormat::kKitti) {
-    if (spec.sequences.empty()) throw Error("dataset " + spec.root + ": no KITTI sequences given");
-    if (!spec.pair_lists.empty()) return kitti_pairs_from_lists(spec.root, spec.pair_lists, spec.sequences);
-    return kitti_pairs_from_poses(spec.root, spec.sequences, spec.gap > 0 ? spec.gap : 10);
+  const bool kitti = spec.format == DatasetFormat::kKitti;
+  if (kitti && spec.sequences.empty()) throw Error("dataset " + spec.root + ": no KITTI sequences given");
+  const int gap = spec.gap > 0 ? spec.gap : (kitti ? 10 : 2);
+  if (spec.min_gap < 0 || spec.min_gap >= gap)
+    throw Error("dataset " + spec.root + ": the smallest spacing (" + std::to_string(spec.min_gap) +
+                ") must be in 1.." + std::to_string(gap - 1) + ", below the spacing " + std::to_string(gap));
+  if (!spec.pair_lists.empty()) {
+    if (spec.min_gap > 0)
+      throw Error("dataset " + spec.root + ": pair lists fix their pairs; varied spacing needs pairs from the " +
+                  (kitti ? "poses" : "tables"));
+    return kitti ? kitti_pairs_from_lists(spec.root, spec.pair_lists, spec.sequences)
+                 : nuscenes_pairs_from_list(spec.root, spec.pair_lists);
   }
-  if (!spec.pair_lists.empty()) return nuscenes_pairs_from_list(spec.root, spec.pair_lists);
-  return nuscenes_pairs(load_nuscenes(spec.root, spec.nuscenes_version), spec.gap > 0 ? spec.gap : 2);
+  std::optional<NuscenesDataset> nuscenes;
+  if (!kitti) nuscenes = load_nuscenes(spec.root, spec.nuscenes_version);
+  std::vector<ScanPair> pairs;
+  for (int g = spec.min_gap > 0 ? spec.min_gap : gap; g <= gap; ++g) {
+    auto some = kitti ? kitti_pairs_from_poses(spec.root, spec.sequences, g) : nuscenes_pairs(*nuscenes, g);
+    pairs.insert(pairs.end(), some.begin(), some.end());
+  }
+  return pairs;
 }
 
 std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs) {

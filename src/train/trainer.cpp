@@ -72,7 +72,8 @@ nlohmann::json TrainOptions::to_json() const {
                           {"root", d.root},
                           {"sequences", d.sequences},
                           {"pair_lists", d.pair_lists},
-                          {"gap", d.gap}};
+                          {"gap", d.gap},
+                          {"min_gap", d.min_gap}};
   };
   return {{"stage", stage_name(stage)},
           {"model", model.to_json()},
@@ -666,7 +667,11 @@ bool Trainer::run() {
   // A resumed run's steps so far count towards the total, not towards the rate.
   const std::size_t resumed_steps =
       static_cast<std::size_t>(s.epoch) * steps_per_epoch + (s.position + s.o.batch_size - 1) / s.o.batch_size;
-  ProgressBar bar(std::string("train ") + stage_name(s.o.stage), total_steps, 10.0, resumed_steps);
+  // --max-steps ends this run early: the bar (and its ETA) runs to where it stops.
+  const std::size_t bar_steps =
+      s.o.max_total_steps > 0 ? std::min(total_steps, resumed_steps + static_cast<std::size_t>(s.o.max_total_steps))
+                              : total_steps;
+  ProgressBar bar(std::string("train ") + stage_name(s.o.stage), bar_steps, 10.0, resumed_steps);
   int64_t steps_this_run = 0;
   bool stop = false;
 

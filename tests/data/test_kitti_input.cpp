@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "hdmnet/core/error.h"
@@ -93,6 +94,37 @@ TEST(KittiInput, ReaderGroundTruthMatchesHandComputedTransformsOfTheRealData) {
   EXPECT_EQ(load_scan_pairs(spec).size(), 1u);
   spec.pair_lists = root + "/pairs_refined";
   EXPECT_EQ(load_scan_pairs(spec).size(), 10u);
+}
+
+TEST(KittiInput, VariedSpacingListsEveryPairAtEachSpacingOnce) {
+  hdmnet::test::TempDir dir;
+  make_sequence(dir.path(), 6);  // frames 0-5, 0.5 m apart along z of the camera
+  DatasetSpec spec;
+  spec.root = dir.path().string();
+  spec.sequences = {0};
+  spec.gap = 3;
+  spec.min_gap = 1;
+  const auto pairs = load_scan_pairs(spec);
+  // Counted by hand: spacing 1 gives 5 pairs, 2 gives 4, 3 gives 3.
+  ASSERT_EQ(pairs.size(), 12u);
+  std::set<std::string> ids;
+  for (const auto& p : pairs) {
+    ids.insert(p.id);
+    const int i = std::stoi(p.id.substr(3, 6)), j = std::stoi(p.id.substr(10, 6));
+    EXPECT_GE(j - i, 1) << p.id;
+    EXPECT_LE(j - i, 3) << p.id;
+    // The poses move 0.5 m per frame: the target is (j - i) / 2 m from the source.
+    EXPECT_NEAR(p.T_target_source.translation().norm(), 0.5 * (j - i), 1e-9) << p.id;
+  }
+  EXPECT_EQ(ids.size(), pairs.size());
+  spec.min_gap = 0;
+  EXPECT_EQ(load_scan_pairs(spec).size(), 3u);
+  spec.min_gap = 3;  // not below the spacing
+  EXPECT_NE(error_of([&] { load_scan_pairs(spec); }).find("smallest spacing (3) must be in 1..2"), std::string::npos);
+  spec.min_gap = 1;
+  spec.pair_lists = dir.path().string() + "/lists";
+  EXPECT_NE(error_of([&] { load_scan_pairs(spec); }).find("varied spacing needs pairs from the poses"),
+            std::string::npos);
 }
 
 TEST(KittiInput, MissingPosesOrCalibNameTheFile) {

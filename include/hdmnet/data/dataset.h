@@ -33,6 +33,9 @@ struct DatasetSpec {
   /// (KITTI) or the tables (nuScenes).
   std::string pair_lists;
   int gap = 0;  ///< frames (KITTI) or key frames (nuScenes) apart; 0: 10 for KITTI, 2 for nuScenes
+  /// 1..gap-1: pairs at every spacing from min_gap to gap, in that order (training on varied spacing: pairs that
+  /// are always `gap` apart teach a network the motion between them as a prior). 0: the one spacing `gap`.
+  int min_gap = 0;
   std::string nuscenes_version = "v1.0-trainval";
 };
 
