@@ -6,14 +6,18 @@
 # allow) and trains in KITTI's axes (--sensor-mounting nuscenes turns LIDAR_TOP's x-right / y-forward scans), so it
 # registers nuScenes scans with the mounting `hdmnet eval --dataset nuscenes` sets. Two Gloo ranks with one LibTorch
 # thread each, as the long run. Resumable: each invocation continues $RUN/last.pt for MAX_HOURS.
+# HREGNET=1 trains Table 1's HRegNet row the same way (same start, data and budget, HRegNet's coarse layer, which
+# starts fresh: `train --hregnet` on top of --init keeps every other weight), in runs/nuscenes_hregnet.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HDMNET=${HDMNET:-build/bin/hdmnet}
 DATA=${DATA:-../data/sim_nus_train}
 VAL=${VAL:-../data/sim_nus_val}
-RUN=${RUN:-runs/nuscenes}
+HREGNET=${HREGNET:-0}
+if [ "$HREGNET" = 1 ]; then RUN=${RUN:-runs/nuscenes_hregnet}; else RUN=${RUN:-runs/nuscenes}; fi
 INIT=${INIT:-models/hdmnet_kitti.pt}
 MAX_HOURS=${MAX_HOURS:-0.4}
+MAX_STEPS=${MAX_STEPS:-0}  # 0 = no limit; Table 1's HRegNet row: 424, the steps runs/nuscenes trained
 PORT=${PORT:-29543}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 
@@ -25,6 +29,7 @@ args=(train --dataset nuscenes --nuscenes-version v1.0-sim --root "$DATA" --val-
       --stage full --gap 2 --alpha 2.1 --batch-size 2 --lr 0.0005 --descriptor-loss nce --full-matching-weight 1
       --augment-yaw-deg 20 --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 100
       --max-val-pairs 40 --val-both-directions --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1
-      --max-hours "$MAX_HOURS" --out "$RUN")
+      --max-hours "$MAX_HOURS" --max-steps "$MAX_STEPS" --out "$RUN")
+[ "$HREGNET" = 1 ] && args+=(--hregnet)
 if [ -f "$RUN/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points 8192); fi
 exec scripts/two_ranks.sh "$RUN" "$PORT" "$HDMNET" "${args[@]}"
