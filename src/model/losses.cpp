@@ -4,17 +4,13 @@
 
 #include <cmath>
 
+#include "hdmnet/model/ops/pairwise_distance.h"
+
 namespace hdmnet::model {
 
 namespace {
 torch::Tensor apply(const torch::Tensor& xyz, const torch::Tensor& R, const torch::Tensor& t) {
   return torch::matmul(xyz, R.transpose(1, 2)) + t.unsqueeze(1);
-}
-torch::Tensor pairwise_distances(const torch::Tensor& a, const torch::Tensor& b) {
-  // Exact differences rather than the |a|^2 + |b|^2 - 2ab expansion, which loses precision (and a clean gradient)
-  // near zero distance; cdist's own kernel forms them without the [B, M, N, C] tensor of differences, which for
-  // descriptors (C = 32-256) made this the costliest part of a training step.
-  return torch::cdist(a, b, 2.0, /*compute_mode=donot_use_mm_for_euclid_dist*/ 2);  // [B, M, N]
 }
 }  // namespace
 
@@ -36,7 +32,7 @@ torch::Tensor registration_loss(const HDMNetOutput& out, const torch::Tensor& R_
 torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,
                                          const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_sigma,
                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt) {
-  const auto d = pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
+  const auto d = ops::pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
   auto term = [](const torch::Tensor& dist, const torch::Tensor& sigma_a, const torch::Tensor& sigma_b) {
     auto [d_min, j] = dist.min(-1);  // nearest neighbour of each point
     const auto sigma_bar = (sigma_a + torch::gather(sigma_b, 1, j)) / 2.0;
@@ -49,7 +45,7 @@ torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& s
                             const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc, const torch::Tensor& tgt_sigma,
                             const torch::Tensor& R_gt, const torch::Tensor& t_gt, const MatchingLossOptions& o) {
   const auto x = apply(src_xyz, R_gt, t_gt);
-  const auto dd = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
+  const auto dd = ops::pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
   const auto S = 1.0 / ((dd + 1e-3) * o.temperature);
   const auto y_hat = torch::matmul(torch::softmax(S, 2), tgt_xyz);            // [B, M, 3]
   const auto x_hat = torch::matmul(torch::softmax(S, 1).transpose(1, 2), x);  // [B, N, 3]
@@ -68,9 +64,9 @@ torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const to
   torch::Tensor d_xyz;
   {
     torch::NoGradGuard no_grad;  // which pairs are positives comes from the ground truth, not from the network
-    d_xyz = pairwise_distances(apply(src_xyz.detach(), R_gt, t_gt), tgt_xyz.detach());  // [B, M, N]
+    d_xyz = ops::pairwise_distances(apply(src_xyz.detach(), R_gt, t_gt), tgt_xyz.detach());  // [B, M, N]
   }
-  const auto logits = -pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2)) / temperature;
+  const auto logits = -ops::pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2)) / temperature;
   auto direction = [&](const torch::Tensor& dist, const torch::Tensor& lg) {
     auto [d_min, j] = dist.min(-1);  // [B, M]: each keypoint's nearest counterpart
     const auto valid = (d_min < radius_m).to(lg.scalar_type());
@@ -113,8 +109,8 @@ double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor
                                const torch::Tensor& t_gt, double radius_m) {
   torch::NoGradGuard no_grad;
   const auto x = apply(src_xyz, R_gt, t_gt);
-  const auto d_xyz = pairwise_distances(x, tgt_xyz);                                           // [B, M, N]
-  const auto d_desc = pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
+  const auto d_xyz = ops::pairwise_distances(x, tgt_xyz);                                           // [B, M, N]
+  const auto d_desc = ops::pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
   const auto nearest = std::get<1>(d_desc.min(-1, true));                                      // [B, M, 1]
   const auto has_counterpart = std::get<0>(d_xyz.min(-1)) < radius_m;
   const auto inlier = torch::gather(d_xyz, 2, nearest).squeeze(-1) < radius_m;
@@ -125,7 +121,7 @@ double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor
 double keypoint_repeatability(const torch::Tensor& src_xyz, const torch::Tensor& tgt_xyz, const torch::Tensor& R_gt,
                               const torch::Tensor& t_gt, double radius_m) {
   torch::NoGradGuard no_grad;
-  const auto d = pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
+  const auto d = ops::pairwise_distances(apply(src_xyz, R_gt, t_gt), tgt_xyz);  // [B, M, N]
   return (std::get<0>(d.min(-1)) < radius_m).to(torch::kDouble).mean().item<double>();
 }
 

@@ -8,6 +8,7 @@
 #include "hdmnet/model/ops/interpolate.h"
 #include "hdmnet/model/ops/kabsch.h"
 #include "hdmnet/model/ops/knn.h"
+#include "hdmnet/model/ops/pairwise_distance.h"
 #include "hdmnet/model/ops/sampling.h"
 #include "model_test_util.h"
 
@@ -117,6 +118,39 @@ TEST(Ops, GatherMatchesLoopsAndPassesGradients) {
   EXPECT_TRUE(torch::allclose(values.grad(), counts.unsqueeze(-1).expand({2, 7, 4})));
   const auto gc = ops::gather_channels(values.detach().transpose(1, 2), idx);
   EXPECT_TRUE(torch::equal(gc, g.detach().permute({0, 3, 1, 2})));
+}
+
+TEST(Ops, PairwiseDistancesMatchLoopsAndCdistsGradient) {
+  torch::manual_seed(8);
+  auto a = torch::randn({2, 5, 4}), b = torch::randn({2, 6, 4});
+  b[1][2] = a[1][3];  // one zero distance: its gradient is zero, as cdist's
+  const auto d = ops::pairwise_distances(a, b);
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{2, 5, 6}));
+  for (int k = 0; k < 2; ++k)
+    for (int i = 0; i < 5; ++i)
+      for (int j = 0; j < 6; ++j)
+        EXPECT_NEAR(d[k][i][j].item<float>(), (a[k][i] - b[k][j]).norm().item<float>(), 1e-6);
+  EXPECT_EQ(d[1][3][2].item<float>(), 0.f);
+  // The gradient against cdist's own backward (an independent implementation), the upstream gradient random.
+  const auto upstream = torch::randn({2, 5, 6});
+  const auto ours_a = a.clone().requires_grad_(true), ours_b = b.clone().requires_grad_(true);
+  ops::pairwise_distances(ours_a, ours_b).backward(upstream);
+  const auto ref_a = a.clone().requires_grad_(true), ref_b = b.clone().requires_grad_(true);
+  torch::cdist(ref_a, ref_b).backward(upstream);
+  EXPECT_TRUE(torch::allclose(ours_a.grad(), ref_a.grad(), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(ours_b.grad(), ref_b.grad(), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::isfinite(ours_a.grad()).all().item<bool>());
+  // Only one side learning (the losses' detached targets).
+  const auto only_a = a.clone().requires_grad_(true);
+  ops::pairwise_distances(only_a, b).backward(upstream);
+  EXPECT_TRUE(torch::allclose(only_a.grad(), ref_a.grad(), 1e-5, 1e-5));
+}
+
+TEST(Ops, PairwiseDistanceGradientMatchesFiniteDifferences) {
+  torch::manual_seed(9);
+  const auto a = torch::randn({2, 4, 3}, torch::kDouble), b = torch::randn({2, 5, 3}, torch::kDouble);
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::pairwise_distances(v, b); }, a));
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::pairwise_distances(a, v); }, b));
 }
 
 TEST(Ops, InverseDistanceInterpolationByHand) {
