@@ -111,7 +111,7 @@ double descriptor_inlier_ratio(const torch::Tensor& src_xyz, const torch::Tensor
   const auto x = apply(src_xyz, R_gt, t_gt);
   const auto d_xyz = ops::pairwise_distances(x, tgt_xyz);                                           // [B, M, N]
   const auto d_desc = ops::pairwise_distances(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2));  // [B, M, N]
-  const auto nearest = std::get<1>(d_desc.min(-1, true));                                      // [B, M, 1]
+  const auto nearest = std::get<1>(d_desc.min(-1, true));                                           // [B, M, 1]
   const auto has_counterpart = std::get<0>(d_xyz.min(-1)) < radius_m;
   const auto inlier = torch::gather(d_xyz, 2, nearest).squeeze(-1) < radius_m;
   const double n = has_counterpart.sum().item<double>();

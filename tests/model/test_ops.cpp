@@ -128,8 +128,7 @@ TEST(Ops, PairwiseDistancesMatchLoopsAndCdistsGradient) {
   ASSERT_EQ(d.sizes(), (std::vector<int64_t>{2, 5, 6}));
   for (int k = 0; k < 2; ++k)
     for (int i = 0; i < 5; ++i)
-      for (int j = 0; j < 6; ++j)
-        EXPECT_NEAR(d[k][i][j].item<float>(), (a[k][i] - b[k][j]).norm().item<float>(), 1e-6);
+      for (int j = 0; j < 6; ++j) EXPECT_NEAR(d[k][i][j].item<float>(), (a[k][i] - b[k][j]).norm().item<float>(), 1e-6);
   EXPECT_EQ(d[1][3][2].item<float>(), 0.f);
   // The gradient against cdist's own backward (an independent implementation), the upstream gradient random.
   const auto upstream = torch::randn({2, 5, 6});

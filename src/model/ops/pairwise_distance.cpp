@@ -18,7 +18,7 @@ struct PairwiseDistances : torch::autograd::Function<PairwiseDistances> {
     const auto saved = ctx->get_saved_variables();
     const auto &a = saved[0], &b = saved[1], &d = saved[2];
     const auto w = torch::where(d > 0, grad[0] / d, torch::zeros_like(d));  // [B, M, N]
-    torch::Tensor grad_a, grad_b;  // undefined: no gradient wanted
+    torch::Tensor grad_a, grad_b;                                           // undefined: no gradient wanted
     if (ctx->needs_input_grad(0)) grad_a = a * w.sum(2, true) - torch::bmm(w, b);
     if (ctx->needs_input_grad(1)) grad_b = b * w.sum(1).unsqueeze(-1) - torch::bmm(w.transpose(1, 2), a);
     return {grad_a, grad_b};
