@@ -8,6 +8,7 @@ add_library(hdmnet_model
   ops/gather.cpp
   ops/interpolate.cpp
   ops/kabsch.cpp
+  ops/max_over.cpp
   ops/pairwise_distance.cpp
   modules/shared_mlp.cpp
   modules/keypoint_detector.cpp

@@ -8,6 +8,7 @@
 #include "hdmnet/model/ops/interpolate.h"
 #include "hdmnet/model/ops/kabsch.h"
 #include "hdmnet/model/ops/knn.h"
+#include "hdmnet/model/ops/max_over.h"
 #include "hdmnet/model/ops/pairwise_distance.h"
 #include "hdmnet/model/ops/sampling.h"
 #include "model_test_util.h"
@@ -118,6 +119,37 @@ TEST(Ops, GatherMatchesLoopsAndPassesGradients) {
   EXPECT_TRUE(torch::allclose(values.grad(), counts.unsqueeze(-1).expand({2, 7, 4})));
   const auto gc = ops::gather_channels(values.detach().transpose(1, 2), idx);
   EXPECT_TRUE(torch::equal(gc, g.detach().permute({0, 3, 1, 2})));
+}
+
+TEST(Ops, MaxOverMatchesLoopsAndAmaxsGradientBehindAReLU) {
+  torch::manual_seed(7);
+  const auto pre = torch::randn({2, 3, 4, 5});
+  for (const int64_t dim : {1, -1}) {
+    const auto x = pre.relu();                 // about half zeros: ties wherever a whole slice is <= 0
+    auto expected = x.select(dim, 0).clone();  // reference: a loop over the reduced dimension
+    for (int64_t i = 1; i < x.size(dim); ++i) expected = torch::maximum(expected, x.select(dim, i));
+    {
+      const torch::NoGradGuard no_grad;
+      EXPECT_TRUE(torch::equal(ops::max_over(x, dim), expected));
+    }
+    // Through a ReLU, as the network uses it: the same gradient as amax's own backward, ties included.
+    const auto upstream = torch::randn(expected.sizes());
+    const auto ours = pre.clone().requires_grad_(true), ref = pre.clone().requires_grad_(true);
+    const auto y = ops::max_over(ours.relu(), dim);
+    EXPECT_TRUE(torch::equal(y, expected));
+    y.backward(upstream);
+    ref.relu().amax(dim).backward(upstream);
+    EXPECT_TRUE(torch::allclose(ours.grad(), ref.grad()));
+    // keepdim keeps the reduced dimension as 1.
+    EXPECT_TRUE(torch::equal(ops::max_over(x, dim, true), x.amax(dim, true)));
+  }
+}
+
+TEST(Ops, MaxOverGradientMatchesFiniteDifferences) {
+  torch::manual_seed(9);
+  const auto x = torch::randn({2, 3, 6}, torch::kDouble);  // no ties
+  EXPECT_TRUE(finite_difference_check([](const torch::Tensor& v) { return ops::max_over(v, -1); }, x));
+  EXPECT_TRUE(finite_difference_check([](const torch::Tensor& v) { return ops::max_over(v, 1, true); }, x));
 }
 
 TEST(Ops, PairwiseDistancesMatchLoopsAndCdistsGradient) {

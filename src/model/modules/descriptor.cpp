@@ -1,5 +1,7 @@
 #include "hdmnet/model/modules/descriptor.h"
 
+#include "hdmnet/model/ops/max_over.h"
+
 namespace hdmnet::model {
 
 DescriptorImpl::DescriptorImpl(const PyramidLayerOptions& layer, int in_features) {
@@ -15,7 +17,7 @@ DescriptorImpl::DescriptorImpl(const PyramidLayerOptions& layer, int in_features
 torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch::Tensor& E, const torch::Tensor& a) {
   const auto x1 = grouping_->forward(grouped);  // [B, C, M, k]
   const int64_t B = x1.size(0), C = x1.size(1), M = x1.size(2), k = x1.size(3);
-  const auto pooled = x1.amax(-1);  // [B, C, M]
+  const auto pooled = ops::max_over(x1, -1);  // [B, C, M]
   // First layer on the concatenation [max_k(x1) broadcast to k, x1, E * a] (docs/model.md "Descriptor"), computed
   // without building the 3C-channel tensor: W [p | x | e] applied piecewise, W_p on the M pooled columns only, and
   // W_e (E * a) = a * (W_e E) since a is one scalar per column. Exact; about half the arithmetic and memory.
@@ -31,7 +33,7 @@ torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch:
   else
     y = first_norm_->forward(y.view({B, y.size(1), M * k})).relu_().view({B, -1, M, k});
   if (!rest_.is_empty()) y = rest_->forward(y);
-  return y.amax(-1);  // [B, D, M]
+  return ops::max_over(y, -1);  // [B, D, M]
 }
 
 }  // namespace hdmnet::model

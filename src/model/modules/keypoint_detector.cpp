@@ -2,6 +2,7 @@
 
 #include "hdmnet/model/ops/gather.h"
 #include "hdmnet/model/ops/knn.h"
+#include "hdmnet/model/ops/max_over.h"
 #include "hdmnet/model/ops/sampling.h"
 
 namespace hdmnet::model {
@@ -36,8 +37,8 @@ DetectorOutput KeypointDetectorImpl::forward(const torch::Tensor& xyz, const tor
   // Step 2: group the k nearest neighbours of each candidate in the layer's full input.
   auto [grouped, neighbors] = group_neighbors(candidates, xyz, features, layer_.k);
   // Steps 3-4: embedding and attention over the k neighbours.
-  const auto E = grouping_->forward(grouped);    // [B, C, M, k]
-  const auto a = torch::softmax(E.amax(1), -1);  // [B, M, k]
+  const auto E = grouping_->forward(grouped);              // [B, C, M, k]
+  const auto a = torch::softmax(ops::max_over(E, 1), -1);  // [B, M, k]
   DetectorOutput out;
   out.keypoints = (a.unsqueeze(-1) * neighbors).sum(2);  // step 5
   out.attentive_feature = (E * a.unsqueeze(1)).sum(-1);  // step 6

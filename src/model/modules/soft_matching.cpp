@@ -1,6 +1,7 @@
 #include "hdmnet/model/modules/soft_matching.h"
 
 #include "hdmnet/model/ops/gather.h"
+#include "hdmnet/model/ops/max_over.h"
 
 namespace hdmnet::model {
 
@@ -47,7 +48,7 @@ SoftMatchingResult SoftMatchingImpl::forward(const torch::Tensor& features, cons
     f = f * mask_->forward(mask_input).unsqueeze(-1);  // per-channel mask before the channel max
   }
   SoftMatchingResult r;
-  r.attention = torch::softmax(f.amax(1), -1);                            // [B, N, k]
+  r.attention = torch::softmax(ops::max_over(f, 1), -1);                  // [B, N, k]
   r.correspondence = (r.attention.unsqueeze(-1) * candidate_xyz).sum(2);  // [B, N, 3]
   r.features = (f * r.attention.unsqueeze(1)).sum(-1);                    // [B, W, N]
   if (!confidence_head_.is_empty()) r.confidence = torch::sigmoid(confidence_head_->forward(r.features)).squeeze(1);
