@@ -1,7 +1,9 @@
 // hdmnet train: the three training stages of docs/model.md "Training stages", on one process or several (torchrun
 // variables).
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 
 #include "commands.h"
 #include "hdmnet/core/error.h"
@@ -10,6 +12,44 @@
 #include "hdmnet/train/trainer.h"
 
 namespace hdmnet::cli {
+
+namespace {
+volatile std::sig_atomic_t g_stop_signal = 0;  // the signal that asked the run to stop; 0: none
+
+void request_stop(int sig) { g_stop_signal = sig; }
+
+// While alive, SIGINT and SIGTERM ask the trainer to checkpoint and stop (TrainOptions::stop_requested) instead of
+// ending the process and the steps since the last checkpoint; the previous handlers come back afterwards. A signal
+// the process was started ignoring stays ignored (a shell script's background jobs ignore SIGINT:
+// scripts/two_ranks.sh passes Ctrl-C on to its ranks as SIGTERM).
+class StopOnSignals {
+ public:
+  StopOnSignals() {
+    install(SIGINT, previous_int_);
+    install(SIGTERM, previous_term_);
+  }
+  ~StopOnSignals() {
+    sigaction(SIGINT, &previous_int_, nullptr);
+    sigaction(SIGTERM, &previous_term_, nullptr);
+  }
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+
+ private:
+  static void install(int sig, struct sigaction& previous) {
+    sigaction(sig, nullptr, &previous);
+    if (previous.sa_handler == SIG_IGN) return;
+    struct sigaction action {};
+    action.sa_handler = request_stop;
+    // Blocking reads (the loader, Gloo) go on, the trainer polls after each step; a second Ctrl-C ends the process.
+    action.sa_flags = SA_RESTART | SA_RESETHAND;
+    sigemptyset(&action.sa_mask);
+    sigaction(sig, &action, nullptr);
+  }
+  struct sigaction previous_int_ {
+  }, previous_term_{};
+};
+}  // namespace
 
 Command add_train_command(CLI::App& app) {
   struct Args {
@@ -147,6 +187,7 @@ Command add_train_command(CLI::App& app) {
             o.train_data.min_gap = a->min_gap;
             if (a->val_sequences != "none")
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
+            o.stop_requested = [] { return g_stop_signal != 0; };
             train::Trainer trainer(o, train::Distributed::from_variables(std::getenv));
             if (a->benchmark > 0) {
               const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);
@@ -154,8 +195,13 @@ Command add_train_command(CLI::App& app) {
               std::printf("%s\n", p.to_json().dump().c_str());
               return 0;
             }
-            const bool finished = trainer.run();
+            const bool finished = [&] {
+              const StopOnSignals signals;  // Ctrl-C / SIGTERM: checkpoint after the current step, then stop
+              return trainer.run();
+            }();
             std::printf("training run in %s (last.pt, best.pt, train_log.jsonl, curves.png)\n", o.out_dir.c_str());
+            if (g_stop_signal != 0)
+              std::printf("interrupted (%s): checkpointed after the step it arrived in\n", strsignal(g_stop_signal));
             if (!finished) {
               std::printf("stopped before the last epoch: continue with the same command and --resume\n");
               return 75;  // EX_TEMPFAIL: scripts tell an interrupted run from a finished one

@@ -674,6 +674,7 @@ bool Trainer::run() {
   ProgressBar bar(std::string("train ") + stage_name(s.o.stage), bar_steps, 10.0, resumed_steps);
   int64_t steps_this_run = 0;
   bool stop = false;
+  std::string stop_reason;  // max_steps, max_hours or interrupted
 
   while (s.epoch < s.o.epochs && !stop) {
     s.set_lr(s.lr_for_epoch(s.epoch));
@@ -715,11 +716,16 @@ bool Trainer::run() {
         t_window = std::chrono::steady_clock::now();
       }
       if (s.o.checkpoint_every_steps > 0 && s.step % s.o.checkpoint_every_steps == 0) s.save("last.pt");
-      bool out_of_time = s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600;
+      const bool out_of_time = s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600;
+      const bool asked = s.o.stop_requested && s.o.stop_requested();
       // Every rank must stop at the same step (a rank still training would wait for the others forever): the
-      // clocks differ, so they stop when any of them has run out.
-      if (s.dist && s.o.max_hours > 0) out_of_time = s.dist->all_reduce_max(out_of_time ? 1.0 : 0.0) > 0;
-      if ((s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps) || out_of_time) {
+      // clocks differ, and a signal may reach one rank only, so they stop when any of them wants to.
+      double why = asked ? 2 : out_of_time ? 1 : 0;
+      if (s.dist && (s.o.max_hours > 0 || s.o.stop_requested)) why = s.dist->all_reduce_max(why);
+      if (why > 0) stop_reason = why > 1 ? "interrupted" : "max_hours";
+      if (s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps && stop_reason.empty())
+        stop_reason = "max_steps";
+      if (!stop_reason.empty()) {
         stop = true;
         break;
       }
@@ -772,6 +778,7 @@ bool Trainer::run() {
               {"step", s.step},
               {"epoch", s.epoch},
               {"stopped_early", stop},
+              {"stop_reason", stop_reason},
               {"elapsed_s", seconds_since(t_start)}});
   return !stop;
 }

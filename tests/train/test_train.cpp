@@ -134,6 +134,32 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_THROW({ train::Trainer again(options(dir.file("a"), 2)); }, FileError);
 }
 
+TEST(Train, AStopRequestCheckpointsItsStepAndTheRunResumesExactly) {
+  hdmnet::test::TempDir dir;
+  {
+    train::Trainer a(options(dir.file("a"), 2));  // four steps in one go
+    EXPECT_TRUE(a.run());
+  }
+  int polls = 0;
+  {
+    auto o = options(dir.file("b"), 2);
+    o.checkpoint_every_steps = 100;                   // no periodic checkpoint within the epoch: only the stop's
+    o.stop_requested = [&] { return ++polls >= 3; };  // polled after every step: asked after the third
+    train::Trainer b(o);
+    EXPECT_FALSE(b.run());
+  }
+  EXPECT_EQ(polls, 3);
+  const std::string log = read_text(dir.file("b/train_log.jsonl"));
+  EXPECT_NE(log.find("\"step\":3,\"stop_reason\":\"interrupted\",\"stopped_early\":true"), std::string::npos) << log;
+  {
+    auto o = options(dir.file("b"), 2);
+    o.resume = true;
+    train::Trainer b(o);
+    EXPECT_TRUE(b.run());  // the fourth step
+  }
+  EXPECT_LT(max_difference(weights(dir.file("a/last.pt")), weights(dir.file("b/last.pt"))), 1e-6);
+}
+
 TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   hdmnet::test::TempDir dir;
   // A common starting point, then two steps of stage full with and without --train-detector.

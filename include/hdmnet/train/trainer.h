@@ -4,6 +4,7 @@
 
 #include <array>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -90,6 +91,10 @@ struct TrainOptions {
   bool val_both_directions = false;  ///< validate on each pair and on its reverse (with_reversed_pairs)
   int max_total_steps = 0;           ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
   double max_hours = 0;              ///< stop (with a checkpoint) after this wall time; 0 = no limit
+  /// Polled after every step: true stops the run with a checkpoint, as max_hours does (`hdmnet train` sets it on
+  /// SIGINT / SIGTERM, so that Ctrl-C or a scheduler's kill loses no steps). With several ranks, one rank's request
+  /// stops them all at the same step. Not part of the run's options.json.
+  std::function<bool()> stop_requested;
 
   nlohmann::json to_json() const;
 };
