@@ -86,6 +86,7 @@ class RefinedMethod : public RegistrationMethod {
                   " m, the refinement at " + std::to_string(preprocess_.voxel_size_m) + " m; they must agree");
   }
   std::string name() const override { return name_; }
+  std::string variant() const override { return base_->variant(); }
   PreprocessOptions preprocessing() const override { return preprocess_; }
 
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {

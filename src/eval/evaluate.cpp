@@ -288,7 +288,8 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
     if (methods.back()->name() != name)
       throw Error("method '" + name + "' reports its name as '" + methods.back()->name() + "'");
     method_options[name] = config.resolved();
-    method_labels[name] = registry.label(name);
+    const std::string variant = methods.back()->variant();  // a network's ablation or HRegNet mode, named
+    method_labels[name] = registry.label(name) + (variant.empty() ? "" : " (" + variant + ")");
   }
 
   std::vector<ScanPair> all_pairs = load_eval_pairs(o.data);

@@ -169,6 +169,8 @@ HDMNetRegistration& HDMNetRegistration::operator=(HDMNetRegistration&&) noexcept
 bool HDMNetRegistration::trained() const { return impl_->info.trained(); }
 const std::string& HDMNetRegistration::model_path() const { return impl_->options.model_path; }
 
+std::string HDMNetRegistration::variant() const { return impl_->net->options().variant(); }
+
 std::string HDMNetRegistration::describe() const { return describe_text(impl_->options.model_path, trained()); }
 
 PreprocessOptions HDMNetRegistration::preprocessing() const {

@@ -57,6 +57,21 @@ void HDMNetOptions::validate() const {
   if (neighborhood_k <= 0 || neighborhood_k > m3) fail("neighborhood_k must be in 1.." + std::to_string(m3));
 }
 
+std::string HDMNetOptions::variant() const {
+  std::vector<std::string> parts;
+  if (hregnet_mode) {
+    parts.push_back("HRegNet coarse layer");
+  } else {
+    if (!double_matching) parts.push_back("w/o DM");
+    if (!sparse_to_denser) parts.push_back("w/o STD");
+    if (!feature_similarity) parts.push_back("w/o f_s");
+  }
+  if (!mask) parts.push_back("w/o mask");
+  std::string text;
+  for (const auto& p : parts) text += (text.empty() ? "" : ", ") + p;
+  return text;
+}
+
 nlohmann::json HDMNetOptions::to_json() const {
   nlohmann::json layers_j = nlohmann::json::array();
   for (const auto& L : layers)

@@ -148,6 +148,28 @@ TEST(HDMNetRegistration, FindShippedModelTakesTheFirstFolderThatHasIt) {
   EXPECT_EQ(find_shipped_model({dir.file("a")}), "");
 }
 
+TEST(HDMNetRegistration, ItsVariantNamesTheCheckpointsArchitecture) {
+  hdmnet::test::TempDir dir;
+  const auto variant_of = [&](const HDMNetOptions& o) {
+    HDMNet net(o);
+    save_checkpoint(dir.file("v.pt"), net, {{"trained", true}});
+    return HDMNetRegistration({dir.file("v.pt"), "cpu", 4}).variant();
+  };
+  EXPECT_EQ(variant_of(tiny()), "");  // HDMNet itself
+  HDMNetOptions o = tiny();
+  o.double_matching = false;
+  o.mask = false;
+  EXPECT_EQ(variant_of(o), "w/o DM, w/o mask");
+  o = tiny();
+  o.sparse_to_denser = false;
+  o.feature_similarity = false;
+  EXPECT_EQ(variant_of(o), "w/o STD, w/o f_s");
+  o = tiny();
+  o.hregnet_mode = true;
+  o.double_matching = false;  // HRegNet's coarse layer has no DM, STD or f_s to name
+  EXPECT_EQ(variant_of(o), "HRegNet coarse layer");
+}
+
 TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   hdmnet::test::TempDir dir;
   torch::manual_seed(22);

@@ -32,6 +32,10 @@ class RegistrationMethod {
   virtual ~RegistrationMethod() = default;
   /// Short stable name used by --methods and in reports: "icp_p2p", "hdmnet", ...
   virtual std::string name() const = 0;
+  /// What sets this instance apart from the method its name stands for, for tables and legends; empty when
+  /// nothing does. A network reports an architecture other than its default (an ablation, HRegNet's coarse layer),
+  /// so that a table labelled "HDMNet" holds HDMNet.
+  virtual std::string variant() const { return ""; }
   /// How the harness prepares this method's input from a raw scan (voxel size, sample count). The time of this
   /// step counts in the end-to-end time, not in method_time_ms.
   virtual PreprocessOptions preprocessing() const = 0;

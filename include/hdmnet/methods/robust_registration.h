@@ -51,6 +51,7 @@ class RobustRegistration : public RegistrationMethod {
                      const RobustRegistrationOptions& options = {});
 
   std::string name() const override { return "hdmnet_robust"; }
+  std::string variant() const override { return network_->variant(); }
   /// The network's voxel size without sampling: the method draws its own samplings of the voxelised clouds.
   PreprocessOptions preprocessing() const override;
   /// Voxelised clouds (prepare_pair with preprocessing()). stage_times_ms: "samplings", "yaw_hypotheses",

@@ -69,6 +69,9 @@ class HDMNetRegistration : public RegistrationMethod {
   HDMNetRegistration& operator=(HDMNetRegistration&&) noexcept;
 
   std::string name() const override { return "hdmnet"; }
+  /// The checkpoint's architecture where it is not HDMNet's: "HRegNet coarse layer", or its ablations ("w/o DM,
+  /// w/o mask", Table 2's names).
+  std::string variant() const override;
   PreprocessOptions preprocessing() const override;
   /// Clouds already voxelised and sampled to preprocessing().num_points (prepare_pair with preprocessing()).
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;

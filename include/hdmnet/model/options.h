@@ -54,6 +54,9 @@ struct HDMNetOptions {
 
   nlohmann::json to_json() const;
   static HDMNetOptions from_json(const nlohmann::json& j);
+  /// The ablation switches that are not HDMNet's, in Table 2's names ("w/o DM, w/o mask"), or "HRegNet coarse
+  /// layer" (which has no DM, STD or f_s to switch); empty for HDMNet itself.
+  std::string variant() const;
   /// Human-readable differences ("layers[0].k: 64 vs 32"); empty when equal.
   std::vector<std::string> differences(const HDMNetOptions& other) const;
 };
