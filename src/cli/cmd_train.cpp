@@ -1,5 +1,6 @@
 // hdmnet train: the three training stages of docs/model.md "Training stages", on one process or several (torchrun
 // variables).
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -14,9 +15,10 @@
 namespace hdmnet::cli {
 
 namespace {
-volatile std::sig_atomic_t g_stop_signal = 0;  // the signal that asked the run to stop; 0: none
+std::atomic<int> g_stop_signal{0};  // the signal that asked the run to stop; 0: none (the main thread polls it)
+static_assert(std::atomic<int>::is_always_lock_free, "a signal handler may only touch lock-free atomics");
 
-void request_stop(int sig) { g_stop_signal = sig; }
+void request_stop(int sig) { g_stop_signal.store(sig); }
 
 // While alive, SIGINT and SIGTERM ask the trainer to checkpoint and stop (TrainOptions::stop_requested) instead of
 // ending the process and the steps since the last checkpoint; the previous handlers come back afterwards. A signal
@@ -41,8 +43,9 @@ class StopOnSignals {
     if (previous.sa_handler == SIG_IGN) return;
     struct sigaction action {};
     action.sa_handler = request_stop;
-    // Blocking reads (the loader, Gloo) go on, the trainer polls after each step; a second Ctrl-C ends the process.
-    action.sa_flags = SA_RESTART | SA_RESETHAND;
+    // Blocking reads (the loader, Gloo) go on, the trainer polls after each step. A second Ctrl-C ends the process;
+    // SIGTERM does not (a scheduler may send it to the whole process group and again through scripts/two_ranks.sh).
+    action.sa_flags = SA_RESTART | (sig == SIGINT ? SA_RESETHAND : 0);
     sigemptyset(&action.sa_mask);
     sigaction(sig, &action, nullptr);
   }
@@ -187,7 +190,7 @@ Command add_train_command(CLI::App& app) {
             o.train_data.min_gap = a->min_gap;
             if (a->val_sequences != "none")
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
-            o.stop_requested = [] { return g_stop_signal != 0; };
+            o.stop_requested = [] { return g_stop_signal.load() != 0; };
             train::Trainer trainer(o, train::Distributed::from_variables(std::getenv));
             if (a->benchmark > 0) {
               const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);
@@ -200,8 +203,9 @@ Command add_train_command(CLI::App& app) {
               return trainer.run();
             }();
             std::printf("training run in %s (last.pt, best.pt, train_log.jsonl, curves.png)\n", o.out_dir.c_str());
-            if (g_stop_signal != 0)
-              std::printf("interrupted (%s): checkpointed after the step it arrived in\n", strsignal(g_stop_signal));
+            if (!finished && g_stop_signal.load() != 0)
+              std::printf("interrupted (%s): checkpointed after the step it arrived in\n",
+                          strsignal(g_stop_signal.load()));
             if (!finished) {
               std::printf("stopped before the last epoch: continue with the same command and --resume\n");
               return 75;  // EX_TEMPFAIL: scripts tell an interrupted run from a finished one

@@ -143,6 +143,15 @@ TEST(Ops, MaxOverMatchesLoopsAndAmaxsGradientBehindAReLU) {
     // keepdim keeps the reduced dimension as 1.
     EXPECT_TRUE(torch::equal(ops::max_over(x, dim, true), x.amax(dim, true)));
   }
+  // Positive ties (a cloud padded with repeated points groups identical neighbours): split as amax splits them.
+  const auto base = torch::randn({2, 3, 4, 1}).abs() + 0.5;
+  const auto tied = torch::cat({base, base, base * 0.5, base}, -1);  // the maximum three times over k
+  const auto upstream = torch::randn({2, 3, 4});
+  const auto ours = tied.clone().requires_grad_(true), ref = tied.clone().requires_grad_(true);
+  ops::max_over(ours, -1).backward(upstream);
+  ref.amax(-1).backward(upstream);
+  EXPECT_TRUE(torch::allclose(ours.grad(), ref.grad()));
+  EXPECT_TRUE(torch::allclose(ours.grad().select(-1, 0), upstream / 3));
 }
 
 TEST(Ops, MaxOverGradientMatchesFiniteDifferences) {
@@ -171,6 +180,14 @@ TEST(Ops, PairwiseDistancesMatchLoopsAndCdistsGradient) {
   EXPECT_TRUE(torch::allclose(ours_a.grad(), ref_a.grad(), 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(ours_b.grad(), ref_b.grad(), 1e-5, 1e-5));
   EXPECT_TRUE(torch::isfinite(ours_a.grad()).all().item<bool>());
+  // Far from the origin (coordinates of 100 m, differences of millimetres) the gradient stays as precise as
+  // cdist's, which forms each difference directly (uncentred products would be off by about 0.02 here).
+  const auto far_a = (a * 0.001 + 100).requires_grad_(true), far_b = (b * 0.001 + 100).requires_grad_(true);
+  ops::pairwise_distances(far_a, far_b).backward(upstream);
+  const auto ref_far_a = (a * 0.001 + 100).requires_grad_(true);
+  torch::cdist(ref_far_a, (b * 0.001 + 100)).backward(upstream);
+  EXPECT_TRUE(torch::allclose(far_a.grad(), ref_far_a.grad(), 1e-3, 1e-3))
+      << (far_a.grad() - ref_far_a.grad()).abs().max().item<float>();
   // Only one side learning (the losses' detached targets).
   const auto only_a = a.clone().requires_grad_(true);
   ops::pairwise_distances(only_a, b).backward(upstream);

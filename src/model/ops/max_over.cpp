@@ -26,7 +26,12 @@ struct MaxOver : torch::autograd::Function<MaxOver> {
       y = y.unsqueeze(dim);
       g = g.unsqueeze(dim);
     }
-    return {g * saved[0].eq(y), torch::Tensor(), torch::Tensor()};
+    // amax's gradient, split evenly among tied entries (a cloud padded with repeated points has positive ties over
+    // the neighbours), with the tie mask and its count in x's own type rather than amax's int64.
+    auto mask = torch::empty_like(saved[0]);
+    torch::eq_out(mask, saved[0], y);
+    const auto share = g / mask.sum(dim, /*keepdim=*/true);
+    return {mask.mul_(share), torch::Tensor(), torch::Tensor()};
   }
 };
 }  // namespace

@@ -16,7 +16,11 @@ struct PairwiseDistances : torch::autograd::Function<PairwiseDistances> {
   }
   static variable_list backward(AutogradContext* ctx, variable_list grad) {
     const auto saved = ctx->get_saved_variables();
-    const auto &a = saved[0], &b = saved[1], &d = saved[2];
+    // Centred on b's mean (the distances do not change): a * rowsum(w) - w b cancels terms of the size of |a|, so
+    // coordinates far from the origin would lose the precision of a short difference.
+    const auto centre = saved[1].mean(1, /*keepdim=*/true);
+    const auto a = saved[0] - centre, b = saved[1] - centre;
+    const auto& d = saved[2];
     const auto w = torch::where(d > 0, grad[0] / d, torch::zeros_like(d));  // [B, M, N]
     torch::Tensor grad_a, grad_b;                                           // undefined: no gradient wanted
     if (ctx->needs_input_grad(0)) grad_a = a * w.sum(2, true) - torch::bmm(w, b);
