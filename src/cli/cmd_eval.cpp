@@ -26,12 +26,12 @@ std::vector<std::string> split_commas(const std::string& s) {
   return out;
 }
 
-void print_outputs(const std::string& out, const EvalReport& r) {
+// The table, the files written (eval-compare writes no pairs.csv: its records stay in the runs it compares), and
+// notes on completeness and on the validity flag.
+void print_outputs(const std::string& out, const EvalReport& r, bool pairs_csv = true) {
   std::printf("\n%s\n", r.table_markdown.c_str());
-  std::printf(
-      "wrote %s/{pairs.csv, summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
-      "recall_curves.png}\n",
-      out.c_str());
+  std::printf("wrote %s/{%ssummary.json, table.md, options.json, recall_rte.png, recall_rre.png, recall_curves.png}\n",
+              out.c_str(), pairs_csv ? "pairs.csv, " : "");
   if (!r.complete) std::printf("note: the run is incomplete (not every pair has a record for every method)\n");
   for (const auto& s : r.summaries) {  // the validity flag of the methods that declined some estimates
     if (!s.flag.declined) continue;
@@ -201,12 +201,7 @@ Command add_eval_compare_command(CLI::App& app) {
           const auto eq = r.find('=');
           runs.push_back(eq == std::string::npos ? ComparedRun{r, ""} : ComparedRun{r.substr(0, eq), r.substr(eq + 1)});
         }
-        const EvalReport r = compare_evaluations(runs, a->method, a->out, a->title);
-        std::printf("\n%s\n", r.table_markdown.c_str());
-        std::printf(
-            "wrote %s/{summary.json, table.md, options.json, recall_rte.png, recall_rre.png, "
-            "recall_curves.png}\n",
-            a->out.c_str());
+        print_outputs(a->out, compare_evaluations(runs, a->method, a->out, a->title), /*pairs_csv=*/false);
         return 0;
       }};
 }
