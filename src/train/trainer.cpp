@@ -673,10 +673,9 @@ bool Trainer::run() {
                               : total_steps;
   ProgressBar bar(std::string("train ") + stage_name(s.o.stage), bar_steps, 10.0, resumed_steps);
   int64_t steps_this_run = 0;
-  bool stop = false;
-  std::string stop_reason;  // max_steps, max_hours or interrupted
+  std::string stop_reason;  // why the run stopped early (max_steps, max_hours or interrupted); empty: it did not
 
-  while (s.epoch < s.o.epochs && !stop) {
+  while (s.epoch < s.o.epochs && stop_reason.empty()) {
     s.set_lr(s.lr_for_epoch(s.epoch));
     s.set_modes();
     s.train_loader->start_epoch(s.epoch, s.position);
@@ -725,12 +724,9 @@ bool Trainer::run() {
       if (why > 0) stop_reason = why > 1 ? "interrupted" : "max_hours";
       if (s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps && stop_reason.empty())
         stop_reason = "max_steps";
-      if (!stop_reason.empty()) {
-        stop = true;
-        break;
-      }
+      if (!stop_reason.empty()) break;
     }
-    if (stop) break;
+    if (!stop_reason.empty()) break;
     // Epoch end: validate, keep the best, checkpoint.
     const EpochValidation v = s.validate();
     s.log_line({{"type", "val"},
@@ -755,7 +751,8 @@ bool Trainer::run() {
     s.save("last.pt");
     if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
   }
-  if (stop) {
+  const bool stopped_early = !stop_reason.empty();
+  if (stopped_early) {
     s.save("last.pt");
     if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
   }
@@ -777,10 +774,10 @@ bool Trainer::run() {
   s.log_line({{"type", "end"},
               {"step", s.step},
               {"epoch", s.epoch},
-              {"stopped_early", stop},
+              {"stopped_early", stopped_early},
               {"stop_reason", stop_reason},
               {"elapsed_s", seconds_since(t_start)}});
-  return !stop;
+  return !stopped_early;
 }
 
 }  // namespace hdmnet::train
