@@ -13,6 +13,9 @@
 # From session 9 the training pairs are every spacing from MIN_GAP to 10 frames (--min-gap; validation stays at 10):
 # pairs always 10 frames apart taught the network their motion as a prior, and it missed consecutive real frames.
 # MIN_GAP=0 trains on spacing 10 alone, as sessions 3-8 did.
+# From session 10 half of the training pairs are 10 frames apart (GAP_SHARE; session 9's uniform mix gave spacing 10
+# a tenth of the pairs, and the 10-frame validation pairs got worse), and the validation covers spacings 1-9 too
+# (VAL_MIN_GAP; best.pt is chosen on both validations, weighted as the training pairs are).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HDMNET=${HDMNET:-build/bin/hdmnet}
@@ -21,6 +24,8 @@ RUN=${RUN:-runs/long_b}
 INIT=${INIT:-runs/detector_ab/learns/last.pt}
 MAX_HOURS=${MAX_HOURS:-1}
 MIN_GAP=${MIN_GAP:-1}
+GAP_SHARE=${GAP_SHARE:-0.5}
+VAL_MIN_GAP=${VAL_MIN_GAP:-1}
 PORT=${PORT:-29541}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 
@@ -29,7 +34,8 @@ args=(train --stage full --root "$DATA" --train-sequences 00-05 --val-sequences 
       --lr 0.0005 --lr-step-epochs 50 --descriptor-loss nce --full-matching-weight 1 --augment-yaw-deg 20
       --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
       --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1 --max-hours "$MAX_HOURS" --out "$RUN")
-[ "$MIN_GAP" -gt 0 ] && args+=(--min-gap "$MIN_GAP")
+[ "$MIN_GAP" -gt 0 ] && args+=(--min-gap "$MIN_GAP" --gap-share "$GAP_SHARE")
+[ "$VAL_MIN_GAP" -gt 0 ] && args+=(--val-min-gap "$VAL_MIN_GAP")
 if [ -f "$RUN/last.pt" ]; then
   args+=(--resume)
 else

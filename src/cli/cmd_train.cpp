@@ -60,10 +60,10 @@ Command add_train_command(CLI::App& app) {
     std::string stage = "full", dataset = "kitti", root, val_root, pairs_dir, preset = "small";
     std::string nuscenes_version = "v1.0-trainval";
     std::string train_sequences = "00-05", val_sequences = "06-07";
-    int gap = 0, min_gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
+    int gap = 0, min_gap = 0, val_min_gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
     std::vector<int> keypoints;
     std::string profile_trace;
-    double cache_gib = 4;
+    double cache_gib = 4, gap_share = 0;
     bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false;
   };
   auto a = std::make_shared<Args>();
@@ -84,7 +84,15 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--val-sequences", a->val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a->gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
   sub->add_option("--min-gap", a->min_gap,
-                  "Training pairs at every spacing from this to --gap (varied spacing; validation keeps --gap)")
+                  "Training pairs at every spacing from this to --gap (varied spacing; validation keeps --gap, see "
+                  "--val-min-gap)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--gap-share", a->gap_share,
+                  "With --min-gap: the share of training pairs at --gap itself (0: each spacing equally)")
+      ->check(CLI::Range(0.0, 0.99));
+  sub->add_option("--val-min-gap", a->val_min_gap,
+                  "Also validate on pairs this to --gap - 1 apart; best.pt is chosen on both validations, weighted "
+                  "as the training pairs")
       ->check(CLI::PositiveNumber);
   sub->add_option("--out", a->o.out_dir,
                   "Run folder: last.pt, best.pt, train_log.jsonl, curves.png (required unless "
@@ -188,6 +196,8 @@ Command add_train_command(CLI::App& app) {
             };
             o.train_data = spec(a->root, a->train_sequences);
             o.train_data.min_gap = a->min_gap;
+            o.train_data.gap_share = a->gap_share;
+            o.val_min_gap = a->val_min_gap;
             if (a->val_sequences != "none")
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             o.stop_requested = [] { return g_stop_signal.load() != 0; };

@@ -1,5 +1,7 @@
 #include "hdmnet/data/dataset.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "hdmnet/core/error.h"
@@ -17,14 +19,28 @@ DatasetFormat parse_dataset_format(const std::string& name) {
   throw Error("unknown dataset format '" + name + "' (expected kitti or nuscenes)");
 }
 
+int spacing_of(const DatasetSpec& spec) {
+  return spec.gap > 0 ? spec.gap : (spec.format == DatasetFormat::kKitti ? 10 : 2);
+}
+
+double longest_spacing_share(const DatasetSpec& spec) {
+  if (spec.min_gap <= 0) return 1;
+  return spec.gap_share > 0 ? spec.gap_share : 1.0 / (spacing_of(spec) - spec.min_gap + 1);
+}
+
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
   if (spec.root.empty()) throw Error("dataset: no root folder");
   const bool kitti = spec.format == DatasetFormat::kKitti;
   if (kitti && spec.sequences.empty()) throw Error("dataset " + spec.root + ": no KITTI sequences given");
-  const int gap = spec.gap > 0 ? spec.gap : (kitti ? 10 : 2);
+  const int gap = spacing_of(spec);
   if (spec.min_gap < 0 || spec.min_gap >= gap)
     throw Error("dataset " + spec.root + ": the smallest spacing (" + std::to_string(spec.min_gap) +
                 ") must be in 1.." + std::to_string(gap - 1) + ", below the spacing " + std::to_string(gap));
+  if (!(spec.gap_share >= 0 && spec.gap_share < 1))
+    throw Error("dataset " + spec.root + ": the share of pairs at the longest spacing must be in [0, 1), got " +
+                std::to_string(spec.gap_share));
+  if (spec.gap_share > 0 && spec.min_gap == 0)
+    throw Error("dataset " + spec.root + ": a share of pairs at the longest spacing needs varied spacing (min_gap)");
   if (!spec.pair_lists.empty()) {
     if (spec.min_gap > 0)
       throw Error("dataset " + spec.root + ": pair lists fix their pairs; varied spacing needs pairs from the " +
@@ -34,11 +50,26 @@ std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {
   }
   std::optional<NuscenesDataset> nuscenes;
   if (!kitti) nuscenes = load_nuscenes(spec.root, spec.nuscenes_version);
+  auto at_spacing = [&](int g) {
+    return kitti ? kitti_pairs_from_poses(spec.root, spec.sequences, g) : nuscenes_pairs(*nuscenes, g);
+  };
   std::vector<ScanPair> pairs;
-  for (int g = spec.min_gap > 0 ? spec.min_gap : gap; g <= gap; ++g) {
-    auto some = kitti ? kitti_pairs_from_poses(spec.root, spec.sequences, g) : nuscenes_pairs(*nuscenes, g);
+  for (int g = spec.min_gap > 0 ? spec.min_gap : gap; g < gap; ++g) {
+    auto some = at_spacing(g);
     pairs.insert(pairs.end(), some.begin(), some.end());
   }
+  const auto longest = at_spacing(gap);
+  // Copies of the longest spacing's pairs: share s of the whole wants copies = s / (1 - s) * shorter / longest.
+  std::size_t copies = 1;
+  if (spec.gap_share > 0 && !longest.empty())
+    copies = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(spec.gap_share / (1 - spec.gap_share) *
+                                                                           static_cast<double>(pairs.size()) /
+                                                                           static_cast<double>(longest.size()))));
+  for (std::size_t c = 0; c < copies; ++c)
+    for (ScanPair p : longest) {
+      if (c > 0) p.id += "#" + std::to_string(c + 1);
+      pairs.push_back(std::move(p));
+    }
   return pairs;
 }
 

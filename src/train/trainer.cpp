@@ -73,7 +73,8 @@ nlohmann::json TrainOptions::to_json() const {
                           {"sequences", d.sequences},
                           {"pair_lists", d.pair_lists},
                           {"gap", d.gap},
-                          {"min_gap", d.min_gap}};
+                          {"min_gap", d.min_gap},
+                          {"gap_share", d.gap_share}};
   };
   return {{"stage", stage_name(stage)},
           {"model", model.to_json()},
@@ -104,7 +105,8 @@ nlohmann::json TrainOptions::to_json() const {
           {"augment_reverse", augment_reverse},
           {"max_steps_per_epoch", max_steps_per_epoch},
           {"max_val_pairs", max_val_pairs},
-          {"val_both_directions", val_both_directions}};
+          {"val_both_directions", val_both_directions},
+          {"val_min_gap", val_min_gap}};
 }
 
 PhaseClock::PhaseClock() : last_(std::chrono::steady_clock::now()) {}
@@ -246,7 +248,10 @@ struct Trainer::State {
   std::unique_ptr<torch::optim::Adam> optimizer;
   std::vector<torch::Tensor> trainable;
   std::unique_ptr<PairLoader> train_loader;
-  std::unique_ptr<PairLoader> val_loader;  // null without validation data
+  std::unique_ptr<PairLoader> val_loader;        // null without validation data
+  std::unique_ptr<PairLoader> val_short_loader;  // the shorter spacings' validation (val_min_gap); may be null
+  double val_weight = 1;                         // of val_loader's loss in the selection loss (val_min_gap)
+  nlohmann::json selection_changed_from;         // set on a resume that validates otherwise than the run did
   // Position (what --resume restores).
   int epoch = 0;
   std::size_t position = 0;  // samples of this rank already consumed in `epoch`
@@ -372,6 +377,7 @@ struct Trainer::State {
                             {"position", position},
                             {"step", step},
                             {"best_val_loss", best_val_loss},
+                            {"selection", selection()},
                             {"stage", stage_name(o.stage)},
                             {"sensor_mounting", o.sensor_mounting},
                             {"world_size", dist ? dist->world_size() : 1}};
@@ -393,19 +399,24 @@ struct Trainer::State {
     });
   }
 
-  EpochValidation validate() {
+  // What best_val_loss measures: a resumed run that validates otherwise must not compare its losses with the old.
+  nlohmann::json selection() const {
+    return {{"val_min_gap", val_short_loader ? o.val_min_gap : 0}, {"val_weight", val_weight}};
+  }
+
+  EpochValidation validate(PairLoader* loader) {
     EpochValidation v;
     if (o.stage != Stage::kFull) v.recall = v.rte_mean_m = v.rre_mean_deg = NAN;  // no registration before stage 2
-    if (!val_loader) return v;
+    if (!loader) return v;
     net->eval();
     torch::NoGradGuard no_grad;
-    val_loader->start_epoch(0);
+    loader->start_epoch(0);
     std::vector<PairError> errors;
     std::array<double, 3> inlier_sum{}, inlier_n{}, repeat_sum{};
     double top5_sum = 0;
     double loss_sum = 0;
     std::size_t n = 0;
-    while (auto sample = val_loader->next()) {
+    while (auto sample = loader->next()) {
       std::vector<PairSample> one;
       one.push_back(std::move(*sample));
       const Batch b = make_batch(one, device);
@@ -485,6 +496,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
 
   // Weights: from the run being resumed, from the previous stage, or fresh.
   torch::serialize::InputArchive optimizer_state;
+  nlohmann::json resumed_selection;  // what the resumed run's best_val_loss measured
   if (s.o.resume) {
     std::optional<std::string> resumed_mounting;  // absent in runs from before the option: not checked
     s.net = model::load_checkpoint(last, s.device, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
@@ -501,6 +513,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       // JSON has no infinity: "no validation yet" is stored as null.
       s.best_val_loss = j.at("best_val_loss").is_null() ? std::numeric_limits<double>::infinity()
                                                         : j.at("best_val_loss").get<double>();
+      // Runs from before val_min_gap validated at their one spacing.
+      resumed_selection =
+          j.contains("selection") ? j.at("selection") : nlohmann::json{{"val_min_gap", 0}, {"val_weight", 1.0}};
       torch::Tensor rng;
       a.read("rng", rng);
       set_cpu_rng_state(rng);
@@ -595,6 +610,26 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     LoaderOptions vo = lo;  // the same samples at every validation, in list order
     vo.seed = s.o.seed + 1;
     if (!pairs.empty()) s.val_loader = std::make_unique<PairLoader>(pairs, vo);
+    if (s.o.val_min_gap > 0) {
+      // The shorter spacings: val_min_gap..gap-1, each once (one spacing alone when that is a single one).
+      DatasetSpec shorter = s.o.val_data;
+      shorter.gap = spacing_of(s.o.val_data) - 1;
+      shorter.min_gap = s.o.val_min_gap < shorter.gap ? s.o.val_min_gap : 0;
+      shorter.gap_share = 0;
+      if (shorter.gap < 1 || s.o.val_min_gap > shorter.gap)
+        throw Error("train: --val-min-gap " + std::to_string(s.o.val_min_gap) + " must be below the spacing " +
+                    std::to_string(spacing_of(s.o.val_data)));
+      std::vector<ScanPair> short_pairs = load_scan_pairs(shorter);
+      if (s.o.max_val_pairs > 0 && short_pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
+        short_pairs = evenly_spaced(short_pairs, static_cast<std::size_t>(s.o.max_val_pairs));
+      if (s.o.val_both_directions) short_pairs = with_reversed_pairs(short_pairs);
+      if (!short_pairs.empty()) s.val_short_loader = std::make_unique<PairLoader>(short_pairs, vo);
+      s.val_weight = s.val_short_loader ? longest_spacing_share(s.o.train_data) : 1;
+    }
+  }
+  if (s.o.resume && resumed_selection != s.selection()) {
+    s.best_val_loss = std::numeric_limits<double>::infinity();  // incomparable losses: best.pt is chosen afresh
+    s.selection_changed_from = resumed_selection;
   }
   lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));
   lo.shuffle = true;
@@ -656,6 +691,12 @@ bool Trainer::run() {
     s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
     if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
     if (keep_options) s.log_line({{"type", "resume"}, {"step", s.step}, {"options", s.o.to_json()}});
+    if (!s.selection_changed_from.is_null()) {
+      s.log_line(
+          {{"type", "selection_changed"}, {"step", s.step}, {"from", s.selection_changed_from}, {"to", s.selection()}});
+      std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
+                  s.selection_changed_from.dump().c_str(), s.selection().dump().c_str());
+    }
   }
   const auto t_start = std::chrono::steady_clock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0
@@ -728,24 +769,39 @@ bool Trainer::run() {
     }
     if (!stop_reason.empty()) break;
     // Epoch end: validate, keep the best, checkpoint.
-    const EpochValidation v = s.validate();
-    s.log_line({{"type", "val"},
-                {"step", s.step},
-                {"epoch", s.epoch},
-                {"loss", v.loss},
-                {"pairs", v.pairs},
-                {"recall", v.recall},
-                {"rte_mean_m", v.rte_mean_m},
-                {"rre_mean_deg", v.rre_mean_deg},
-                {"inlier_ratio", v.inlier_ratio},
-                {"repeatability", v.repeatability},
-                {"coarse_top5_inlier_ratio", v.coarse_top5_inlier_ratio},
-                {"elapsed_s", seconds_since(t_start)}});
+    const EpochValidation v = s.validate(s.val_loader.get());
+    auto record = [&](const char* type, const EpochValidation& e) {
+      return nlohmann::json{{"type", type},
+                            {"step", s.step},
+                            {"epoch", s.epoch},
+                            {"loss", e.loss},
+                            {"pairs", e.pairs},
+                            {"recall", e.recall},
+                            {"rte_mean_m", e.rte_mean_m},
+                            {"rre_mean_deg", e.rre_mean_deg},
+                            {"inlier_ratio", e.inlier_ratio},
+                            {"repeatability", e.repeatability},
+                            {"coarse_top5_inlier_ratio", e.coarse_top5_inlier_ratio},
+                            {"elapsed_s", seconds_since(t_start)}};
+    };
+    // "val" keeps the spacing `gap` alone (comparable across the run's history); with val_min_gap the shorter
+    // spacings follow as "val_short", and best.pt is chosen on their weighted losses.
+    double selection_loss = v.loss;
+    nlohmann::json val_line = record("val", v);
+    std::optional<nlohmann::json> short_line;
+    if (s.val_short_loader) {
+      const EpochValidation vs = s.validate(s.val_short_loader.get());
+      short_line = record("val_short", vs);
+      if (v.pairs > 0 && vs.pairs > 0) selection_loss = s.val_weight * v.loss + (1 - s.val_weight) * vs.loss;
+      val_line["selection_loss"] = selection_loss;
+    }
+    s.log_line(val_line);
+    if (short_line) s.log_line(*short_line);
     s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
     ++s.epoch;
     s.position = 0;
-    if (v.pairs > 0 && v.loss < s.best_val_loss) {
-      s.best_val_loss = v.loss;
+    if (v.pairs > 0 && selection_loss < s.best_val_loss) {
+      s.best_val_loss = selection_loss;
       s.save("best.pt");
     }
     s.save("last.pt");

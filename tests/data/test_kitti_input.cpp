@@ -127,6 +127,40 @@ TEST(KittiInput, VariedSpacingListsEveryPairAtEachSpacingOnce) {
             std::string::npos);
 }
 
+TEST(KittiInput, AShareOfPairsAtTheLongestSpacingListsThemAgain) {
+  hdmnet::test::TempDir dir;
+  make_sequence(dir.path(), 6);  // frames 0-5
+  DatasetSpec spec;
+  spec.root = dir.path().string();
+  spec.sequences = {0};
+  spec.gap = 3;
+  spec.min_gap = 1;
+  spec.gap_share = 0.75;  // spacings 1 and 2 give 5 + 4 = 9 pairs; spacing 3 gives 3
+  EXPECT_NEAR(longest_spacing_share(spec), 0.75, 1e-12);
+  const auto pairs = load_scan_pairs(spec);
+  // By hand: copies = 0.75 / 0.25 * 9 / 3 = 9, so 9 + 9 * 3 = 36 pairs, 27 of them (75%) 3 frames apart.
+  ASSERT_EQ(pairs.size(), 36u);
+  std::set<std::string> ids;
+  int longest = 0;
+  for (const auto& p : pairs) {
+    ids.insert(p.id);
+    if (std::abs(p.T_target_source.translation().norm() - 1.5) < 1e-9) ++longest;
+  }
+  EXPECT_EQ(longest, 27);
+  EXPECT_EQ(ids.size(), pairs.size());  // the copies are named "#2" ... "#9"
+  EXPECT_EQ(ids.count("00/000000-000003#9"), 1u);
+  spec.gap_share = 0;
+  EXPECT_NEAR(longest_spacing_share(spec), 1.0 / 3, 1e-12);
+  EXPECT_EQ(load_scan_pairs(spec).size(), 12u);
+  spec.min_gap = 0;
+  EXPECT_EQ(longest_spacing_share(spec), 1.0);
+  spec.gap_share = 0.5;  // a share needs varied spacing
+  EXPECT_NE(error_of([&] { load_scan_pairs(spec); }).find("needs varied spacing"), std::string::npos);
+  spec.min_gap = 1;
+  spec.gap_share = 1;
+  EXPECT_NE(error_of([&] { load_scan_pairs(spec); }).find("must be in [0, 1)"), std::string::npos);
+}
+
 TEST(KittiInput, MissingPosesOrCalibNameTheFile) {
   hdmnet::test::TempDir dir;
   make_sequence(dir.path(), 3);

@@ -160,6 +160,52 @@ TEST(Train, AStopRequestCheckpointsItsStepAndTheRunResumesExactly) {
   EXPECT_LT(max_difference(weights(dir.file("a/last.pt")), weights(dir.file("b/last.pt"))), 1e-6);
 }
 
+TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses) {
+  hdmnet::test::TempDir dir;
+  auto o = options(dir.file("run"), 2);
+  o.train_data.min_gap = 2;  // spacings 2, 3 and 4, half of the pairs at 4
+  o.train_data.gap_share = 0.5;
+  o.val_data = o.train_data;
+  o.val_data.sequences = {1};
+  o.val_data.min_gap = 0;
+  o.val_data.gap_share = 0;
+  o.max_val_pairs = 2;
+  o.max_steps_per_epoch = 1;
+  {
+    train::Trainer t(o);  // epoch 0: the validation at spacing 4 alone
+    EXPECT_TRUE(t.run());
+  }
+  EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 1);
+  o.resume = true;
+  o.epochs = 2;
+  o.val_min_gap = 1;  // epoch 1: spacings 1-3 too
+  {
+    train::Trainer t(o);
+    EXPECT_TRUE(t.run());
+  }
+  std::vector<nlohmann::json> val, val_short, changed;
+  std::ifstream log(dir.file("run/train_log.jsonl"));
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.at("type") == "val") val.push_back(j);
+    if (j.at("type") == "val_short") val_short.push_back(j);
+    if (j.at("type") == "selection_changed") changed.push_back(j);
+  }
+  ASSERT_EQ(val.size(), 2u);
+  ASSERT_EQ(val_short.size(), 1u);
+  ASSERT_EQ(changed.size(), 1u);
+  EXPECT_EQ(changed[0].at("from").at("val_min_gap"), 0);
+  EXPECT_EQ(changed[0].at("to").at("val_min_gap"), 1);
+  EXPECT_FALSE(val[0].contains("selection_loss"));
+  EXPECT_EQ(val_short[0].at("pairs"), 2);
+  EXPECT_EQ(val_short[0].at("step"), 2);
+  // The weight is the training pairs' share at spacing 4 (0.5), worked by hand from the two logged losses.
+  const double expected = 0.5 * val[1].at("loss").get<double>() + 0.5 * val_short[0].at("loss").get<double>();
+  EXPECT_NEAR(val[1].at("selection_loss").get<double>(), expected, 1e-9);
+  // The old best loss measured another validation: the first new validation is the best whatever its loss.
+  EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 2);
+}
+
 TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   hdmnet::test::TempDir dir;
   // A common starting point, then two steps of stage full with and without --train-detector.

@@ -36,11 +36,22 @@ struct DatasetSpec {
   /// 1..gap-1: pairs at every spacing from min_gap to gap, in that order (training on varied spacing: pairs that
   /// are always `gap` apart teach a network the motion between them as a prior). 0: the one spacing `gap`.
   int min_gap = 0;
+  /// With min_gap: the share of the pairs at `gap` itself, which are listed several times to reach it (the longest
+  /// spacing is the hardest, and the benchmark's). 0: each spacing once, so `gap` holds about 1 / (gap - min_gap + 1).
+  double gap_share = 0;
   std::string nuscenes_version = "v1.0-trainval";
 };
 
-/// The pairs a spec names. Throws FileError for missing or malformed files (naming file and line).
+/// The pairs a spec names. Throws FileError for missing or malformed files (naming file and line). A pair listed
+/// again for `gap_share` has its id suffixed "#2", "#3", ... (ids stay unique; each copy is sampled afresh).
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec);
+
+/// The spacing `gap` a spec means (its default resolved: 10 frames for KITTI, 2 key frames for nuScenes).
+int spacing_of(const DatasetSpec& spec);
+
+/// The nominal share of a spec's pairs at its longest spacing: 1 without min_gap, else gap_share or, when that is 0,
+/// 1 / (gap - min_gap + 1).
+double longest_spacing_share(const DatasetSpec& spec);
 
 /// The pairs followed by each pair the other way round (source and target swapped, T inverted, id + "-reverse"):
 /// registration is used both ways, and pair lists run one way (../shared's real KITTI 00 lists run backwards).

@@ -89,8 +89,12 @@ struct TrainOptions {
   int max_steps_per_epoch = 0;       ///< 0 = the whole epoch
   int max_val_pairs = 0;             ///< 0 = every validation pair; else this many, spread evenly over the list
   bool val_both_directions = false;  ///< validate on each pair and on its reverse (with_reversed_pairs)
-  int max_total_steps = 0;           ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
-  double max_hours = 0;              ///< stop (with a checkpoint) after this wall time; 0 = no limit
+  /// Varied spacing (our addition): > 0 adds a second validation on pairs val_min_gap..gap-1 apart (max_val_pairs of
+  /// them, spread evenly, both directions as the first), and best.pt is chosen on the two validation losses weighted
+  /// as the training pairs are (longest_spacing_share(train_data) at `gap`). 0: the validation at `gap` alone.
+  int val_min_gap = 0;
+  int max_total_steps = 0;  ///< stop (with a checkpoint) after this many steps in this run; 0 = no limit
+  double max_hours = 0;     ///< stop (with a checkpoint) after this wall time; 0 = no limit
   /// Polled after every step: true stops the run with a checkpoint, as max_hours does (`hdmnet train` sets it on
   /// SIGINT / SIGTERM, so that Ctrl-C or a scheduler's kill loses no steps). With several ranks, one rank's request
   /// stops them all at the same step. Not part of the run's options.json.
