@@ -175,6 +175,8 @@ TEST(Ops, PairwiseDistancesMatchLoopsAndCdistsGradient) {
   const auto upstream = torch::randn({2, 5, 6});
   const auto ours_a = a.clone().requires_grad_(true), ours_b = b.clone().requires_grad_(true);
   ops::pairwise_distances(ours_a, ours_b).backward(upstream);
+  // The same forward with and without a gradient wanted (cdist alone in the second case).
+  EXPECT_TRUE(torch::equal(ops::pairwise_distances(ours_a, ours_b).detach(), d));
   const auto ref_a = a.clone().requires_grad_(true), ref_b = b.clone().requires_grad_(true);
   torch::cdist(ref_a, ref_b).backward(upstream);
   EXPECT_TRUE(torch::allclose(ours_a.grad(), ref_a.grad(), 1e-5, 1e-5));

@@ -33,6 +33,9 @@ struct PairwiseDistances : torch::autograd::Function<PairwiseDistances> {
 torch::Tensor pairwise_distances(const torch::Tensor& a, const torch::Tensor& b) {
   TORCH_CHECK(a.dim() == 3 && b.dim() == 3 && a.size(0) == b.size(0) && a.size(2) == b.size(2),
               "pairwise_distances: expected [B, M, C] and [B, N, C], got ", a.sizes(), " and ", b.sizes());
+  // With no gradient wanted (validation, inference), cdist alone: the Function would save its inputs for nothing.
+  if (!(torch::GradMode::is_enabled() && (a.requires_grad() || b.requires_grad())))
+    return torch::cdist(a, b, 2.0, /*compute_mode=donot_use_mm_for_euclid_dist*/ 2);
   return PairwiseDistances::apply(a, b);
 }
 
