@@ -616,6 +616,8 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       shorter.gap = spacing_of(s.o.val_data) - 1;
       shorter.min_gap = s.o.val_min_gap < shorter.gap ? s.o.val_min_gap : 0;
       shorter.gap_share = 0;
+      if (!shorter.pair_lists.empty())
+        throw Error("train: --val-min-gap needs validation pairs from the poses or tables; pair lists fix their pairs");
       if (shorter.gap < 1 || s.o.val_min_gap > shorter.gap)
         throw Error("train: --val-min-gap " + std::to_string(s.o.val_min_gap) + " must be below the spacing " +
                     std::to_string(spacing_of(s.o.val_data)));

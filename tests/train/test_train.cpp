@@ -204,6 +204,13 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
   EXPECT_NEAR(val[1].at("selection_loss").get<double>(), expected, 1e-9);
   // The old best loss measured another validation: the first new validation is the best whatever its loss.
   EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 2);
+  o.val_min_gap = 4;  // not below the validation spacing
+  try {
+    train::Trainer t(o);
+    ADD_FAILURE() << "--val-min-gap 4 at spacing 4 was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--val-min-gap 4 must be below the spacing 4"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
