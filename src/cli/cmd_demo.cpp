@@ -237,8 +237,11 @@ int run_demo(const DemoArgs& a) {
   std::printf("  model: %s\n", net.describe().c_str());
   const RegistrationDetails d = net.register_scans_detailed(pair.source, pair.target);
   std::vector<Row> rows;
-  rows.push_back({"hdmnet", net.trained() ? "HDMNet" : "HDMNet (random weights)", d.result.T_target_source,
-                  d.result.valid, d.result.valid ? "" : d.result.message,
+  // The checkpoint's architecture named, as eval labels it ("HDMNet (w/o DM)").
+  const std::string variant = net.variant();
+  const std::string label =
+      net.trained() ? (variant.empty() ? "HDMNet" : "HDMNet (" + variant + ")") : "HDMNet (random weights)";
+  rows.push_back({"hdmnet", label, d.result.T_target_source, d.result.valid, d.result.valid ? "" : d.result.message,
                   d.result.stage_times_ms.at("preprocess") + d.result.method_time_ms});
   std::printf("  %s: %.0f ms", rows.back().label.c_str(), rows.back().time_ms);
   step(" (model load %.0f ms)\n", load_ms);

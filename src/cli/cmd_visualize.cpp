@@ -51,9 +51,12 @@ Command add_visualize_command(CLI::App& app) {
             model::HDMNetRegistration net({resolve_model(a->model), "cpu", a->seed});
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
             const RegistrationDetails d = net.register_scans_detailed(source, target);
+            const std::string variant = net.variant();  // an ablation's or HRegNet mode's pictures say so
+            const std::string label = !net.trained()    ? "HDMNet (RANDOM WEIGHTS)"
+                                      : variant.empty() ? "HDMNet"
+                                                        : "HDMNet (" + variant + ")";
             const HDMNetFigures figs =
-                write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d, T_gt,
-                                     net.trained() ? "HDMNet" : "HDMNet (RANDOM WEIGHTS)", a->extent_m);
+                write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d, T_gt, label, a->extent_m);
             std::printf("T_target_source =\n%s", matrix_text(d.result.T_target_source).c_str());
             std::printf("confidence: %.4f\n", d.result.confidence);
             if (T_gt) {
