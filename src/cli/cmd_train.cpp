@@ -131,6 +131,10 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--detector-loss-weight", a->o.detector_loss_weight, "Weight of that chamfer loss")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_option("--coarse-correspondence-weight", a->o.coarse_correspondence_weight,
+                  "Stage full: add this times a loss on the coarse layer's correspondences and confidences (0 = spec)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--grad-clip", a->o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();
   sub->add_flag("--freeze-bn", a->o.freeze_batch_norm, "BatchNorm on running statistics");
   sub->add_option("--seed", a->o.seed)->capture_default_str();

@@ -94,6 +94,7 @@ nlohmann::json TrainOptions::to_json() const {
           {"full_matching_weight", full_matching_weight},
           {"train_detector", train_detector},
           {"detector_loss_weight", detector_loss_weight},
+          {"coarse_correspondence_weight", coarse_correspondence_weight},
           {"descriptor_loss", descriptor_loss},
           {"device", device},
           {"grad_clip_norm", grad_clip_norm},
@@ -311,6 +312,8 @@ struct Trainer::State {
       if (detector_learns())
         loss = loss +
                o.detector_loss_weight * model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
+      if (o.coarse_correspondence_weight > 0)
+        loss = loss + o.coarse_correspondence_weight * model::correspondence_loss(out_full->steps[2], b.R, b.t);
     } else {
       std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
       mark("pyramid");
@@ -399,9 +402,12 @@ struct Trainer::State {
     });
   }
 
-  // What best_val_loss measures: a resumed run that validates otherwise must not compare its losses with the old.
+  // What best_val_loss measures (the validation pairs and the loss's terms): a resumed run that validates otherwise
+  // must not compare its losses with the old.
   nlohmann::json selection() const {
-    return {{"val_min_gap", val_short_loader ? o.val_min_gap : 0}, {"val_weight", val_weight}};
+    nlohmann::json j = {{"val_min_gap", val_short_loader ? o.val_min_gap : 0}, {"val_weight", val_weight}};
+    if (o.coarse_correspondence_weight > 0) j["coarse_correspondence_weight"] = o.coarse_correspondence_weight;
+    return j;
   }
 
   EpochValidation validate(PairLoader* loader) {

@@ -111,6 +111,27 @@ TEST(Losses, ConfidentInlierRatioByHand) {
   EXPECT_DOUBLE_EQ(confident_inlier_ratio(step, R, t, 10, 1.0), 2.0 / 3.0);  // k capped at the keypoints
 }
 
+TEST(Losses, CorrespondenceLossByHand) {
+  // Ground truth: a shift by (1, 0, 0). Source keypoints at 0, 1, 2 on x land at 1, 2, 3; the correspondences at
+  // 1, 6 and 3.5 are off by 0, 4 (capped at 2) and 0.5 m: position term (0 + 2 + 0.5) / 3.
+  // Confidences 0.9, 0.8, 0.1 against inlier labels 1, 0, 1: cross-entropy -(ln 0.9 + ln 0.2 + ln 0.1) / 3.
+  RegistrationStep step;
+  step.source = torch::tensor({0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  step.correspondence = torch::tensor({1.0, 0.0, 0.0, 6.0, 0.0, 0.0, 3.5, 0.0, 0.0}, torch::kDouble).view({1, 3, 3});
+  step.confidence = torch::tensor({0.9, 0.8, 0.1}, torch::kDouble).view({1, 3});
+  const auto R = torch::eye(3, torch::kDouble).unsqueeze(0);
+  const auto t = torch::tensor({1.0, 0.0, 0.0}, torch::kDouble).view({1, 3});
+  const double expected = 2.5 / 3 - (std::log(0.9) + std::log(0.2) + std::log(0.1)) / 3;
+  EXPECT_NEAR(correspondence_loss(step, R, t, 1.0, 2.0).item<double>(), expected, 1e-9);
+  // The capped correspondence gets no gradient; the others are pulled towards their true positions.
+  step.correspondence.requires_grad_(true);
+  correspondence_loss(step, R, t, 1.0, 2.0).backward();
+  const auto g = step.correspondence.grad();
+  EXPECT_EQ(g[0][1].abs().sum().item<double>(), 0.0);
+  EXPECT_TRUE(torch::isfinite(g).all().item<bool>());  // also where the error is exactly 0
+  EXPECT_NEAR(g[0][2][0].item<double>(), 1.0 / 3, 1e-9);  // d/dx of |x - 3| / 3 at x = 3.5
+}
+
 TEST(Losses, ContrastiveDescriptorLossByHand) {
   // Source 0 has a counterpart (target 0, 0.5 m away); source 1 and target 1 have none within 1 m and do not count.
   // Descriptors (columns) (0, 0) and (3, 4): |d_0 - d_1| = 5, so each counted keypoint's cross-entropy is
