@@ -412,12 +412,16 @@ struct Trainer::State {
 
   EpochValidation validate(PairLoader* loader) {
     EpochValidation v;
-    if (o.stage != Stage::kFull) v.recall = v.rte_mean_m = v.rre_mean_deg = NAN;  // no registration before stage 2
+    if (o.stage != Stage::kFull) {  // no registration before stage 2
+      v.recall = v.rte_mean_m = v.rre_mean_deg = NAN;
+      v.layer_recall.fill(NAN), v.layer_rte_m.fill(NAN), v.layer_rre_deg.fill(NAN);
+    }
     if (!loader) return v;
     net->eval();
     torch::NoGradGuard no_grad;
     loader->start_epoch(0);
     std::vector<PairError> errors;
+    std::array<double, 3> layer_succ{}, layer_rte{}, layer_rre{};
     std::array<double, 3> inlier_sum{}, inlier_n{}, repeat_sum{};
     double top5_sum = 0;
     double loss_sum = 0;
@@ -442,6 +446,11 @@ struct Trainer::State {
         top5_sum += model::confident_inlier_ratio(out.steps[2], b.R, b.t, 5);
         const Transform T_gt = to_transform(b.R[0], b.t[0]);
         errors.push_back(evaluate_pair(to_transform(out.R()[0], out.t()[0]), T_gt));
+        // Each layer's own estimate (layer 3 = coarse): where the error is made.
+        for (std::size_t l = 0; l < 3; ++l) {
+          const PairError e = evaluate_pair(to_transform(out.steps[l].R[0], out.steps[l].t[0]), T_gt);
+          if (e.success) layer_succ[l] += 1, layer_rte[l] += e.rte_m, layer_rre[l] += e.rre_deg;
+        }
       }
     }
     double total = loss_sum, count = static_cast<double>(n);
@@ -452,6 +461,11 @@ struct Trainer::State {
       total = dist->all_reduce_sum(total);
       count = dist->all_reduce_sum(count);
       succ = dist->all_reduce_sum(succ);
+      for (std::size_t l = 0; l < 3; ++l) {
+        layer_succ[l] = dist->all_reduce_sum(layer_succ[l]);
+        layer_rte[l] = dist->all_reduce_sum(layer_rte[l]);
+        layer_rre[l] = dist->all_reduce_sum(layer_rre[l]);
+      }
       rte = dist->all_reduce_sum(rte);
       rre = dist->all_reduce_sum(rre);
       for (std::size_t l = 0; l < 3; ++l) {
@@ -470,6 +484,11 @@ struct Trainer::State {
       v.recall = succ / count;
       v.rte_mean_m = succ > 0 ? rte / succ : NAN;
       v.rre_mean_deg = succ > 0 ? rre / succ : NAN;
+      for (std::size_t l = 0; l < 3; ++l) {
+        v.layer_recall[l] = layer_succ[l] / count;
+        v.layer_rte_m[l] = layer_succ[l] > 0 ? layer_rte[l] / layer_succ[l] : NAN;
+        v.layer_rre_deg[l] = layer_succ[l] > 0 ? layer_rre[l] / layer_succ[l] : NAN;
+      }
     }
     set_modes();
     return v;
@@ -790,6 +809,9 @@ bool Trainer::run() {
                             {"inlier_ratio", e.inlier_ratio},
                             {"repeatability", e.repeatability},
                             {"coarse_top5_inlier_ratio", e.coarse_top5_inlier_ratio},
+                            {"layer_recall", e.layer_recall},
+                            {"layer_rte_m", e.layer_rte_m},
+                            {"layer_rre_deg", e.layer_rre_deg},
                             {"elapsed_s", seconds_since(t_start)}};
     };
     // "val" keeps the spacing `gap` alone (comparable across the run's history); with val_min_gap the shorter

@@ -128,7 +128,7 @@ TEST(Losses, CorrespondenceLossByHand) {
   correspondence_loss(step, R, t, 1.0, 2.0).backward();
   const auto g = step.correspondence.grad();
   EXPECT_EQ(g[0][1].abs().sum().item<double>(), 0.0);
-  EXPECT_TRUE(torch::isfinite(g).all().item<bool>());  // also where the error is exactly 0
+  EXPECT_TRUE(torch::isfinite(g).all().item<bool>());     // also where the error is exactly 0
   EXPECT_NEAR(g[0][2][0].item<double>(), 1.0 / 3, 1e-9);  // d/dx of |x - 3| / 3 at x = 3.5
 }
 

@@ -197,6 +197,10 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
   EXPECT_EQ(changed[0].at("from").at("val_min_gap"), 0);
   EXPECT_EQ(changed[0].at("to").at("val_min_gap"), 1);
   EXPECT_FALSE(val[0].contains("selection_loss"));
+  // Each layer's own estimate is logged; layer 1's is the result.
+  ASSERT_EQ(val[1].at("layer_recall").size(), 3u);
+  EXPECT_EQ(val[1].at("layer_recall")[0], val[1].at("recall"));
+  EXPECT_EQ(val[1].at("layer_rte_m")[0], val[1].at("rte_mean_m"));
   EXPECT_EQ(val_short[0].at("pairs"), 2);
   EXPECT_EQ(val_short[0].at("step"), 2);
   // The weight is the training pairs' share at spacing 4 (0.5), worked by hand from the two logged losses.

@@ -116,6 +116,8 @@ struct EpochValidation {
   std::array<double, 3> repeatability{};
   /// Stage full: model::confident_inlier_ratio of the coarse layer's 5 most confident correspondences.
   double coarse_top5_inlier_ratio = 0;
+  /// Stage full, per layer (1..3; 3 = coarse): recall, RTE and RRE of that layer's own cumulative estimate.
+  std::array<double, 3> layer_recall{}, layer_rte_m{}, layer_rre_deg{};
   std::size_t pairs = 0;
 };
 
