@@ -131,8 +131,12 @@ Command add_train_command(CLI::App& app) {
   sub->add_option("--detector-loss-weight", a->o.detector_loss_weight, "Weight of that chamfer loss")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  sub->add_option("--coarse-correspondence-weight", a->o.coarse_correspondence_weight,
-                  "Stage full: add this times a loss on the coarse layer's correspondences and confidences (0 = spec)")
+  sub->add_option("--coarse-position-weight", a->o.coarse_position_weight,
+                  "Stage full: add this times the coarse correspondences' capped errors (0 = spec)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--coarse-confidence-weight", a->o.coarse_confidence_weight,
+                  "Stage full: add this times the coarse confidences' cross-entropy against within 1 m (0 = spec)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--grad-clip", a->o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();

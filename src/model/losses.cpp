@@ -29,13 +29,12 @@ torch::Tensor registration_loss(const HDMNetOutput& out, const torch::Tensor& R_
   return sum / 3.0;
 }
 
-torch::Tensor correspondence_loss(const RegistrationStep& step, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
-                                  double inlier_m, double cap_m) {
+CorrespondenceLoss correspondence_loss(const RegistrationStep& step, const torch::Tensor& R_gt,
+                                       const torch::Tensor& t_gt, double inlier_m, double cap_m) {
   const auto error = (step.correspondence - apply(step.source, R_gt, t_gt)).norm(2, -1);  // [B, N]
-  const auto position = torch::clamp_max(error, cap_m).mean();
   const auto inlier = (error.detach() < inlier_m).to(step.confidence.scalar_type());
-  const auto confidence = torch::binary_cross_entropy(step.confidence.clamp(1e-6, 1 - 1e-6), inlier);
-  return position + confidence;
+  return {torch::clamp_max(error, cap_m).mean(),
+          torch::binary_cross_entropy(step.confidence.clamp(1e-6, 1 - 1e-6), inlier)};
 }
 
 torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,

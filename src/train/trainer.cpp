@@ -94,7 +94,8 @@ nlohmann::json TrainOptions::to_json() const {
           {"full_matching_weight", full_matching_weight},
           {"train_detector", train_detector},
           {"detector_loss_weight", detector_loss_weight},
-          {"coarse_correspondence_weight", coarse_correspondence_weight},
+          {"coarse_position_weight", coarse_position_weight},
+          {"coarse_confidence_weight", coarse_confidence_weight},
           {"descriptor_loss", descriptor_loss},
           {"device", device},
           {"grad_clip_norm", grad_clip_norm},
@@ -312,8 +313,10 @@ struct Trainer::State {
       if (detector_learns())
         loss = loss +
                o.detector_loss_weight * model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
-      if (o.coarse_correspondence_weight > 0)
-        loss = loss + o.coarse_correspondence_weight * model::correspondence_loss(out_full->steps[2], b.R, b.t);
+      if (o.coarse_position_weight > 0 || o.coarse_confidence_weight > 0) {
+        const auto c = model::correspondence_loss(out_full->steps[2], b.R, b.t);
+        loss = loss + o.coarse_position_weight * c.position + o.coarse_confidence_weight * c.confidence;
+      }
     } else {
       std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
       mark("pyramid");
@@ -406,7 +409,8 @@ struct Trainer::State {
   // must not compare its losses with the old.
   nlohmann::json selection() const {
     nlohmann::json j = {{"val_min_gap", val_short_loader ? o.val_min_gap : 0}, {"val_weight", val_weight}};
-    if (o.coarse_correspondence_weight > 0) j["coarse_correspondence_weight"] = o.coarse_correspondence_weight;
+    if (o.coarse_position_weight > 0) j["coarse_position_weight"] = o.coarse_position_weight;
+    if (o.coarse_confidence_weight > 0) j["coarse_confidence_weight"] = o.coarse_confidence_weight;
     return j;
   }
 

@@ -121,11 +121,12 @@ TEST(Losses, CorrespondenceLossByHand) {
   step.confidence = torch::tensor({0.9, 0.8, 0.1}, torch::kDouble).view({1, 3});
   const auto R = torch::eye(3, torch::kDouble).unsqueeze(0);
   const auto t = torch::tensor({1.0, 0.0, 0.0}, torch::kDouble).view({1, 3});
-  const double expected = 2.5 / 3 - (std::log(0.9) + std::log(0.2) + std::log(0.1)) / 3;
-  EXPECT_NEAR(correspondence_loss(step, R, t, 1.0, 2.0).item<double>(), expected, 1e-9);
+  const auto c = correspondence_loss(step, R, t, 1.0, 2.0);
+  EXPECT_NEAR(c.position.item<double>(), 2.5 / 3, 1e-9);
+  EXPECT_NEAR(c.confidence.item<double>(), -(std::log(0.9) + std::log(0.2) + std::log(0.1)) / 3, 1e-9);
   // The capped correspondence gets no gradient; the others are pulled towards their true positions.
   step.correspondence.requires_grad_(true);
-  correspondence_loss(step, R, t, 1.0, 2.0).backward();
+  correspondence_loss(step, R, t, 1.0, 2.0).position.backward();
   const auto g = step.correspondence.grad();
   EXPECT_EQ(g[0][1].abs().sum().item<double>(), 0.0);
   EXPECT_TRUE(torch::isfinite(g).all().item<bool>());     // also where the error is exactly 0

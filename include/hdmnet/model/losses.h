@@ -53,14 +53,17 @@ torch::Tensor contrastive_descriptor_loss(const PyramidOutput& source, const Pyr
                                           const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
                                           double temperature = 1.0);
 
-/// Our addition (issue 11's lever; the paper trains the coarse layer through the transform alone): a loss on each
+/// Our addition (issue 11's lever; the paper trains the coarse layer through the transform alone): losses on each
 /// correspondence of a registration step. e_i = |c_i - (R_gt s_i + t_gt)|, the distance of source keypoint i's virtual
-/// correspondence from where the ground truth puts it; the loss is mean_i min(e_i, cap_m) (a keypoint whose true
-/// position is further off than cap_m, e.g. one without a counterpart, pulls nothing) plus the binary cross-entropy of
-/// the confidences against e_i < inlier_m (e_i held fixed): attention that picks the right candidate, confidences
-/// that rank inliers first.
-torch::Tensor correspondence_loss(const RegistrationStep& step, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
-                                  double inlier_m = 1.0, double cap_m = 2.0);
+/// correspondence from where the ground truth puts it. `position` = mean_i min(e_i, cap_m) (a keypoint whose true
+/// position is further off than cap_m, e.g. one without a counterpart, pulls nothing): attention that picks the right
+/// candidate. `confidence` = the binary cross-entropy of the confidences against e_i < inlier_m (e_i held fixed):
+/// confidences that rank inliers first.
+struct CorrespondenceLoss {
+  torch::Tensor position, confidence;
+};
+CorrespondenceLoss correspondence_loss(const RegistrationStep& step, const torch::Tensor& R_gt,
+                                       const torch::Tensor& t_gt, double inlier_m = 1.0, double cap_m = 2.0);
 
 /// Diagnostic (not a loss): the share of source keypoints whose nearest target keypoint in descriptor space lies
 /// within `radius_m` of the ground-truth position, among the source keypoints that have some target keypoint that

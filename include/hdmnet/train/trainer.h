@@ -71,9 +71,11 @@ struct TrainOptions {
   /// detector_loss_weight times the probabilistic chamfer loss added.
   bool train_detector = false;
   double detector_loss_weight = 1.0;
-  /// Stage full only (our addition): this times model::correspondence_loss of the coarse layer (its correspondences'
-  /// errors and the confidences' cross-entropy) added; 0 = the spec (the transform's loss alone).
-  double coarse_correspondence_weight = 0.0;
+  /// Stage full only (our addition): the coarse layer's model::correspondence_loss added, its position term (the
+  /// correspondences' capped errors) times coarse_position_weight and its confidence term (cross-entropy) times
+  /// coarse_confidence_weight; 0 = the spec (the transform's loss alone).
+  double coarse_position_weight = 0.0;
+  double coarse_confidence_weight = 0.0;
   /// The descriptor objective: "matching" (the paper's) or "nce" (model::contrastive_descriptor_loss, our addition).
   std::string descriptor_loss = "matching";
   double grad_clip_norm = 10.0;    ///< 0 = no clipping
