@@ -64,7 +64,7 @@ Command add_train_command(CLI::App& app) {
     std::vector<int> keypoints;
     std::string profile_trace;
     double cache_gib = 4, gap_share = 0;
-    bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false;
+    bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false, validate_only = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("train",
@@ -162,6 +162,9 @@ Command add_train_command(CLI::App& app) {
                   "Time this many training steps by phase (after --benchmark-warmup), print the table, write nothing")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--benchmark-warmup", a->benchmark_warmup, "Steps before the timed ones")->capture_default_str();
+  sub->add_flag("--validate-only", a->validate_only,
+                "Validate --init's (or --resume's) weights as a run would at its next epoch end, print the records "
+                "(JSON lines), train and write nothing");
   sub->add_option("--profile-trace", a->profile_trace,
                   "With --benchmark: LibTorch's op-level trace of 3 more steps (chrome://tracing JSON)");
   sub->add_option("--max-steps-per-epoch", a->o.max_steps_per_epoch, "0 = whole epochs")->capture_default_str();
@@ -185,7 +188,9 @@ Command add_train_command(CLI::App& app) {
             o.num_points = a->num_points;
             o.keypoints = a->keypoints;
             o.cache_bytes = static_cast<std::size_t>(a->cache_gib * (1ull << 30));
-            if (a->benchmark == 0 && o.out_dir.empty()) throw Error("train: --out is required");
+            if (a->benchmark == 0 && !a->validate_only && o.out_dir.empty()) throw Error("train: --out is required");
+            if (a->validate_only && o.init_checkpoint.empty() && !o.resume)
+              throw Error("train: --validate-only validates a checkpoint: give --init (or --resume with --out)");
             // Only the switches given: with --init the checkpoint's own architecture is kept otherwise.
             if (a->no_dm) o.architecture.double_matching = false;
             if (a->no_std) o.architecture.sparse_to_denser = false;
@@ -210,6 +215,10 @@ Command add_train_command(CLI::App& app) {
               o.val_data = spec(a->val_root.empty() ? a->root : a->val_root, a->val_sequences);
             o.stop_requested = [] { return g_stop_signal.load() != 0; };
             train::Trainer trainer(o, train::Distributed::from_variables(std::getenv));
+            if (a->validate_only) {
+              for (const auto& record : trainer.validate_only()) std::printf("%s\n", record.dump().c_str());
+              return 0;
+            }
             if (a->benchmark > 0) {
               const auto p = trainer.benchmark(a->benchmark_warmup, a->benchmark, a->profile_trace);
               std::printf("%s", p.to_markdown().c_str());

@@ -497,6 +497,45 @@ struct Trainer::State {
     set_modes();
     return v;
   }
+
+  struct Validations {
+    EpochValidation main;  // at `gap`
+    double selection_loss = NAN;
+    std::vector<nlohmann::json> records;  // the log's "val" and (with val_min_gap) "val_short" records
+  };
+  // The epoch end's validations. "val" keeps the spacing `gap` alone (comparable across a run's history); with
+  // val_min_gap the shorter spacings follow as "val_short", and best.pt is chosen on their weighted losses.
+  Validations validations(double elapsed_s) {
+    auto record = [&](const char* type, const EpochValidation& e) {
+      return nlohmann::json{{"type", type},
+                            {"step", step},
+                            {"epoch", epoch},
+                            {"loss", e.loss},
+                            {"pairs", e.pairs},
+                            {"recall", e.recall},
+                            {"rte_mean_m", e.rte_mean_m},
+                            {"rre_mean_deg", e.rre_mean_deg},
+                            {"inlier_ratio", e.inlier_ratio},
+                            {"repeatability", e.repeatability},
+                            {"coarse_top5_inlier_ratio", e.coarse_top5_inlier_ratio},
+                            {"layer_recall", e.layer_recall},
+                            {"layer_rte_m", e.layer_rte_m},
+                            {"layer_rre_deg", e.layer_rre_deg},
+                            {"elapsed_s", elapsed_s}};
+    };
+    Validations out;
+    out.main = validate(val_loader.get());
+    out.selection_loss = out.main.loss;
+    out.records.push_back(record("val", out.main));
+    if (val_short_loader) {
+      const EpochValidation shorter = validate(val_short_loader.get());
+      if (out.main.pairs > 0 && shorter.pairs > 0)
+        out.selection_loss = val_weight * out.main.loss + (1 - val_weight) * shorter.loss;
+      out.records.back()["selection_loss"] = out.selection_loss;
+      out.records.push_back(record("val_short", shorter));
+    }
+    return out;
+  }
 };
 
 Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed) : s_(std::make_unique<State>()) {
@@ -709,6 +748,12 @@ StepProfile Trainer::benchmark(int warmup, int steps, const std::string& trace_p
   return p;
 }
 
+std::vector<nlohmann::json> Trainer::validate_only() {
+  State& s = *s_;
+  if (!s.val_loader) throw Error("train: --validate-only needs validation pairs (--val-sequences)");
+  return s.validations(0).records;
+}
+
 bool Trainer::run() {
   State& s = *s_;
   if (s.o.out_dir.empty()) throw Error("train: --out is required");
@@ -800,37 +845,10 @@ bool Trainer::run() {
     }
     if (!stop_reason.empty()) break;
     // Epoch end: validate, keep the best, checkpoint.
-    const EpochValidation v = s.validate(s.val_loader.get());
-    auto record = [&](const char* type, const EpochValidation& e) {
-      return nlohmann::json{{"type", type},
-                            {"step", s.step},
-                            {"epoch", s.epoch},
-                            {"loss", e.loss},
-                            {"pairs", e.pairs},
-                            {"recall", e.recall},
-                            {"rte_mean_m", e.rte_mean_m},
-                            {"rre_mean_deg", e.rre_mean_deg},
-                            {"inlier_ratio", e.inlier_ratio},
-                            {"repeatability", e.repeatability},
-                            {"coarse_top5_inlier_ratio", e.coarse_top5_inlier_ratio},
-                            {"layer_recall", e.layer_recall},
-                            {"layer_rte_m", e.layer_rte_m},
-                            {"layer_rre_deg", e.layer_rre_deg},
-                            {"elapsed_s", seconds_since(t_start)}};
-    };
-    // "val" keeps the spacing `gap` alone (comparable across the run's history); with val_min_gap the shorter
-    // spacings follow as "val_short", and best.pt is chosen on their weighted losses.
-    double selection_loss = v.loss;
-    nlohmann::json val_line = record("val", v);
-    std::optional<nlohmann::json> short_line;
-    if (s.val_short_loader) {
-      const EpochValidation vs = s.validate(s.val_short_loader.get());
-      short_line = record("val_short", vs);
-      if (v.pairs > 0 && vs.pairs > 0) selection_loss = s.val_weight * v.loss + (1 - s.val_weight) * vs.loss;
-      val_line["selection_loss"] = selection_loss;
-    }
-    s.log_line(val_line);
-    if (short_line) s.log_line(*short_line);
+    const auto vals = s.validations(seconds_since(t_start));
+    for (const auto& record : vals.records) s.log_line(record);
+    const EpochValidation& v = vals.main;
+    const double selection_loss = vals.selection_loss;
     s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
     ++s.epoch;
     s.position = 0;

@@ -208,6 +208,21 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
   EXPECT_NEAR(val[1].at("selection_loss").get<double>(), expected, 1e-9);
   // The old best loss measured another validation: the first new validation is the best whatever its loss.
   EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 2);
+  {
+    // --validate-only of the last checkpoint (saved after that validation) repeats the run's last validations.
+    auto again = o;
+    again.resume = false;
+    again.init_checkpoint = dir.file("run/last.pt");
+    again.out_dir.clear();
+    train::Trainer t(again);
+    const auto records = t.validate_only();
+    ASSERT_EQ(records.size(), 2u);
+    EXPECT_EQ(records[0].at("type"), "val");
+    EXPECT_EQ(records[1].at("type"), "val_short");
+    EXPECT_NEAR(records[0].at("loss").get<double>(), val[1].at("loss").get<double>(), 1e-5);
+    EXPECT_NEAR(records[1].at("loss").get<double>(), val_short[0].at("loss").get<double>(), 1e-5);
+    EXPECT_NEAR(records[0].at("selection_loss").get<double>(), val[1].at("selection_loss").get<double>(), 1e-5);
+  }
   o.val_min_gap = 4;  // not below the validation spacing
   try {
     train::Trainer t(o);

@@ -163,6 +163,9 @@ class Trainer {
   /// returns the time per phase over the last `steps`. With `trace_path`, LibTorch's profiler records the op-level
   /// trace of `trace_steps` more steps there (chrome://tracing format).
   StepProfile benchmark(int warmup, int steps, const std::string& trace_path = "", int trace_steps = 3);
+  /// The validations run() would make at its next epoch end, of the weights as they are (--init's, --resume's), without
+  /// training or writing anything: the log's "val" record (with "selection_loss" when val_min_gap) and "val_short".
+  std::vector<nlohmann::json> validate_only();
 
  private:
   struct State;
