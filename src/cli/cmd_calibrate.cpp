@@ -35,6 +35,8 @@ Command add_calibrate_command(CLI::App& app) {
       ->required();
   sub->add_option("--sequences", a->o.data.sequences, "Validation sequences")->capture_default_str();
   sub->add_option("--gap", a->o.data.gap, "Pairs (i, i+gap)")->capture_default_str();
+  sub->add_option("--min-gap", a->o.data.min_gap, "Pairs at every spacing from this to --gap")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--limit", a->o.limit, "The first N pairs only (0 = all)")->capture_default_str();
   sub->add_option("--out", a->o.out_dir,
                   "Folder for the evaluation of the pairs, calibration.json and .png (rewritten)")

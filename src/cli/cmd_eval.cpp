@@ -72,6 +72,9 @@ Command add_eval_command(CLI::App& app) {
                   "Pairs from poses (KITTI) or tables (nuScenes): i with i+gap (0 = 10 KITTI, 2 nuScenes)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_option("--min-gap", a->o.data.min_gap,
+                  "With pairs from poses or tables: every spacing from this to --gap (e.g. 1: consecutive frames too)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--split", a->o.data.split, "nuScenes pair list name: PAIRS_DIR/<split>.txt")->capture_default_str();
   sub->add_option("--nuscenes-version", a->o.data.nuscenes_version,
                   "nuScenes tables folder under --root, used without --pairs-dir")

@@ -42,19 +42,20 @@ std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
   spec.format = parse_dataset_format(o.dataset);
   spec.root = o.root;
   spec.gap = resolved_gap(o);
+  spec.min_gap = o.min_gap;
   spec.nuscenes_version = o.nuscenes_version;
+  const std::string spacings =
+      (o.min_gap > 0 ? std::to_string(o.min_gap) + "-" : std::string()) + std::to_string(spec.gap);
   std::string where;
   if (spec.format == DatasetFormat::kKitti) {
     spec.sequences = parse_sequence_list(o.sequences);
     spec.pair_lists = o.pairs_dir;
-    where = o.pairs_dir.empty()
-                ? o.root + " (poses, gap " + std::to_string(spec.gap) + ", sequences " + o.sequences + ")"
-                : o.pairs_dir + " (sequences " + o.sequences + ")";
+    where = o.pairs_dir.empty() ? o.root + " (poses, gap " + spacings + ", sequences " + o.sequences + ")"
+                                : o.pairs_dir + " (sequences " + o.sequences + ")";
   } else {
     if (!o.pairs_dir.empty()) spec.pair_lists = (fs::path(o.pairs_dir) / (o.split + ".txt")).string();
-    where = o.pairs_dir.empty()
-                ? o.root + "/" + o.nuscenes_version + " (key frames, gap " + std::to_string(spec.gap) + ")"
-                : spec.pair_lists;
+    where = o.pairs_dir.empty() ? o.root + "/" + o.nuscenes_version + " (key frames, gap " + spacings + ")"
+                                : spec.pair_lists;
   }
   std::vector<ScanPair> pairs = load_scan_pairs(spec);
   if (pairs.empty()) throw Error("no pairs found in " + where);
@@ -316,6 +317,8 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
       {"split", o.data.dataset == "nuscenes" && !o.data.pairs_dir.empty() ? o.data.split : std::string()},
       {"nuscenes_version",
        o.data.dataset == "nuscenes" && o.data.pairs_dir.empty() ? o.data.nuscenes_version : std::string()}};
+  // Only when given: the outputs of runs from before the option resume as they were.
+  if (o.data.min_gap > 0 && o.data.pairs_dir.empty()) options["dataset"]["min_gap"] = o.data.min_gap;
   options["num_pairs_total"] = num_total;
   options["limit"] = o.limit;
   options["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}};

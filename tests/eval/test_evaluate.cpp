@@ -355,6 +355,23 @@ TEST(Evaluate, KittiPairListsAndNuScenesLists) {
   EXPECT_EQ(r.summaries[1].errors.successes, 1u);
 }
 
+TEST(Evaluate, MinGapListsEverySpacingUpToTheGap) {
+  // 7 frames: spacing 1 gives 6 pairs, spacing 2 gives 5, by hand; the option is recorded only when given.
+  DatasetOptions d = base_options("").data;
+  EXPECT_EQ(load_eval_pairs(d).size(), 5u);
+  d.min_gap = 1;
+  const auto pairs = load_eval_pairs(d);
+  ASSERT_EQ(pairs.size(), 11u);
+  EXPECT_EQ(pairs.front().id, "00/000000-000001");
+  EXPECT_EQ(pairs.back().id, "00/000004-000006");
+  test::TempDir out;
+  EvalOptions o = base_options(out.path().string());
+  o.methods = {"identity"};
+  o.data.min_gap = 1;
+  EXPECT_EQ(run_evaluation(o, default_method_registry()).pairs, 11u);
+  EXPECT_EQ(read_json(out.file("options.json"))["dataset"]["min_gap"], 1);
+}
+
 // method_uses_model decides which methods get `--model` or the shipped model; a network method missing from it would
 // silently run with random weights. Independent check: the methods that read a "model" setting are exactly those
 // that fail on a missing checkpoint file; every other method refuses "model" as an unknown option.

@@ -28,7 +28,10 @@ struct DatasetOptions {
   std::string pairs_dir;
   std::string sequences = "08-10";  ///< KITTI sequences ("08-10" or "08,09,10"): the benchmark's test split
   int gap = 0;                      ///< pairs from poses / tables: i with i + gap; 0 = 10 (KITTI) or 2 (nuScenes)
-  std::string split = "test";       ///< nuScenes list name (with pairs_dir)
+  /// > 0: pairs at every spacing from min_gap to gap (DatasetSpec::min_gap), e.g. consecutive frames as well as the
+  /// benchmark's; 0: the one spacing gap.
+  int min_gap = 0;
+  std::string split = "test";                      ///< nuScenes list name (with pairs_dir)
   std::string nuscenes_version = "v1.0-trainval";  ///< nuScenes tables folder (without pairs_dir)
 };
 
