@@ -28,7 +28,12 @@ using json = nlohmann::ordered_json;
 // Pairs
 
 namespace {
-int resolved_gap(const DatasetOptions& o) { return o.gap > 0 ? o.gap : (o.dataset == "nuscenes" ? 2 : 10); }
+int resolved_gap(const DatasetOptions& o) {  // the data library's default, not a second copy of it
+  DatasetSpec spec;
+  spec.format = parse_dataset_format(o.dataset);
+  spec.gap = o.gap;
+  return spacing_of(spec);
+}
 }  // namespace
 
 std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {

@@ -424,8 +424,7 @@ struct Trainer::State {
     net->eval();
     torch::NoGradGuard no_grad;
     loader->start_epoch(0);
-    std::vector<PairError> errors;
-    std::array<double, 3> layer_succ{}, layer_rte{}, layer_rre{};
+    std::array<double, 3> layer_succ{}, layer_rte{}, layer_rre{};  // layer 1's is the result's
     std::array<double, 3> inlier_sum{}, inlier_n{}, repeat_sum{};
     double top5_sum = 0;
     double loss_sum = 0;
@@ -449,8 +448,7 @@ struct Trainer::State {
       if (o.stage == Stage::kFull) {
         top5_sum += model::confident_inlier_ratio(out.steps[2], b.R, b.t, 5);
         const Transform T_gt = to_transform(b.R[0], b.t[0]);
-        errors.push_back(evaluate_pair(to_transform(out.R()[0], out.t()[0]), T_gt));
-        // Each layer's own estimate (layer 3 = coarse): where the error is made.
+        // Each layer's own estimate (layer 3 = coarse: where the error is made; layer 1 = the result).
         for (std::size_t l = 0; l < 3; ++l) {
           const PairError e = evaluate_pair(to_transform(out.steps[l].R[0], out.steps[l].t[0]), T_gt);
           if (e.success) layer_succ[l] += 1, layer_rte[l] += e.rte_m, layer_rre[l] += e.rre_deg;
@@ -458,20 +456,14 @@ struct Trainer::State {
       }
     }
     double total = loss_sum, count = static_cast<double>(n);
-    double succ = 0, rte = 0, rre = 0;
-    for (const auto& e : errors)
-      if (e.success) succ += 1, rte += e.rte_m, rre += e.rre_deg;
     if (dist) {
       total = dist->all_reduce_sum(total);
       count = dist->all_reduce_sum(count);
-      succ = dist->all_reduce_sum(succ);
       for (std::size_t l = 0; l < 3; ++l) {
         layer_succ[l] = dist->all_reduce_sum(layer_succ[l]);
         layer_rte[l] = dist->all_reduce_sum(layer_rte[l]);
         layer_rre[l] = dist->all_reduce_sum(layer_rre[l]);
       }
-      rte = dist->all_reduce_sum(rte);
-      rre = dist->all_reduce_sum(rre);
       for (std::size_t l = 0; l < 3; ++l) {
         inlier_sum[l] = dist->all_reduce_sum(inlier_sum[l]);
         inlier_n[l] = dist->all_reduce_sum(inlier_n[l]);
@@ -485,14 +477,12 @@ struct Trainer::State {
     v.pairs = static_cast<std::size_t>(count);
     v.loss = count > 0 ? total / count : NAN;
     if (o.stage == Stage::kFull && count > 0) {
-      v.recall = succ / count;
-      v.rte_mean_m = succ > 0 ? rte / succ : NAN;
-      v.rre_mean_deg = succ > 0 ? rre / succ : NAN;
       for (std::size_t l = 0; l < 3; ++l) {
         v.layer_recall[l] = layer_succ[l] / count;
         v.layer_rte_m[l] = layer_succ[l] > 0 ? layer_rte[l] / layer_succ[l] : NAN;
         v.layer_rre_deg[l] = layer_succ[l] > 0 ? layer_rre[l] / layer_succ[l] : NAN;
       }
+      v.recall = v.layer_recall[0], v.rte_mean_m = v.layer_rte_m[0], v.rre_mean_deg = v.layer_rre_deg[0];
     }
     set_modes();
     return v;
@@ -671,10 +661,14 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   lo.cache_bytes = s.o.cache_bytes;
   if (!s.o.sensor_mounting.empty()) lo.T_network_sensor = model::sensor_mounting(s.o.sensor_mounting);
   if (!s.o.val_data.root.empty()) {
-    std::vector<ScanPair> pairs = load_scan_pairs(s.o.val_data);
-    if (s.o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
-      pairs = evenly_spaced(pairs, static_cast<std::size_t>(s.o.max_val_pairs));
-    if (s.o.val_both_directions) pairs = with_reversed_pairs(pairs);
+    // A validation's pairs: max_val_pairs spread over the list, then (val_both_directions) their reverses.
+    auto validation_pairs = [&](const DatasetSpec& spec) {
+      std::vector<ScanPair> pairs = load_scan_pairs(spec);
+      if (s.o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
+        pairs = evenly_spaced(pairs, static_cast<std::size_t>(s.o.max_val_pairs));
+      return s.o.val_both_directions ? with_reversed_pairs(pairs) : pairs;
+    };
+    const std::vector<ScanPair> pairs = validation_pairs(s.o.val_data);
     LoaderOptions vo = lo;  // the same samples at every validation, in list order
     vo.seed = s.o.seed + 1;
     if (!pairs.empty()) s.val_loader = std::make_unique<PairLoader>(pairs, vo);
@@ -689,10 +683,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       if (shorter.gap < 1 || s.o.val_min_gap > shorter.gap)
         throw Error("train: --val-min-gap " + std::to_string(s.o.val_min_gap) + " must be below the spacing " +
                     std::to_string(spacing_of(s.o.val_data)));
-      std::vector<ScanPair> short_pairs = load_scan_pairs(shorter);
-      if (s.o.max_val_pairs > 0 && short_pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
-        short_pairs = evenly_spaced(short_pairs, static_cast<std::size_t>(s.o.max_val_pairs));
-      if (s.o.val_both_directions) short_pairs = with_reversed_pairs(short_pairs);
+      const std::vector<ScanPair> short_pairs = validation_pairs(shorter);
       if (!short_pairs.empty()) s.val_short_loader = std::make_unique<PairLoader>(short_pairs, vo);
       s.val_weight = s.val_short_loader ? longest_spacing_share(s.o.train_data) : 1;
     }
