@@ -29,3 +29,8 @@ if(TARGET hdmnet_classical)
   target_compile_definitions(bench_refine PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}"
                                                   HDMNET_BENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+add_executable(bench_train_ops bench_train_ops.cpp)
+target_link_libraries(bench_train_ops PRIVATE hdmnet_model)
+target_compile_options(bench_train_ops PRIVATE ${HDMNET_WARNINGS})
+target_precompile_headers(bench_train_ops PRIVATE <torch/torch.h>)

@@ -9,6 +9,9 @@ add_library(hdmnet_model
   ops/interpolate.cpp
   ops/kabsch.cpp
   ops/max_over.cpp
+  ops/pointwise_conv.cpp
+  ops/batch_norm_relu.cpp
+  ops/attention_pool.cpp
   ops/pairwise_distance.cpp
   modules/shared_mlp.cpp
   modules/keypoint_detector.cpp

@@ -157,3 +157,80 @@ TEST(Losses, ContrastiveDescriptorLossByHand) {
   none.backward();
   EXPECT_TRUE(torch::isfinite(d.grad()).all().item<bool>());
 }
+
+namespace {
+// The losses written as plain autograd expressions over the whole distance matrices (references for the versions in
+// src/model/losses.cpp, which pick the nearest pairs first and form the contrastive gradient by hand).
+torch::Tensor plain_transform(const torch::Tensor& xyz, const torch::Tensor& R, const torch::Tensor& t) {
+  return torch::matmul(xyz, R.transpose(1, 2)) + t.unsqueeze(1);
+}
+
+torch::Tensor plain_chamfer(const torch::Tensor& src, const torch::Tensor& s_sigma, const torch::Tensor& tgt,
+                            const torch::Tensor& t_sigma, const torch::Tensor& R, const torch::Tensor& t) {
+  const auto d = (plain_transform(src, R, t).unsqueeze(2) - tgt.unsqueeze(1)).pow(2).sum(-1).sqrt();  // [B, M, N]
+  auto term = [](const torch::Tensor& dist, const torch::Tensor& sa, const torch::Tensor& sb) {
+    auto [d_min, j] = dist.min(-1);
+    const auto sigma_bar = (sa + torch::gather(sb, 1, j)) / 2.0;
+    return (sigma_bar.log() + d_min / sigma_bar).mean();
+  };
+  return term(d, s_sigma, t_sigma) + term(d.transpose(1, 2), t_sigma, s_sigma);
+}
+
+torch::Tensor plain_contrastive(const torch::Tensor& src, const torch::Tensor& s_desc, const torch::Tensor& tgt,
+                                const torch::Tensor& t_desc, const torch::Tensor& R, const torch::Tensor& t,
+                                double radius, double temperature) {
+  const auto d_xyz = (plain_transform(src, R, t).unsqueeze(2) - tgt.unsqueeze(1)).pow(2).sum(-1).sqrt().detach();
+  const auto logits =
+      -(s_desc.transpose(1, 2).unsqueeze(2) - t_desc.transpose(1, 2).unsqueeze(1)).pow(2).sum(-1).sqrt() / temperature;
+  auto direction = [&](const torch::Tensor& dist, const torch::Tensor& lg) {
+    auto [d_min, j] = dist.min(-1);
+    const auto valid = (d_min < radius).to(lg.scalar_type());
+    const auto nll = -torch::gather(torch::log_softmax(lg, -1), -1, j.unsqueeze(-1)).squeeze(-1);
+    return std::make_pair((nll * valid).sum(), valid.sum());
+  };
+  const auto [a, na] = direction(d_xyz, logits);
+  const auto [b, nb] = direction(d_xyz.transpose(1, 2), logits.transpose(1, 2));
+  return (a + b) / (na + nb).clamp_min(1.0);
+}
+}  // namespace
+
+TEST(Losses, ChamferAndContrastiveEqualThePlainExpressionsAndTheirGradients) {
+  torch::manual_seed(31);
+  const int64_t B = 2, M = 40, N = 33, C = 6;
+  const auto opts = torch::TensorOptions().dtype(torch::kDouble);
+  const auto src0 = torch::randn({B, M, 3}, opts) * 3, tgt0 = torch::randn({B, N, 3}, opts) * 3;
+  const auto sd0 = torch::randn({B, C, M}, opts).abs(), td0 = torch::randn({B, C, N}, opts).abs();  // no two equal
+  const auto ss0 = torch::rand({B, M}, opts) + 0.1, ts0 = torch::rand({B, N}, opts) + 0.1;
+  const auto R = torch::eye(3, opts).unsqueeze(0).repeat({B, 1, 1});
+  const auto t = torch::randn({B, 3}, opts) * 0.2;
+  auto leaf = [](const torch::Tensor& x) { return x.clone().requires_grad_(true); };
+  {  // chamfer: value and gradients with respect to both clouds and both sigmas
+    auto s = leaf(src0), tg = leaf(tgt0), ss = leaf(ss0), ts = leaf(ts0);
+    auto s_r = leaf(src0), tg_r = leaf(tgt0), ss_r = leaf(ss0), ts_r = leaf(ts0);
+    const auto ours = probabilistic_chamfer_loss(s, ss, tg, ts, R, t);
+    const auto ref = plain_chamfer(s_r, ss_r, tg_r, ts_r, R, t);
+    EXPECT_NEAR(ours.item<double>(), ref.item<double>(), 1e-10);
+    ours.backward();
+    ref.backward();
+    for (auto [a, b] : {std::pair{s, s_r}, {tg, tg_r}, {ss, ss_r}, {ts, ts_r}})
+      EXPECT_TRUE(torch::allclose(a.grad(), b.grad(), 1e-8, 1e-10));
+  }
+  for (const double temperature : {1.0, 0.3}) {  // contrastive: value and gradients with respect to both descriptors
+    auto sd = leaf(sd0), td = leaf(td0), sd_r = leaf(sd0), td_r = leaf(td0);
+    const auto ours = contrastive_descriptor_loss(src0, sd, tgt0, td, R, t, 1.5, temperature);
+    const auto ref = plain_contrastive(src0, sd_r, tgt0, td_r, R, t, 1.5, temperature);
+    EXPECT_GT(ref.item<double>(), 0.0);
+    EXPECT_NEAR(ours.item<double>(), ref.item<double>(), 1e-9);
+    ours.backward();
+    ref.backward();
+    EXPECT_TRUE(torch::allclose(sd.grad(), sd_r.grad(), 1e-6, 1e-9)) << (sd.grad() - sd_r.grad()).abs().max();
+    EXPECT_TRUE(torch::allclose(td.grad(), td_r.grad(), 1e-6, 1e-9)) << (td.grad() - td_r.grad()).abs().max();
+  }
+  // No positives at all (a radius of 0): the loss is 0 with zero gradients, not NaN.
+  auto sd = leaf(sd0), td = leaf(td0);
+  const auto none = contrastive_descriptor_loss(src0, sd, tgt0, td, R, t, 0.0, 1.0);
+  EXPECT_EQ(none.item<double>(), 0.0);
+  none.backward();
+  EXPECT_EQ(sd.grad().abs().max().item<double>(), 0.0);
+  EXPECT_EQ(td.grad().abs().max().item<double>(), 0.0);
+}

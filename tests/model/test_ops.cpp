@@ -4,12 +4,15 @@
 
 #include <limits>
 
+#include "hdmnet/model/ops/attention_pool.h"
+#include "hdmnet/model/ops/batch_norm_relu.h"
 #include "hdmnet/model/ops/gather.h"
 #include "hdmnet/model/ops/interpolate.h"
 #include "hdmnet/model/ops/kabsch.h"
 #include "hdmnet/model/ops/knn.h"
 #include "hdmnet/model/ops/max_over.h"
 #include "hdmnet/model/ops/pairwise_distance.h"
+#include "hdmnet/model/ops/pointwise_conv.h"
 #include "hdmnet/model/ops/sampling.h"
 #include "model_test_util.h"
 
@@ -292,4 +295,91 @@ TEST(Ops, KabschGradientMatchesFiniteDifferences) {
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(a, y, w)); }, x));
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(x, a, w)); }, y));
   EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& a) { return rt(ops::weighted_kabsch(x, y, a)); }, w));
+}
+
+// The training kernels against LibTorch's own modules and expressions (the references), forward and backward.
+TEST(Ops, PointwiseConvMatchesConv1dAndItsGradients) {
+  torch::manual_seed(21);
+  const auto x0 = torch::randn({3, 5, 37}), W0 = torch::randn({7, 5, 1}), b0 = torch::randn({7});
+  const auto upstream = torch::randn({3, 7, 37});
+  for (const bool with_bias : {true, false}) {
+    auto x = x0.clone().requires_grad_(true), W = W0.clone().requires_grad_(true), b = b0.clone().requires_grad_(true);
+    auto xr = x0.clone().requires_grad_(true), Wr = W0.clone().requires_grad_(true),
+         br = b0.clone().requires_grad_(true);
+    const auto y = ops::pointwise_conv(x, W, with_bias ? b : torch::Tensor());
+    const auto yr = torch::conv1d(xr, Wr, with_bias ? br : torch::Tensor());
+    EXPECT_TRUE(torch::allclose(y, yr, 1e-5, 1e-5));
+    y.backward(upstream);
+    yr.backward(upstream);
+    EXPECT_TRUE(torch::allclose(x.grad(), xr.grad(), 1e-4, 1e-5));
+    EXPECT_TRUE(torch::allclose(W.grad(), Wr.grad(), 1e-4, 1e-4));
+    if (with_bias) {
+      EXPECT_TRUE(torch::allclose(b.grad(), br.grad(), 1e-4, 1e-4));
+    }
+  }
+  // A column slice of a wider weight (the descriptor's piecewise first layer), the input taking no gradient.
+  auto wide = torch::randn({7, 15, 1}).requires_grad_(true), wide_r = wide.detach().clone().requires_grad_(true);
+  ops::pointwise_conv(x0, wide.slice(1, 5, 10)).backward(upstream);
+  torch::conv1d(x0, wide_r.slice(1, 5, 10)).backward(upstream);
+  EXPECT_TRUE(torch::allclose(wide.grad(), wide_r.grad(), 1e-4, 1e-4));
+  EXPECT_TRUE(wide.grad().slice(1, 0, 5).abs().max().item<float>() == 0.f);
+  const auto xd = torch::randn({2, 3, 4}, torch::kDouble), Wd = torch::randn({2, 3, 1}, torch::kDouble);
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::pointwise_conv(v, Wd); }, xd));
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::pointwise_conv(xd, v); }, Wd));
+}
+
+TEST(Ops, BatchNormReluMatchesBatchNorm1dThenReLU) {
+  torch::manual_seed(22);
+  // Channels far from zero mean too (the statistics must not cancel), and an upstream gradient on every output.
+  const auto x0 = torch::randn({3, 6, 41}) * torch::linspace(0.1, 3, 6).view({1, 6, 1}) +
+                  torch::tensor({0., 0.5, -1., 40., -3., 200.}).view({1, 6, 1});
+  const auto upstream = torch::randn({3, 6, 41});
+  torch::nn::BatchNorm1d ours(6), ref(6);
+  {
+    const torch::NoGradGuard no_grad;
+    ours->weight.copy_(torch::linspace(0.5, 2, 6));
+    ours->bias.copy_(torch::linspace(-0.3, 0.4, 6));
+    ref->weight.copy_(ours->weight);
+    ref->bias.copy_(ours->bias);
+  }
+  for (int step = 0; step < 2; ++step) {  // twice: the running statistics move on from the first update
+    auto x = x0.clone().requires_grad_(true), xr = x0.clone().requires_grad_(true);
+    const auto y = ops::batch_norm_relu(x, ours);
+    const auto yr = ref->forward(xr).relu();
+    EXPECT_TRUE(torch::allclose(y, yr, 1e-4, 1e-5));
+    y.backward(upstream);
+    yr.backward(upstream);
+    EXPECT_TRUE(torch::allclose(x.grad(), xr.grad(), 1e-3, 1e-5)) << (x.grad() - xr.grad()).abs().max();
+    EXPECT_TRUE(torch::allclose(ours->running_mean, ref->running_mean, 1e-5, 1e-5));
+    EXPECT_TRUE(torch::allclose(ours->running_var, ref->running_var, 1e-4, 1e-5));
+    EXPECT_EQ(ours->num_batches_tracked.item<int64_t>(), ref->num_batches_tracked.item<int64_t>());
+  }
+  EXPECT_TRUE(torch::allclose(ours->weight.grad(), ref->weight.grad(), 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(ours->bias.grad(), ref->bias.grad(), 1e-4, 1e-4));
+  // In eval mode (train --freeze-bn) it is the module on its running statistics, then a ReLU.
+  ours->eval();
+  ref->eval();
+  EXPECT_TRUE(torch::allclose(ops::batch_norm_relu(x0, ours), ref->forward(x0).relu(), 1e-5, 1e-5));
+  // Finite differences in double, through the batch statistics.
+  torch::nn::BatchNorm1d norm(3);
+  norm->to(torch::kDouble);
+  const auto xd = torch::randn({2, 3, 5}, torch::kDouble) + 1;
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::batch_norm_relu(v, norm); }, xd));
+}
+
+TEST(Ops, AttentionPoolMatchesTheWeightedSumAndItsGradients) {
+  torch::manual_seed(23);
+  const auto E0 = torch::randn({2, 5, 70, 6}), a0 = torch::softmax(torch::randn({2, 70, 6}), -1);
+  const auto upstream = torch::randn({2, 5, 70});
+  auto E = E0.clone().requires_grad_(true), a = a0.clone().requires_grad_(true);
+  auto Er = E0.clone().requires_grad_(true), ar = a0.clone().requires_grad_(true);
+  const auto y = ops::attention_pool(E, a), yr = (Er * ar.unsqueeze(1)).sum(-1);
+  EXPECT_TRUE(torch::allclose(y, yr, 1e-5, 1e-5));
+  y.backward(upstream);
+  yr.backward(upstream);
+  EXPECT_TRUE(torch::allclose(E.grad(), Er.grad(), 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(a.grad(), ar.grad(), 1e-4, 1e-5));
+  const auto Ed = torch::randn({2, 3, 4, 3}, torch::kDouble), ad = torch::rand({2, 4, 3}, torch::kDouble);
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::attention_pool(v, ad); }, Ed));
+  EXPECT_TRUE(finite_difference_check([&](const torch::Tensor& v) { return ops::attention_pool(Ed, v); }, ad));
 }

@@ -1,5 +1,6 @@
 #include "hdmnet/model/modules/descriptor.h"
 
+#include "hdmnet/model/ops/batch_norm_relu.h"
 #include "hdmnet/model/ops/max_over.h"
 
 namespace hdmnet::model {
@@ -31,7 +32,7 @@ torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch:
   if (fold)
     y.add_(bias.view({1, -1, 1, 1})).relu_();
   else
-    y = first_norm_->forward(y.view({B, y.size(1), M * k})).relu_().view({B, -1, M, k});
+    y = ops::batch_norm_relu(y.view({B, y.size(1), M * k}), first_norm_).view({B, -1, M, k});
   if (!rest_.is_empty()) y = rest_->forward(y);
   return ops::max_over(y, -1);  // [B, D, M]
 }

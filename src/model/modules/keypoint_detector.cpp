@@ -1,5 +1,6 @@
 #include "hdmnet/model/modules/keypoint_detector.h"
 
+#include "hdmnet/model/ops/attention_pool.h"
 #include "hdmnet/model/ops/gather.h"
 #include "hdmnet/model/ops/knn.h"
 #include "hdmnet/model/ops/max_over.h"
@@ -41,7 +42,7 @@ DetectorOutput KeypointDetectorImpl::forward(const torch::Tensor& xyz, const tor
   const auto a = torch::softmax(ops::max_over(E, 1), -1);  // [B, M, k]
   DetectorOutput out;
   out.keypoints = (a.unsqueeze(-1) * neighbors).sum(2);  // step 5
-  out.attentive_feature = (E * a.unsqueeze(1)).sum(-1);  // step 6
+  out.attentive_feature = ops::attention_pool(E, a);     // step 6
   out.embedding = E;
   out.attention = a;
   out.sigma = torch::softplus(sigma_head_->forward(out.attentive_feature)).squeeze(1) + 0.001;  // step 7

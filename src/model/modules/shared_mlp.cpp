@@ -1,9 +1,6 @@
 #include "hdmnet/model/modules/shared_mlp.h"
 
-#include <ATen/Parallel.h>
-#include <ATen/ThreadLocalState.h>
-
-#include <algorithm>
+#include "hdmnet/model/ops/batch_norm_relu.h"
 
 namespace hdmnet::model {
 
@@ -13,33 +10,6 @@ std::pair<torch::Tensor, torch::Tensor> fold_batch_norm(torch::nn::Conv1d& conv,
   auto b = norm->bias - norm->running_mean * scale;
   if (conv->bias.defined()) b = b + conv->bias * scale;
   return {conv->weight * scale.view({-1, 1, 1}), b};
-}
-
-torch::Tensor pointwise_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
-  constexpr int64_t kMaxBlasOutChannels = 64;
-  // Two clouds on two threads (this project's 2-core machine); with more threads than clouds oneDNN's threaded
-  // convolution is left to use them.
-  const bool blas = !torch::GradMode::is_enabled() && x.device().is_cpu() && x.scalar_type() == torch::kFloat &&
-                    weight.scalar_type() == torch::kFloat && x.dim() == 3 && weight.dim() == 3 && weight.size(2) == 1 &&
-                    weight.size(0) <= kMaxBlasOutChannels && x.size(0) >= std::max(2, at::get_num_threads());
-  if (!blas) return torch::conv1d(x, weight, bias);
-  const auto W = weight.squeeze(2);  // a view; may be a column slice of a wider weight (the descriptor)
-  const auto X = x.contiguous();
-  auto out = torch::empty({X.size(0), W.size(0), X.size(2)}, X.options());
-  // One cloud per thread, each product single-threaded (as LibTorch's own non-oneDNN convolution does): for these
-  // narrow products a threaded BLAS call costs more in synchronisation than it gains.
-  const at::ThreadLocalState caller;  // inference mode and grad mode do not pass to OpenMP's threads by themselves
-  at::parallel_for(0, X.size(0), 1, [&](int64_t begin, int64_t end) {
-    const at::ThreadLocalStateGuard same_mode(caller);
-    for (int64_t b = begin; b < end; ++b) {
-      auto y = out[b];
-      if (bias.defined())
-        torch::addmm_out(y, bias.view({-1, 1}), W, X[b]);
-      else
-        torch::mm_out(y, W, X[b]);
-    }
-  });
-  return out;
 }
 
 SharedMLPImpl::SharedMLPImpl(const SharedMLPOptions& o) {
@@ -66,9 +36,9 @@ torch::Tensor SharedMLPImpl::forward(const torch::Tensor& x) {
     auto& conv = convs_[i];
     auto& norm = norms_[i];
     if (norm.is_empty()) {
-      y = is_training() ? conv->forward(y) : pointwise_conv(y, conv->weight, conv->bias);
+      y = pointwise_conv(y, conv->weight, conv->bias);
     } else if (is_training()) {
-      y = norm->forward(conv->forward(y)).relu_();  // in place: BatchNorm's backward needs its input, not its output
+      y = ops::batch_norm_relu(pointwise_conv(y, conv->weight, conv->bias), norm);
     } else {
       const auto [W, b] = fold_batch_norm(conv, norm);
       y = pointwise_conv(y, W, b).relu_();

@@ -1,5 +1,6 @@
 #include "hdmnet/model/modules/soft_matching.h"
 
+#include "hdmnet/model/ops/attention_pool.h"
 #include "hdmnet/model/ops/gather.h"
 #include "hdmnet/model/ops/max_over.h"
 
@@ -50,7 +51,7 @@ SoftMatchingResult SoftMatchingImpl::forward(const torch::Tensor& features, cons
   SoftMatchingResult r;
   r.attention = torch::softmax(ops::max_over(f, 1), -1);                  // [B, N, k]
   r.correspondence = (r.attention.unsqueeze(-1) * candidate_xyz).sum(2);  // [B, N, 3]
-  r.features = (f * r.attention.unsqueeze(1)).sum(-1);                    // [B, W, N]
+  r.features = ops::attention_pool(f, r.attention);                       // [B, W, N]
   if (!confidence_head_.is_empty()) r.confidence = torch::sigmoid(confidence_head_->forward(r.features)).squeeze(1);
   return r;
 }

@@ -1,9 +1,12 @@
-// Shared MLP = a stack of 1x1 convolutions over [B, C, ...], run on the flattened trailing dims: as Conv1d in training
-// (measured on this project's 2-core CPU, ~5x faster than one mm over the points-by-channels matrix, docs/model.md
-// "Conventions"), and at inference as pointwise_conv below (one channels-by-points product per cloud).
+// Shared MLP = a stack of 1x1 convolutions over [B, C, ...], run on the flattened trailing dims as ops::pointwise_conv
+// (one channels-by-points product per cloud; ~5x faster on this project's 2-core CPU than one mm over the
+// points-by-channels matrix, docs/model.md "Conventions"), each followed by BatchNorm + ReLU (ops::batch_norm_relu
+// in training, folded into the conv at inference).
 #pragma once
 
 #include <torch/torch.h>
+
+#include "hdmnet/model/ops/pointwise_conv.h"
 
 #include <vector>
 
@@ -31,13 +34,7 @@ class SharedMLPImpl : public torch::nn::Module {
 };
 TORCH_MODULE(SharedMLP);
 
-/// A 1x1 convolution, x [B, C_in, N] -> [B, C_out, N] with weight [C_out, C_in, 1] and an optional bias [C_out]. With
-/// autograd off, at least as many clouds as threads (and two) and few output channels it runs as one BLAS product per
-/// cloud, a cloud per thread:
-/// measured on this project's 2-core CPU, LibTorch's oneDNN path is 1.2-1.8x slower than that for the pyramid's narrow
-/// layers (<= 64 channels out over 8k-65k positions) and slightly faster for wider ones (docs/model.md "Performance").
-/// Same result to rounding.
-torch::Tensor pointwise_conv(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias = {});
+using ops::pointwise_conv;
 
 /// The single conv equivalent to `norm(conv(x))` with the norm's running statistics (inference): (weight, bias).
 std::pair<torch::Tensor, torch::Tensor> fold_batch_norm(torch::nn::Conv1d& conv, torch::nn::BatchNorm1d& norm);
