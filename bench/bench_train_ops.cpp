@@ -1,8 +1,8 @@
 // The training kernels (src/model/ops: pointwise_conv, batch_norm_relu, attention_pool, max_over's backward) against
 // the LibTorch expressions they replace, forward + backward, at the long run's layer-1 sizes (2 pairs = 4 clouds of
-// 1024 keypoints x 32 neighbours, 16-32 channels), one LibTorch thread (as each training rank runs). Prints the time
-// of each and the ratio, the two arms alternated within one run (the machine is shared: read the ratios).
-// Usage: bench_train_ops [repetitions]
+// 1024 keypoints x 32 neighbours, 16-32 channels), one LibTorch thread unless told (each training rank runs one).
+// Prints the time of each and the ratio, the two arms alternated within one run (the machine is shared: read the
+// ratios). Usage: bench_train_ops [repetitions [threads]]
 #include <malloc.h>
 #include <torch/torch.h>
 
@@ -41,8 +41,8 @@ void compare(const char* name, int reps, const std::function<void()>& reference,
 int main(int argc, char** argv) {
   mallopt(M_MMAP_MAX, 0);  // as hdmnet's main: freed memory stays in the heap for reuse
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  torch::set_num_threads(1);
   const int reps = argc > 1 ? std::stoi(argv[1]) : 5;
+  torch::set_num_threads(argc > 2 ? std::stoi(argv[2]) : 1);
   const int64_t B = 4, M = 1024, k = 32, N = M * k;
   torch::manual_seed(1);
   for (const int64_t C : {16, 32}) {

@@ -42,6 +42,27 @@ torch::Tensor products(const torch::Tensor& x, const torch::Tensor& W, const tor
   return out;
 }
 
+// g[b] x[b]^T for every cloud b, [B, C_out, C_in], distributed over the clouds as products() is. (torch::bmm with two
+// LibTorch threads ran this shape, a reduction over all points into a small matrix, about 10x slower.)
+torch::Tensor per_cloud_weight_gradients(const torch::Tensor& g, const torch::Tensor& x) {
+  const auto X = x.contiguous();
+  auto out = torch::empty({g.size(0), g.size(1), X.size(1)}, g.options());
+  auto one = [&](int64_t b) {
+    auto y = out[b];
+    torch::mm_out(y, g[b], X[b].t());
+  };
+  if (g.size(0) < at::get_num_threads()) {
+    for (int64_t b = 0; b < g.size(0); ++b) one(b);
+    return out;
+  }
+  const at::ThreadLocalState caller;
+  at::parallel_for(0, g.size(0), 1, [&](int64_t begin, int64_t end) {
+    const at::ThreadLocalStateGuard same_mode(caller);
+    for (int64_t b = begin; b < end; ++b) one(b);
+  });
+  return out;
+}
+
 // Two forwards, with and without a bias: an undefined tensor cannot be an autograd Function's input.
 struct PointwiseConv : torch::autograd::Function<PointwiseConv> {
   static torch::Tensor forward(AutogradContext* ctx, const torch::Tensor& x, const torch::Tensor& weight) {
@@ -63,7 +84,7 @@ struct PointwiseConv : torch::autograd::Function<PointwiseConv> {
     torch::Tensor gx, gw;
     // dL/dx[b] = W^T g[b]; dL/dW = sum_b g[b] x[b]^T; dL/dbias = sum over clouds and points of g.
     if (ctx->needs_input_grad(0)) gx = products(g, weight.squeeze(2).t(), torch::Tensor());
-    if (ctx->needs_input_grad(1)) gw = torch::bmm(g, x.transpose(1, 2)).sum(0).unsqueeze(2);
+    if (ctx->needs_input_grad(1)) gw = per_cloud_weight_gradients(g, x).sum(0).unsqueeze(2);
     if (!ctx->saved_data["has_bias"].toBool()) return {gx, gw};
     return {gx, gw, ctx->needs_input_grad(2) ? g.sum(std::vector<int64_t>{0, 2}) : torch::Tensor()};
   }
