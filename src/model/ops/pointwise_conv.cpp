@@ -17,48 +17,44 @@ bool cpu_floating(const torch::Tensor& t) {
   return t.device().is_cpu() && (t.scalar_type() == torch::kFloat || t.scalar_type() == torch::kDouble);
 }
 
-// out[b] = W x[b] (+ bias) for every cloud b. With at least as many clouds as threads, one cloud per thread, each
-// product single-threaded (as LibTorch's own non-oneDNN convolution does): for these narrow products a threaded BLAS
-// call costs more in synchronisation than it gains. Otherwise the clouds one after the other, BLAS threading each.
+// one(b) for every cloud b = 0..n-1. With at least as many clouds as threads, one cloud per thread, each product
+// single-threaded (as LibTorch's own non-oneDNN convolution does): for these narrow products a threaded BLAS call costs
+// more in synchronisation than it gains. Otherwise the clouds one after the other, BLAS threading each.
+template <typename F>
+void for_each_cloud(int64_t n, const F& one) {
+  if (n < at::get_num_threads()) {
+    for (int64_t b = 0; b < n; ++b) one(b);
+    return;
+  }
+  const at::ThreadLocalState caller;  // inference mode and grad mode do not pass to OpenMP's threads by themselves
+  at::parallel_for(0, n, 1, [&](int64_t begin, int64_t end) {
+    const at::ThreadLocalStateGuard same_mode(caller);
+    for (int64_t b = begin; b < end; ++b) one(b);
+  });
+}
+
+// out[b] = W x[b] (+ bias) for every cloud b.
 torch::Tensor products(const torch::Tensor& x, const torch::Tensor& W, const torch::Tensor& bias) {
   const auto X = x.contiguous();
   auto out = torch::empty({X.size(0), W.size(0), X.size(2)}, X.options());
-  auto one = [&](int64_t b) {
+  for_each_cloud(X.size(0), [&](int64_t b) {
     auto y = out[b];
     if (bias.defined())
       torch::addmm_out(y, bias.view({-1, 1}), W, X[b]);
     else
       torch::mm_out(y, W, X[b]);
-  };
-  if (X.size(0) < at::get_num_threads()) {
-    for (int64_t b = 0; b < X.size(0); ++b) one(b);
-    return out;
-  }
-  const at::ThreadLocalState caller;  // inference mode and grad mode do not pass to OpenMP's threads by themselves
-  at::parallel_for(0, X.size(0), 1, [&](int64_t begin, int64_t end) {
-    const at::ThreadLocalStateGuard same_mode(caller);
-    for (int64_t b = begin; b < end; ++b) one(b);
   });
   return out;
 }
 
-// g[b] x[b]^T for every cloud b, [B, C_out, C_in], distributed over the clouds as products() is. (torch::bmm with two
-// LibTorch threads ran this shape, a reduction over all points into a small matrix, about 10x slower.)
+// g[b] x[b]^T for every cloud b, [B, C_out, C_in]. (torch::bmm with two LibTorch threads ran this shape, a reduction
+// over all points into a small matrix, about 10x slower.)
 torch::Tensor per_cloud_weight_gradients(const torch::Tensor& g, const torch::Tensor& x) {
   const auto X = x.contiguous();
   auto out = torch::empty({g.size(0), g.size(1), X.size(1)}, g.options());
-  auto one = [&](int64_t b) {
+  for_each_cloud(g.size(0), [&](int64_t b) {
     auto y = out[b];
     torch::mm_out(y, g[b], X[b].t());
-  };
-  if (g.size(0) < at::get_num_threads()) {
-    for (int64_t b = 0; b < g.size(0); ++b) one(b);
-    return out;
-  }
-  const at::ThreadLocalState caller;
-  at::parallel_for(0, g.size(0), 1, [&](int64_t begin, int64_t end) {
-    const at::ThreadLocalStateGuard same_mode(caller);
-    for (int64_t b = begin; b < end; ++b) one(b);
   });
   return out;
 }
