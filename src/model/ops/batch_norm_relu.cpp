@@ -60,61 +60,63 @@ inline v4f load4(const float* p) {
   return v;
 }
 
-template <>
-void row_sums<float>(const float* __restrict x, int64_t n, float pivot, double& sum, double& sum_sq) {
+// Two sums over [0, n) in blocks of 512 values, in float within a block and in double across blocks: `eight(i, s, q)`
+// adds values i..i+7 to two 4-lane accumulators each, `one(i, s, q)` adds value i of the tail.
+template <typename Eight, typename One>
+void blocked_sums(int64_t n, double& sum_s, double& sum_q, const Eight& eight, const One& one) {
   constexpr int64_t kBlock = 512;
-  const v4f zero = {0, 0, 0, 0}, pv = {pivot, pivot, pivot, pivot};
+  const v4f zero = {0, 0, 0, 0};
   for (int64_t start = 0; start < n; start += kBlock) {
     const int64_t end = std::min(n, start + kBlock);
-    v4f s0 = zero, s1 = zero, q0 = zero, q1 = zero;
+    v4f sv[2] = {zero, zero}, qv[2] = {zero, zero};
     int64_t i = start;
-    for (; i + 8 <= end; i += 8) {
-      const v4f d0 = load4(x + i) - pv, d1 = load4(x + i + 4) - pv;
-      s0 += d0;
-      s1 += d1;
-      q0 += d0 * d0;
-      q1 += d1 * d1;
-    }
-    const v4f s4 = s0 + s1, q4 = q0 + q1;
+    for (; i + 8 <= end; i += 8) eight(i, sv, qv);
+    const v4f s4 = sv[0] + sv[1], q4 = qv[0] + qv[1];
     float s = s4[0] + s4[1] + s4[2] + s4[3], q = q4[0] + q4[1] + q4[2] + q4[3];
-    for (; i < end; ++i) {
-      const float d = x[i] - pivot;
-      s += d;
-      q += d * d;
-    }
-    sum += s;
-    sum_sq += q;
+    for (; i < end; ++i) one(i, s, q);
+    sum_s += s;
+    sum_q += q;
   }
+}
+
+template <>
+void row_sums<float>(const float* __restrict x, int64_t n, float pivot, double& sum, double& sum_sq) {
+  const v4f pv = {pivot, pivot, pivot, pivot};
+  blocked_sums(
+      n, sum, sum_sq,
+      [&](int64_t i, v4f* s, v4f* q) {
+        for (int h = 0; h < 2; ++h) {
+          const v4f d = load4(x + i + 4 * h) - pv;
+          s[h] += d;
+          q[h] += d * d;
+        }
+      },
+      [&](int64_t i, float& s, float& q) {
+        const float d = x[i] - pivot;
+        s += d;
+        q += d * d;
+      });
 }
 
 // The mask is y > 0 as all-ones lanes, ANDed with gy.
 template <>
 void gradient_sums<float>(const float* __restrict x, const float* __restrict y, const float* __restrict gy, int64_t n,
                           float m, double& sum, double& sum_x) {
-  constexpr int64_t kBlock = 512;
   const v4f zero = {0, 0, 0, 0}, mv = {m, m, m, m};
-  for (int64_t start = 0; start < n; start += kBlock) {
-    const int64_t end = std::min(n, start + kBlock);
-    v4f s0 = zero, s1 = zero, q0 = zero, q1 = zero;
-    int64_t i = start;
-    for (; i + 8 <= end; i += 8) {
-      const v4f g0 = (v4f)((v4i)load4(gy + i) & (load4(y + i) > zero));
-      const v4f g1 = (v4f)((v4i)load4(gy + i + 4) & (load4(y + i + 4) > zero));
-      s0 += g0;
-      s1 += g1;
-      q0 += g0 * (load4(x + i) - mv);
-      q1 += g1 * (load4(x + i + 4) - mv);
-    }
-    const v4f s4 = s0 + s1, q4 = q0 + q1;
-    float s = s4[0] + s4[1] + s4[2] + s4[3], q = q4[0] + q4[1] + q4[2] + q4[3];
-    for (; i < end; ++i) {
-      const float gv = gy[i], g = y[i] > 0 ? gv : 0.f;
-      s += g;
-      q += g * (x[i] - m);
-    }
-    sum += s;
-    sum_x += q;
-  }
+  blocked_sums(
+      n, sum, sum_x,
+      [&](int64_t i, v4f* s, v4f* q) {
+        for (int h = 0; h < 2; ++h) {
+          const v4f g = (v4f)((v4i)load4(gy + i + 4 * h) & (load4(y + i + 4 * h) > zero));
+          s[h] += g;
+          q[h] += g * (load4(x + i + 4 * h) - mv);
+        }
+      },
+      [&](int64_t i, float& s, float& q) {
+        const float gv = gy[i], g = y[i] > 0 ? gv : 0.f;
+        s += g;
+        q += g * (x[i] - m);
+      });
 }
 
 // y = max(x scale + shift, 0) over a row.
