@@ -58,6 +58,23 @@ struct ContrastiveNll : torch::autograd::Function<ContrastiveNll> {
 };
 }  // namespace
 
+GroundTruthNeighbours ground_truth_neighbours(const torch::Tensor& src_xyz, const torch::Tensor& tgt_xyz,
+                                              const torch::Tensor& R_gt, const torch::Tensor& t_gt) {
+  const torch::NoGradGuard no_grad;
+  // Exact differences (cdist's own kernel): neighbours lie centimetres apart, where |a|^2 + |b|^2 - 2ab loses them.
+  const auto d = ops::pairwise_distances(apply(src_xyz.detach(), R_gt, t_gt), tgt_xyz.detach());  // [B, M, N]
+  auto [d_src, j_src] = d.min(2);
+  auto [d_tgt, j_tgt] = d.min(1);
+  return {j_src, d_src, j_tgt, d_tgt};
+}
+
+PyramidNeighbours ground_truth_neighbours(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
+                                          const torch::Tensor& t_gt) {
+  PyramidNeighbours n;
+  for (std::size_t l = 0; l < 3; ++l) n[l] = ground_truth_neighbours(s[l].keypoints, t[l].keypoints, R_gt, t_gt);
+  return n;
+}
+
 torch::Tensor registration_loss(const torch::Tensor& R_pred, const torch::Tensor& t_pred, const torch::Tensor& R_gt,
                                 const torch::Tensor& t_gt, double alpha) {
   const auto eye = torch::eye(3, R_pred.options()).unsqueeze(0);
@@ -83,18 +100,15 @@ CorrespondenceLoss correspondence_loss(const RegistrationStep& step, const torch
 
 torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,
                                          const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_sigma,
-                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt) {
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                                         const GroundTruthNeighbours* neighbours) {
   const auto x = apply(src_xyz, R_gt, t_gt);
   // Each point's nearest neighbour from the whole [B, M, N] distance matrix without gradients, then the distance to it
   // again for that pair alone: the min's gradient reaches only the nearest pair, so this is the same loss and gradient
   // without the matrix in the backward pass.
-  torch::Tensor j_src, j_tgt;  // [B, M] into the target, [B, N] into the source
-  {
-    const torch::NoGradGuard no_grad;
-    const auto d = ops::pairwise_distances(x.detach(), tgt_xyz.detach());  // exact: neighbours centimetres apart
-    j_src = std::get<1>(d.min(2));
-    j_tgt = std::get<1>(d.min(1));
-  }
+  const auto found = neighbours ? GroundTruthNeighbours{} : ground_truth_neighbours(src_xyz, tgt_xyz, R_gt, t_gt);
+  const auto& nn = neighbours ? *neighbours : found;
+  const auto &j_src = nn.j_src, &j_tgt = nn.j_tgt;  // [B, M] into the target, [B, N] into the source
   auto term = [](const torch::Tensor& p, const torch::Tensor& q, const torch::Tensor& j, const torch::Tensor& sigma_a,
                  const torch::Tensor& sigma_b) {
     const auto nearest = torch::gather(q, 1, j.unsqueeze(-1).expand({-1, -1, 3}));
@@ -124,39 +138,34 @@ torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& s
 torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
                                           const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc,
                                           const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m,
-                                          double temperature) {
+                                          double temperature, const GroundTruthNeighbours* neighbours) {
   // Which pairs are positives comes from the ground truth, not from the network: each keypoint's nearest counterpart,
   // a positive when it lies within the radius.
-  torch::Tensor j_src, j_tgt, valid_src, valid_tgt;
-  {
-    const torch::NoGradGuard no_grad;
-    const auto d = ops::pairwise_distances(apply(src_xyz.detach(), R_gt, t_gt), tgt_xyz.detach());  // [B, M, N]
-    const auto [d_src, j_s] = d.min(2);
-    const auto [d_tgt, j_t] = d.min(1);
-    j_src = j_s;
-    j_tgt = j_t;
-    valid_src = (d_src < radius_m).to(src_desc.scalar_type());
-    valid_tgt = (d_tgt < radius_m).to(src_desc.scalar_type());
-  }
-  const auto nll = ContrastiveNll::apply(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2), j_src, valid_src, j_tgt,
-                                         valid_tgt, temperature);
+  const auto found = neighbours ? GroundTruthNeighbours{} : ground_truth_neighbours(src_xyz, tgt_xyz, R_gt, t_gt);
+  const auto& nn = neighbours ? *neighbours : found;
+  const auto valid_src = (nn.d_src < radius_m).to(src_desc.scalar_type());
+  const auto valid_tgt = (nn.d_tgt < radius_m).to(src_desc.scalar_type());
+  const auto nll = ContrastiveNll::apply(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2), nn.j_src, valid_src,
+                                         nn.j_tgt, valid_tgt, temperature);
   return nll / (valid_src.sum() + valid_tgt.sum()).clamp_min(1.0);
 }
 
 torch::Tensor contrastive_descriptor_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
-                                          const torch::Tensor& t_gt, double radius_m, double temperature) {
+                                          const torch::Tensor& t_gt, double radius_m, double temperature,
+                                          const PyramidNeighbours* neighbours) {
   auto sum = torch::zeros({}, R_gt.options());
   for (std::size_t l = 0; l < 3; ++l)
     sum = sum + contrastive_descriptor_loss(s[l].keypoints, s[l].descriptors, t[l].keypoints, t[l].descriptors, R_gt,
-                                            t_gt, radius_m, temperature);
+                                            t_gt, radius_m, temperature, neighbours ? &(*neighbours)[l] : nullptr);
   return sum;
 }
 
 torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
-                                         const torch::Tensor& t_gt) {
+                                         const torch::Tensor& t_gt, const PyramidNeighbours* neighbours) {
   auto sum = torch::zeros({}, R_gt.options());
   for (std::size_t l = 0; l < 3; ++l)
-    sum = sum + probabilistic_chamfer_loss(s[l].keypoints, s[l].sigma, t[l].keypoints, t[l].sigma, R_gt, t_gt);
+    sum = sum + probabilistic_chamfer_loss(s[l].keypoints, s[l].sigma, t[l].keypoints, t[l].sigma, R_gt, t_gt,
+                                           neighbours ? &(*neighbours)[l] : nullptr);
   return sum;
 }
 

@@ -305,14 +305,22 @@ struct Trainer::State {
       if (clock) clock->mark(phase);
     };
     torch::Tensor loss;
+    // The chamfer and the contrastive losses differentiate the same ground-truth nearest pairs: found once when both
+    // run.
+    const bool nce = o.descriptor_loss == "nce";
+    auto shared_neighbours = [&](const model::PyramidOutput& s, const model::PyramidOutput& t, bool both_run) {
+      return both_run ? std::optional(model::ground_truth_neighbours(s, t, b.R, b.t)) : std::nullopt;
+    };
     if (o.stage == Stage::kFull) {
       *out_full = net->forward(b.source, b.target, clock ? std::function<void(const char*)>(mark) : nullptr);
+      const auto& s = out_full->source;
+      const auto& t = out_full->target;
+      const auto nn = shared_neighbours(s, t, detector_learns() && nce && o.full_matching_weight > 0);
+      const auto* shared = nn ? &*nn : nullptr;
       loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
-      if (o.full_matching_weight > 0)
-        loss = loss + o.full_matching_weight * descriptor_loss(out_full->source, out_full->target, b);
+      if (o.full_matching_weight > 0) loss = loss + o.full_matching_weight * descriptor_loss(s, t, b, shared);
       if (detector_learns())
-        loss = loss +
-               o.detector_loss_weight * model::probabilistic_chamfer_loss(out_full->source, out_full->target, b.R, b.t);
+        loss = loss + o.detector_loss_weight * model::probabilistic_chamfer_loss(s, t, b.R, b.t, shared);
       if (o.coarse_position_weight > 0 || o.coarse_confidence_weight > 0) {
         const auto c = model::correspondence_loss(out_full->steps[2], b.R, b.t);
         loss = loss + o.coarse_position_weight * c.position + o.coarse_confidence_weight * c.confidence;
@@ -322,8 +330,10 @@ struct Trainer::State {
       mark("pyramid");
       const auto& s = out_full->source;
       const auto& t = out_full->target;
-      loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t);
-      if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b);
+      const auto nn = shared_neighbours(s, t, o.stage == Stage::kDescriptor && nce);
+      const auto* shared = nn ? &*nn : nullptr;
+      loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t, shared);
+      if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b, shared);
     }
     mark("loss");
     return loss;
@@ -372,8 +382,10 @@ struct Trainer::State {
     return r;
   }
 
-  torch::Tensor descriptor_loss(const model::PyramidOutput& s, const model::PyramidOutput& t, const Batch& b) {
-    if (o.descriptor_loss == "nce") return model::contrastive_descriptor_loss(s, t, b.R, b.t);
+  torch::Tensor descriptor_loss(const model::PyramidOutput& s, const model::PyramidOutput& t, const Batch& b,
+                                const model::PyramidNeighbours* neighbours = nullptr) {
+    if (o.descriptor_loss == "nce")
+      return model::contrastive_descriptor_loss(s, t, b.R, b.t, /*radius_m=*/1.0, /*temperature=*/1.0, neighbours);
     return model::matching_loss(s, t, b.R, b.t, {o.matching_temperature});
   }
 

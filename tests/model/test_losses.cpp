@@ -226,6 +226,23 @@ TEST(Losses, ChamferAndContrastiveEqualThePlainExpressionsAndTheirGradients) {
     EXPECT_TRUE(torch::allclose(sd.grad(), sd_r.grad(), 1e-6, 1e-9)) << (sd.grad() - sd_r.grad()).abs().max();
     EXPECT_TRUE(torch::allclose(td.grad(), td_r.grad(), 1e-6, 1e-9)) << (td.grad() - td_r.grad()).abs().max();
   }
+  {  // The nearest pairs found once for both losses: each point's nearest by brute force, and the same two losses.
+    const auto nn = ground_truth_neighbours(src0, tgt0, R, t);
+    const auto moved = torch::matmul(src0, R.transpose(1, 2)) + t.unsqueeze(1);
+    for (int64_t bi = 0; bi < B; ++bi)
+      for (int64_t i = 0; i < M; ++i) {
+        const auto d = (tgt0[bi] - moved[bi][i]).norm(2, -1);  // [N]
+        EXPECT_EQ(nn.j_src[bi][i].item<int64_t>(), d.argmin().item<int64_t>());
+        EXPECT_NEAR(nn.d_src[bi][i].item<double>(), d.min().item<double>(), 1e-12);
+      }
+    for (int64_t bi = 0; bi < B; ++bi)
+      for (int64_t k = 0; k < N; ++k)
+        EXPECT_EQ(nn.j_tgt[bi][k].item<int64_t>(), (moved[bi] - tgt0[bi][k]).norm(2, -1).argmin().item<int64_t>());
+    EXPECT_EQ(probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t, &nn).item<double>(),
+              probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t).item<double>());
+    EXPECT_EQ(contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3, &nn).item<double>(),
+              contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3).item<double>());
+  }
   // No positives at all (a radius of 0): the loss is 0 with zero gradients, not NaN.
   auto sd = leaf(sd0), td = leaf(td0);
   const auto none = contrastive_descriptor_loss(src0, sd, tgt0, td, R, t, 0.0, 1.0);

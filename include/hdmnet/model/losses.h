@@ -3,6 +3,8 @@
 
 #include <torch/types.h>
 
+#include <array>
+
 #include "hdmnet/model/hdmnet.h"
 
 namespace hdmnet::model {
@@ -14,12 +16,27 @@ torch::Tensor registration_loss(const torch::Tensor& R_pred, const torch::Tensor
 torch::Tensor registration_loss(const HDMNetOutput& out, const torch::Tensor& R_gt, const torch::Tensor& t_gt,
                                 double alpha);
 
+/// Each keypoint's nearest counterpart under the ground truth (source keypoints moved by R_gt, t_gt), found without
+/// gradients from the exact [B, M, N] distances: the pairs the chamfer loss differentiates, and the positives of the
+/// contrastive loss. Found once per layer and passed to both when both run (a training step of stage full).
+struct GroundTruthNeighbours {
+  torch::Tensor j_src, d_src;  ///< [B, M]: each source keypoint's nearest target keypoint (index), and how far
+  torch::Tensor j_tgt, d_tgt;  ///< [B, N]: each target keypoint's nearest moved source keypoint, and how far
+};
+GroundTruthNeighbours ground_truth_neighbours(const torch::Tensor& src_xyz, const torch::Tensor& tgt_xyz,
+                                              const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+using PyramidNeighbours = std::array<GroundTruthNeighbours, 3>;
+PyramidNeighbours ground_truth_neighbours(const PyramidOutput& source, const PyramidOutput& target,
+                                          const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+
 /// Probabilistic chamfer loss of one layer (detector): source keypoints moved by the ground truth; d_ij =
 /// |x'_i - y_j| (not squared); for each i its nearest j*, sigma_bar = (sigma_i + sigma_j*) / 2; term =
-/// mean_i[log sigma_bar + d_ij* / sigma_bar]; plus the symmetric term from target to source.
+/// mean_i[log sigma_bar + d_ij* / sigma_bar]; plus the symmetric term from target to source. `neighbours`: the
+/// nearest pairs when already found (else found here).
 torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_sigma,
                                          const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_sigma,
-                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                                         const GroundTruthNeighbours* neighbours = nullptr);
 
 struct MatchingLossOptions {
   double temperature = 0.1;  ///< T in S_ij = 1 / ((|d_i - d_j| + 1e-3) T)
@@ -42,16 +59,17 @@ torch::Tensor matching_loss(const torch::Tensor& src_xyz, const torch::Tensor& s
 torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const torch::Tensor& src_desc,
                                           const torch::Tensor& tgt_xyz, const torch::Tensor& tgt_desc,
                                           const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
-                                          double temperature = 1.0);
+                                          double temperature = 1.0, const GroundTruthNeighbours* neighbours = nullptr);
 
 /// Sums over the three pyramid layers.
 torch::Tensor probabilistic_chamfer_loss(const PyramidOutput& source, const PyramidOutput& target,
-                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt);
+                                         const torch::Tensor& R_gt, const torch::Tensor& t_gt,
+                                         const PyramidNeighbours* neighbours = nullptr);
 torch::Tensor matching_loss(const PyramidOutput& source, const PyramidOutput& target, const torch::Tensor& R_gt,
                             const torch::Tensor& t_gt, const MatchingLossOptions& options = {});
 torch::Tensor contrastive_descriptor_loss(const PyramidOutput& source, const PyramidOutput& target,
                                           const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
-                                          double temperature = 1.0);
+                                          double temperature = 1.0, const PyramidNeighbours* neighbours = nullptr);
 
 /// Our addition (issue 11's lever; the paper trains the coarse layer through the transform alone): losses on each
 /// correspondence of a registration step. e_i = |c_i - (R_gt s_i + t_gt)|, the distance of source keypoint i's virtual
