@@ -18,6 +18,7 @@ Command add_curves_command(CLI::App& app) {
     bool lineage = false;
     double project = 0;
     double start_hours = 0;
+    double fit_from_step = -1;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("curves",
@@ -38,6 +39,11 @@ Command add_curves_command(CLI::App& app) {
                   "Fit each validation metric of the last run against log10(training hours) and extrapolate it "
                   "to this many times the training time so far (an extrapolation, not a measurement)")
       ->check(CLI::Range(1.0, 1000.0));
+  sub->add_option("--fit-from-step", a->fit_from_step,
+                  "With --project: fit only the last run's validations from this step on (where its objective last "
+                  "changed: a trend across a change of objective says nothing about compute)")
+      ->check(CLI::NonNegativeNumber)
+      ->needs("--project");
   return {sub, [a] {
             std::vector<train::BudgetCurve> curves;
             for (const auto& run : a->runs) {
@@ -57,32 +63,42 @@ Command add_curves_command(CLI::App& app) {
             }
             std::unique_ptr<train::TrendLine> trend;
             if (a->project > 0) {
-              const auto& last = curves.back();
+              const auto last =
+                  a->fit_from_step >= 0 ? train::validations_from_step(curves.back(), a->fit_from_step) : curves.back();
               if (last.hours.size() < 3)
                 throw Error("--project fits the validations of the last run, " + a->runs.back() + ", which has " +
-                            std::to_string(last.hours.size()) + " (3 needed)");
+                            std::to_string(last.hours.size()) +
+                            (a->fit_from_step >= 0
+                                 ? " from step " + std::to_string(static_cast<long long>(a->fit_from_step))
+                                 : "") +
+                            " (3 needed)");
               const double now = last.end_hours, later = a->project * now;
-              std::printf("\ntrend of %s's validations against training hours (%s), extrapolated:\n",
-                          last.label.c_str(), a->lineage ? "the lineage's" : "the run's own");
+              std::printf("\ntrend of %s's validations", last.label.c_str());
+              if (a->fit_from_step >= 0) std::printf(" from step %.0f", a->fit_from_step);
+              std::printf(" against training hours (%s; hours %.2f to %.2f), extrapolated:\n",
+                          a->lineage ? "the lineage's" : "the run's own", last.hours.front(), last.hours.back());
+              // The slope's range, slope +- 2 standard errors, says how much an extrapolation from a short span of
+              // hours is worth (validations scatter; neighbouring ones are not independent, so it is optimistic).
               std::printf(
-                  "| metric | fit | fitted at %.1f h | at %.0f h (x%g) | factor per 10x hours | sd about "
-                  "the fit | points |\n|---|---|---|---|---|---|---|\n",
+                  "| metric | fit | fitted at %.1f h | at %.0f h (x%g) | factor per 10x hours | the same, slope "
+                  "+- 2 s.e. | sd about the fit | points |\n|---|---|---|---|---|---|---|---|\n",
                   now, later, a->project);
               // A metric that cannot be fitted (e.g. no successful pair, so no RTE) is said so; the others go on.
               auto row = [&](const char* name, const std::vector<double>& y,
                              bool power_law) -> std::optional<train::LogTrend> {
                 try {
                   const auto t = train::fit_log_trend(last.hours, y, power_law);
+                  const double lo = t.slope_per_decade - 2 * t.slope_se, hi = t.slope_per_decade + 2 * t.slope_se;
                   if (power_law)
-                    std::printf("| %s | power law | %.4f | %.4f | x%.3f | x%.2f | %zu |\n", name, t.at(now),
-                                t.at(later), std::pow(10.0, t.slope_per_decade), std::pow(10.0, t.residual_sd),
-                                t.points);
+                    std::printf("| %s | power law | %.4f | %.4f | x%.3f | x%.3g to x%.3g | x%.2f | %zu |\n", name,
+                                t.at(now), t.at(later), std::pow(10.0, t.slope_per_decade), std::pow(10.0, lo),
+                                std::pow(10.0, hi), std::pow(10.0, t.residual_sd), t.points);
                   else
-                    std::printf("| %s | log-linear | %.4f | %.4f | %+.4f | %.4f | %zu |\n", name, t.at(now),
-                                t.at(later), t.slope_per_decade, t.residual_sd, t.points);
+                    std::printf("| %s | log-linear | %.4f | %.4f | %+.4f | %+.3g to %+.3g | %.4f | %zu |\n", name,
+                                t.at(now), t.at(later), t.slope_per_decade, lo, hi, t.residual_sd, t.points);
                   return t;
                 } catch (const Error& e) {
-                  std::printf("| %s | not fitted: %s | | | | | |\n", name, e.what());
+                  std::printf("| %s | not fitted: %s | | | | | | |\n", name, e.what());
                   return std::nullopt;
                 }
               };

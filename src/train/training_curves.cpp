@@ -96,6 +96,22 @@ void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours) {
   }
 }
 
+BudgetCurve validations_from_step(const BudgetCurve& run, double first_step) {
+  BudgetCurve c;
+  c.label = run.label;
+  c.end_hours = run.end_hours;
+  auto pick = [&](const std::vector<double>& from, std::vector<double>& to, std::size_t i) {
+    if (i < from.size()) to.push_back(from[i]);
+  };
+  for (std::size_t i = 0; i < run.step.size(); ++i) {
+    if (!(run.step[i] >= first_step)) continue;
+    pick(run.hours, c.hours, i), pick(run.step, c.step, i), pick(run.recall, c.recall, i);
+    pick(run.rte_m, c.rte_m, i), pick(run.rre_deg, c.rre_deg, i), pick(run.loss, c.loss, i);
+    pick(run.pairs, c.pairs, i);
+  }
+  return c;
+}
+
 double LogTrend::at(double hours) const {
   const double v = intercept + slope_per_decade * std::log10(hours);
   return power_law ? std::pow(10.0, v) : v;
@@ -125,6 +141,7 @@ LogTrend fit_log_trend(const std::vector<double>& hours, const std::vector<doubl
   double ss = 0;
   for (std::size_t i = 0; i < u.size(); ++i) ss += std::pow(v[i] - (t.intercept + t.slope_per_decade * u[i]), 2);
   t.residual_sd = std::sqrt(ss / std::max(1.0, n - 2));  // two fitted parameters
+  t.slope_se = t.residual_sd / std::sqrt(suu);
   return t;
 }
 

@@ -369,6 +369,23 @@ TEST(Train, LineageStagesAreLaidEndToEndAndTheLogTrendIsTheLeastSquaresLine) {
   EXPECT_EQ(runs[0].hours, (std::vector<double>{2.0}));
   EXPECT_EQ(runs[1].hours, (std::vector<double>{3.5, 6.0}));
   EXPECT_DOUBLE_EQ(runs[1].end_hours, 6.0);
+  // Fitting from a step keeps that step's validations and the later ones, every field alike, and the run's end.
+  runs[1].step = {100, 200};
+  runs[1].recall = {0.5, 0.9};
+  runs[1].rte_m = {0.3, 0.1};
+  runs[1].rre_deg = {0.8, 0.4};
+  runs[1].loss = {20, 18};
+  runs[1].pairs = {40, 80};
+  const auto later = train::validations_from_step(runs[1], 150);
+  EXPECT_EQ(later.hours, (std::vector<double>{6.0}));
+  EXPECT_EQ(later.step, (std::vector<double>{200}));
+  EXPECT_EQ(later.recall, (std::vector<double>{0.9}));
+  EXPECT_EQ(later.rte_m, (std::vector<double>{0.1}));
+  EXPECT_EQ(later.rre_deg, (std::vector<double>{0.4}));
+  EXPECT_EQ(later.loss, (std::vector<double>{18}));
+  EXPECT_EQ(later.pairs, (std::vector<double>{80}));
+  EXPECT_DOUBLE_EQ(later.end_hours, 6.0);
+  EXPECT_EQ(train::validations_from_step(runs[1], 100).step.size(), 2u);
 
   // Points on y = 0.3 - 0.1 log10(h) at 1, 10, 100 h, plus a NaN (skipped): the line itself, no residual.
   const auto exact = train::fit_log_trend({1, 10, 100, 50}, {0.3, 0.2, 0.1, NAN});
@@ -383,6 +400,8 @@ TEST(Train, LineageStagesAreLaidEndToEndAndTheLogTrendIsTheLeastSquaresLine) {
   EXPECT_NEAR(bent.slope_per_decade, 0.0, 1e-12);
   EXPECT_NEAR(bent.intercept, 2.0 / 3, 1e-12);
   EXPECT_NEAR(bent.residual_sd, std::sqrt(6.0 / 9), 1e-12);
+  EXPECT_NEAR(bent.slope_se, std::sqrt(6.0 / 9) / std::sqrt(2.0), 1e-12);  // sum (u - 1)^2 = 2
+  EXPECT_NEAR(exact.slope_se, 0.0, 1e-12);
   // A power law y = 0.2 h^-0.5 through 1, 100, 10000 h; the non-positive point is skipped.
   const auto power = train::fit_log_trend({1, 100, 10000, 5}, {0.2, 0.02, 0.002, 0.0}, true);
   EXPECT_EQ(power.points, 3u);

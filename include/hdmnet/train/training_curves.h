@@ -36,6 +36,9 @@ BudgetCurve read_budget_curve(const std::string& log_path, const std::string& la
 /// Stages of one lineage (each run continues the previous one's weights): shifts each run's hours to start where
 /// the previous run ended (the first at start_hours), so that the x axis is the lineage's cumulative training time.
 void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours = 0);
+/// The validations at or after `first_step` only (a run whose objective changed mid-way: a trend is only meaningful
+/// at a fixed objective); end_hours stays the run's.
+BudgetCurve validations_from_step(const BudgetCurve& run, double first_step);
 
 /// The trend of a validation metric against training time, for asking what more compute would buy (an
 /// extrapolation, not a measurement), fitted by least squares to the finite points with hours > 0:
@@ -45,6 +48,8 @@ struct LogTrend {
   bool power_law = false;
   double intercept = 0, slope_per_decade = 0;
   double residual_sd = 0;  ///< standard deviation about the line, in the fitted scale (log10 units for a power law)
+  double slope_se = 0;     ///< the slope's standard error, residual_sd / sqrt(sum (u - mean u)^2): how far the
+                           ///< extrapolation can be trusted when the points span a short range of hours
   std::size_t points = 0;
   double at(double hours) const;
 };
