@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -33,6 +35,29 @@ void remove_path(const fs::path& p) {
   std::error_code ec;
   fs::remove_all(p, ec);
   if (ec) throw FileError(p.string(), "cannot remove (for --overwrite): " + ec.message());
+}
+
+// The per-sequence entries of an earlier run's simulation.json in a KITTI-layout folder that this run adds sequences
+// to (--overwrite), each with the seed and scene option that made it (files from before those fields: the file's own).
+// Empty when there is no such file. Read before anything is removed, so that a bad file stops the run untouched.
+std::map<int, nlohmann::json> earlier_sequence_entries(const fs::path& meta_path) {
+  std::map<int, nlohmann::json> entries;
+  if (!fs::exists(meta_path)) return entries;
+  std::ifstream in(meta_path);
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(in);
+    for (auto e : old.at("sequences")) {
+      if (!e.contains("seed")) e["seed"] = old.at("seed");
+      if (!e.contains("scene_option")) e["scene_option"] = old.at("scene");
+      entries[e.at("sequence").get<int>()] = e;
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw FileError(
+        meta_path.string(),
+        std::string("cannot read the dataset's description, to keep its other sequences' entries: ") + e.what());
+  }
+  return entries;
 }
 
 // The sweeps of one sequence: reference times, output files, key frames.
@@ -149,12 +174,17 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
   (void)sequence_scene_type(o.scene, 0);  // validates the scene name before anything is written
 
   const fs::path root(o.out_dir);
+  const std::string meta_name =
+      o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
+  std::map<int, nlohmann::json> kept_entries;  // KITTI layout: the sequences of earlier runs that this one keeps
   if (holds_dataset(o.out_dir)) {
     if (!o.overwrite)
       throw Error(o.out_dir +
                   " already holds a dataset (sequences/, poses/, samples/ or v1.0-*); choose another "
                   "folder or pass --overwrite to replace the sequences this run writes");
     if (o.layout == DatasetLayout::kKitti) {
+      kept_entries = earlier_sequence_entries(root / meta_name);
+      for (int s : o.sequences) kept_entries.erase(s);
       for (int s : o.sequences) {
         remove_path(root / "sequences" / sequence_name(s));
         remove_path(root / "poses" / (sequence_name(s) + ".txt"));
@@ -324,15 +354,19 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
       {"random_dropout", o.effects.random_dropout},       {"detection_range_m", o.effects.detection_range_m},
       {"self_occlusion", o.effects.self_occlusion},       {"moving_agents", o.effects.moving_agents}};
   meta["world"] = {{"content_radius_m", o.world.content_radius_m}, {"density_scale", o.world.density_scale}};
+  // Every sequence in the folder, in order: this run's, and those an earlier run wrote (a dataset grown by adding
+  // sequences with --overwrite); each says which seed and scene option made it, as the top level says for this run.
+  std::map<int, nlohmann::json> entries = std::move(kept_entries);
   for (const auto& ss : summary.sequences)
-    meta["sequences"].push_back({{"sequence", ss.sequence},
-                                 {"scene", scene_type_name(ss.scene)},
-                                 {"scans", ss.scans},
-                                 {"path_length_m", ss.path_length_m},
-                                 {"mean_points", ss.mean_points},
-                                 {"triangles", ss.triangles}});
-  const std::string meta_name =
-      o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
+    entries[ss.sequence] = {{"sequence", ss.sequence},
+                            {"scene", scene_type_name(ss.scene)},
+                            {"scans", ss.scans},
+                            {"path_length_m", ss.path_length_m},
+                            {"mean_points", ss.mean_points},
+                            {"triangles", ss.triangles},
+                            {"seed", o.seed},
+                            {"scene_option", o.scene}};
+  for (auto& [sequence, entry] : entries) meta["sequences"].push_back(std::move(entry));
   write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
   return summary;
 }

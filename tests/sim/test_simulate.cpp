@@ -5,7 +5,9 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
@@ -166,6 +168,46 @@ TEST(Simulate, RefusesAnExistingDatasetUnlessOverwrite) {
   // The old sequence was replaced, not mixed with the new one.
   EXPECT_EQ(load_kitti_sequence(o.out_dir, 1).num_frames(), 2u);
   EXPECT_FALSE(fs::exists(dir.path() / "sequences/01/velodyne/000003.bin"));
+}
+
+TEST(Simulate, AddingSequencesKeepsTheOthersAndDescribesEachWithItsOwnSeedAndScene) {
+  hdmnet::test::TempDir dir;
+  SimulateOptions o = small(dir.path().string());
+  o.sequences = {1};
+  o.frames = 2;
+  simulate_dataset(o);
+  SimulateOptions more = o;
+  more.sequences = {4};
+  more.seed = 8;
+  more.scene = "rural";
+  more.overwrite = true;
+  simulate_dataset(more);
+  EXPECT_EQ(load_kitti_sequence(o.out_dir, 1).num_frames(), 2u);  // untouched
+  EXPECT_EQ(load_kitti_sequence(o.out_dir, 4).num_frames(), 2u);
+  auto read_meta = [&] { return nlohmann::json::parse(std::ifstream(dir.path() / "simulation.json")); };
+  const auto meta = read_meta();
+  ASSERT_EQ(meta.at("sequences").size(), 2u);
+  const auto &first = meta["sequences"][0], &second = meta["sequences"][1];
+  EXPECT_EQ(first.at("sequence"), 1);
+  EXPECT_EQ(first.at("seed"), 7);
+  EXPECT_EQ(first.at("scene_option"), "mixed");
+  EXPECT_EQ(second.at("sequence"), 4);
+  EXPECT_EQ(second.at("seed"), 8);
+  EXPECT_EQ(second.at("scene_option"), "rural");
+  EXPECT_EQ(second.at("scene"), "rural");
+  EXPECT_EQ(meta.at("seed"), 8);  // the top level: the latest run
+  // Rewriting sequence 4 again replaces its entry rather than adding one.
+  simulate_dataset(more);
+  EXPECT_EQ(read_meta().at("sequences").size(), 2u);
+  // An unreadable description stops the run before anything is removed, naming the file.
+  std::ofstream(dir.path() / "simulation.json") << "{ not json";
+  try {
+    simulate_dataset(more);
+    FAIL() << "expected a FileError";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("simulation.json"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(load_kitti_sequence(o.out_dir, 4).num_frames(), 2u);
 }
 
 TEST(Simulate, RejectsInvalidOptions) {
