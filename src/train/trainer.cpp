@@ -420,7 +420,11 @@ struct Trainer::State {
   // What best_val_loss measures (the validation pairs and the loss's terms): a resumed run that validates otherwise
   // must not compare its losses with the old.
   nlohmann::json selection() const {
-    nlohmann::json j = {{"val_min_gap", val_short_loader ? o.val_min_gap : 0}, {"val_weight", val_weight}};
+    nlohmann::json j = {{"val_min_gap", val_short_loader ? o.val_min_gap : 0},
+                        {"val_weight", val_weight},
+                        {"val_sequences", o.val_data.sequences},
+                        {"max_val_pairs", o.max_val_pairs},
+                        {"val_both_directions", o.val_both_directions}};
     if (o.coarse_position_weight > 0) j["coarse_position_weight"] = o.coarse_position_weight;
     if (o.coarse_confidence_weight > 0) j["coarse_confidence_weight"] = o.coarse_confidence_weight;
     return j;
@@ -700,6 +704,10 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       s.val_weight = s.val_short_loader ? longest_spacing_share(s.o.train_data) : 1;
     }
   }
+  // Runs from before the validation pairs were part of the selection were resumed with the same pairs (nothing else
+  // was checked then): taken as such.
+  for (const char* key : {"val_sequences", "max_val_pairs", "val_both_directions"})
+    if (s.o.resume && !resumed_selection.contains(key)) resumed_selection[key] = s.selection().at(key);
   if (s.o.resume && resumed_selection != s.selection()) {
     s.best_val_loss = std::numeric_limits<double>::infinity();  // incomparable losses: best.pt is chosen afresh
     s.selection_changed_from = resumed_selection;

@@ -223,6 +223,22 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
     EXPECT_NEAR(records[1].at("loss").get<double>(), val_short[0].at("loss").get<double>(), 1e-5);
     EXPECT_NEAR(records[0].at("selection_loss").get<double>(), val[1].at("selection_loss").get<double>(), 1e-5);
   }
+  {
+    // Other validation pairs (another sequence too) measure another loss: best.pt is chosen afresh again.
+    auto other = o;
+    other.epochs = 3;
+    other.val_data.sequences = {0, 1};
+    train::Trainer t(other);
+    EXPECT_TRUE(t.run());
+    std::ifstream again(dir.file("run/train_log.jsonl"));
+    std::vector<nlohmann::json> changes;
+    for (std::string line; std::getline(again, line);)
+      if (const auto j = nlohmann::json::parse(line); j.at("type") == "selection_changed") changes.push_back(j);
+    ASSERT_EQ(changes.size(), 2u);
+    EXPECT_EQ(changes[1].at("from").at("val_sequences"), nlohmann::json({1}));
+    EXPECT_EQ(changes[1].at("to").at("val_sequences"), nlohmann::json({0, 1}));
+    EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 3);
+  }
   o.val_min_gap = 4;  // not below the validation spacing
   try {
     train::Trainer t(o);
