@@ -107,6 +107,11 @@ Command add_train_command(CLI::App& app) {
       ->expected(3);
   sub->add_option("--init", a->o.init_checkpoint, "The previous stage's checkpoint (its options are used)");
   sub->add_flag("--resume", a->o.resume, "Continue OUT/last.pt exactly where it stopped");
+  sub->add_flag("--choose-best-afresh", a->o.choose_best_afresh,
+                "With --resume: forget the run's best validation loss, so that best.pt is chosen from the next "
+                "validation on (for validation pairs changed in a way the run cannot see; a changed --val-sequences, "
+                "--max-val-pairs or --val-min-gap is seen)")
+      ->needs("--resume");
   sub->add_option("--epochs", a->o.epochs)->capture_default_str();
   sub->add_option("--batch-size", a->o.batch_size, "Pairs per step (per process)")->capture_default_str();
   sub->add_option("--lr", a->o.lr, "Adam learning rate")->capture_default_str();

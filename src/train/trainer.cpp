@@ -85,6 +85,7 @@ nlohmann::json TrainOptions::to_json() const {
           {"train_data", data(train_data)},
           {"val_data", data(val_data)},
           {"epochs", epochs},
+          {"choose_best_afresh", choose_best_afresh},
           {"batch_size", batch_size},
           {"lr", lr},
           {"lr_step_epochs", lr_step_epochs},
@@ -704,11 +705,20 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       s.val_weight = s.val_short_loader ? longest_spacing_share(s.o.train_data) : 1;
     }
   }
-  // Runs from before the validation pairs were part of the selection were resumed with the same pairs (nothing else
-  // was checked then): taken as such.
-  for (const char* key : {"val_sequences", "max_val_pairs", "val_both_directions"})
-    if (s.o.resume && !resumed_selection.contains(key)) resumed_selection[key] = s.selection().at(key);
-  if (s.o.resume && resumed_selection != s.selection()) {
+  // Checkpoints from before the validation pairs were part of the selection: the pairs the run started with
+  // (OUT/options.json) stand for them; without that file they are unknown, and best.pt is chosen afresh.
+  if (s.o.resume && !resumed_selection.contains("val_sequences")) {
+    const fs::path started = fs::path(s.o.out_dir) / "options.json";
+    try {
+      const auto j = nlohmann::json::parse(std::ifstream(started));
+      resumed_selection["val_sequences"] = j.at("val_data").at("sequences");
+      resumed_selection["max_val_pairs"] = j.at("max_val_pairs");
+      resumed_selection["val_both_directions"] = j.at("val_both_directions");
+    } catch (const nlohmann::json::exception&) {
+      resumed_selection["val_sequences"] = nullptr;  // unknown: differs from any
+    }
+  }
+  if (s.o.resume && (s.o.choose_best_afresh || resumed_selection != s.selection())) {
     s.best_val_loss = std::numeric_limits<double>::infinity();  // incomparable losses: best.pt is chosen afresh
     s.selection_changed_from = resumed_selection;
   }
@@ -779,10 +789,16 @@ bool Trainer::run() {
     if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
     if (keep_options) s.log_line({{"type", "resume"}, {"step", s.step}, {"options", s.o.to_json()}});
     if (!s.selection_changed_from.is_null()) {
-      s.log_line(
-          {{"type", "selection_changed"}, {"step", s.step}, {"from", s.selection_changed_from}, {"to", s.selection()}});
-      std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
-                  s.selection_changed_from.dump().c_str(), s.selection().dump().c_str());
+      s.log_line({{"type", "selection_changed"},
+                  {"step", s.step},
+                  {"from", s.selection_changed_from},
+                  {"to", s.selection()},
+                  {"requested", s.o.choose_best_afresh}});
+      if (s.o.choose_best_afresh)
+        std::printf("resume: best.pt is chosen afresh, as asked (--choose-best-afresh)\n");
+      else
+        std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
+                    s.selection_changed_from.dump().c_str(), s.selection().dump().c_str());
     }
   }
   const auto t_start = std::chrono::steady_clock::now();

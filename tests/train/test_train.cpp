@@ -238,6 +238,19 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
     EXPECT_EQ(changes[1].at("from").at("val_sequences"), nlohmann::json({1}));
     EXPECT_EQ(changes[1].at("to").at("val_sequences"), nlohmann::json({0, 1}));
     EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 3);
+    // The same pairs, and best.pt chosen afresh on request: logged as asked for.
+    other.epochs = 4;
+    other.choose_best_afresh = true;
+    train::Trainer asked(other);
+    EXPECT_TRUE(asked.run());
+    std::ifstream log3(dir.file("run/train_log.jsonl"));
+    changes.clear();
+    for (std::string line; std::getline(log3, line);)
+      if (const auto j = nlohmann::json::parse(line); j.at("type") == "selection_changed") changes.push_back(j);
+    ASSERT_EQ(changes.size(), 3u);
+    EXPECT_EQ(changes[2].at("requested"), true);
+    EXPECT_EQ(changes[2].at("from"), changes[2].at("to"));
+    EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 4);
   }
   o.val_min_gap = 4;  // not below the validation spacing
   try {

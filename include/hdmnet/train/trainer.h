@@ -83,10 +83,12 @@ struct TrainOptions {
   uint64_t seed = 0;
   int checkpoint_every_steps = 50;
   int log_every_steps = 10;
-  bool resume = false;            ///< continue from OUT/last.pt exactly where it stopped
-  double augment_yaw_deg = 45.0;  ///< source rotated by a uniform yaw in +-this (the paper's 45); 0 = off
-  double augment_tilt_deg = 1.0;  ///< and pitch / roll in +-this
-  bool augment_reverse = false;   ///< swap source and target of half the pairs (our addition; docs/training.md)
+  bool resume = false;              ///< continue from OUT/last.pt exactly where it stopped
+  bool choose_best_afresh = false;  ///< with resume: forget the run's best validation loss (its validation pairs
+                                    ///< changed in a way the run cannot see, e.g. regenerated in place)
+  double augment_yaw_deg = 45.0;    ///< source rotated by a uniform yaw in +-this (the paper's 45); 0 = off
+  double augment_tilt_deg = 1.0;    ///< and pitch / roll in +-this
+  bool augment_reverse = false;     ///< swap source and target of half the pairs (our addition; docs/training.md)
   int loader_threads = 2;
   std::size_t cache_bytes = 0;  ///< voxelised scans kept in memory by the loaders (LoaderOptions::cache_bytes)
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.
