@@ -1,7 +1,9 @@
 // hdmnet curves: validation recall and RTE of training runs against their training hours, in one picture.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -19,6 +21,7 @@ Command add_curves_command(CLI::App& app) {
     double project = 0;
     double start_hours = 0;
     double fit_from_step = -1;
+    double fit_to_step = std::numeric_limits<double>::infinity();
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("curves",
@@ -44,6 +47,11 @@ Command add_curves_command(CLI::App& app) {
                   "changed: a trend across a change of objective says nothing about compute)")
       ->check(CLI::NonNegativeNumber)
       ->needs("--project");
+  sub->add_option("--fit-to-step", a->fit_to_step,
+                  "With --project: and up to this step (the objective changed after it); the projection then starts "
+                  "from that validation's hours")
+      ->check(CLI::NonNegativeNumber)
+      ->needs("--project");
   return {sub, [a] {
             std::vector<train::BudgetCurve> curves;
             for (const auto& run : a->runs) {
@@ -64,7 +72,7 @@ Command add_curves_command(CLI::App& app) {
             std::unique_ptr<train::TrendLine> trend;
             if (a->project > 0) {
               const auto last =
-                  a->fit_from_step >= 0 ? train::validations_from_step(curves.back(), a->fit_from_step) : curves.back();
+                  train::validations_between(curves.back(), std::max(0.0, a->fit_from_step), a->fit_to_step);
               if (last.hours.size() < 3)
                 throw Error("--project fits the validations of the last run, " + a->runs.back() + ", which has " +
                             std::to_string(last.hours.size()) +
@@ -75,6 +83,7 @@ Command add_curves_command(CLI::App& app) {
               const double now = last.end_hours, later = a->project * now;
               std::printf("\ntrend of %s's validations", last.label.c_str());
               if (a->fit_from_step >= 0) std::printf(" from step %.0f", a->fit_from_step);
+              if (std::isfinite(a->fit_to_step)) std::printf(" to step %.0f", a->fit_to_step);
               std::printf(" against training hours (%s; hours %.2f to %.2f), extrapolated:\n",
                           a->lineage ? "the lineage's" : "the run's own", last.hours.front(), last.hours.back());
               // The slope's range, slope +- 2 standard errors, says how much an extrapolation from a short span of

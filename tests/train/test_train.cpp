@@ -405,7 +405,7 @@ TEST(Train, LineageStagesAreLaidEndToEndAndTheLogTrendIsTheLeastSquaresLine) {
   runs[1].rre_deg = {0.8, 0.4};
   runs[1].loss = {20, 18};
   runs[1].pairs = {40, 80};
-  const auto later = train::validations_from_step(runs[1], 150);
+  const auto later = train::validations_between(runs[1], 150);
   EXPECT_EQ(later.hours, (std::vector<double>{6.0}));
   EXPECT_EQ(later.step, (std::vector<double>{200}));
   EXPECT_EQ(later.recall, (std::vector<double>{0.9}));
@@ -414,7 +414,11 @@ TEST(Train, LineageStagesAreLaidEndToEndAndTheLogTrendIsTheLeastSquaresLine) {
   EXPECT_EQ(later.loss, (std::vector<double>{18}));
   EXPECT_EQ(later.pairs, (std::vector<double>{80}));
   EXPECT_DOUBLE_EQ(later.end_hours, 6.0);
-  EXPECT_EQ(train::validations_from_step(runs[1], 100).step.size(), 2u);
+  EXPECT_EQ(train::validations_between(runs[1], 100).step.size(), 2u);
+  // Up to step 150: the first alone, and the run ends there for the projection.
+  const auto earlier = train::validations_between(runs[1], 0, 150);
+  EXPECT_EQ(earlier.step, (std::vector<double>{100}));
+  EXPECT_DOUBLE_EQ(earlier.end_hours, 3.5);
 
   // Points on y = 0.3 - 0.1 log10(h) at 1, 10, 100 h, plus a NaN (skipped): the line itself, no residual.
   const auto exact = train::fit_log_trend({1, 10, 100, 50}, {0.3, 0.2, 0.1, NAN});

@@ -1,6 +1,7 @@
 // The loss and validation curves of a training run, kept in the checkpoint and drawn as one PNG.
 #pragma once
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,9 +37,10 @@ BudgetCurve read_budget_curve(const std::string& log_path, const std::string& la
 /// Stages of one lineage (each run continues the previous one's weights): shifts each run's hours to start where
 /// the previous run ended (the first at start_hours), so that the x axis is the lineage's cumulative training time.
 void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours = 0);
-/// The validations at or after `first_step` only (a run whose objective changed mid-way: a trend is only meaningful
-/// at a fixed objective); end_hours stays the run's.
-BudgetCurve validations_from_step(const BudgetCurve& run, double first_step);
+/// The validations from `first_step` to `last_step` only (a run whose objective changed: a trend is only meaningful
+/// at a fixed objective); end_hours becomes the hours of the last one kept when last_step cuts the run short.
+BudgetCurve validations_between(const BudgetCurve& run, double first_step,
+                                double last_step = std::numeric_limits<double>::infinity());
 
 /// The trend of a validation metric against training time, for asking what more compute would buy (an
 /// extrapolation, not a measurement), fitted by least squares to the finite points with hours > 0:
