@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The validity flag (README "Knowing when a registration failed"): calibrate the shipped model's confidence threshold
-# on its simulated validation pairs (seed 101, sequences 06-07: the shipped model trained on 00-05), store it in the
-# model, then score the flag (precision and recall for failures) on data the threshold never saw: the simulated test
+# on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and, since session 12, the rural 14;
+# the long run trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (0: 10 alone; 1 gives about
+# 7,000 pairs, 720 at 10 frames), store it in the model, then score the flag (precision and recall for failures) on data the threshold never saw: the simulated test
 # split (seed 7, 08-10) and the real KITTI pairs of ../shared (kitti00 pairs_refined, kitti00_50 pairs).
 # Writes $OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
 set -euo pipefail
@@ -12,12 +13,18 @@ VAL=${VAL:-../data/sim_train}
 SIM=${SIM:-../data/sim0810}
 OUT=${OUT:-runs/validity}
 THREADS=${THREADS:-2}
+VAL_SEQUENCES=${VAL_SEQUENCES:-06-07,14}
+MIN_GAP=${MIN_GAP:-1}
 SHARED=${SHARED:-../shared/data}
 
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
+[ -f "$VAL/poses/14.txt" ] ||
+  "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
+gaps=()
+[ "$MIN_GAP" -gt 0 ] && gaps=(--min-gap "$MIN_GAP")
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
-"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences 06-07 --out "$OUT/calibration" --write-model "$MODEL" \
-  --threads "$THREADS"
+"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" "${gaps[@]}" --out "$OUT/calibration" \
+  --write-model "$MODEL" --threads "$THREADS"
 "$HDMNET" eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" \
   --out "$OUT/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"
 if [ -d "$SHARED/kitti00" ]; then
