@@ -2,8 +2,9 @@
 # The validity flag (README "Knowing when a registration failed"): calibrate the shipped model's confidence threshold
 # on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and, since session 12, the rural 14;
 # the long run trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (0: 10 alone; 1 gives about
-# 7,000 pairs, 720 at 10 frames), store it in the model, then score the flag (precision and recall for failures) on data the threshold never saw: the simulated test
-# split (seed 7, 08-10) and the real KITTI pairs of ../shared (kitti00 pairs_refined, kitti00_50 pairs).
+# 7,000 pairs, 720 at 10 frames), store it in the model, then score the flag (precision and recall for failures) on
+# data the threshold never saw: the simulated test split (seed 7, 08-10) and the real KITTI pairs of ../shared
+# (kitti00 pairs_refined, kitti00_50 pairs).
 # Writes $OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,7 +24,7 @@ SHARED=${SHARED:-../shared/data}
 gaps=()
 [ "$MIN_GAP" -gt 0 ] && gaps=(--min-gap "$MIN_GAP")
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
-"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" "${gaps[@]}" --out "$OUT/calibration" \
+"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "$OUT/calibration" \
   --write-model "$MODEL" --threads "$THREADS"
 "$HDMNET" eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" \
   --out "$OUT/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The long training run (docs/training.md "The long run"): the small preset's widths at the paper's sampling
 # (16384 points, 1024 / 512 / 256 keypoints; chosen by scripts/compare_model_sizes.sh), stage full, on simulated
-# KITTI-like data (seed 101, sequences 00-05; validation 06-07 in both directions), as two Gloo ranks on this
+# KITTI-like data (seed 101, sequences 00-05 and the rural 11-13; validation 06-07 and 14 in both directions), as
+# two Gloo ranks on this
 # machine with one LibTorch thread each (faster than one process with two threads: docs/training.md
 # "Training throughput"), 2 pairs per rank and step.
 # Resumable across working days: each invocation continues $RUN/last.pt for MAX_HOURS; the first one starts from
@@ -49,6 +50,6 @@ if [ -f "$RUN/last.pt" ]; then
 else
   args+=(--init "$INIT" --num-points 16384 --keypoints 1024,512,256)
 fi
-# shellcheck disable=SC2206  # EXTRA is split into flags on purpose
-args+=($EXTRA)
+read -ra extra <<< "$EXTRA"  # split into flags on purpose (--choose-best-afresh needs a run to resume)
+args+=("${extra[@]}")
 exec scripts/two_ranks.sh "$RUN" "$PORT" "$HDMNET" "${args[@]}"

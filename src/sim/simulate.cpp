@@ -48,9 +48,12 @@ std::map<int, nlohmann::json> earlier_sequence_entries(const fs::path& meta_path
   try {
     old = nlohmann::json::parse(in);
     for (auto e : old.at("sequences")) {
+      const int sequence = e.at("sequence").get<int>();
+      if (!fs::exists(meta_path.parent_path() / "poses" / (sequence_name(sequence) + ".txt"))) continue;  // removed
       if (!e.contains("seed")) e["seed"] = old.at("seed");
       if (!e.contains("scene_option")) e["scene_option"] = old.at("scene");
-      entries[e.at("sequence").get<int>()] = e;
+      if (!e.contains("frames")) e["frames"] = old.at("frames");
+      entries[sequence] = e;
     }
   } catch (const nlohmann::json::exception& e) {
     throw FileError(
@@ -365,7 +368,8 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
                             {"mean_points", ss.mean_points},
                             {"triangles", ss.triangles},
                             {"seed", o.seed},
-                            {"scene_option", o.scene}};
+                            {"scene_option", o.scene},
+                            {"frames", o.frames}};
   for (auto& [sequence, entry] : entries) meta["sequences"].push_back(std::move(entry));
   write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
   return summary;

@@ -707,6 +707,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   }
   // Checkpoints from before the validation pairs were part of the selection: the pairs the run started with
   // (OUT/options.json) stand for them; without that file they are unknown, and best.pt is chosen afresh.
+  if (s.o.choose_best_afresh && !s.o.resume) throw Error("train: --choose-best-afresh needs --resume");
   if (s.o.resume && !resumed_selection.contains("val_sequences")) {
     const fs::path started = fs::path(s.o.out_dir) / "options.json";
     try {
@@ -794,11 +795,10 @@ bool Trainer::run() {
                   {"from", s.selection_changed_from},
                   {"to", s.selection()},
                   {"requested", s.o.choose_best_afresh}});
-      if (s.o.choose_best_afresh)
-        std::printf("resume: best.pt is chosen afresh, as asked (--choose-best-afresh)\n");
-      else
+      if (s.selection_changed_from != s.selection())
         std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
                     s.selection_changed_from.dump().c_str(), s.selection().dump().c_str());
+      if (s.o.choose_best_afresh) std::printf("resume: best.pt is chosen afresh, as asked (--choose-best-afresh)\n");
     }
   }
   const auto t_start = std::chrono::steady_clock::now();

@@ -97,24 +97,20 @@ void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours) {
 }
 
 BudgetCurve validations_between(const BudgetCurve& run, double first_step, double last_step) {
+  if (first_step <= 0 && !std::isfinite(last_step)) return run;  // the whole run
   BudgetCurve c;
   c.label = run.label;
   c.end_hours = run.end_hours;
   auto pick = [&](const std::vector<double>& from, std::vector<double>& to, std::size_t i) {
     if (i < from.size()) to.push_back(from[i]);
   };
-  bool cut = false;
   for (std::size_t i = 0; i < run.step.size(); ++i) {
-    if (!(run.step[i] >= first_step)) continue;
-    if (run.step[i] > last_step) {
-      cut = true;
-      continue;
-    }
+    if (!(run.step[i] >= first_step && run.step[i] <= last_step)) continue;
     pick(run.hours, c.hours, i), pick(run.step, c.step, i), pick(run.recall, c.recall, i);
     pick(run.rte_m, c.rte_m, i), pick(run.rre_deg, c.rre_deg, i), pick(run.loss, c.loss, i);
     pick(run.pairs, c.pairs, i);
   }
-  if (cut && !c.hours.empty()) c.end_hours = c.hours.back();
+  if (std::isfinite(last_step) && !c.hours.empty()) c.end_hours = c.hours.back();
   return c;
 }
 

@@ -236,11 +236,22 @@ TEST(Losses, ChamferAndContrastiveEqualThePlainExpressionsAndTheirGradients) {
         EXPECT_NEAR(nn.d_src[bi][i].item<double>(), d.min().item<double>(), 1e-12);
       }
     for (int64_t bi = 0; bi < B; ++bi)
-      for (int64_t k = 0; k < N; ++k)
-        EXPECT_EQ(nn.j_tgt[bi][k].item<int64_t>(), (moved[bi] - tgt0[bi][k]).norm(2, -1).argmin().item<int64_t>());
+      for (int64_t k = 0; k < N; ++k) {
+        const auto d = (moved[bi] - tgt0[bi][k]).norm(2, -1);  // [M]
+        EXPECT_EQ(nn.j_tgt[bi][k].item<int64_t>(), d.argmin().item<int64_t>());
+        EXPECT_NEAR(nn.d_tgt[bi][k].item<double>(), d.min().item<double>(), 1e-12);
+      }
     EXPECT_EQ(probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t, &nn).item<double>(),
               probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t).item<double>());
     EXPECT_EQ(contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3, &nn).item<double>(),
+              contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3).item<double>());
+    // And the pairs given are the pairs used: other neighbours give other losses.
+    auto shifted = nn;
+    shifted.j_src = (nn.j_src + 1) % N;
+    shifted.j_tgt = (nn.j_tgt + 1) % M;
+    EXPECT_NE(probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t, &shifted).item<double>(),
+              probabilistic_chamfer_loss(src0, ss0, tgt0, ts0, R, t).item<double>());
+    EXPECT_NE(contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3, &shifted).item<double>(),
               contrastive_descriptor_loss(src0, sd0, tgt0, td0, R, t, 1.5, 0.3).item<double>());
   }
   // No positives at all (a radius of 0): the loss is 0 with zero gradients, not NaN.

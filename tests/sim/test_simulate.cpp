@@ -210,6 +210,33 @@ TEST(Simulate, AddingSequencesKeepsTheOthersAndDescribesEachWithItsOwnSeedAndSce
   EXPECT_EQ(load_kitti_sequence(o.out_dir, 4).num_frames(), 2u);
 }
 
+TEST(Simulate, AnOlderDescriptionLendsItsEntriesItsOwnSeedSceneAndFrames) {
+  hdmnet::test::TempDir dir;
+  SimulateOptions o = small(dir.path().string());
+  o.sequences = {1, 2};
+  o.frames = 2;
+  simulate_dataset(o);
+  // As written before entries carried their provenance: the run's seed, scene and frames at the top level only.
+  auto meta = nlohmann::json::parse(std::ifstream(dir.path() / "simulation.json"));
+  for (auto& e : meta["sequences"]) e.erase("seed"), e.erase("scene_option"), e.erase("frames");
+  std::ofstream(dir.path() / "simulation.json") << meta.dump(2);
+  fs::remove_all(dir.path() / "sequences/02");  // and sequence 2 removed by hand
+  fs::remove(dir.path() / "poses/02.txt");
+  SimulateOptions more = o;
+  more.sequences = {4};
+  more.seed = 8;
+  more.frames = 3;
+  more.overwrite = true;
+  simulate_dataset(more);
+  const auto now = nlohmann::json::parse(std::ifstream(dir.path() / "simulation.json"));
+  ASSERT_EQ(now.at("sequences").size(), 2u);  // 1 and 4: the removed 2 is not described
+  EXPECT_EQ(now["sequences"][0].at("sequence"), 1);
+  EXPECT_EQ(now["sequences"][0].at("seed"), 7);
+  EXPECT_EQ(now["sequences"][0].at("scene_option"), "mixed");
+  EXPECT_EQ(now["sequences"][0].at("frames"), 2);
+  EXPECT_EQ(now["sequences"][1].at("frames"), 3);
+}
+
 TEST(Simulate, RejectsInvalidOptions) {
   hdmnet::test::TempDir dir;
   SimulateOptions o = small(dir.path().string());

@@ -252,6 +252,12 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
     EXPECT_EQ(changes[2].at("from"), changes[2].at("to"));
     EXPECT_EQ(model::read_checkpoint_info(dir.file("run/best.pt")).metadata.at("step"), 4);
   }
+  {
+    auto fresh = o;  // nothing to resume: nothing to forget
+    fresh.resume = false;
+    fresh.choose_best_afresh = true;
+    EXPECT_THROW(train::Trainer t(fresh), Error);
+  }
   o.val_min_gap = 4;  // not below the validation spacing
   try {
     train::Trainer t(o);

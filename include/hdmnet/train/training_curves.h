@@ -38,7 +38,7 @@ BudgetCurve read_budget_curve(const std::string& log_path, const std::string& la
 /// the previous run ended (the first at start_hours), so that the x axis is the lineage's cumulative training time.
 void chain_budget_curves(std::vector<BudgetCurve>& runs, double start_hours = 0);
 /// The validations from `first_step` to `last_step` only (a run whose objective changed: a trend is only meaningful
-/// at a fixed objective); end_hours becomes the hours of the last one kept when last_step cuts the run short.
+/// at a fixed objective); with a finite last_step, end_hours becomes the hours of the last one kept.
 BudgetCurve validations_between(const BudgetCurve& run, double first_step,
                                 double last_step = std::numeric_limits<double>::infinity());
 
