@@ -125,6 +125,12 @@ json summary_json(const std::vector<MethodSummary>& summaries, const json& optio
     m["rre_std_deg"] = number_or_null(s.errors.rre_std_deg);
     m["valid"] = s.valid;
     m["failed"] = s.failed;
+    json by_sequence = json::object();
+    for (const auto& g : s.by_sequence)
+      by_sequence[g.sequence] = {{"pairs", g.pairs},
+                                 {"successes", g.successes},
+                                 {"recall", static_cast<double>(g.successes) / static_cast<double>(g.pairs)}};
+    m["by_sequence"] = by_sequence;
     m["validity_flag"] = {{"estimates", s.flag.estimates},
                           {"failures", s.flag.failures},
                           {"declined", s.flag.declined},

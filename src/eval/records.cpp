@@ -13,7 +13,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numeric>
+#include <set>
 #include <sstream>
 
 #include "hdmnet/core/error.h"
@@ -311,11 +313,18 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
     s.label = m < labels.size() && !labels[m].empty() ? labels[m] : methods[m];
     std::vector<PairError> errors;
     std::vector<double> e2e, only;
+    std::map<std::string, MethodSummary::SequenceRecall> by_sequence;
     for (const PairRecord* r : sorted) {
       if (r->method != s.method) continue;
       PairError e = to_pair_error(*r);
       e.success = r->valid && e.rte_m < criteria.max_rte_m && e.rre_deg < criteria.max_rre_deg;
       errors.push_back(e);
+      if (const auto slash = r->id.find('/'); slash != std::string::npos && slash > 0) {
+        auto& g = by_sequence[r->id.substr(0, slash)];
+        g.sequence = r->id.substr(0, slash);
+        ++g.pairs;
+        g.successes += e.success;
+      }
       (r->valid ? s.valid : s.failed)++;
       if (r->has_estimate && std::isfinite(r->rte_m) && std::isfinite(r->rre_deg)) {
         const bool failure = !(r->rte_m < criteria.max_rte_m && r->rre_deg < criteria.max_rre_deg);
@@ -332,6 +341,7 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
     s.method_only = time_stats(only);
     s.recall_rte = recall_curve_rte(errors, curves.rte_thresholds_m());
     s.recall_rre = recall_curve_rre(errors, curves.rre_thresholds_deg());
+    for (auto& [name, g] : by_sequence) s.by_sequence.push_back(g);
     out.push_back(std::move(s));
   }
   return out;
@@ -362,6 +372,30 @@ std::string format_table_markdown(const std::vector<MethodSummary>& summaries, c
          pm(s.errors.rre_mean_deg, s.errors.rre_std_deg, 3) + " | " +
          (s.errors.pairs ? fixed(100.0 * s.errors.recall, 2) + "%" : std::string("–")) + " | " +
          fixed(s.end_to_end.mean_ms, 0) + " | " + fixed(s.method_only.mean_ms, 0) + " |\n";
+  }
+  // Recall per sequence, when the pairs come from several: the columns are every sequence any method has.
+  std::set<std::string> sequences;
+  for (const auto& s : summaries)
+    for (const auto& g : s.by_sequence) sequences.insert(g.sequence);
+  if (sequences.size() < 2) return t;
+  t += "\nRecall per sequence (successes / pairs):\n\n| Method |";
+  for (const auto& q : sequences) t += " " + q + " |";
+  t += "\n|---|";
+  for (std::size_t i = 0; i < sequences.size(); ++i) t += "---|";
+  t += "\n";
+  for (const auto& s : summaries) {
+    t += "| " + s.label + " |";
+    for (const auto& q : sequences) {
+      const auto g = std::find_if(s.by_sequence.begin(), s.by_sequence.end(),
+                                  [&](const MethodSummary::SequenceRecall& x) { return x.sequence == q; });
+      if (g == s.by_sequence.end() || g->pairs == 0) {
+        t += " – |";
+        continue;
+      }
+      t += " " + fixed(100.0 * static_cast<double>(g->successes) / static_cast<double>(g->pairs), 1) + "% (" +
+           std::to_string(g->successes) + " / " + std::to_string(g->pairs) + ") |";
+    }
+    t += "\n";
   }
   return t;
 }

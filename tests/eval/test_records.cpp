@@ -213,6 +213,26 @@ TEST(Table, LaidOutLikeTable1) {
   EXPECT_NE(t.find("| ICP (point-to-plane) | 0.200 ± 0.100 | 2.000 ± 1.000 | 100.00% | 500 | 400 |"), std::string::npos)
       << t;
   EXPECT_NE(t.find("| Broken | – | – | 0.00% |"), std::string::npos) << t;
+  EXPECT_EQ(t.find("per sequence"), std::string::npos) << t;  // ids without a sequence: no second table
+}
+
+TEST(Table, RecallPerSequenceCountedByHand) {
+  // icp: 08 has 2 of 3 (one beyond 2 m), 10 has 0 of 1; x has pairs of 08 only.
+  const std::vector<PairRecord> r = {
+      rec("08/000000-000010", "icp", 0.1, 1, true), rec("08/000001-000011", "icp", 0.2, 1, true),
+      rec("08/000002-000012", "icp", 2.5, 1, true), rec("10/000000-000010", "icp", 0.1, 1, false),
+      rec("08/000000-000010", "x", 0.1, 1, true)};
+  const auto s = summarize_records(r, {"icp", "x"});
+  ASSERT_EQ(s[0].by_sequence.size(), 2u);
+  EXPECT_EQ(s[0].by_sequence[0].sequence, "08");
+  EXPECT_EQ(s[0].by_sequence[0].pairs, 3u);
+  EXPECT_EQ(s[0].by_sequence[0].successes, 2u);
+  EXPECT_EQ(s[0].by_sequence[1].sequence, "10");
+  EXPECT_EQ(s[0].by_sequence[1].successes, 0u);
+  const std::string t = format_table_markdown(s, "");
+  EXPECT_NE(t.find("| Method | 08 | 10 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| icp | 66.7% (2 / 3) | 0.0% (0 / 1) |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| x | 100.0% (1 / 1) | – |"), std::string::npos) << t;
 }
 
 // A record with an estimate and a confidence; `declined`: the method returned it with valid = false.

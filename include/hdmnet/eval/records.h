@@ -110,6 +110,13 @@ struct MethodSummary {
     double recall() const;
   } flag;
   std::vector<double> recall_rte, recall_rre;  ///< at RecallCurveOptions' thresholds
+  /// Recall per sequence (a pair id's part before its '/': the KITTI sequence, the nuScenes scene), in name order;
+  /// empty when no id has one. Where the misses cluster says more than the mean (one scene type, one stretch).
+  struct SequenceRecall {
+    std::string sequence;
+    std::size_t pairs = 0, successes = 0;
+  };
+  std::vector<SequenceRecall> by_sequence;
 };
 
 /// Aggregates records per method, in the order of `methods` (a method without records gets pairs = 0). Records are
@@ -122,7 +129,8 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
                                              const RecallCurveOptions& curves = {});
 
 /// The Markdown table laid out like the paper's Table 1: method, RTE (m) mean ± std, RRE (deg) mean ± std, recall,
-/// mean end-to-end time and mean method-only time (ms). `caption` goes above it.
+/// mean end-to-end time and mean method-only time (ms). `caption` goes above it. With pairs of more than one
+/// sequence, a second table below gives each method's recall per sequence.
 std::string format_table_markdown(const std::vector<MethodSummary>& summaries, const std::string& caption);
 
 /// Draws the recall curves (one line per method): OUTDIR/recall_rte.png, recall_rre.png and both side by side in
