@@ -3,8 +3,9 @@
 # training-only hdmnet there, resumes the long run (runs/long_b/last.pt) for MINUTES on compact training data carried
 # with the tree, and leaves the checkpoint and the log in $OUT, to be brought back and continued here.
 #
-#   scripts/gpu_session.sh pack   here: third_party_headers/ (the header-only libraries) and gpu_data/ (77 scans of
-#                                 the training data, voxelised as the loader would and xz-compressed, 22 MB)
+#   scripts/gpu_session.sh pack   here: third_party_headers/ (the header-only libraries) and gpu_data/ (66 scans of
+#                                 the training data, voxelised as the loader would and xz-compressed, 19 MB); it
+#                                 prints what would travel, which must stay under the device tool's 64 MiB
 #   scripts/gpu_session.sh build  there, with the device tool's carry: ["third_party_headers", "gpu_data"]
 #   scripts/gpu_session.sh train  there, in a second call (one call runs at most 10 minutes): MINUTES of training
 #   scripts/gpu_session.sh run    both; DEVICE=cpu runs them here (the CPU check of the whole script)
@@ -14,8 +15,9 @@
 # copies back.
 #
 # The GPU machine has CUDA, CMake and PyTorch's LibTorch but no Debian packages and no Embree (so no simulator): the
-# data travels: the tree is about 30 MB, the headers 8 MB and the data 22 MB, 61 MB of the 64 MiB that may. It is 11
-# consecutive scans (every spacing 1-10 once) of 7 training sequences: residential, urban, highway and the rural 11-12.
+# data travels: the tree is about 36 MB, the headers 8 MB and the data 19 MB, 63 MB of the 67 MB (64 MiB) that may.
+# It is 11 consecutive scans (every spacing 1-10 once) of 6 training sequences: residential, urban, highway, urban and
+# the rural 11-12.
 # That is a small set to train on for long; the session trains for minutes, not hours, and validates
 # nothing (best.pt is chosen on the validation pairs here, where the resumed run chooses afresh).
 # Afterwards, here: cp FILES_AT/long_b/{last.pt,train_log.jsonl} runs/long_b/ and resume scripts/train_long_run.sh.
@@ -25,7 +27,7 @@ mode=${1:-}
 HDMNET=${HDMNET:-build/bin/hdmnet}
 DATA=${DATA:-../data/sim_train}
 PACKED=${PACKED:-gpu_data}
-SEQUENCES=${SEQUENCES:-"00 01 02 03 05 11 12"}
+SEQUENCES=${SEQUENCES:-"00 01 03 05 11 12"}
 FRAMES=${FRAMES:-11}
 RUN=${RUN:-runs/long_b}
 DEVICE=${DEVICE:-cuda}
@@ -52,6 +54,11 @@ case "$mode" in
       done
     done
     du -sh third_party_headers "$PACKED"
+    tree=$(git ls-files -z | xargs -0 du -cb | tail -1 | cut -f1)
+    packed=$(du -sb third_party_headers "$PACKED" | awk '{ s += $1 } END { print s }')
+    total=$((tree + packed))
+    echo "gpu_session: the tree and both folders: $((total / 1048576)) MiB of the 64 MiB that may travel"
+    [ "$total" -lt $((64 * 1048576)) ] || { echo "gpu_session: too large: pack fewer SEQUENCES" >&2; exit 1; }
     ;;
   build)
     [ -d "$PACKED/poses" ] || { echo "gpu_session: $PACKED/ not found: run '$0 pack' here first" >&2; exit 1; }
