@@ -68,6 +68,15 @@ GroundTruthNeighbours ground_truth_neighbours(const torch::Tensor& src_xyz, cons
   return {j_src, d_src, j_tgt, d_tgt};
 }
 
+namespace {
+// The pairs a caller found already, else found here (tensor handles: copying them copies no data).
+GroundTruthNeighbours given_or_found(const GroundTruthNeighbours* given, const torch::Tensor& src_xyz,
+                                     const torch::Tensor& tgt_xyz, const torch::Tensor& R_gt,
+                                     const torch::Tensor& t_gt) {
+  return given ? *given : ground_truth_neighbours(src_xyz, tgt_xyz, R_gt, t_gt);
+}
+}  // namespace
+
 PyramidNeighbours ground_truth_neighbours(const PyramidOutput& s, const PyramidOutput& t, const torch::Tensor& R_gt,
                                           const torch::Tensor& t_gt) {
   PyramidNeighbours n;
@@ -106,8 +115,7 @@ torch::Tensor probabilistic_chamfer_loss(const torch::Tensor& src_xyz, const tor
   // Each point's nearest neighbour from the whole [B, M, N] distance matrix without gradients, then the distance to it
   // again for that pair alone: the min's gradient reaches only the nearest pair, so this is the same loss and gradient
   // without the matrix in the backward pass.
-  const auto found = neighbours ? GroundTruthNeighbours{} : ground_truth_neighbours(src_xyz, tgt_xyz, R_gt, t_gt);
-  const auto& nn = neighbours ? *neighbours : found;
+  const auto nn = given_or_found(neighbours, src_xyz, tgt_xyz, R_gt, t_gt);
   const auto &j_src = nn.j_src, &j_tgt = nn.j_tgt;  // [B, M] into the target, [B, N] into the source
   auto term = [](const torch::Tensor& p, const torch::Tensor& q, const torch::Tensor& j, const torch::Tensor& sigma_a,
                  const torch::Tensor& sigma_b) {
@@ -141,8 +149,7 @@ torch::Tensor contrastive_descriptor_loss(const torch::Tensor& src_xyz, const to
                                           double temperature, const GroundTruthNeighbours* neighbours) {
   // Which pairs are positives comes from the ground truth, not from the network: each keypoint's nearest counterpart,
   // a positive when it lies within the radius.
-  const auto found = neighbours ? GroundTruthNeighbours{} : ground_truth_neighbours(src_xyz, tgt_xyz, R_gt, t_gt);
-  const auto& nn = neighbours ? *neighbours : found;
+  const auto nn = given_or_found(neighbours, src_xyz, tgt_xyz, R_gt, t_gt);
   const auto valid_src = (nn.d_src < radius_m).to(src_desc.scalar_type());
   const auto valid_tgt = (nn.d_tgt < radius_m).to(src_desc.scalar_type());
   const auto nll = ContrastiveNll::apply(src_desc.transpose(1, 2), tgt_desc.transpose(1, 2), nn.j_src, valid_src,
