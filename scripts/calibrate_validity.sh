@@ -1,40 +1,41 @@
 #!/usr/bin/env bash
-# The validity flag (README "Knowing when a registration failed"): calibrate the shipped model's confidence threshold
-# on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and, since session 12, the rural 14;
-# the long run trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (0: 10 alone; 1 gives about
-# 7,000 pairs, 720 at 10 frames), store it in the model, then score the flag (precision and recall for failures) on
-# data the threshold never saw: the simulated test split (seed 7, 08-10) and the real KITTI pairs of ../shared
-# (kitti00 pairs_refined, kitti00_50 pairs).
-# Writes $OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
-set -euo pipefail
-cd "$(dirname "$0")/.."
-HDMNET=${HDMNET:-build/bin/hdmnet}
+# The validity flag (docs/guide/registering.md): calibrates a model's confidence threshold (by default the shipped
+# model's) on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and the rural 14; the long run
+# trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (0: 10 alone; 1 gives about 7,000 pairs,
+# 720 at 10 frames), stores it in the model, then scores the flag (precision and recall for failures) on data the
+# threshold never saw: the simulated test split (seed 7, 08-10) and, when SHARED_DATA holds them, the real KITTI
+# pairs (kitti00 pairs_refined, kitti00_50 pairs).
+# Writes OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
+# Usage: [MODEL=M.pt] [OUT=runs/validity] scripts/calibrate_validity.sh   (MODEL is rewritten with its threshold)
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 MODEL=${MODEL:-models/hdmnet_kitti.pt}
-VAL=${VAL:-../data/sim_train}
-SIM=${SIM:-../data/sim0810}
+VAL=${VAL:-$DATA_ROOT/sim_train}
+SIM=${SIM:-$DATA_ROOT/sim0810}
 OUT=${OUT:-runs/validity}
 THREADS=${THREADS:-2}
 VAL_SEQUENCES=${VAL_SEQUENCES:-06-07,14}
 MIN_GAP=${MIN_GAP:-1}
-SHARED=${SHARED:-../shared/data}
 
+need "$MODEL" MODEL
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
 [ -f "$VAL/poses/14.txt" ] ||
   "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
 gaps=()
 [ "$MIN_GAP" -gt 0 ] && gaps=(--min-gap "$MIN_GAP")
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
-"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "$OUT/calibration" \
+"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "${OUT}/calibration" \
   --write-model "$MODEL" --threads "$THREADS"
 "$HDMNET" eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" \
-  --out "$OUT/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"
-if [ -d "$SHARED/kitti00" ]; then
-  "$HDMNET" eval --dataset kitti --root "$SHARED/kitti00" --pairs-dir "$SHARED/kitti00/pairs_refined" --sequences 00 \
-    --methods hdmnet --model "$MODEL" --out "$OUT/kitti00" --threads "$THREADS" --title "Real KITTI 00 (pairs_refined)"
-  "$HDMNET" eval --dataset kitti --root "$SHARED/kitti00_50" --pairs-dir "$SHARED/kitti00_50/pairs" --sequences 00 \
-    --methods hdmnet --model "$MODEL" --out "$OUT/kitti00_50" --threads "$THREADS" --title "Real KITTI 00, frames 0-50"
+  --out "${OUT}/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"
+if [ -d "$SHARED_DATA/kitti00" ]; then
+  "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/kitti00" --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" \
+    --sequences 00 --methods hdmnet --model "$MODEL" --out "${OUT}/kitti00" --threads "$THREADS" \
+    --title "Real KITTI 00 (pairs_refined)"
+  "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/kitti00_50" --pairs-dir "$SHARED_DATA/kitti00_50/pairs" \
+    --sequences 00 --methods hdmnet --model "$MODEL" --out "${OUT}/kitti00_50" --threads "$THREADS" \
+    --title "Real KITTI 00, frames 0-50"
 fi
-for d in "$OUT"/sim0810 "$OUT"/kitti00 "$OUT"/kitti00_50; do
+for d in "${OUT}"/sim0810 "${OUT}"/kitti00 "${OUT}"/kitti00_50; do
   [ -f "$d/summary.json" ] || continue
   python3 -c "
 import json, sys

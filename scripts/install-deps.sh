@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs every build and run dependency of hdmnet from Debian 12's own packages.
 # Idempotent: packages already present are skipped, and apt is not touched when nothing is missing.
-set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
 packages=(
   build-essential cmake pkg-config ninja-build git clang-format

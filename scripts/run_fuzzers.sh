@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# The readers' libFuzzer targets (fuzz/, issue 12 item 5): configure and build them with clang into build-fuzz/ (ASan +
-# UBSan), then run each for SECONDS (default 600) from its seeds (fuzz/seeds/<name>/, grown into
-# build-fuzz/corpus/<name>/). Crashes, hangs (-timeout TIMEOUT s, default 10), leaks and out-of-memory (-rss_limit_mb) stop a target
-# and are left as build-fuzz/findings/<name>/crash-* etc.; copy each into tests/fixtures/fuzz_regressions/ so that it
-# becomes a regression test. BUILD_ONLY=1 builds without running (CI). TARGETS limits the set.
-set -euo pipefail
-cd "$(dirname "$0")/.."
+# The readers' libFuzzer targets (fuzz/): configure and build them with clang into build-fuzz/ (ASan + UBSan), then
+# run each for SECONDS_EACH seconds (default 600) from its seeds (fuzz/seeds/<name>/, grown into
+# build-fuzz/corpus/<name>/). Crashes, hangs (-timeout TIMEOUT s, default 10), leaks and out-of-memory (-rss_limit_mb)
+# stop a target and are left as build-fuzz/findings/<name>/crash-* etc.; copy each into
+# tests/fixtures/fuzz_regressions/ so that it becomes a regression test. BUILD_ONLY=1 builds without running (CI).
+# TARGETS limits the set.
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 SECONDS_EACH=${SECONDS_EACH:-600}
 JOBS=${JOBS:-2}
 TARGETS=${TARGETS:-"kitti_bin nuscenes_bin pcd ply pair_list poses calib transform checkpoint checkpoint_pickle"}

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# Runs one training command as two c10d/Gloo ranks on this machine (docs/training.md "Training throughput": two ranks
-# with one LibTorch thread each beat one process with two threads), appending rank r's output to RUN/rank<r>.out.
+# Runs one training command as two c10d/Gloo ranks on this machine (docs/guide/training.md: two ranks with one
+# LibTorch thread each beat one process with two threads), appending rank r's output to RUN/rank<r>.out.
 # Exits 0 when the run stopped early (--max-hours, --max-steps, or Ctrl-C / SIGTERM, which it passes on to the ranks
 # as SIGTERM: they checkpoint after the current step; the trainer's exit code 75, run the caller again to continue),
-# else with the ranks' status. Usage: scripts/two_ranks.sh RUN PORT HDMNET ARGS...
-set -euo pipefail
+# else with the ranks' status. Relative paths (RUN, HDMNET, and those in ARGS) are read from the repository root.
+# Usage: scripts/two_ranks.sh RUN PORT HDMNET ARGS...
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 run=$1 port=$2 hdmnet=$3
 shift 3
 mkdir -p "$run"

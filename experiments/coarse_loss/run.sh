@@ -1,22 +1,19 @@
 #!/usr/bin/env bash
-# Do losses on the coarse layer's correspondences help (--coarse-position-weight, --coarse-confidence-weight; issue
-# 11's lever: the paper trains the coarse layer through the transform alone, and its attention stays nearly uniform)?
-# Arms from the same checkpoint, the long run's, with the long run's flags (varied spacing, half of the pairs 10 frames
-# apart, the detector learning), side by side on one machine (one LibTorch thread and one loader thread each; Adam
-# starts afresh, and every arm sees the same pairs in the same order, so arms compare at equal steps even when run at
-# different times). Compare the validations' layer_* fields (layer 3 = coarse) and coarse_top5_inlier_ratio, not
-# their losses: an arm's loss has its extra terms.
-# Usage: INIT=runs/long_b/last.pt HOURS=1 MAX_STEPS=0 scripts/compare_coarse_loss.sh [NAME "FLAGS"]...
+# Do losses on the coarse layer's correspondences help (--coarse-position-weight, --coarse-confidence-weight)? The
+# paper trains the coarse layer through the transform alone, and its attention stays nearly uniform
+# (experiments/coarse_loss/README.md). Arms from the same checkpoint, the long run's, with the long run's flags (varied
+# spacing, half of the pairs 10 frames apart, the detector learning), side by side on one machine (one LibTorch
+# thread and one loader thread each; Adam starts afresh, and every arm sees the same pairs in the same order, so arms
+# compare at equal steps even when run at different times). Compare the validations' layer_* fields (layer 3 =
+# coarse) and coarse_top5_inlier_ratio, not their losses: an arm's loss has its extra terms.
+# Usage: INIT=runs/long_b/last.pt HOURS=1 MAX_STEPS=0 experiments/coarse_loss/run.sh [NAME "FLAGS"]...
 #   outputs in runs/coarse_ab/NAME; default arms: base "" and both "--coarse-position-weight 1 --coarse-confidence-weight 1"
-set -euo pipefail
-cd "$(dirname "$0")/.."
-HDMNET=${HDMNET:-build/bin/hdmnet}
-DATA=${DATA:-../data/sim_train}
+source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
+DATA=${DATA:-$DATA_ROOT/sim_train}
 RUNS=${RUNS:-runs/coarse_ab}
 HOURS=${HOURS:-1}
 MAX_STEPS=${MAX_STEPS:-0}
 INIT=${INIT:-runs/long_b/last.pt}
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 common=(train --stage full --init "$INIT" --root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10
         --min-gap 1 --gap-share 0.5 --val-min-gap 1 --batch-size 4 --lr 0.00025 --lr-step-epochs 50
         --descriptor-loss nce --full-matching-weight 1 --train-detector --augment-yaw-deg 20 --augment-reverse
@@ -34,4 +31,4 @@ while [ $# -ge 2 ]; do
   shift 2
 done
 wait
-echo "compare_coarse_loss: done; validations in $RUNS/*/train_log.jsonl"
+echo "$HDMNET_SCRIPT: done; validations in $RUNS/*/train_log.jsonl"

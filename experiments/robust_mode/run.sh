@@ -1,40 +1,35 @@
 #!/usr/bin/env bash
-# The robust mode's figures (README "Robust mode", issue 12 item 2), on the real KITTI pairs of ../shared (kitti00
-# pairs_refined, 10 pairs; kitti00_50, 41 pairs):
+# The robust mode's figures (docs/guide/registering.md, experiments/robust_mode/README.md), on the real KITTI pairs
+# of SHARED_DATA (kitti00 pairs_refined, 10 pairs; kitti00_50, 41 pairs):
 #   (a) hdmnet, hdmnet_robust and RANSAC in one run per set: recall, and the time ratio robust / RANSAC measured on
 #       one machine state;
 #   (b) hdmnet and hdmnet_robust with every source turned by 30, 60, ..., 330 deg about its sensor (eval
 #       --source-yaw-deg); yaw 0 is (a).
-# Writes $OUT/{kitti00,kitti00_50}/, $OUT/yaw/<deg>/<set>/ and $OUT/yaw_sweep.md (the table), and prints the table.
-set -euo pipefail
-cd "$(dirname "$0")/.."
-HDMNET=${HDMNET:-build/bin/hdmnet}
+# Writes OUT/{kitti00,kitti00_50}/, OUT/yaw/<deg>/<set>/ and OUT/yaw_sweep.md (the table), and prints the table.
+source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
 MODEL=${MODEL:-models/hdmnet_kitti.pt}
 OUT=${OUT:-runs/robust}
-SHARED=${SHARED:-../shared/data}
 THREADS=${THREADS:-2}
 YAWS=${YAWS:-"30 60 90 120 150 180 210 240 270 300 330"}
 
-if [ ! -d "$SHARED/kitti00" ] || [ ! -d "$SHARED/kitti00_50" ]; then
-  echo "measure_robust: $SHARED/kitti00 and kitti00_50 are needed (the real pairs)" >&2
-  exit 1
-fi
-declare -A root=([kitti00]="$SHARED/kitti00" [kitti00_50]="$SHARED/kitti00_50")
-declare -A pairs=([kitti00]="$SHARED/kitti00/pairs_refined" [kitti00_50]="$SHARED/kitti00_50/pairs")
+need "$SHARED_DATA/kitti00" SHARED_DATA
+need "$SHARED_DATA/kitti00_50" SHARED_DATA
+declare -A root=([kitti00]="$SHARED_DATA/kitti00" [kitti00_50]="$SHARED_DATA/kitti00_50")
+declare -A pairs=([kitti00]="$SHARED_DATA/kitti00/pairs_refined" [kitti00_50]="$SHARED_DATA/kitti00_50/pairs")
 for set in kitti00 kitti00_50; do
   "$HDMNET" eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
-    --methods hdmnet,hdmnet_robust,ransac --model "$MODEL" --out "$OUT/$set" --threads "$THREADS" \
+    --methods hdmnet,hdmnet_robust,ransac --model "$MODEL" --out "${OUT}/$set" --threads "$THREADS" \
     --title "Real KITTI 00 ($set)"
 done
 for yaw in $YAWS; do
   for set in kitti00 kitti00_50; do
     "$HDMNET" eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
-      --methods hdmnet,hdmnet_robust --model "$MODEL" --source-yaw-deg "$yaw" --out "$OUT/yaw/$yaw/$set" \
+      --methods hdmnet,hdmnet_robust --model "$MODEL" --source-yaw-deg "$yaw" --out "${OUT}/yaw/$yaw/$set" \
       --threads "$THREADS" --title "Real KITTI 00 ($set), source turned by $yaw deg" --no-progress
   done
 done
 
-python3 - "$OUT" $YAWS <<'EOF'
+python3 - "${OUT}" $YAWS <<'EOF'
 import csv, json, os, sys
 out, yaws = sys.argv[1], [0] + [int(y) for y in sys.argv[2:]]
 def rows(d):

@@ -1,23 +1,20 @@
 #!/usr/bin/env bash
-# Table 2 (docs/paper_tables.md): HDMNet's ablations and the HRegNet row of Table 1, each trained with one budget
-# from one shared stage-1 pyramid, as the paper trains its variants (stage 1: detector and descriptors; stage 2:
-# the registration layers, here with each variant's switch; `hdmnet train --init` carries the pyramid over and
-# starts the switched-off or changed parts fresh: model::with_architecture).
-# Configuration: the small preset at 4096 points (the fastest that learns here), simulated KITTI-like data (seed 101,
-# sequences 00-05; validation 06-07 in both directions), the long run's losses and augmentation. Budget: stage 1 as
-# the shipped model's first stages (150 detector steps, 500 contrastive descriptor steps), then STEPS stage-2 steps
-# of 4 pairs for every variant; the full model with two seeds, to show the noise. PARALLEL variants at a time, each
-# one process with one LibTorch thread. Resumable: a finished run is skipped, an interrupted one continues.
-# Then scripts/eval_ablations.sh evaluates them.
-set -euo pipefail
-cd "$(dirname "$0")/.."
-HDMNET=${HDMNET:-build/bin/hdmnet}
-DATA=${DATA:-../data/sim_train}
+# Table 2 (docs/paper_tables.md, experiments/ablations/README.md): HDMNet's ablations and the HRegNet row of Table 1,
+# each trained with one budget from one shared stage-1 pyramid, as the paper trains its variants (stage 1: detector
+# and descriptors; stage 2: the registration layers, here with each variant's switch; `hdmnet train --init` carries
+# the pyramid over and starts the switched-off or changed parts fresh: model::with_architecture).
+# Configuration: the small preset at 4096 points (the fastest that learns on 2 CPU cores), simulated KITTI-like data
+# (seed 101, sequences 00-05; validation 06-07 in both directions), the long run's losses and augmentation. Budget:
+# stage 1 as the staged recipe's first stages (150 detector steps, 500 contrastive descriptor steps), then STEPS
+# stage-2 steps of 4 pairs for every variant; the full model with two seeds, to show the noise. PARALLEL variants at
+# a time, each one process with one LibTorch thread. Resumable: a finished run is skipped, an interrupted one
+# continues. Then experiments/ablations/eval.sh evaluates them.
+source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
+DATA=${DATA:-$DATA_ROOT/sim_train}
 RUNS=${RUNS:-runs/ablations}
 STEPS=${STEPS:-600}
 PARALLEL=${PARALLEL:-2}
 VARIANTS=${VARIANTS:-"full_seed0 full_seed1 no_std no_fs no_dm_std_fs no_mask single_matching hregnet"}
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 
 [ -f "$DATA/poses/07.txt" ] || "$HDMNET" simulate --out "$DATA" --sequences 00-07 --frames 250 --seed 101 --threads 2
 common=(--root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --preset small --augment-yaw-deg 20
@@ -26,12 +23,12 @@ common=(--root "$DATA" --train-sequences 00-05 --val-sequences 06-07 --gap 10 --
 run() {  # run NAME ARGS...: one training run, skipped when finished, resumed when interrupted
   local name=$1; shift
   local out="$RUNS/$name"
-  [ -f "$out/FINISHED" ] && return 0
+  [ -f "${out}/FINISHED" ] && return 0
   local resume=()
-  [ -f "$out/last.pt" ] && resume=(--resume)
-  mkdir -p "$out"
-  "$HDMNET" train --out "$out" "${common[@]}" "${resume[@]}" "$@" >> "$out/train.out" 2>&1
-  touch "$out/FINISHED"
+  [ -f "${out}/last.pt" ] && resume=(--resume)
+  mkdir -p "${out}"
+  "$HDMNET" train --out "${out}" "${common[@]}" "${resume[@]}" "$@" >> "${out}/train.out" 2>&1
+  touch "${out}/FINISHED"
 }
 
 switches() {
@@ -44,7 +41,7 @@ switches() {
     no_mask) echo "--no-mask" ;;
     single_matching) echo "--no-double-matching" ;;
     hregnet) echo "--hregnet" ;;
-    *) echo "train_ablations: unknown variant $1" >&2; return 1 ;;
+    *) echo "$HDMNET_SCRIPT: unknown variant $1" >&2; return 1 ;;
   esac
 }
 
@@ -63,4 +60,4 @@ for v in $VARIANTS; do
   if [ "$running" -ge "$PARALLEL" ]; then wait -n; running=$((running - 1)); fi
 done
 wait
-echo "train_ablations: done ($RUNS)"
+echo "$HDMNET_SCRIPT: done ($RUNS)"

@@ -1,0 +1,30 @@
+# The shared preamble of the bash scripts in scripts/ and experiments/. Source it first:
+#   source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"            (a script in scripts/)
+#   source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"   (experiments/NAME/*.sh)
+# It stops the script at the first failing command, moves to the repository root (relative paths in the scripts and
+# in their arguments are read from there), and sets the variables every script shares; each one keeps a value set
+# by the caller:
+#   HDMNET           the hdmnet executable (default build/bin/hdmnet)
+#   DATA_ROOT        where the simulated training and test data live or are generated (default ../data)
+#   SHARED_DATA      the real validation scans: KITTI 00 frames 0-10 (kitti00/) and 0-50 (kitti00_50/), nuScenes
+#                    LIDAR_TOP scans and the HRegNet pair lists (default ../shared/data)
+#   OMP_WAIT_POLICY  PASSIVE (exported): spinning OpenMP threads cost a machine dearly when other processes share its
+#                    cores, e.g. HDMNet's forward pass took 13x longer beside a training run (docs/reference/benchmarks.md)
+set -euo pipefail
+HDMNET_SCRIPT=$(realpath "$0")
+cd "$(dirname "${BASH_SOURCE[0]}")/../.."
+HDMNET_SCRIPT=$(realpath --relative-to=. "$HDMNET_SCRIPT")  # the script's name in messages, e.g. scripts/x.sh
+HDMNET=${HDMNET:-build/bin/hdmnet}
+DATA_ROOT=${DATA_ROOT:-../data}
+SHARED_DATA=${SHARED_DATA:-../shared/data}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
+
+# need PATH [VARIABLE]: stop with a message naming PATH when it does not exist; with VARIABLE, also name the variable
+# to set (e.g. `need "$SHARED_DATA/kitti00" SHARED_DATA`).
+need() {
+  [ -e "$1" ] && return 0
+  local msg="$HDMNET_SCRIPT: $1 not found"
+  [ $# -ge 2 ] && msg+=" (set $2; it is now '${!2-}')"
+  echo "$msg" >&2
+  exit 1
+}
