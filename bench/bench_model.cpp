@@ -53,8 +53,8 @@ double mlp_macs(int in, const std::vector<int>& widths, double positions) {
   return m;
 }
 
-// The 1x1 convolutions dominate the arithmetic (docs/model.md "Performance"); kNN, softmax and Kabsch are small beside
-// them.
+// The 1x1 convolutions dominate the arithmetic (docs/design/model.md "Performance"); kNN, softmax and Kabsch are small
+// beside them.
 double network_macs(const HDMNetOptions& o) {
   double pyramid = 0;
   int in = 0;

@@ -1,5 +1,5 @@
-// Refinement variants measured side by side (issue 12 item 4: a refinement of at most 40 ms at RTE <= 0.04 m): on
-// every real KITTI pair of ../shared (kitti00 pairs_refined and kitti00_50), each pair prepared as the evaluation
+// Refinement variants measured side by side (the goal: a refinement of at most 40 ms at RTE <= 0.04 m): on every
+// real KITTI pair of ../shared/data (kitti00 pairs_refined and kitti00_50), each pair prepared as the evaluation
 // prepares it (0.3 m voxels, 16384 points, the pair's own seeds), the shipped network's estimate refined by Open3D's
 // point-to-plane ICP and GICP at several sizes, scales and stopping rules, all in one run so that the times compare.
 // Prints a markdown table: time per refinement (conversion and normals included, as the refined method pays them)
@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
     }
   }
   model::configure_runtime(threads);
-  // Allocations kept for reuse, as `hdmnet` keeps them (fresh memory is slow to touch here: docs/model.md).
+  // Allocations kept for reuse, as `hdmnet` keeps them (fresh memory is slow to touch here: docs/design/model.md).
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   std::vector<ScanPair> pairs;

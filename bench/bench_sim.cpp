@@ -1,6 +1,6 @@
 // Google Benchmark of the simulator on one core: a full HDL-64E sweep (ray casting plus effects) per scene type,
 // the bare Embree ray casting of that sweep's rays, the HDL-32E sweep, and world generation with its BVH build.
-// The budget: a 120k-point scan in under 0.5 s on one core.
+// The simulator's budget: a 120k-point scan in under 0.5 s on one core.
 #include <benchmark/benchmark.h>
 
 #include <map>

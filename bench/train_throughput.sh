@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Training throughput (pairs per second), stage full with the contrastive descriptor loss, on simulated KITTI-like
-# data, for the configurations of docs/training.md "Training throughput", each build one after another per
+# data, for the configurations of docs/guide/training.md ("Training throughput"), each build one after another per
 # configuration so that the ratios come from one machine state. Run it on an otherwise idle machine (pause a training
 # run with `pkill -STOP -f "hdmnet train"`, resume it with -CONT).
 # Every build is timed by its own training log (steps 11..STEPS, the first window holds the start-up), so older builds
 # without `train --benchmark` compare on the same footing:
-#   BASE="path/to/old/hdmnet ..."  older builds to time beside build/bin/hdmnet (e.g. session 2's, the issue's baseline)
+#   BASE="path/to/old/hdmnet ..."  older builds to time beside build/bin/hdmnet (e.g. a release to compare against)
 #   CONFIGS="..."                  a subset of: small4096_1x2 small4096_2x1 long16384_2x1 long16384_1x2
 # The configurations: the small preset at 4096 points (from scratch), and the long run's network (small widths at 16384
 # points, 1024 / 512 / 256 keypoints: models/hdmnet_kitti.pt's options, which --init carries) without --train-detector

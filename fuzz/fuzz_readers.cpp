@@ -1,4 +1,4 @@
-// libFuzzer targets for every reader (issue 12 item 5): one source, one executable per reader
+// libFuzzer targets for every reader: one source, one executable per reader
 // (HDMNET_FUZZ_TARGET). Each input is written to a file with the reader's extension and read back. The contract:
 // the reader returns, or throws hdmnet::Error (a FileError naming the file); anything else (a crash, an ASan or
 // UBSan report, another exception, a hang, a leak) is a finding. Built by -DHDMNET_BUILD_FUZZERS=ON with clang

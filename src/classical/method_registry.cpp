@@ -71,7 +71,7 @@ RansacMethodOptions read_ransac(MethodConfig& c) {
   return o;
 }
 
-// A registration refined by ICP (issue 6's optional `--refine icp`, reported as its own row): ICP converges only from
+// A registration refined by ICP (`--refine icp`, reported as its own row, e.g. hdmnet_icp): ICP converges only from
 // inside a basin of about a metre and a few degrees, so it turns a coarse-but-right estimate into a precise one and
 // cannot rescue a wrong one.
 class RefinedMethod : public RegistrationMethod {

@@ -1,5 +1,5 @@
-// hdmnet convert IN OUT [--voxel M] [--sample N]: change format, optionally voxelise and sample (docs/data_formats.md
-// "Scans").
+// hdmnet convert IN OUT [--voxel M] [--sample N]: change format, optionally voxelise and sample
+// (docs/reference/data_formats.md "Scans").
 #include <cstdio>
 
 #include "commands.h"

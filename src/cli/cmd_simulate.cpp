@@ -1,5 +1,5 @@
 // hdmnet simulate: write a simulated dataset in the KITTI odometry (or nuScenes) layout; optionally compare its
-// scans with real ones (the realism statistics of docs/realism.md) and draw them side by side.
+// scans with real ones (the realism statistics of docs/design/realism.md) and draw them side by side.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>

@@ -298,7 +298,7 @@ PointCloud read_ascii(const std::string& path, std::string_view bytes, const Pcd
 
   PointCloud cloud;
   const std::size_t remaining = bytes.size() - h.data_offset;
-  // A header may claim more points than the data holds; reserve no more than the bytes could carry.
+  // A header may claim more points than the data holds; reserve no more than the bytes could hold.
   const std::size_t reserve = static_cast<std::size_t>(std::min<uint64_t>(h.points, remaining / 2 + 1));
   cloud.reserve(reserve, h.intensity >= 0, h.ring >= 0);
 

@@ -14,7 +14,7 @@ using detail::split_ws;
 
 namespace {
 
-// Builds a rigid transform from 12 parsed numbers, rejecting rotations that are not orthonormal (the files carry
+// Builds a rigid transform from 12 parsed numbers, rejecting rotations that are not orthonormal (the files hold
 // 9-12 decimals, so 1e-4 is generous yet catches swapped or garbled columns).
 Transform rigid_from_12(const std::array<double, 12>& v, const std::string& path, int line) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
@@ -119,7 +119,8 @@ void write_kitti_calib(const std::string& path, const KittiCalib& calib) {
 
 Transform kitti_relative_pose(const Transform& T_world_cam0_src, const Transform& T_world_cam0_dst,
                               const Transform& T_cam0_velo) {
-  // T_velo(i) = Tr^-1 P_i Tr is the pose of scan i in the velodyne frame of scan 0 (docs/data_formats.md "Datasets").
+  // T_velo(i) = Tr^-1 P_i Tr is the pose of scan i in the velodyne frame of scan 0 (docs/reference/data_formats.md
+  // "Datasets").
   const Transform Tr_inv = T_cam0_velo.inverse();
   const Transform T_src = Tr_inv * T_world_cam0_src * T_cam0_velo;
   const Transform T_dst = Tr_inv * T_world_cam0_dst * T_cam0_velo;

@@ -68,7 +68,7 @@ HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput t
 }
 
 HDMNet with_sampling(HDMNet& net, const HDMNetOptions& options) {
-  // The same copy as with_architecture, where every weight must carry over.
+  // The same copy as with_architecture, where every weight is kept.
   std::vector<std::string> fresh;
   HDMNet out = with_architecture(net, options, &fresh);
   if (!fresh.empty())

@@ -47,7 +47,7 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   // Column times and sensor poses. The scanner turns counter-clockwise seen from above (azimuth increasing),
   // starting behind the car, so it faces forward (azimuth 0) at the middle of the sweep, t_ref (KITTI's cameras
   // are triggered then). The direction is the real scans': static structure behind the car is nearer on the
-  // right of the seam than on its left, by speed x sweep time (docs/realism.md).
+  // right of the seam than on its left, by speed x sweep time (docs/design/realism.md).
   std::vector<double> tau(C);
   std::vector<Transform> pose(C);
   for (int c = 0; c < C; ++c) {

@@ -38,7 +38,7 @@ SensorModel hdl64e_kitti() {
   s.T_ego_sensor = Transform::Identity();
   s.T_ego_sensor.translation() = Eigen::Vector3d(0.0, 0.0, 1.73);
   // The occluding outline of the KITTI car (ego origin on the road below the sensor): a body and a cabin box,
-  // fitted to the share of returns each of the real scans' lowest rings loses (docs/realism.md).
+  // fitted to the share of returns each of the real scans' lowest rings loses (docs/design/realism.md).
   s.ego_body = {{{-1.65, -0.82, 0.20}, {1.99, 0.82, 1.16}}, {{-0.72, -0.70, 0.20}, {0.24, 0.70, 1.19}}};
   return s;
 }

@@ -165,8 +165,8 @@ torch::Tensor cloud_tensor(const PointCloud& c) {
       .clone();
 }
 
-// The paper's augmentation (docs/model.md "Training stages"): the source rotated about its origin by a random yaw
-// (and small pitch / roll); the ground truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so
+// The paper's augmentation (docs/design/model.md "Training stages"): the source rotated about its origin by a random
+// yaw (and small pitch / roll); the ground truth follows: p' = A p, so T' = T A^-1. Drawn from (seed, epoch, pair) so
 // that a resumed run repeats it.
 // Our addition (--augment-reverse): with probability 1/2 the pair is registered the other way round (source and
 // target swapped, T inverted). Pair lists run one way (i -> i + gap: the target lies ahead), and a network trained
@@ -632,8 +632,8 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   }
   s.o.model = s.net->options();
 
-  // What learns in this stage (docs/model.md "Training stages"): the detector alone in 1a; everything but the detector
-  // in 1b and 2.
+  // What learns in this stage (docs/design/model.md "Training stages"): the detector alone in 1a; everything but the
+  // detector in 1b and 2.
   std::set<const void*> detector;
   for (const auto& p : s.net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
   for (auto& p : s.net->parameters()) {

@@ -157,10 +157,10 @@ TEST(DemoCli, RealKittiPair) {
   const CliRun r = run("demo --real --methods icp_p2pl --out " + dir.file("out"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(contains(r.output, "pair: real KITTI pair 00/")) << r.output;
-  // The last pair of pairs_refined (frames 10 -> 0, 7.5 m): point-to-plane ICP registers it (docs/baselines.md).
+  // The last pair of pairs_refined (frames 10 -> 0, 7.5 m): point-to-plane ICP registers it (docs/guide/evaluating.md).
   const std::vector<std::string> icp = table_row(r.output, "ICP (point-to-plane)");
   ASSERT_EQ(icp.size(), 5u) << r.output;
-  EXPECT_LT(std::stod(icp[1]), 0.1) << r.output;  // 0.018 +- 0.010 m over the ten pairs in docs/baselines.md
+  EXPECT_LT(std::stod(icp[1]), 0.1) << r.output;  // 0.018 +- 0.010 m over the ten pairs in docs/guide/evaluating.md
   EXPECT_EQ(icp[3], "yes");
   EXPECT_GT(png_size(dir.file("out/keypoints.png")).first, 0u);
 }

@@ -773,7 +773,7 @@ TEST_P(RoundTrips, ExactWithAndWithoutAttributes) {
         expect_same(back, c);
         continue;
       }
-      // Fixed records always carry intensity (0 when missing); only nuScenes carries the ring (0 when missing).
+      // Fixed records always hold intensity (0 when missing); only nuScenes carries the ring (0 when missing).
       PointCloud expected = c;
       if (!with_i) expected.intensity.assign(c.size(), 0.0f);
       if (rt.ext == "pcd.bin" && !with_r) expected.ring.assign(c.size(), 0);

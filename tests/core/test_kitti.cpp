@@ -108,7 +108,7 @@ TEST(KittiRelativePose, MatchesHandComposition) {
 TEST(PairList, ReadsHRegNetLines) {
   TempDir dir;
   const std::string p = dir.file("08.txt");
-  // The public lists end lines with a space; nuScenes lists carry paths.
+  // The public lists end lines with a space; nuScenes lists hold paths.
   write_bytes(p,
               "000000 000010 1 0 0 -7.0 0 1 0 -0.1 0 0 1 -0.2 \n"
               "samples/a.pcd.bin samples/b.pcd.bin 0 -1 0 1 1 0 0 2 0 0 1 3\n");

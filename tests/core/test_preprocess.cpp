@@ -30,7 +30,7 @@ std::tuple<long, long, long> voxel_of(const Eigen::Vector3f& p, double v) {
           static_cast<long>(std::floor(p.z() / v))};
 }
 // Brute-force reference of first-point voxels: walk the input, keep a point when its voxel is new; returns the kept
-// points' intensities (which carry the original index).
+// points' intensities (which hold the original index).
 std::vector<float> first_point_voxel_ids(const PointCloud& c, double v) {
   std::set<std::tuple<long, long, long>> seen;
   std::vector<float> ids;

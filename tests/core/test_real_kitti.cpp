@@ -1,5 +1,6 @@
 // The real KITTI 00 scans in ../shared/data/kitti00: the readers on real bytes, and our ground-truth formula
-// (docs/data_formats.md "Datasets") against the pair list that was built independently from the official poses.
+// (docs/reference/data_formats.md "Datasets") against the pair list that was built independently from the official
+// poses.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -61,6 +62,6 @@ TEST(RealKitti, PublicBenchmarkListsParse) {
   std::size_t test_pairs = 0;
   for (int s : parse_sequence_list("08-10"))
     test_pairs += read_pair_list((lists / "kitti" / (sequence_name(s) + ".txt")).string()).size();
-  EXPECT_EQ(test_pairs, 6833u);  // the benchmark's KITTI test split (docs/data_formats.md "Datasets")
+  EXPECT_EQ(test_pairs, 6833u);  // the benchmark's KITTI test split (docs/reference/data_formats.md "Datasets")
   EXPECT_EQ(read_pair_list((lists / "nuscenes/test.txt").string()).size(), 5708u);
 }

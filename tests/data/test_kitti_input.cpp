@@ -147,7 +147,7 @@ TEST(KittiInput, AShareOfPairsAtTheLongestSpacingListsThemAgain) {
     if (std::abs(p.T_target_source.translation().norm() - 1.5) < 1e-9) ++longest;
   }
   EXPECT_EQ(longest, 27);
-  EXPECT_EQ(ids.size(), pairs.size());  // the copies are named "#2" ... "#9"
+  EXPECT_EQ(ids.size(), pairs.size());  // copies 2 to 9 of a pair: its id, '#' and the number
   EXPECT_EQ(ids.count("00/000000-000003#9"), 1u);
   spec.gap_share = 0;
   EXPECT_NEAR(longest_spacing_share(spec), 1.0 / 3, 1e-12);

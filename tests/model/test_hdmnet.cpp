@@ -310,7 +310,7 @@ TEST(HDMNet, PointwiseConvWithoutAutogradEqualsLibTorchsConvolution) {
 
 TEST(HDMNet, DescriptorEqualsTheSpecsConcatenation) {
   // The piecewise first layer must equal the MLP applied to [max_k(x1) broadcast, x1, E * a]
-  // (docs/model.md "Descriptor").
+  // (docs/design/model.md "Descriptor").
   torch::manual_seed(14);
   PyramidLayerOptions L{16, 8, {8, 8, 12}, {10, 14}};
   Descriptor desc(L, 5);

@@ -1,4 +1,4 @@
-// Losses of docs/model.md "Losses" on hand-made inputs.
+// Losses of docs/design/model.md "Losses" on hand-made inputs.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 

@@ -20,7 +20,7 @@ using namespace hdmnet::model;
 using hdmnet::model::test::finite_difference_check;
 
 namespace {
-// Reference FPS: the loop of docs/model.md "WFPS" written plainly, in double.
+// Reference FPS: the loop of docs/design/model.md "WFPS" written plainly, in double.
 std::vector<int64_t> reference_fps(const torch::Tensor& xyz, const torch::Tensor& w, int64_t m) {
   const int64_t n = xyz.size(0);
   auto x = xyz.to(torch::kDouble);

@@ -163,7 +163,8 @@ def test_a_registration_object_is_reusable_and_deterministic():
     target = moved(source, transform(1.0, [0.5, 0.2, 0.0]))
     a = reg.register(source, target)
     b = reg.register(source, target)
-    # Open3D's OpenMP reductions sum in a varying order: equal to rounding (docs/baselines.md "Methods").
+    # Open3D's OpenMP reductions sum in a varying order: equal to rounding (docs/guide/evaluating.md "The classical
+    # baselines").
     np.testing.assert_allclose(a.T_target_source, b.T_target_source, atol=1e-9)
     with pytest.raises(ValueError, match="refine"):
         hdmnet.Registration("hdmnet", refine="gicp")

@@ -208,7 +208,7 @@ TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
     ++per_beam[r.cloud.ring[i]];
     EXPECT_GE(r.cloud.xyz[i].norm(), s.min_range_m);
   }
-  // The real KITTI scans lose ~40% of the lowest ring and nothing above -18 deg (docs/realism.md).
+  // The real KITTI scans lose ~40% of the lowest ring and nothing above -18 deg (docs/design/realism.md).
   const double lowest = static_cast<double>(per_beam[63]) / s.azimuth_columns;
   EXPECT_GT(lowest, 0.5);
   EXPECT_LT(lowest, 0.75);

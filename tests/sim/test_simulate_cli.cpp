@@ -1,4 +1,4 @@
-// `hdmnet simulate` and `hdmnet pairs` as a user runs them: the flags of the contract, the refusal to
+// `hdmnet simulate` and `hdmnet pairs` as a user runs them: the documented flags, the refusal to
 // overwrite, the realism comparison and the pair lists.
 #include <gtest/gtest.h>
 #include <sys/wait.h>

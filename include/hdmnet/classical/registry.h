@@ -11,7 +11,7 @@
 
 namespace hdmnet {
 
-/// identity, icp_p2p, icp_p2pl, fgr, ransac (options read through MethodConfig, see docs/baselines.md).
+/// identity, icp_p2p, icp_p2pl, fgr, ransac (options read through MethodConfig, see docs/guide/evaluating.md).
 void add_classical_methods(MethodRegistry& registry);
 
 /// How the refinement runs: which ICP, at which correspondence distances, on how many points.
@@ -23,14 +23,15 @@ struct RefinementOptions {
   Kind kind = Kind::kPointToPlane;
   std::vector<double> distances_m = {1.0, 0.5, 0.3};
   /// Random subsamples of the refined input (seeded, 0 = all of it): ICP's cost grows with both, its accuracy
-  /// hardly below a few thousand points (docs/baselines.md "Refinement").
+  /// hardly below a few thousand points (docs/experiments.md "The fast refinement preset").
   std::size_t source_points = 0, target_points = 0;
   IcpOptions icp;
 };
 /// The fast preset (hdmnet_icp_fast, `--refine icp_fast`): the same coarse-to-fine point-to-plane ICP on 2048 source
 /// and 8192 target points, stopping when an iteration changes fitness and RMSE by less than 1e-4. Measured by
-/// bench_refine (docs/baselines.md "Refinement"): about 5x faster than the full refinement at the same median error,
-/// but from a poor start it converges less often (more pairs left above 0.1 m on simulated validation pairs).
+/// bench_refine (docs/experiments.md "The fast refinement preset"): about 5x faster than the full refinement at the
+/// same median error, but from a poor start it converges less often (more pairs left above 0.1 m on simulated
+/// validation pairs).
 RefinementOptions fast_refinement();
 
 /// "p2pl" / "gicp" <-> Kind; throws Error on other names.

@@ -1,4 +1,4 @@
-// Weighted Kabsch / Umeyama without scale, in double precision (docs/model.md "Weighted Kabsch", paper eq. 1).
+// Weighted Kabsch / Umeyama without scale, in double precision (docs/design/model.md "Weighted Kabsch", paper eq. 1).
 #pragma once
 
 #include <string>

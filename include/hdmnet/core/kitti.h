@@ -1,4 +1,5 @@
-// KITTI odometry text files: poses (3x4 per line), calib.txt (Tr), and HRegNet pair lists (docs/data_formats.md).
+// KITTI odometry text files: poses (3x4 per line), calib.txt (Tr), and HRegNet pair lists
+// (docs/reference/data_formats.md).
 #pragma once
 
 #include <map>
@@ -22,7 +23,7 @@ struct KittiCalib {
 KittiCalib read_kitti_calib(const std::string& path);
 void write_kitti_calib(const std::string& path, const KittiCalib& calib);
 
-/// Relative ground truth (docs/data_formats.md "Datasets"): T_velo(i) = Tr^-1 P_i Tr,
+/// Relative ground truth (docs/reference/data_formats.md "Datasets"): T_velo(i) = Tr^-1 P_i Tr,
 /// T_dst_src = T_velo(dst)^-1 T_velo(src).
 Transform kitti_relative_pose(const Transform& T_world_cam0_src, const Transform& T_world_cam0_dst,
                               const Transform& T_cam0_velo);

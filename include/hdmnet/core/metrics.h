@@ -1,4 +1,4 @@
-// Registration metrics (docs/baselines.md "hdmnet eval"): RTE, RRE, success, recall, and statistics over successful
+// Registration metrics (docs/guide/evaluating.md): RTE, RRE, success, recall, and statistics over successful
 // pairs.
 #pragma once
 

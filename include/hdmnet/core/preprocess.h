@@ -1,5 +1,5 @@
-// Preprocessing (docs/data_formats.md "Scans"): voxel downsampling, then random sampling to a fixed N (padding when
-// short).
+// Preprocessing (docs/reference/data_formats.md "Scans"): voxel downsampling, then random sampling to a fixed N
+// (padding when short).
 #pragma once
 
 #include <cstdint>

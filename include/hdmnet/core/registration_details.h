@@ -33,7 +33,7 @@ struct RegistrationDetails {
   std::array<Transform, 3> layer_T_target_source{Transform::Identity(), Transform::Identity(), Transform::Identity()};
 };
 
-/// Where a learned registration's error comes from, against a ground truth (issue diagnostics, the paper's Fig. 5).
+/// Where a learned registration's error comes from, against a ground truth (per-layer diagnostics, the paper's Fig. 5).
 struct LayerDiagnostics {
   std::array<PairError, 3> layer_errors;  ///< each layer's estimate; index 0 = layer 1 (the result), 2 = layer 3
   /// Per layer: the share of source keypoints that, moved by the ground truth, have a target keypoint within the

@@ -10,7 +10,7 @@ namespace hdmnet {
 /// Reads T_target_source from a text file of whitespace-separated numbers (any line breaks; '#' starts a comment
 /// to the end of the line): 16 numbers = a 4x4 matrix, 12 = a 3x4 row-major [R | t] (a KITTI pose line, or the
 /// matrix part of an HRegNet pair-list line). The rotation must be orthonormal within 1e-4 (it is then
-/// re-orthonormalised: files carry few decimals). Throws FileError naming the file on a missing file, a token that
+/// re-orthonormalised: files hold few decimals). Throws FileError naming the file on a missing file, a token that
 /// is not a number, another count, or a matrix that is not rigid.
 Transform read_transform_file(const std::string& path);
 

@@ -43,7 +43,8 @@ struct DatasetSpec {
 };
 
 /// The pairs a spec names. Throws FileError for missing or malformed files (naming file and line). A pair listed
-/// again for `gap_share` has its id suffixed "#2", "#3", ... (ids stay unique; each copy is sampled afresh).
+/// again for `gap_share` has its id suffixed with '#' and the copy's number, from 2 (ids stay unique; each copy
+/// is sampled afresh).
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec);
 
 /// The spacing `gap` a spec means (its default resolved: 10 frames for KITTI, 2 key frames for nuScenes).

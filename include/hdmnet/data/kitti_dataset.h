@@ -1,6 +1,6 @@
 // The KITTI odometry layout (real or simulated): DIR/sequences/NN/velodyne/NNNNNN.bin, DIR/sequences/NN/calib.txt,
-// DIR/poses/NN.txt. Pairs with ground truth either from the poses (docs/data_formats.md "Datasets") or from HRegNet
-// pair lists.
+// DIR/poses/NN.txt. Pairs with ground truth either from the poses (docs/reference/data_formats.md "Datasets") or from
+// HRegNet pair lists.
 #pragma once
 
 #include <string>
@@ -18,7 +18,7 @@ struct ScanPair {
   Transform T_target_source = Transform::Identity();
 };
 
-/// The benchmark's split of KITTI odometry (docs/data_formats.md "Datasets").
+/// The benchmark's split of KITTI odometry (docs/reference/data_formats.md "Datasets").
 std::vector<int> kitti_split(const std::string& split);  ///< "train" 00-05, "val" 06-07, "test" 08-10
 
 struct KittiSequence {

@@ -1,6 +1,6 @@
 // The nuScenes layout (v1.0 JSON tables, samples/LIDAR_TOP/*.pcd.bin): LIDAR_TOP key frames of every scene in the
-// order of the scene's sample chain, pairs (k, k + gap) within a scene (docs/data_formats.md "Datasets"), and the
-// public HRegNet nuScenes pair lists (scan paths relative to the dataset root).
+// order of the scene's sample chain, pairs (k, k + gap) within a scene (docs/reference/data_formats.md "Datasets"), and
+// the public HRegNet nuScenes pair lists (scan paths relative to the dataset root).
 #pragma once
 
 #include <cstdint>

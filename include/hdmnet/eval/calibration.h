@@ -29,7 +29,8 @@ struct ConfidenceCalibration {
 /// Calibrates on `method`'s records (success by `criteria` from their errors; records without an estimate are
 /// skipped: they are failures whatever their confidence). Throws Error when no record of `method` qualifies.
 /// `max_success_declined`: the share of good registrations a user gives up to catch failures (a bound, because
-/// maximising Youden's J instead declined a fifth of the good pairs of a test split: docs/training.md "Validity").
+/// maximising Youden's J instead declined a fifth of the good pairs of a test split: docs/experiments.md "The validity
+/// flag's calibration").
 ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria = {},
                                                double max_success_declined = 0.05);

@@ -1,5 +1,5 @@
 // The evaluation harness behind `hdmnet eval` and `hdmnet eval-merge`: every method on every pair of a dataset,
-// scored the same way (docs/baselines.md "hdmnet eval"), with resumable per-pair output, sharding and merging.
+// scored the same way (docs/guide/evaluating.md), with resumable per-pair output, sharding and merging.
 //
 // OUTDIR holds: options.json (the resolved options), pairs.csv (a row per pair and method, appended as the run goes),
 // summary.json (per method: pairs, recall, RTE / RRE mean and std over successful pairs, times), table.md (the

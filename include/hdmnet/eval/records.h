@@ -1,5 +1,5 @@
 // The evaluation's per-pair records (OUTDIR/pairs.csv, an append-only log that makes runs resumable), their
-// aggregation into the paper's Table 1 statistics and Fig. 3 recall curves (docs/baselines.md "hdmnet eval"), and the
+// aggregation into the paper's Table 1 statistics and Fig. 3 recall curves (docs/guide/evaluating.md), and the
 // reports built from them: summary.json, the Markdown table and the recall-curve PNGs.
 #pragma once
 

@@ -1,4 +1,4 @@
-// The whole network (docs/model.md "Data flow"): siamese feature pyramid, coarse registration at layer 3, fine
+// The whole network (docs/design/model.md "Data flow"): siamese feature pyramid, coarse registration at layer 3, fine
 // registration at layers 2 and 1. Returns every layer's cumulative transform and confidences.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Training losses of docs/model.md "Losses".
+// Training losses of docs/design/model.md "Losses".
 #pragma once
 
 #include <torch/types.h>
@@ -71,7 +71,7 @@ torch::Tensor contrastive_descriptor_loss(const PyramidOutput& source, const Pyr
                                           const torch::Tensor& R_gt, const torch::Tensor& t_gt, double radius_m = 1.0,
                                           double temperature = 1.0, const PyramidNeighbours* neighbours = nullptr);
 
-/// Our addition (issue 11's lever; the paper trains the coarse layer through the transform alone): losses on each
+/// Our addition (off by default; the paper trains the coarse layer through the transform alone): losses on each
 /// correspondence of a registration step. e_i = |c_i - (R_gt s_i + t_gt)|, the distance of source keypoint i's virtual
 /// correspondence from where the ground truth puts it. `position` = mean_i min(e_i, cap_m) (a keypoint whose true
 /// position is further off than cap_m, e.g. one without a counterpart, pulls nothing): attention that picks the right

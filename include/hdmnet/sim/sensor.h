@@ -1,4 +1,4 @@
-// Spinning multi-beam LiDAR sensors and the vehicles that carry them: beam elevations, firing pattern, mounting,
+// Spinning multi-beam LiDAR sensors and the vehicles they are mounted on: beam elevations, firing pattern, mounting,
 // and the ego-vehicle body that occludes the lowest beams.
 #pragma once
 
@@ -21,7 +21,7 @@ struct SensorModel {
   std::vector<double> elevations_deg;
   /// Height of each beam's emitter above the sensor-frame origin. On the HDL-64E the upper block of lasers sits
   /// ~0.2 m above the lower one; a per-ring line fit z = d tan(el) + h on the real KITTI scans gives h = 0.20 m
-  /// for the upper and ~0.13 m for the lower block (docs/realism.md).
+  /// for the upper and ~0.13 m for the lower block (docs/design/realism.md).
   std::vector<double> beam_height_offsets_m;
   int azimuth_columns = 2048;  ///< firings per revolution (per beam)
   double rotation_hz = 10.0;   ///< revolutions per second; one sweep lasts 1 / rotation_hz

@@ -29,7 +29,7 @@ struct WorldOptions {
   double content_radius_m = 140.0;  ///< terrain and objects within this distance of the road
   double terrain_cell_m = 2.0;
   double density_scale = 1.0;   ///< scales the number of roadside objects and agents
-  double max_speed_mps = 15.0;  ///< the ego vehicle's speed limit (the issue's 0-15 m/s)
+  double max_speed_mps = 15.0;  ///< the ego vehicle's speed limit (drives of 0-15 m/s; lower per scene type)
 };
 
 enum class AgentKind : uint8_t { kCar, kPedestrian };

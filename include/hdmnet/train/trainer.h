@@ -1,5 +1,5 @@
-// Training of HDMNet (docs/model.md "Training stages"): the three stages, Adam + StepLR, validation every epoch, atomic
-// checkpoints with exact resume, JSONL log and curve plots, data-parallel over c10d Gloo.
+// Training of HDMNet (docs/design/model.md "Training stages"): the three stages, Adam + StepLR, validation every epoch,
+// atomic checkpoints with exact resume, JSONL log and curve plots, data-parallel over c10d Gloo.
 #pragma once
 
 #include <array>
@@ -57,12 +57,12 @@ struct TrainOptions {
 
   int epochs = 20;
   int batch_size = 4;       ///< pairs per step on each rank
-  double lr = 1e-3;         ///< the paper's 0.0095 may be a typo; HRegNet uses 1e-3 (docs/model.md "Departures")
+  double lr = 1e-3;         ///< the paper's 0.0095 may be a typo; HRegNet uses 1e-3 (docs/design/model.md "Departures")
   int lr_step_epochs = 10;  ///< StepLR: lr * gamma every this many epochs
   double lr_gamma = 0.5;
   double alpha = 1.8;  ///< rotation weight of the registration loss (1.8 KITTI, 2.1 nuScenes)
-  /// Temperature T of the matching loss (paper: 0.1; docs/model.md "Losses"). Smaller T sharpens the soft assignment
-  /// early in training.
+  /// Temperature T of the matching loss (paper: 0.1; docs/design/model.md "Losses"). Smaller T sharpens the soft
+  /// assignment early in training.
   double matching_temperature = 0.1;
   /// Stage full only: weight of the matching loss added to the registration loss (paper: 0, registration alone).
   /// A positive weight keeps training the descriptors on their own signal while the matching layers learn.
@@ -88,7 +88,7 @@ struct TrainOptions {
                                     ///< changed in a way the run cannot see, e.g. regenerated in place)
   double augment_yaw_deg = 45.0;    ///< source rotated by a uniform yaw in +-this (the paper's 45); 0 = off
   double augment_tilt_deg = 1.0;    ///< and pitch / roll in +-this
-  bool augment_reverse = false;     ///< swap source and target of half the pairs (our addition; docs/training.md)
+  bool augment_reverse = false;     ///< swap source and target of half the pairs (our addition; docs/experiments.md)
   int loader_threads = 2;
   std::size_t cache_bytes = 0;  ///< voxelised scans kept in memory by the loaders (LoaderOptions::cache_bytes)
   /// LibTorch device of the network and batches ("cpu", "cuda", "cuda:1"); data loading stays on the CPU.

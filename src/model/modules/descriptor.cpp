@@ -19,9 +19,9 @@ torch::Tensor DescriptorImpl::forward(const torch::Tensor& grouped, const torch:
   const auto x1 = grouping_->forward(grouped);  // [B, C, M, k]
   const int64_t B = x1.size(0), C = x1.size(1), M = x1.size(2), k = x1.size(3);
   const auto pooled = ops::max_over(x1, -1);  // [B, C, M]
-  // First layer on the concatenation [max_k(x1) broadcast to k, x1, E * a] (docs/model.md "Descriptor"), computed
-  // without building the 3C-channel tensor: W [p | x | e] applied piecewise, W_p on the M pooled columns only, and
-  // W_e (E * a) = a * (W_e E) since a is one scalar per column. Exact; about half the arithmetic and memory.
+  // First layer on the concatenation [max_k(x1) broadcast to k, x1, E * a] (docs/design/model.md "Descriptor"),
+  // computed without building the 3C-channel tensor: W [p | x | e] applied piecewise, W_p on the M pooled columns only,
+  // and W_e (E * a) = a * (W_e E) since a is one scalar per column. Exact; about half the arithmetic and memory.
   torch::Tensor W = first_->weight, bias;
   const bool fold = !is_training();
   if (fold) std::tie(W, bias) = fold_batch_norm(first_, first_norm_);

@@ -27,13 +27,13 @@ std::pair<torch::Tensor, torch::Tensor> candidate_features(const PointSet& sourc
 }
 
 SoftMatchingImpl::SoftMatchingImpl(int in_channels, int width, bool confidence, int mask_hidden) {
-  // Matching MLPs are heads: biased 1x1 convs with BN and ReLU (docs/model.md "Conventions").
+  // Matching MLPs are heads: biased 1x1 convs with BN and ReLU (docs/design/model.md "Conventions").
   mlp_ = register_module("mlp", SharedMLP(SharedMLPOptions{in_channels, {width, width, width}, true, true}));
   if (confidence)
     confidence_head_ =
         register_module("confidence_head", SharedMLP(SharedMLPOptions{width, {width, width, 1}, true, false}));
   if (mask_hidden > 0) {
-    // No BatchNorm here (docs/model.md "Fine registration": Conv1d 1 -> 32, ReLU, -> C_mlp, sigmoid).
+    // No BatchNorm here (docs/design/model.md "Fine registration": Conv1d 1 -> 32, ReLU, -> C_mlp, sigmoid).
     auto seq =
         torch::nn::Sequential(torch::nn::Conv1d(torch::nn::Conv1dOptions(1, mask_hidden, 1)), torch::nn::ReLU(),
                               torch::nn::Conv1d(torch::nn::Conv1dOptions(mask_hidden, width, 1)), torch::nn::Sigmoid());

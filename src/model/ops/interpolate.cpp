@@ -13,7 +13,8 @@ torch::Tensor idw_interpolate(const torch::Tensor& query_xyz, const torch::Tenso
               "idw_interpolate: values should be [B, N, C] matching ref_xyz ", ref_xyz.sizes(), ", got ",
               values.sizes());
   auto [sq_dist, idx] = knn(query_xyz, ref_xyz, k);
-  // Decision (docs/model.md "Decisions where the paper is silent"): w = 1 / distance with the distance floored at 1e-8.
+  // Decision (docs/design/model.md "Decisions where the paper is silent"): w = 1 / distance with the distance floored
+  // at 1e-8.
   const auto w = 1.0 / sq_dist.sqrt().clamp_min(1e-8);  // [B, M, k]
   const auto norm = w / w.sum(-1, true);
   return (gather_points(values, idx) * norm.unsqueeze(-1)).sum(2);  // [B, M, C]

@@ -68,7 +68,7 @@ std::pair<torch::Tensor, torch::Tensor> weighted_kabsch(const torch::Tensor& sou
   const auto x = source.to(torch::kDouble), y = target.to(torch::kDouble);
   auto w = weights.to(torch::kDouble);
   // Eq. 1: confidences normalised to sum 1. The 1e-4 floor only guards an all-zero set; as a floor rather than an
-  // added eps it leaves the centroids unbiased whenever the weights carry any mass.
+  // added eps it leaves the centroids unbiased whenever the weights have any mass.
   w = w / w.sum(1, true).clamp_min(1e-4);
   const auto wu = w.unsqueeze(-1);
   const auto xbar = (wu * x).sum(1, true), ybar = (wu * y).sum(1, true);      // [B, 1, 3]

@@ -1,6 +1,6 @@
-// Coarse registration at layer 3 (docs/model.md "Coarse registration"): feature-consistency double-soft matching
+// Coarse registration at layer 3 (docs/design/model.md "Coarse registration"): feature-consistency double-soft matching
 // with sparse-to-denser candidates and bilateral consensus, then weighted Kabsch. The ablation switches
-// (docs/model.md "Ablation switches") and HRegNet's single matching with bilateral + neighbourhood consensus are
+// (docs/design/model.md "Ablation switches") and HRegNet's single matching with bilateral + neighbourhood consensus are
 // options.
 #pragma once
 

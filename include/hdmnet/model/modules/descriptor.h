@@ -1,4 +1,5 @@
-// Descriptor of one pyramid layer (docs/model.md "Descriptor"), reusing the detector's kNN groups and attentive map.
+// Descriptor of one pyramid layer (docs/design/model.md "Descriptor"), reusing the detector's kNN groups and attentive
+// map.
 #pragma once
 
 #include <torch/torch.h>

@@ -1,5 +1,5 @@
-// The siamese feature pyramid (docs/model.md "Feature pyramid"): three detector + descriptor layers, shared by both
-// clouds.
+// The siamese feature pyramid (docs/design/model.md "Feature pyramid"): three detector + descriptor layers, shared by
+// both clouds.
 #pragma once
 
 #include <torch/torch.h>
@@ -26,7 +26,7 @@ class FeaturePyramidImpl : public torch::nn::Module {
   /// xyz [B, N, 3] -> the three levels (index 0 = layer 1, the densest).
   PyramidOutput forward(const torch::Tensor& xyz);
 
-  /// The detectors' parameters (frozen in training stages 1b and 2, docs/model.md "Training stages") and the
+  /// The detectors' parameters (frozen in training stages 1b and 2, docs/design/model.md "Training stages") and the
   /// descriptors'.
   std::vector<torch::Tensor> detector_parameters() const;
   std::vector<torch::Tensor> descriptor_parameters() const;

@@ -1,4 +1,4 @@
-// Fine registration at layers 2 and 1 with the hierarchical mask (docs/model.md "Fine registration").
+// Fine registration at layers 2 and 1 with the hierarchical mask (docs/design/model.md "Fine registration").
 #pragma once
 
 #include <torch/torch.h>

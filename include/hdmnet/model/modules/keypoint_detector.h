@@ -1,4 +1,4 @@
-// Keypoint detector of one pyramid layer (docs/model.md "Keypoint detector", steps 1-7; RSKDD-Net / HRegNet).
+// Keypoint detector of one pyramid layer (docs/design/model.md "Keypoint detector", steps 1-7; RSKDD-Net / HRegNet).
 #pragma once
 
 #include <torch/torch.h>

@@ -1,7 +1,7 @@
 // Shared MLP = a stack of 1x1 convolutions over [B, C, ...], run on the flattened trailing dims as ops::pointwise_conv
 // (one channels-by-points product per cloud; ~5x faster on this project's 2-core CPU than one mm over the
-// points-by-channels matrix, docs/model.md "Conventions"), each followed by BatchNorm + ReLU (ops::batch_norm_relu
-// in training, folded into the conv at inference).
+// points-by-channels matrix, docs/design/model.md "Conventions"), each followed by BatchNorm + ReLU
+// (ops::batch_norm_relu in training, folded into the conv at inference).
 #pragma once
 
 #include <torch/torch.h>

@@ -1,4 +1,4 @@
-// One soft-matching step (docs/model.md "Soft matching"), shared by the coarse and fine registration:
+// One soft-matching step (docs/design/model.md "Soft matching"), shared by the coarse and fine registration:
 // per-candidate features -> MLP -> (optional hierarchical mask) -> attention over the k candidates -> virtual
 // correspondences and confidences.
 #pragma once
@@ -16,7 +16,7 @@ struct PointSet {
   torch::Tensor sigma;  ///< [B, N]
 };
 
-/// Candidate features (docs/model.md "Candidate features") for source i and its candidates j = idx[i, :]:
+/// Candidate features (docs/design/model.md "Candidate features") for source i and its candidates j = idx[i, :]:
 /// F_G = [y_j - x_i, |y_j - x_i|, x_i, y_j] (10), F_D = [d_i, d_j, sigma_i, sigma_j] (2C + 2), then `extra`
 /// [B, N, k, E] (similarity features) if defined. Returns ([B, 12 + 2C + E, N, k], candidate xyz [B, N, k, 3]).
 std::pair<torch::Tensor, torch::Tensor> candidate_features(const PointSet& source, const PointSet& candidates,
@@ -33,7 +33,7 @@ class SoftMatchingImpl : public torch::nn::Module {
  public:
   /// in_channels: feature width; width: the 3-layer MLP's width; confidence: build the confidence head;
   /// mask_hidden > 0: build the mask MLP (Conv1d 1 -> mask_hidden, ReLU, -> width, sigmoid;
-  /// docs/model.md "Fine registration" step 2).
+  /// docs/design/model.md "Fine registration" step 2).
   SoftMatchingImpl(int in_channels, int width, bool confidence, int mask_hidden);
   /// features [B, F, N, k], candidate_xyz [B, N, k, 3], mask_input [B, 1, N] (upsampled coarser confidences) or
   /// undefined for no mask.

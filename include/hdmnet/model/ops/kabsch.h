@@ -1,4 +1,5 @@
-// Differentiable weighted Kabsch (paper eq. 1; docs/model.md "Weighted Kabsch"), batched, solved in double precision.
+// Differentiable weighted Kabsch (paper eq. 1; docs/design/model.md "Weighted Kabsch"), batched, solved in double
+// precision.
 #pragma once
 
 #include <torch/types.h>

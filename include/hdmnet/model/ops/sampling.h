@@ -1,4 +1,4 @@
-// Farthest point sampling and its weighted variant (docs/model.md "WFPS"), batched.
+// Farthest point sampling and its weighted variant (docs/design/model.md "WFPS"), batched.
 #pragma once
 
 #include <torch/types.h>

@@ -36,7 +36,7 @@ void fps_one(const float* xyz, const float* weights, int64_t n, int64_t m, int64
     w[i] = weights ? weights[i] : 1.f;
   }
   for (int64_t i = n; i < padded; ++i) d[i] = -1.f;
-  int64_t last = 0;  // docs/model.md "WFPS": start at index 0
+  int64_t last = 0;  // docs/design/model.md "WFPS": start at index 0
   out[0] = 0;
   for (int64_t s = 1; s < m; ++s) {
     const v4f lx = v4f{} + x[last], ly = v4f{} + y[last], lz = v4f{} + z[last];
