@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(hdmnet VERSION 0.1.0 LANGUAGES C CXX)
+project(hdmnet VERSION 1.0.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -17,7 +17,7 @@ else()
 endif()
 option(HDMNET_BUILD_TESTS "Build the GoogleTest suite" ${HDMNET_IS_TOP_LEVEL})
 option(HDMNET_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${HDMNET_IS_TOP_LEVEL})
-# A machine with LibTorch (e.g. PyTorch's, on a GPU box) but none of the Debian packages: build only what training
+# A machine with LibTorch (e.g. PyTorch's, on a CUDA machine) but none of the Debian packages: build only what training
 # and network registration need (core, data, model, train; `hdmnet` with info, convert, register, train), with the
 # header-only dependencies from HDMNET_THIRD_PARTY_DIR (scripts/bundle_headers.sh) and liblzf / Cairo optional.
 option(HDMNET_BUILD_PYTHON "Build the Python module (import hdmnet; Debian pybind11-dev)" ON)
@@ -132,6 +132,9 @@ if(HDMNET_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
 include(cmake/hdmnetInstall.cmake)
+if(NOT HDMNET_TRAIN_ONLY)
+  include(cmake/hdmnetPackage.cmake)
+endif()
 
 if(HDMNET_BUILD_TESTS)
   enable_testing()

@@ -4,6 +4,7 @@
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 
 packages=(
+  # build-essential brings dpkg-dev, whose dpkg-shlibdeps `make deb` uses for the package's dependencies.
   build-essential cmake pkg-config ninja-build git clang-format
   libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev
   libspdlog-dev libfmt-dev libgtest-dev libgmock-dev libbenchmark-dev

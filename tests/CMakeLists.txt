@@ -75,3 +75,20 @@ if(HDMNET_BUILD_PYTHON)  # the check writes its scans with NumPy
                    $<TARGET_FILE:hdmnet> ${Python3_EXECUTABLE})
   set_tests_properties(Package.FindPackageConsumer PROPERTIES TIMEOUT 900)
 endif()
+
+# The docs stay true: every generated table and figure equals what its committed result files give, tables of the
+# shipped model were measured with its bytes, the pictures were drawn by it, runs/ tracks only runs/MANIFEST; and
+# the tree speaks of what the project is, not of how it was developed (scripts/update_docs.py).
+find_program(HDMNET_DOCS_PYTHON NAMES python3 HINTS /usr/bin REQUIRED)
+add_test(NAME Docs.FiguresMatchTheirResultFiles
+         COMMAND ${HDMNET_DOCS_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/update_docs.py --check)
+add_test(NAME Docs.WordsOfTheProjectOnly
+         COMMAND ${HDMNET_DOCS_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/update_docs.py --check-words)
+
+# The Debian package (`make deb`): built with CPack, its contents checked, unpacked into a scratch root and used.
+if(HDMNET_BUILD_PYTHON AND NOT HDMNET_TRAIN_ONLY)
+  add_test(NAME Package.DebianPackage
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check_deb.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:hdmnet> ${Python3_EXECUTABLE} ${HDMNET_SHARED_DIR})
+  set_tests_properties(Package.DebianPackage PROPERTIES TIMEOUT 900)
+endif()

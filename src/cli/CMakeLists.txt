@@ -15,6 +15,15 @@ else()
 endif()
 target_compile_options(hdmnet_cli_commands PRIVATE ${HDMNET_WARNINGS})
 
+# The source revision `hdmnet --version` prints, refreshed on every build (cmake/hdmnetRevision.cmake).
+set(HDMNET_REVISION_HEADER ${PROJECT_BINARY_DIR}/generated/cli/hdmnet_revision.h)
+add_custom_target(hdmnet_revision
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${HDMNET_REVISION_HEADER} -P
+                          ${PROJECT_SOURCE_DIR}/cmake/hdmnetRevision.cmake
+                  BYPRODUCTS ${HDMNET_REVISION_HEADER}
+                  COMMENT "Source revision for hdmnet --version")
 add_executable(hdmnet main.cpp)
+add_dependencies(hdmnet hdmnet_revision)
+target_include_directories(hdmnet PRIVATE ${PROJECT_BINARY_DIR}/generated/cli)
 target_link_libraries(hdmnet PRIVATE hdmnet_cli_commands)
 target_compile_options(hdmnet PRIVATE ${HDMNET_WARNINGS})

@@ -234,7 +234,7 @@ int run_demo(const DemoArgs& a) {
         stars.c_str(), why.c_str(), stars.c_str());
     std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
   }
-  std::printf("  model: %s\n", net.describe().c_str());
+  std::printf("  model: %s (%s)\n", net.describe().c_str(), model::model_id(model_path).c_str());
   const RegistrationDetails d = net.register_scans_detailed(pair.source, pair.target);
   std::vector<Row> rows;
   // The checkpoint's architecture named, as eval labels it ("HDMNet (w/o DM)").
@@ -282,7 +282,8 @@ int run_demo(const DemoArgs& a) {
   // Pictures: HDMNet's two (Fig. 5a, 5b), then a bird's-eye view per other method.
   t0 = now_s();
   const PointCloud src_view = display_cloud(pair.source), tgt_view = display_cloud(pair.target);
-  const HDMNetFigures figs = write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label);
+  const HDMNetFigures figs =
+      write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label, model::model_id(model_path));
   std::vector<std::string> pictures = {figs.registration, figs.keypoints};
   for (std::size_t i = 1; i < rows.size(); ++i) {
     if (!rows[i].valid) continue;

@@ -81,7 +81,7 @@ Command add_eval_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--methods", a->methods, "Comma-separated methods (see --list-methods)")->capture_default_str();
   sub->add_option("--method-option", a->method_options,
-                  "METHOD.KEY=VALUE, repeatable, e.g. ransac.max_iterations=50000 (keys: docs/baselines.md)");
+                  "METHOD.KEY=VALUE, repeatable, e.g. ransac.max_iterations=50000 (keys: docs/reference/cpp_api.md)");
   sub->add_option("--model", a->model,
                   "HDMNet checkpoint for --methods hdmnet / hdmnet_icp (same as "
                   "--method-option hdmnet.model=PATH; default: the shipped models/hdmnet_kitti.pt)");

@@ -1,5 +1,5 @@
-// hdmnet train: the three training stages of docs/model.md "Training stages", on one process or several (torchrun
-// variables).
+// hdmnet train: the three training stages of docs/design/model.md "Training stages", on one process or several
+// (torchrun variables).
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -124,7 +124,7 @@ Command add_train_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option(
          "--descriptor-loss", a->o.descriptor_loss,
-         "matching (the paper's) or nce (contrastive: cross-entropy of the true counterpart; docs/training.md)")
+         "matching (the paper's) or nce (contrastive: cross-entropy of the true counterpart; docs/guide/training.md)")
       ->check(CLI::IsMember({"matching", "nce"}))
       ->capture_default_str();
   sub->add_option("--full-matching-weight", a->o.full_matching_weight,

@@ -48,15 +48,16 @@ Command add_visualize_command(CLI::App& app) {
             const PointCloud target = read_point_cloud(a->target);
             make_output_dir(a->out);
             model::configure_runtime(a->threads);
-            model::HDMNetRegistration net({resolve_model(a->model), "cpu", a->seed});
+            const std::string model_path = resolve_model(a->model);
+            model::HDMNetRegistration net({model_path, "cpu", a->seed});
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
             const RegistrationDetails d = net.register_scans_detailed(source, target);
             const std::string variant = net.variant();  // an ablation's or HRegNet mode's pictures say so
             const std::string label = !net.trained()    ? "HDMNet (RANDOM WEIGHTS)"
                                       : variant.empty() ? "HDMNet"
                                                         : "HDMNet (" + variant + ")";
-            const HDMNetFigures figs =
-                write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d, T_gt, label, a->extent_m);
+            const HDMNetFigures figs = write_hdmnet_figures(a->out, display_cloud(source), display_cloud(target), d,
+                                                            T_gt, label, model::model_id(model_path), a->extent_m);
             std::printf("T_target_source =\n%s", matrix_text(d.result.T_target_source).c_str());
             std::printf("confidence: %.4f\n", d.result.confidence);
             if (T_gt) {

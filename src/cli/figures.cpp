@@ -25,9 +25,9 @@ PointCloud display_cloud(const PointCloud& scan) { return voxel_downsample(remov
 HDMNetFigures write_hdmnet_figures(const std::string& dir, const PointCloud& source_display,
                                    const PointCloud& target_display, const RegistrationDetails& d,
                                    const std::optional<Transform>& T_gt, const std::string& title,
-                                   double half_extent_m) {
+                                   const std::string& model, double half_extent_m) {
   viz::RegistrationFigure f;
-  f.title = title;
+  f.title = title + " (model " + model + ")";
   if (T_gt) f.title += ": " + error_text(d.result.T_target_source, *T_gt);
   f.source = &source_display;
   f.target = &target_display;
@@ -39,7 +39,7 @@ HDMNetFigures write_hdmnet_figures(const std::string& dir, const PointCloud& sou
   out.registration = (fs::path(dir) / "registration.png").string();
   out.keypoints = (fs::path(dir) / "keypoints.png").string();
   viz::write_registration_png(out.registration, f);
-  viz::write_keypoints_png(out.keypoints, d, half_extent_m);
+  viz::write_keypoints_png(out.keypoints, d, half_extent_m, model);
   return out;
 }
 

@@ -22,11 +22,12 @@ struct HDMNetFigures {
   std::string keypoints;     ///< DIR/keypoints.png (Fig. 5b)
 };
 /// Writes both pictures into `dir` (atomically). `title` heads Fig. 5a, e.g. "HDMNet on a simulated pair";
-/// `half_extent_m`: the view is [-h, h] m around the target's sensor in x and y.
+/// `model` (the model's id, model::model_id) is named in both pictures' titles, so a picture always says which
+/// weights drew it; `half_extent_m`: the view is [-h, h] m around the target's sensor in x and y.
 HDMNetFigures write_hdmnet_figures(const std::string& dir, const PointCloud& source_display,
                                    const PointCloud& target_display, const RegistrationDetails& details,
                                    const std::optional<Transform>& T_gt, const std::string& title,
-                                   double half_extent_m = 50.0);
+                                   const std::string& model, double half_extent_m = 50.0);
 
 /// Writes a bird's-eye view of one method's alignment (no correspondences) to `path`.
 void write_alignment_figure(const std::string& path, const PointCloud& source_display, const PointCloud& target_display,

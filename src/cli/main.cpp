@@ -2,21 +2,41 @@
 #include <malloc.h>
 
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <iostream>
 #include <vector>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/version.h"
+#include "hdmnet_revision.h"
+
+namespace {
+// `hdmnet --version`: the release, the commit it was built from and the model a plain `hdmnet register` would use.
+std::string version_text() {
+  std::string text = std::string("hdmnet ") + HDMNET_VERSION + "\nsource revision: " + HDMNET_SOURCE_REVISION;
+  const char* env = std::getenv("HDMNET_MODEL");
+  const std::string what = env && *env ? "\nmodel ($HDMNET_MODEL): " : "\nshipped model: ";
+  const std::string model = hdmnet::cli::resolve_model("");
+  if (model.empty()) return text + what + "none found (models/hdmnet_kitti.pt)";
+  try {
+    return text + what + model + " (" + hdmnet::model::model_id(model) + ")";
+  } catch (const hdmnet::Error& e) {
+    return text + what + model + " cannot be read: " + e.what();
+  }
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   // Fresh pages cost ~3.5 ms/MB to touch on this class of machine: keep freed memory in the heap for reuse
-  // instead of returning it to the kernel (docs/model.md "Performance").
+  // instead of returning it to the kernel (docs/design/model.md "Performance").
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 
   CLI::App app{"hdmnet: large-scale outdoor LiDAR registration with HDMNet (Xue, Lu, Chen, WACV 2024)"};
-  app.set_version_flag("--version", std::string("hdmnet ") + HDMNET_VERSION);
+  app.set_version_flag("--version", version_text, "Print the version, the source revision and the shipped model's id");
   app.require_subcommand(1);
 
   const std::vector<hdmnet::cli::Command> commands = {

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/file_fingerprint.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/core/transform.h"
 #include "hdmnet/model/checkpoint.h"
@@ -80,6 +81,18 @@ std::string describe_text(const std::string& path, bool trained) {
 
 std::string describe_model(const std::string& path) { return describe_text(path, checkpoint_is_trained(path)); }
 std::string describe_model(const std::string& path, bool trained) { return describe_text(path, trained); }
+
+std::string model_id(const std::string& path) {
+  if (path.empty()) return "random weights";
+  const CheckpointInfo info = read_checkpoint_info(path);
+  // file_fingerprint is "fnv1a64:<hash>:<size>"; the id keeps the hash.
+  const std::string fingerprint = file_fingerprint(path);
+  const std::string hash = fingerprint.substr(0, fingerprint.rfind(':'));
+  if (!info.trained()) return "untrained, " + hash;
+  const auto step = info.metadata.find("step");
+  if (step == info.metadata.end() || !step->is_number_integer()) return "trained, " + hash;
+  return "step " + std::to_string(step->get<long long>()) + ", " + hash;
+}
 
 void write_checkpoint_with_metadata(const std::string& in_path, const std::string& out_path, const std::string& key,
                                     const std::string& value_json) {
@@ -197,7 +210,7 @@ RegistrationResult HDMNetRegistration::Impl::result_of(const HDMNetOutput& out, 
   r.T_target_source = in_scan_axes(layer_transform(out.steps[0], b));
   // Confidence: the mean of the layer-1 correspondence confidences. (The share of coarse correspondences the estimate
   // agrees with, within 1 m, separated failures worse on the simulated validation pairs and declined 11 of 41 good
-  // real pairs: docs/training.md "Validity".)
+  // real pairs: docs/experiments.md "The validity flag's calibration".)
   r.confidence = out.steps[0].confidence[b].mean().item<double>();
   r.inliers = static_cast<std::size_t>((out.steps[0].confidence[b] > 0.5).sum().item<int64_t>());
   r.message = info.trained() ? "" : "random weights";

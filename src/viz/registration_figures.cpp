@@ -168,7 +168,7 @@ void write_registration_png(const std::string& path, const RegistrationFigure& f
   write_png(path, registration_plot(figure), registration_image_options());
 }
 
-std::vector<Plot> keypoint_plots(const RegistrationDetails& d, double half_extent_m) {
+std::vector<Plot> keypoint_plots(const RegistrationDetails& d, double half_extent_m, const std::string& caption) {
   std::vector<Plot> plots;
   for (int side = 0; side < 2; ++side) {
     const PointCloud& cloud = side == 0 ? d.source : d.target;
@@ -179,6 +179,7 @@ std::vector<Plot> keypoint_plots(const RegistrationDetails& d, double half_exten
       p.legend = LegendPosition::kTopRight;
       p.title = std::string(side == 0 ? "Source" : "Target") + ", layer " + std::to_string(l + 1) + ": " +
                 std::to_string(keypoints[l].size()) + " keypoints";
+      if (!caption.empty()) p.title += " (" + caption + ")";
       p.x.label = "x (m)";
       p.y.label = "y (m)";
       p.series.push_back(cloud_series("input (" + std::to_string(cloud.size()) + " points)", cloud,
@@ -199,8 +200,9 @@ ImageOptions keypoint_image_options() {
   return o;
 }
 
-void write_keypoints_png(const std::string& path, const RegistrationDetails& details, double half_extent_m) {
-  write_png_grid(path, keypoint_plots(details, half_extent_m), 3, keypoint_image_options());
+void write_keypoints_png(const std::string& path, const RegistrationDetails& details, double half_extent_m,
+                         const std::string& caption) {
+  write_png_grid(path, keypoint_plots(details, half_extent_m, caption), 3, keypoint_image_options());
 }
 
 }  // namespace hdmnet::viz

@@ -12,6 +12,7 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/metrics.h"
+#include "hdmnet/version.h"
 #include "test_util.h"
 #include "untrained_checkpoint.h"
 
@@ -35,7 +36,9 @@ std::string kitti_bin(std::initializer_list<float> values) {
 TEST(Cli, VersionAndHelp) {
   const CliRun v = run("--version");
   EXPECT_EQ(v.exit_code, 0);
-  EXPECT_TRUE(contains(v.output, "hdmnet ")) << v.output;
+  EXPECT_TRUE(contains(v.output, std::string("hdmnet ") + HDMNET_VERSION + "\n")) << v.output;
+  EXPECT_TRUE(contains(v.output, "source revision: ")) << v.output;
+  EXPECT_TRUE(contains(v.output, "model")) << v.output;
   for (const char* sub : {"info", "convert", "demo", "visualize"}) {
     const CliRun h = run(std::string(sub) + " --help");
     EXPECT_EQ(h.exit_code, 0) << sub;

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cstdio>
 #include <filesystem>
 
+#include "hdmnet/core/error.h"
 #include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/model/checkpoint.h"
@@ -146,6 +148,25 @@ TEST(HDMNetRegistration, FindShippedModelTakesTheFirstFolderThatHasIt) {
   EXPECT_EQ(find_shipped_model({dir.file("a"), dir.file("b"), dir.file("c")}),
             fs::weakly_canonical(dir.file("b/hdmnet_kitti.pt")).string());
   EXPECT_EQ(find_shipped_model({dir.file("a")}), "");
+}
+
+TEST(HDMNetRegistration, ModelIdIsItsStepAndTheHashOfItsBytes) {
+  hdmnet::test::TempDir dir;
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("m.pt"), net, {{"trained", true}, {"step", 1234}});
+  save_checkpoint(dir.file("u.pt"), net, {{"trained", false}});
+  // FNV-1a 64 over the file's bytes, computed here byte by byte.
+  const auto fnv = [](const std::string& bytes) {
+    uint64_t h = 14695981039346656037ull;
+    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+    char text[40];
+    std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(h));
+    return std::string(text);
+  };
+  EXPECT_EQ(model_id(dir.file("m.pt")), "step 1234, " + fnv(hdmnet::test::read_bytes(dir.file("m.pt"))));
+  EXPECT_EQ(model_id(dir.file("u.pt")), "untrained, " + fnv(hdmnet::test::read_bytes(dir.file("u.pt"))));
+  EXPECT_EQ(model_id(""), "random weights");
+  EXPECT_THROW(model_id(dir.file("missing.pt")), hdmnet::FileError);
 }
 
 TEST(HDMNetRegistration, ItsVariantNamesTheCheckpointsArchitecture) {

@@ -53,6 +53,11 @@ bool checkpoint_is_trained(const std::string& path);
 std::string describe_model(const std::string& path);
 /// The same text when the caller already knows whether the checkpoint is trained (no second read of its header).
 std::string describe_model(const std::string& path, bool trained);
+/// A model's id, as pictures, `hdmnet --version` and the model card name it: "step 10000, fnv1a64:cc81efb0259a5fe2"
+/// (the training step in its metadata and the hash of the file's bytes, core/file_fingerprint.h), "untrained,
+/// fnv1a64:..." for a checkpoint not marked as trained, "random weights" for an empty path. Throws FileError naming
+/// the file when it cannot be read.
+std::string model_id(const std::string& path);
 
 /// Writes `in_path`'s weights and options to `out_path` (atomically; `out_path` may be `in_path`) with
 /// metadata[key] = the JSON text `value_json`; the rest of the metadata is kept, a training run's extra archives

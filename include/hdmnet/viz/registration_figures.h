@@ -52,10 +52,12 @@ ImageOptions registration_image_options();
 void write_registration_png(const std::string& path, const RegistrationFigure& figure);
 
 /// Fig. 5b: one panel per layer (1, 2, 3) with the cloud in light grey and that layer's keypoints on top; a row
-/// for the source and one for the target.
-std::vector<Plot> keypoint_plots(const RegistrationDetails& details, double half_extent_m = 50.0);
+/// for the source and one for the target. A non-empty `caption` (e.g. the model's id) ends every panel's title.
+std::vector<Plot> keypoint_plots(const RegistrationDetails& details, double half_extent_m = 50.0,
+                                 const std::string& caption = "");
 /// Panel size of the keypoint figure (three columns, two rows).
 ImageOptions keypoint_image_options();
-void write_keypoints_png(const std::string& path, const RegistrationDetails& details, double half_extent_m = 50.0);
+void write_keypoints_png(const std::string& path, const RegistrationDetails& details, double half_extent_m = 50.0,
+                         const std::string& caption = "");
 
 }  // namespace hdmnet::viz

@@ -2,7 +2,7 @@
 cmake_minimum_required(VERSION 3.18)
 project(hdmnet_consumer LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 17)
-find_package(hdmnet 0.1 REQUIRED)
+find_package(hdmnet 1.0 REQUIRED)
 add_executable(consumer main.cpp)
 target_link_libraries(consumer PRIVATE hdmnet::methods hdmnet::core)
 target_compile_definitions(consumer PRIVATE HDMNET_MODEL="${hdmnet_MODEL_DIR}/hdmnet_kitti.pt")
