@@ -455,6 +455,8 @@ WORDS = [
     (r"\bclosing note\b", "the development notes"),
     (r"\bduplicates --change\b", "the development environment's tools"),
 ]
+# The check itself and its test name the words they look for.
+WORDS_SELF = {"scripts/update_docs.py", "tests/docs/test_update_docs.py"}
 WORDS_SKIP_DIRS = {".git", "runs", "third_party_headers", "gpu_data", "data"}
 WORDS_SUFFIXES = (".md", ".cpp", ".h", ".hpp", ".in", ".txt", ".cmake", ".sh", ".py", ".json", "Makefile", "run")
 
@@ -472,7 +474,7 @@ def words_files():
     for f in files:
         if not f or f.split("/")[0] in WORDS_SKIP_DIRS or f.startswith("build"):
             continue
-        if f == rel(os.path.abspath(__file__)) or not f.endswith(WORDS_SUFFIXES):
+        if f in WORDS_SELF or not f.endswith(WORDS_SUFFIXES):
             continue
         if f.startswith("tests/fixtures/") and not f.endswith(".md"):
             continue
@@ -507,7 +509,11 @@ def main():
     parser.add_argument("--check", action="store_true", help="verify only; exit 1 on any difference")
     parser.add_argument("--check-words", action="store_true", help="verify the words of the tree only")
     parser.add_argument("--hdmnet", help="the hdmnet tool, to redraw docs/img from the shipped model")
+    parser.add_argument("--root", help="the source tree (default: the one this script is in)")
     args = parser.parse_args()
+    if args.root:
+        global ROOT
+        ROOT = os.path.abspath(args.root)
 
     errors = []
     if args.check_words:

@@ -79,11 +79,19 @@ endif()
 # The docs stay true: every generated table and figure equals what its committed result files give, tables of the
 # shipped model were measured with its bytes, the pictures were drawn by it, runs/ tracks only runs/MANIFEST; and
 # the tree speaks of what the project is, not of how it was developed (scripts/update_docs.py).
-find_program(HDMNET_DOCS_PYTHON NAMES python3 HINTS /usr/bin REQUIRED)
+if(Python3_EXECUTABLE)
+  set(HDMNET_DOCS_PYTHON ${Python3_EXECUTABLE})
+else()
+  find_program(HDMNET_DOCS_PYTHON NAMES python3 HINTS /usr/bin REQUIRED)
+endif()
 add_test(NAME Docs.FiguresMatchTheirResultFiles
          COMMAND ${HDMNET_DOCS_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/update_docs.py --check)
 add_test(NAME Docs.WordsOfTheProjectOnly
          COMMAND ${HDMNET_DOCS_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/update_docs.py --check-words)
+# The checks themselves, on a small tree of their own: hand-computed tables, and each fault they must catch.
+add_test(NAME Docs.UpdateDocsOnATreeOfItsOwn
+         COMMAND ${HDMNET_DOCS_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/docs)
+set_tests_properties(Docs.UpdateDocsOnATreeOfItsOwn PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
 # The Debian package (`make deb`): built with CPack, its contents checked, unpacked into a scratch root and used.
 if(HDMNET_BUILD_PYTHON AND NOT HDMNET_TRAIN_ONLY)
