@@ -285,8 +285,6 @@ def check_model(spec, where, shipped):
             if model == "shipped" and opts["model_fingerprint"] != shipped["fingerprint"]:
                 raise DocError(f"{where}: says the shipped model, but {run} ran {name} with {opts.get('model')} "
                                f"({opts['model_fingerprint']}, the shipped model is {shipped['fingerprint']})")
-            if model != "shipped" and opts["model_fingerprint"] == shipped["fingerprint"] and model != "none":
-                pass  # another name for the same weights is allowed
     return model
 
 
@@ -302,27 +300,19 @@ def line_of(text, pos):
 
 
 def regenerate(path, text, shipped, errors):
-    def block(m):
-        where = f"{path}:{line_of(text, m.start())}"
-        try:
-            spec = parse_spec(m.group(2), where)
-            check_model(spec, where, shipped)
-            return m.group(1) + render_table(spec) + m.group(4)
-        except (DocError, KeyError) as e:
-            errors.append(f"{where}: {e}")
-            return m.group(0)
+    def filled_by(render):
+        def fill(m):
+            where = f"{path}:{line_of(text, m.start())}"
+            try:
+                spec = parse_spec(m.group(2), where)
+                check_model(spec, where, shipped)
+                return m.group(1) + render(spec) + m.group(4)
+            except (DocError, KeyError) as e:
+                errors.append(f"{where}: {e}")
+                return m.group(0)
+        return fill
 
-    def value(m):
-        where = f"{path}:{line_of(text, m.start())}"
-        try:
-            spec = parse_spec(m.group(2), where)
-            check_model(spec, where, shipped)
-            return m.group(1) + render_value(spec) + m.group(4)
-        except (DocError, KeyError) as e:
-            errors.append(f"{where}: {e}")
-            return m.group(0)
-
-    return VALUE.sub(value, BLOCK.sub(block, text))
+    return VALUE.sub(filled_by(render_value), BLOCK.sub(filled_by(render_table), text))
 
 
 # ---------------------------------------------------------------------------------------------------------------
