@@ -98,6 +98,7 @@ Command add_register_command(CLI::App& app) {
         const double total_ms = read_ms + prep_ms + r.method_time_ms;
         const bool trained = model::checkpoint_is_trained(model_path);
         const std::string model_text = model::describe_model(model_path, trained);
+        const std::string model_id = model::model_id(model_path);
         if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
         const Eigen::Matrix4d M = r.T_target_source.matrix();
         if (a->json) {
@@ -114,6 +115,7 @@ Command add_register_command(CLI::App& app) {
                               {"reason", reason},
                               {"note", note},
                               {"model", model_text},
+                              {"model_id", model_id},
                               {"trained", trained},
                               {"timings_ms",
                                {{"read", read_ms},
@@ -136,7 +138,7 @@ Command add_register_command(CLI::App& app) {
                         a->refine == "icp_fast" ? " (fast preset)" : "", refine_ms);
           std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
           if (!note.empty()) std::printf("note:       %s\n", note.c_str());
-          std::printf("model:      %s\n", model_text.c_str());
+          std::printf("model:      %s (%s)\n", model_text.c_str(), model_id.c_str());
           char icp_text[32] = "";
           if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
           if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);

@@ -141,6 +141,7 @@ TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
   EXPECT_EQ(j["T_target_source"][3], nlohmann::json::array({0.0, 0.0, 0.0, 1.0}));
   EXPECT_FALSE(j["trained"].get<bool>());
   EXPECT_TRUE(contains(j["model"].get<std::string>(), "RANDOM WEIGHTS"));
+  EXPECT_EQ(j["model_id"].get<std::string>().rfind("untrained, fnv1a64:", 0), 0u) << j["model_id"];
   for (const char* k : {"read", "preprocess", "network", "end_to_end"}) EXPECT_TRUE(j["timings_ms"].contains(k)) << k;
   EXPECT_EQ(read_point_cloud(dir.file("aligned.ply")).size(), 18000u);
   const CliRun text = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + model);
