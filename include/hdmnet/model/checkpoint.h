@@ -13,7 +13,7 @@ constexpr int kCheckpointFormatVersion = 1;
 
 struct CheckpointInfo {
   HDMNetOptions options;
-  nlohmann::json metadata = nlohmann::json::object();  ///< e.g. {"trained": true, "steps": 12000, "data": "..."}
+  nlohmann::json metadata = nlohmann::json::object();  ///< e.g. {"trained": true, "step": 12000, "stage": "full"}
   bool trained() const { return metadata.value("trained", false); }
 };
 
