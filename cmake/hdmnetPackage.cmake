@@ -22,9 +22,10 @@ set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # hdmnet_<version>_<arch>.deb
 set(CPACK_DEBIAN_PACKAGE_MAINTAINER "the hdmnet authors")
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-# Not seen by dpkg-shlibdeps: the Python module needs Debian's python3 and NumPy; the headers need the -dev packages
-# a consumer compiles against (the CMake package finds them).
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-numpy")
+# Not seen by dpkg-shlibdeps: the Python module needs Debian's python3 and NumPy; LibTorch only recommends a BLAS,
+# and without OpenBLAS its matrix products run about 20x slower; the headers need the -dev packages a consumer
+# compiles against (the CMake package finds them).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-numpy, libopenblas0-openmp")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libtorch-dev, libopen3d-dev, libeigen3-dev, nlohmann-json3-dev")
 set(CPACK_SOURCE_IGNORE_FILES "/build.*/;/runs/;/\\\\.git/")
 include(CPack)

@@ -17,6 +17,8 @@ echo "check_deb: built $(basename "$deb") ($(du -h "$deb" | cut -f1))"
 dpkg-deb --info "$deb" > "$work/info.txt"
 grep -q "^ Package: hdmnet$" "$work/info.txt" || { cat "$work/info.txt"; echo "not the hdmnet package"; exit 1; }
 grep -q "^ Depends: .*libtorch" "$work/info.txt" || { cat "$work/info.txt"; echo "no LibTorch dependency"; exit 1; }
+# LibTorch only recommends a BLAS; without OpenBLAS the network runs about 20x slower.
+grep -q "^ Depends: .*libopenblas0-openmp" "$work/info.txt" || { cat "$work/info.txt"; echo "no OpenBLAS dependency"; exit 1; }
 dpkg-deb --contents "$deb" | awk '{print $NF}' | sed 's|^\./||' > "$work/contents.txt"
 missing=0
 for f in usr/bin/hdmnet usr/include/hdmnet/version.h usr/include/hdmnet/methods/default_registry.h \
