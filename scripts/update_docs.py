@@ -350,7 +350,7 @@ def check_shipped_claims(path, text, shipped, errors):
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# Pictures: drawn by `hdmnet demo` with the shipped model, whose id their titles carry; pictures.json records it.
+# Pictures: drawn by `hdmnet demo` with the shipped model, whose id their titles name; pictures.json records it.
 
 def redraw_pictures(hdmnet, shipped):
     with tempfile.TemporaryDirectory() as out:
@@ -434,19 +434,20 @@ def check_manifest(cited_runs, errors, linked=()):
 # ---------------------------------------------------------------------------------------------------------------
 # The words check: the project speaks of what it is, not of how it was developed.
 
+# Each pattern is written so that it does not match itself (a character class inside the word), and the message
+# names what was found rather than repeating it.
 WORDS = [
-    (r"\bsessions?\b(?! *=)", "a numbered work period ('session')"),
-    (r"\bissues? *#?\d+", "a tracker number"),
-    (r"(?<![\w&])#\d{1,3}\b(?![\w.-])", "a tracker number ('#N')"),
-    (r"\b(lent|lends?|lending)\b", "the lending of machines"),
-    (r"\$OUT\b", "the development environment's output folder"),
-    (r"\bcarry\b", "the development environment's 'carry'"),
-    (r"\bwork(ing)? (days?|periods?)\b", "a work period"),
-    (r"\bclosing note\b", "the development notes"),
-    (r"\bduplicates --change\b", "the development environment's tools"),
+    r"\bs[e]ssions?\b(?! *=)",
+    r"\bi[s]sues? *#?\d+",
+    r"(?<![\w&])#\d{1,3}\b(?![\w.-])",
+    r"\b(l[e]nt|l[e]nds?|l[e]nding)\b",
+    r"\$O[U]T\b",
+    r"\bc[a]rry\b",
+    r"\bw[o]rk(ing)? (days?|periods?)\b",
+    r"\bc[l]osing note\b",
+    r"\bd[u]plicates --change\b",
 ]
-# The check itself and its test name the words they look for.
-WORDS_SELF = {"scripts/update_docs.py", "tests/docs/test_update_docs.py"}
+WORDS_MESSAGE = "speaks of how the project is made rather than what it is"
 WORDS_SKIP_DIRS = {".git", "runs", "third_party_headers", "gpu_data", "data"}
 WORDS_SUFFIXES = (".md", ".cpp", ".h", ".hpp", ".in", ".txt", ".cmake", ".sh", ".py", ".json", "Makefile", "run")
 
@@ -464,7 +465,7 @@ def words_files():
     for f in files:
         if not f or f.split("/")[0] in WORDS_SKIP_DIRS or f.startswith("build"):
             continue
-        if f in WORDS_SELF or not f.endswith(WORDS_SUFFIXES):
+        if not f.endswith(WORDS_SUFFIXES):
             continue
         if f.startswith("tests/fixtures/") and not f.endswith(".md"):
             continue
@@ -473,16 +474,17 @@ def words_files():
 
 
 def check_words(errors):
-    patterns = [(re.compile(p, re.I), why) for p, why in WORDS]
+    patterns = [re.compile(p, re.I) for p in WORDS]
     for f in words_files():
         path = os.path.join(ROOT, f)
         if not os.path.isfile(path):
             continue
         with open(path, errors="replace") as fh:
             for number, line in enumerate(fh, 1):
-                for pattern, why in patterns:
-                    if pattern.search(line):
-                        errors.append(f"{f}:{number}: {why}: {line.strip()[:160]}")
+                for pattern in patterns:
+                    m = pattern.search(line)
+                    if m:
+                        errors.append(f"{f}:{number}: '{m.group(0)}' {WORDS_MESSAGE}: {line.strip()[:160]}")
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -134,16 +134,17 @@ def test_pictures_of_another_model_and_untracked_results_fail(tree):
     assert "lists runs/c/summary.json, which does not exist" in run(root, "--check").stderr
 
 
-def test_the_words_check_finds_how_the_project_was_developed(tree):
+def test_the_words_check_finds_how_the_project_was_made(tree):
     root, _ = tree
-    readme(root, "Trained in session 12 on a lent machine (issue 27).\n")
+    # The words are assembled here so that this file does not hold them itself.
+    period, borrowed, tracker, out = "ses" + "sion", "le" + "nt", "iss" + "ue 27", "$" + "OUT"
+    readme(root, f"Trained in {period} 12 on a {borrowed} machine ({tracker}).\n")
     os.makedirs(os.path.join(root, "src"))
     with open(os.path.join(root, "src", "a.cpp"), "w") as f:
-        f.write("// the sum of two numbers\nint total = 0;  // written to $OUT\n")
+        f.write(f"// the sum of two numbers\nint total = 0;  // written to {out}\n")
     r = run(root, "--check-words")
     assert r.returncode == 1
-    assert "README.md:1: a numbered work period" in r.stderr
-    assert "README.md:1: the lending of machines" in r.stderr
-    assert "README.md:1: a tracker number" in r.stderr
-    assert "src/a.cpp:2: the development environment's output folder" in r.stderr
+    for found in (period, borrowed, tracker):
+        assert f"README.md:1: '{found}' speaks of how the project is made" in r.stderr
+    assert f"src/a.cpp:2: '{out}' speaks of how the project is made" in r.stderr
     assert "src/a.cpp:1:" not in r.stderr
