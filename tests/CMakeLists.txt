@@ -68,6 +68,14 @@ if(HDMNET_BUILD_PYTHON)
     "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;HDMNET_CLI=$<TARGET_FILE:hdmnet>;HDMNET_SHARED_DIR=${HDMNET_SHARED_DIR}")
 endif()
 
+# Interrupted runs lose nothing: eval and train killed with SIGKILL at random moments and resumed, and a full disk
+# during a results write and a checkpoint (scripts/fault_injection.sh; by hand with its full count, KILLS=20).
+if(NOT HDMNET_TRAIN_ONLY)
+  add_test(NAME Faults.KilledAndFullDiskRunsResume COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault_injection.sh)
+  set_tests_properties(Faults.KilledAndFullDiskRunsResume PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "KILLS=3;HDMNET=$<TARGET_FILE:hdmnet>")
+endif()
+
 # The CMake package: install into a fresh prefix, build a consumer project with find_package(hdmnet), register.
 if(HDMNET_BUILD_PYTHON)  # the check writes its scans with NumPy
   add_test(NAME Package.FindPackageConsumer

@@ -19,8 +19,14 @@ void save_checkpoint(const std::string& path, HDMNet& model, const nlohmann::jso
   model->save(weights);
   archive.write("model", weights);
   if (extra) extra(archive);
+  // Serialised in memory first: LibTorch's writer, given a file stream that fails (a full disk), aborts the process
+  // from a destructor. The bytes then go out through AtomicFile, which reports the failure naming the file and
+  // leaves the previous checkpoint in place.
+  std::ostringstream bytes;
+  archive.save_to(bytes);
   AtomicFile file(path);
-  archive.save_to(file.stream());
+  const std::string& b = bytes.str();
+  file.stream().write(b.data(), static_cast<std::streamsize>(b.size()));
   file.commit();
 }
 

@@ -153,6 +153,22 @@ std::string StepProfile::to_markdown() const {
 
 namespace {
 
+// Cuts `path` after its last newline (nothing when it ends in one or does not exist).
+void cut_partial_last_line(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return;
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (text.empty() || text.back() == '\n') return;
+  const std::size_t keep = text.find_last_of('\n') == std::string::npos ? 0 : text.find_last_of('\n') + 1;
+  std::error_code ec;
+  fs::resize_file(path, keep, ec);
+  if (ec) throw FileError(path, "cannot cut off a partial last line: " + ec.message());
+}
+
+}  // namespace
+
+namespace {
+
 struct Batch {
   torch::Tensor source, target;  // [B, N, 3]
   torch::Tensor R, t;            // [B, 3, 3], [B, 3]
@@ -268,6 +284,8 @@ struct Trainer::State {
     if (!is_root) return;
     log << j.dump() << "\n";
     log.flush();
+    // A line that did not reach the file (a full disk) stops the run rather than leave a gap in its log.
+    if (!log) throw FileError((std::filesystem::path(o.out_dir) / "train_log.jsonl").string(), "cannot append a line");
   }
 
   double lr_for_epoch(int e) const {
@@ -786,7 +804,9 @@ bool Trainer::run() {
     const std::string options_path = (fs::path(s.o.out_dir) / "options.json").string();
     const bool keep_options = s.o.resume && fs::exists(options_path);
     if (!keep_options) write_file_atomically(options_path, s.o.to_json().dump(2) + "\n");
-    s.log.open((fs::path(s.o.out_dir) / "train_log.jsonl").string(), std::ios::app);
+    const std::string log_path = (fs::path(s.o.out_dir) / "train_log.jsonl").string();
+    cut_partial_last_line(log_path);  // an interrupted write's remains: the next line starts on a line of its own
+    s.log.open(log_path, std::ios::app);
     if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
     if (keep_options) s.log_line({{"type", "resume"}, {"step", s.step}, {"options", s.o.to_json()}});
     if (!s.selection_changed_from.is_null()) {
