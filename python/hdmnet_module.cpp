@@ -86,6 +86,7 @@ struct Result {
   std::string message;
   std::string method;
   std::map<std::string, double> timings_ms;
+  std::map<std::string, double> verification;
 };
 
 // One method, built once (HDMNet loads its weights here) and run on any number of pairs.
@@ -151,6 +152,14 @@ class Registration {
     out.message = r.message;
     out.method = name_;
     out.timings_ms = r.stage_times_ms;
+    if (r.verification.measured)
+      out.verification = {{"overlap", r.verification.overlap},
+                          {"constraint", r.verification.constraint},
+                          {"slip_ratio", r.verification.slip_ratio},
+                          {"slip_m", r.verification.slip_m},
+                          {"turn_ratio", r.verification.turn_ratio},
+                          {"turn_deg", r.verification.turn_deg},
+                          {"passed", r.verification.reason.empty() ? 1.0 : 0.0}};
     out.timings_ms["preprocess"] = prep_ms;
     out.timings_ms["method"] = r.method_time_ms;
     out.timings_ms["end_to_end"] = prep_ms + r.method_time_ms;
@@ -218,6 +227,9 @@ PYBIND11_MODULE(hdmnet, m) {
       .def_readonly("message", &Result::message, "Why it is not valid, or notes")
       .def_readonly("method", &Result::method)
       .def_readonly("timings_ms", &Result::timings_ms, "preprocess, method, end_to_end and the method's stages")
+      .def_readonly("verification", &Result::verification,
+                    "The check after the estimate (HDMNet methods): overlap, constraint, slip_ratio, slip_m, "
+                    "turn_ratio, turn_deg, passed (1 or 0); empty when none ran")
       .def("__repr__", [](const Result& r) {
         return "<hdmnet.Result " + r.method + " valid=" + (r.valid ? "True" : "False") +
                " confidence=" + std::to_string(r.confidence) + ">";
@@ -232,7 +244,7 @@ PYBIND11_MODULE(hdmnet, m) {
            py::arg("options") = std::map<std::string, std::string>{},
            "method: a name of hdmnet.methods(); model: an HDMNet checkpoint (default: the shipped one); refine: None "
            "or 'icp' / 'icp_fast' (hdmnet_icp / hdmnet_icp_fast); robust: the robust mode (hypotheses of sampling and "
-           "yaw, RANSAC when none is confident); "
+           "yaw, RANSAC when none is valid and verified); "
            "threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
       .def("register", &Registration::run, py::arg("source"), py::arg("target"),
            "Registers two raw N x 3 / N x 4 float arrays (voxelised and sampled as the method expects).")

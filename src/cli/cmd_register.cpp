@@ -101,30 +101,43 @@ Command add_register_command(CLI::App& app) {
         const std::string model_id = model::model_id(model_path);
         if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
         const Eigen::Matrix4d M = r.T_target_source.matrix();
+        const Verification& v = r.verification;
         if (a->json) {
           nlohmann::json rows = nlohmann::json::array();
           for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-          nlohmann::json j = {{"source", a->source},
-                              {"target", a->target},
-                              {"method", method_name},
-                              {"T_target_source", rows},
-                              {"confidence", r.confidence},
-                              {"refine", a->refine},
-                              {"robust", a->robust},
-                              {"valid", r.valid},
-                              {"reason", reason},
-                              {"note", note},
-                              {"model", model_text},
-                              {"model_id", model_id},
-                              {"trained", trained},
-                              {"timings_ms",
-                               {{"read", read_ms},
-                                {"preprocess", prep_ms},
-                                {"network", network_ms},
-                                {"refine", refine_ms},
-                                {"fallback", fallback_ms},
-                                {"end_to_end", total_ms},
-                                {"model_load", load_ms}}}};
+          nlohmann::json j = {
+              {"source", a->source},
+              {"target", a->target},
+              {"method", method_name},
+              {"T_target_source", rows},
+              {"confidence", r.confidence},
+              {"refine", a->refine},
+              {"robust", a->robust},
+              {"valid", r.valid},
+              {"reason", reason},
+              {"note", note},
+              {"model", model_text},
+              {"model_id", model_id},
+              {"trained", trained},
+              {"verification", v.measured ? nlohmann::json{{"overlap", v.overlap},
+                                                           {"constraint", v.constraint},
+                                                           {"weakest_direction",
+                                                            {v.weakest_direction.x(), v.weakest_direction.y(),
+                                                             v.weakest_direction.z()}},
+                                                           {"slip_ratio", v.slip_ratio},
+                                                           {"slip_m", v.slip_m},
+                                                           {"turn_ratio", v.turn_ratio},
+                                                           {"turn_deg", v.turn_deg},
+                                                           {"passed", v.reason.empty()}}
+                                          : nlohmann::json()},
+              {"timings_ms",
+               {{"read", read_ms},
+                {"preprocess", prep_ms},
+                {"network", network_ms},
+                {"refine", refine_ms},
+                {"fallback", fallback_ms},
+                {"end_to_end", total_ms},
+                {"model_load", load_ms}}}};
           std::cout << j.dump(2) << "\n";
         } else {
           std::printf("T_target_source =\n");
@@ -137,6 +150,11 @@ Command add_register_command(CLI::App& app) {
             std::printf("refined:    by point-to-plane ICP%s in %.1f ms\n",
                         a->refine == "icp_fast" ? " (fast preset)" : "", refine_ms);
           std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
+          if (v.measured)
+            std::printf(
+                "verified:   overlap %.2f, weakest constraint %.3f, best shift %+.1f m at ratio %.2f, best "
+                "turn %+.0f deg at ratio %.2f\n",
+                v.overlap, v.constraint, v.slip_m, v.slip_ratio, v.turn_deg, v.turn_ratio);
           if (!note.empty()) std::printf("note:       %s\n", note.c_str());
           std::printf("model:      %s (%s)\n", model_text.c_str(), model_id.c_str());
           char icp_text[32] = "";

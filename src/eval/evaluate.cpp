@@ -487,6 +487,10 @@ EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) 
             r.valid = res.valid;
             r.confidence = res.confidence;
             r.inliers = res.inliers;
+            r.overlap = res.verification.overlap;
+            r.constraint = res.verification.constraint;
+            r.slip_ratio = res.verification.slip_ratio;
+            r.turn_ratio = res.verification.turn_ratio;
             if (res.valid || res.declined) {
               // A declined estimate keeps its errors, so that the validity flag itself can be scored; it counts
               // as a failure all the same (to_pair_error).

@@ -59,9 +59,24 @@ const char* kColumns[] = {"id",
                           "time_method_ms",
                           "T_target_source",
                           "error",
-                          "note"};
+                          "note",
+                          "overlap",
+                          "constraint",
+                          "slip_ratio",
+                          "turn_ratio"};
 constexpr std::size_t kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
-constexpr std::size_t kColumnsBeforeNote = kNumColumns - 1;  // the layout before the note column
+
+std::size_t columns_of(PairsCsvLayout layout) {
+  switch (layout) {
+    case PairsCsvLayout::kBeforeNote:
+      return 12;
+    case PairsCsvLayout::kBeforeVerification:
+      return 13;
+    case PairsCsvLayout::kCurrent:
+      break;
+  }
+  return kNumColumns;
+}
 
 // %.17g round-trips every double, so numbers read back from pairs.csv equal those of the run that wrote them.
 std::string num(double v) {
@@ -134,9 +149,9 @@ bool parse_bool(const std::string& s, const std::string& path, int line, const c
   throw FileError(path, std::string("column ") + column + ": expected 0 or 1, got '" + s + "'", line);
 }
 
-PairRecord parse_row(const std::string& line, const std::string& path, int line_no, bool with_note) {
+PairRecord parse_row(const std::string& line, const std::string& path, int line_no, PairsCsvLayout layout) {
   const auto f = split_csv_line(line, path, line_no);
-  const std::size_t columns = with_note ? kNumColumns : kColumnsBeforeNote;
+  const std::size_t columns = columns_of(layout);
   if (f.size() != columns)
     throw FileError(path, "expected " + std::to_string(columns) + " columns, got " + std::to_string(f.size()), line_no);
   PairRecord r;
@@ -166,20 +181,25 @@ PairRecord parse_row(const std::string& line, const std::string& path, int line_
     r.has_estimate = true;
   }
   r.error = f[11];
-  if (with_note) r.note = f[12];
+  if (columns > 12) r.note = f[12];
+  if (columns > 13) {
+    r.overlap = parse_num(f[13], path, line_no, "overlap");
+    r.constraint = parse_num(f[14], path, line_no, "constraint");
+    r.slip_ratio = parse_num(f[15], path, line_no, "slip_ratio");
+    r.turn_ratio = parse_num(f[16], path, line_no, "turn_ratio");
+  }
   return r;
 }
 
 }  // namespace
 
-std::string pairs_csv_header(bool with_note) {
+std::string pairs_csv_header(PairsCsvLayout layout) {
   std::string h;
-  for (std::size_t i = 0; i < (with_note ? kNumColumns : kColumnsBeforeNote); ++i)
-    h += (i ? "," : "") + std::string(kColumns[i]);
+  for (std::size_t i = 0; i < columns_of(layout); ++i) h += (i ? "," : "") + std::string(kColumns[i]);
   return h + "\n";
 }
 
-std::string format_pairs_csv_row(const PairRecord& r, bool with_note) {
+std::string format_pairs_csv_row(const PairRecord& r, PairsCsvLayout layout) {
   std::string t;
   if (r.has_estimate) {
     const auto m = transform_to_3x4(r.T_target_source);
@@ -188,8 +208,12 @@ std::string format_pairs_csv_row(const PairRecord& r, bool with_note) {
   std::string row = csv_field(r.id) + "," + csv_field(r.method) + "," + num(r.rte_m) + "," + num(r.rre_deg) + "," +
                     (r.success ? "1" : "0") + "," + (r.valid ? "1" : "0") + "," + num(r.confidence) + "," +
                     std::to_string(r.inliers) + "," + num(r.time_end_to_end_ms) + "," + num(r.time_method_ms) + "," +
-                    t + "," + csv_field(r.error) + (with_note ? "," + csv_field(r.note) : std::string()) + "\n";
-  return row;
+                    t + "," + csv_field(r.error);
+  const std::size_t columns = columns_of(layout);
+  if (columns > 12) row += "," + csv_field(r.note);
+  if (columns > 13)
+    row += "," + num(r.overlap) + "," + num(r.constraint) + "," + num(r.slip_ratio) + "," + num(r.turn_ratio);
+  return row + "\n";
 }
 
 PairsCsvContent read_pairs_csv(const std::string& path) {
@@ -212,12 +236,13 @@ PairsCsvContent read_pairs_csv(const std::string& path) {
     const std::string line = text.substr(pos, nl - pos);
     ++line_no;
     if (line_no == 1) {
-      if (line + "\n" == pairs_csv_header(false))
-        out.with_note = false;
-      else if (line + "\n" != pairs_csv_header())
-        throw FileError(path, "not an hdmnet pairs.csv (unexpected header '" + line + "')", 1);
+      bool known = false;
+      for (PairsCsvLayout l :
+           {PairsCsvLayout::kCurrent, PairsCsvLayout::kBeforeVerification, PairsCsvLayout::kBeforeNote})
+        if (line + "\n" == pairs_csv_header(l)) out.layout = l, known = true;
+      if (!known) throw FileError(path, "not an hdmnet pairs.csv (unexpected header '" + line + "')", 1);
     } else if (!line.empty()) {
-      out.records.push_back(parse_row(line, path, line_no, out.with_note));
+      out.records.push_back(parse_row(line, path, line_no, out.layout));
     }
     pos = nl + 1;
     out.complete_bytes = pos;
@@ -236,7 +261,7 @@ PairsCsvAppender::PairsCsvAppender(const std::string& path) : path_(path) {
   try {
     PairsCsvContent content = read_pairs_csv(path);
     existing_ = std::move(content.records);
-    with_note_ = content.with_note;
+    layout_ = content.layout;
     // Drop a partial last line so that the next row starts on a line of its own; write the header into a new file.
     if (::ftruncate(fd_, static_cast<off_t>(content.complete_bytes)) != 0)
       throw FileError(path, std::string("cannot cut off a partial last line: ") + std::strerror(errno));
@@ -258,7 +283,7 @@ PairsCsvAppender::~PairsCsvAppender() {
 }
 
 void PairsCsvAppender::append(const PairRecord& r) {
-  const std::string row = format_pairs_csv_row(r, with_note_);
+  const std::string row = format_pairs_csv_row(r, layout_);
   const off_t end = ::lseek(fd_, 0, SEEK_END);
   if (end < 0) throw FileError(path_, std::string("cannot seek: ") + std::strerror(errno));
   // One pwrite per row, then fsync: an interruption leaves at most this row partial, which the reader ignores.

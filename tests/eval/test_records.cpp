@@ -109,6 +109,10 @@ TEST(PairsCsv, RoundTripsEveryField) {
   r.T_target_source.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   r.T_target_source.translation() = Eigen::Vector3d(1.0 / 7, -2, 3e-9);
   r.note = "yaw +90 deg kept, of 14 hypotheses";
+  r.overlap = 0.71;
+  r.constraint = 1.0 / 9;
+  r.slip_ratio = 0.5;
+  r.turn_ratio = 0.25;
   PairRecord bad = rec("x,\"y\"", "icp_p2p", 0, 0, false, kNaN, kNaN);
   bad.error = "reading the scans: a \"quoted\", comma\nand newline";
 
@@ -130,6 +134,10 @@ TEST(PairsCsv, RoundTripsEveryField) {
   ASSERT_TRUE(a.has_estimate);
   EXPECT_TRUE(a.T_target_source.isApprox(r.T_target_source, 1e-15));
   EXPECT_EQ(a.note, r.note);
+  EXPECT_EQ(a.overlap, r.overlap);
+  EXPECT_EQ(a.constraint, r.constraint);
+  EXPECT_EQ(a.slip_ratio, r.slip_ratio);
+  EXPECT_EQ(a.turn_ratio, r.turn_ratio);
   const PairRecord& b = content.records[1];
   EXPECT_EQ(b.id, "x,\"y\"");
   EXPECT_FALSE(b.valid);
@@ -139,9 +147,10 @@ TEST(PairsCsv, RoundTripsEveryField) {
   EXPECT_EQ(b.error, "reading the scans: a \"quoted\", comma and newline");
   EXPECT_EQ(pairs_csv_header(),
             "id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,"
-            "T_target_source,error,note\n");
+            "T_target_source,error,note,overlap,constraint,slip_ratio,turn_ratio\n");
   // A file of the layout before the note column: read, notes empty, and appended to in its own layout.
-  test::write_bytes(path, pairs_csv_header(false) + format_pairs_csv_row(r, false));
+  test::write_bytes(
+      path, pairs_csv_header(PairsCsvLayout::kBeforeNote) + format_pairs_csv_row(r, PairsCsvLayout::kBeforeNote));
   EXPECT_EQ(test::read_bytes(path).find("note"), std::string::npos);
   {
     PairsCsvAppender old(path);
@@ -151,7 +160,15 @@ TEST(PairsCsv, RoundTripsEveryField) {
     old.append(bad);
   }
   const auto old_content = read_pairs_csv(path);
-  EXPECT_FALSE(old_content.with_note);
+  EXPECT_EQ(old_content.layout, PairsCsvLayout::kBeforeNote);
+  // The layout before the verification columns: notes kept, measurements NaN.
+  test::write_bytes(path, pairs_csv_header(PairsCsvLayout::kBeforeVerification) +
+                              format_pairs_csv_row(r, PairsCsvLayout::kBeforeVerification));
+  const auto note_content = read_pairs_csv(path);
+  EXPECT_EQ(note_content.layout, PairsCsvLayout::kBeforeVerification);
+  ASSERT_EQ(note_content.records.size(), 1u);
+  EXPECT_EQ(note_content.records[0].note, r.note);
+  EXPECT_TRUE(std::isnan(note_content.records[0].overlap));
   ASSERT_EQ(old_content.records.size(), 2u);
   EXPECT_EQ(old_content.records[1].error, b.error);
 }

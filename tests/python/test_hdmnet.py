@@ -137,6 +137,12 @@ def test_hdmnet_equals_the_command_line_tool(tmp_path):
         np.testing.assert_allclose(r.T_target_source, np.array(out["T_target_source"]), atol=1e-6)
         assert r.confidence == pytest.approx(out["confidence"], abs=1e-6)
         assert r.valid == out["valid"]
+        # The verification after the estimate: the same measurements both ways.
+        assert set(r.verification) == {"overlap", "constraint", "slip_ratio", "slip_m", "turn_ratio", "turn_deg",
+                                       "passed"}
+        assert 0.0 <= r.verification["overlap"] <= 1.0
+        assert r.verification["overlap"] == pytest.approx(out["verification"]["overlap"], abs=1e-9)
+        assert bool(r.verification["passed"]) == out["verification"]["passed"]
 
 
 def test_the_robust_mode_is_the_command_line_tools(tmp_path):
@@ -211,3 +217,4 @@ def test_real_kitti_pair_with_the_shipped_model():
                         hdmnet.read_point_cloud(os.path.join(velo, f"{tgt:06d}.bin")), refine="icp")
     rte, rre = errors(r.T_target_source, T_gt)
     assert r.valid and rte < 2.0 and rre < 5.0, (rte, rre)  # the benchmark's success criterion
+    assert r.verification["passed"] == 1.0 and r.verification["overlap"] > 0.5, r.verification

@@ -110,6 +110,14 @@ class MethodRegistry {
     entries_[name] = {label.empty() ? name : label, std::move(factory)};
     order_.push_back(name);
   }
+  /// Replaces method `name`'s factory by `wrap` around it (a check after every estimate, say); methods composed
+  /// from it before keep the original. Throws when unknown.
+  void wrap(const std::string& name,
+            const std::function<std::unique_ptr<RegistrationMethod>(std::unique_ptr<RegistrationMethod>,
+                                                                    MethodConfig&)>& wrap) {
+    MethodFactory inner = factory(name);
+    entries_[name].factory = [inner, wrap](MethodConfig& c) { return wrap(inner(c), c); };
+  }
   bool has(const std::string& name) const { return entries_.count(name) > 0; }
   /// Names in registration order.
   const std::vector<std::string>& names() const { return order_; }

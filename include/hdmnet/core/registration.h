@@ -2,6 +2,8 @@
 // type they return, so that the evaluator, the CLI and the benchmarks treat them alike.
 #pragma once
 
+#include <Eigen/Core>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -11,6 +13,29 @@
 #include "hdmnet/core/transform.h"
 
 namespace hdmnet {
+
+/// How well two scans agree under an estimate, measured after the method and independent of it
+/// (include/hdmnet/methods/verification.h). NaN where it was not measured.
+struct Verification {
+  static constexpr double kNotMeasured = std::numeric_limits<double>::quiet_NaN();
+  bool measured = false;
+  /// The share of source points with a target point within the inlier distance.
+  double overlap = kNotMeasured;
+  /// The smallest eigenvalue of the point-to-plane problem's translation block (sum of n n^T over the inliers'
+  /// target normals, per inlier: 1/3 when every direction is constrained alike, 0 when one is not at all), and its
+  /// eigenvector, in the target's axes.
+  double constraint = kNotMeasured;
+  Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
+  /// The best overlap with the estimate shifted along the weakest direction (by 2 m or more), relative to
+  /// `overlap`, and that shift in metres: >= 1 means a shifted estimate fits as well (an along-track slip).
+  double slip_ratio = kNotMeasured;
+  double slip_m = kNotMeasured;
+  /// The best overlap with the source turned about its sensor's vertical axis (every turn step but 0), relative
+  /// to `overlap`, and that turn in degrees.
+  double turn_ratio = kNotMeasured;
+  double turn_deg = kNotMeasured;
+  std::string reason;  ///< why the estimate fails verification; empty when it passes (or was not measured)
+};
 
 struct RegistrationResult {
   Transform T_target_source = Transform::Identity();
@@ -25,6 +50,7 @@ struct RegistrationResult {
   std::size_t inliers = 0;    ///< correspondences supporting the estimate, where the method counts them
   double method_time_ms = 0;  ///< time inside register_pair
   std::map<std::string, double> stage_times_ms;  ///< optional breakdown (features, matching, ...)
+  Verification verification;                     ///< the check after the estimate, where the method ran one
 };
 
 class RegistrationMethod {

@@ -32,6 +32,11 @@ struct PairRecord {
   std::string error;  ///< why it is not a valid estimate (the exception, the method's message); empty otherwise
   /// The method's message on a valid estimate (the robust mode: the hypothesis kept, or the RANSAC fallback).
   std::string note;
+  /// The verification's measurements (RegistrationResult::verification); NaN where none ran.
+  double overlap = std::numeric_limits<double>::quiet_NaN();
+  double constraint = std::numeric_limits<double>::quiet_NaN();
+  double slip_ratio = std::numeric_limits<double>::quiet_NaN();
+  double turn_ratio = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The metric part of a record: an invalid record counts as an infinite error (so it fails every threshold).
@@ -39,18 +44,20 @@ PairError to_pair_error(const PairRecord& r);
 
 /// pairs.csv: a header line, then one line per record. Columns:
 /// id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,T_target_source,error,
-/// note (T_target_source: the 12 numbers of the 3x4 row-major estimate, space-separated, empty without one; error
-/// and note: quoted CSV fields). Files written before the note column are read (their notes empty) and appended to
-/// in their own layout.
-std::string pairs_csv_header(bool with_note = true);
-/// One line, newline included; without the note column for a file of the older layout.
-std::string format_pairs_csv_row(const PairRecord& r, bool with_note = true);
+/// note,overlap,constraint,slip_ratio,turn_ratio (T_target_source: the 12 numbers of the 3x4 row-major estimate,
+/// space-separated, empty without one; error and note: quoted CSV fields). Files of the earlier layouts (before the
+/// note column, before the verification columns) are read (the missing fields empty or NaN) and appended to in their
+/// own layout.
+enum class PairsCsvLayout { kBeforeNote, kBeforeVerification, kCurrent };
+std::string pairs_csv_header(PairsCsvLayout layout = PairsCsvLayout::kCurrent);
+/// One line, newline included, in `layout`.
+std::string format_pairs_csv_row(const PairRecord& r, PairsCsvLayout layout = PairsCsvLayout::kCurrent);
 
 struct PairsCsvContent {
   std::vector<PairRecord> records;
   std::size_t complete_bytes = 0;  ///< length of the header and every complete line
   bool truncated_tail = false;     ///< the file ended in a partial line (an interrupted write), ignored
-  bool with_note = true;           ///< false: a file of the layout before the note column
+  PairsCsvLayout layout = PairsCsvLayout::kCurrent;  ///< the file's header
 };
 /// Reads pairs.csv. A missing file yields no records. A last line without its newline is ignored (the run was
 /// interrupted while writing it); any other malformed line throws FileError naming the line.
@@ -72,7 +79,7 @@ class PairsCsvAppender {
  private:
   std::string path_;
   int fd_ = -1;
-  bool with_note_ = true;  ///< the file's layout (an older file keeps its own)
+  PairsCsvLayout layout_ = PairsCsvLayout::kCurrent;  ///< the file's layout (an older file keeps its own)
   std::vector<PairRecord> existing_;
 };
 
