@@ -18,11 +18,11 @@ namespace hdmnet {
 
 namespace {
 
-// FNV-1a over the cloud's size and coordinates: a seed of its own for each cloud, so that a pair's samplings do not
-// depend on which pairs came before it.
-uint64_t content_hash(const PointCloud& cloud) {
-  const uint64_t n = cloud.size();
-  return fnv1a(cloud.xyz.data(), cloud.xyz.size() * sizeof(Eigen::Vector3f), fnv1a(&n, sizeof n));
+// A seed of each pair's own from the clouds' sizes, so that a pair's samplings depend neither on which pairs came
+// before it nor on the axes the scans are in (a hash of the coordinates changes with the mounting).
+uint64_t size_seed(const PointCloud& source, const PointCloud& target) {
+  const uint64_t sizes[2] = {source.size(), target.size()};
+  return fnv1a(sizes, sizeof sizes);
 }
 
 // The rotation by `yaw_deg` about the sensor's vertical axis (the z axis through the origin: the network works in
@@ -43,8 +43,13 @@ struct Hypothesis {
 
 RobustRegistration::RobustRegistration(std::unique_ptr<model::HDMNetRegistration> network,
                                        std::unique_ptr<RegistrationMethod> fallback,
-                                       const RobustRegistrationOptions& options)
-    : network_(std::move(network)), fallback_(std::move(fallback)), options_(options) {
+                                       const RobustRegistrationOptions& options,
+                                       std::optional<VerificationOptions> verification)
+    : network_(std::move(network)),
+      fallback_(std::move(fallback)),
+      options_(options),
+      verify_(verification.has_value()),
+      verification_(verification.value_or(VerificationOptions())) {
   if (!network_) throw Error("hdmnet_robust: no network");
   if (options_.samplings < 1) throw Error("hdmnet_robust: samplings must be at least 1");
   if (!(options_.yaw_step_deg >= 0) || options_.yaw_step_deg >= 360)
@@ -60,8 +65,16 @@ PreprocessOptions RobustRegistration::preprocessing() const {
 
 RegistrationResult RobustRegistration::register_pair(const PointCloud& source, const PointCloud& target) {
   const auto t0 = SteadyClock::now();
+  // The network takes the scans in their own axes and applies the sensor's mounting itself; everything else here
+  // (the yaw hypotheses, the fallback, the verification) is done in the network's axes, so that the same scans give
+  // the same answer in any mounting. M maps the scans' axes to the network's.
+  const Transform M = network_->T_network_scan();
+  const bool mounted = !M.isApprox(Transform::Identity(), 1e-12);
+  auto to_network = [&](const PointCloud& c) { return mounted ? transformed(c, M) : c; };
+  auto to_scan = [&](const Transform& T) { return mounted ? Transform(M.inverse() * T * M) : T; };
+
   const std::size_t n = network_->preprocessing().num_points;
-  const uint64_t seed = options_.seed ^ content_hash(source) ^ (content_hash(target) * 31);
+  const uint64_t seed = options_.seed ^ size_seed(source, target);
   // Target: one sampling; source: `samplings` of them (seeds as prepare_pair's: source s, target s + 1).
   const PointCloud target_n = random_sample(target, n, seed + 1);
   std::vector<PointCloud> sources;
@@ -103,12 +116,13 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   const bool sure = results[best].valid && results[best].confidence >= accept && agree;
   if (!sure && options_.yaw_step_deg > 0) {
     // Less sure than a typical good registration: perhaps a relative yaw beyond what the network was trained for.
+    // The turns are about the vertical axis of the network's axes (z), mapped into the scans' axes.
     const auto t1 = SteadyClock::now();
     std::vector<PointCloud> turned;
     for (double yaw = options_.yaw_step_deg; yaw < 360 - 1e-9; yaw += options_.yaw_step_deg) {
       char label[48];
       std::snprintf(label, sizeof label, "yaw %+.0f deg", yaw > 180 ? yaw - 360 : yaw);
-      hypotheses.push_back({label, yaw_about_sensor(yaw)});
+      hypotheses.push_back({label, to_scan(yaw_about_sensor(yaw))});
       turned.push_back(transformed(sources.front(), hypotheses.back().H));
     }
     std::vector<RegistrationResult> more = network_->register_sources(turned, target_n, options_.batch_size);
@@ -124,21 +138,45 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   std::snprintf(text, sizeof text,
                 "%s kept: the most confident of %zu hypotheses (confidence %.4g, accept bar %.4g; %s)",
                 hypotheses[best].label.c_str(), results.size(), r.confidence, accept, agreement);
-  const bool confident = r.valid && (sure || r.confidence >= accept);
+  // The accept bar only decides whether to search; the most confident hypothesis is kept when the network did not
+  // decline it and it passes the verification. (Sending every one below the bar to RANSAC sent most nuScenes pairs
+  // there, where RANSAC is less accurate than the network, and passed RANSAC's answer on unchecked.)
+  bool confident = r.valid;
+  std::string why_not = r.valid ? "" : "; " + r.message;
+  const PointCloud source_net = to_network(sources.front()), target_net = to_network(target_n);
+  auto verify = [&](RegistrationResult& x) {
+    if (!verify_) return;
+    const auto tv = SteadyClock::now();
+    const Transform T_scan = x.T_target_source;
+    x.T_target_source = Transform(M * T_scan * M.inverse());  // in the network's axes
+    verify_result(x, source_net, target_net, verification_);
+    x.T_target_source = T_scan;
+    stages["verification"] += ms_since(tv);
+  };
   if (confident) {
     r.message = text;
-  } else if (fallback_) {
-    // Below the accept bar after every hypothesis (or declined): RANSAC, whose answer does not depend on yaw.
-    const auto t2 = SteadyClock::now();
-    const PointCloud source_n = sources.front();
-    RegistrationResult f = fallback_->register_pair(source_n, target_n);
-    stages["fallback"] = ms_since(t2);
-    f.message = std::string("no hypothesis was confident (") + text + (r.valid ? "" : "; " + r.message) +
-                "): " + fallback_->name() + " fallback" + (f.message.empty() ? std::string() : ": " + f.message);
-    r = std::move(f);
-  } else {
-    r.message = std::string(text) + (r.valid ? "" : "; " + r.message) + "; no fallback method in this build";
+    verify(r);
+    if (!r.valid) {
+      confident = false;
+      why_not = "; " + r.message;
+    }
   }
+  if (!confident && fallback_) {
+    // No hypothesis valid and verified: RANSAC, whose answer does not depend on yaw, in the network's axes, on the
+    // whole voxelised clouds (more points than a sampling: a steadier answer).
+    const auto t2 = SteadyClock::now();
+    RegistrationResult f = fallback_->register_pair(to_network(source), to_network(target));
+    f.T_target_source = to_scan(f.T_target_source);
+    stages["fallback"] = ms_since(t2);
+    f.message = std::string("no hypothesis was valid (") + text + why_not + "): " + fallback_->name() + " fallback" +
+                (f.message.empty() ? std::string() : ": " + f.message);
+    verify(f);  // the fallback is checked as any other estimate
+    r = std::move(f);
+  } else if (!confident) {
+    if (r.valid) r.valid = false, r.declined = true;
+    r.message = std::string(text) + why_not + "; no fallback method in this build";
+  }
+  for (const auto& [k, ms] : r.stage_times_ms) stages.emplace(k, ms);
   r.stage_times_ms = stages;
   r.method_time_ms = ms_since(t0);
   return r;
@@ -153,10 +191,15 @@ void add_robust_method(MethodRegistry& registry) {
     o.yaw_step_deg = c.get_double("yaw_step_deg", o.yaw_step_deg);
     o.accept_confidence = c.get_double("accept_confidence", o.accept_confidence);
     o.batch_size = static_cast<std::size_t>(std::max(1, c.get_int("batch_size", static_cast<int>(o.batch_size))));
+    o.agree_rte_m = c.get_double("agree_rte_m", o.agree_rte_m);
+    o.agree_rre_deg = c.get_double("agree_rre_deg", o.agree_rre_deg);
     o.seed = c.seed;
+    VerificationOptions v;
+    const bool verify = read_verification(c, v);
     auto network = std::make_unique<model::HDMNetRegistration>(model::registration_options(c));
     if (!network->trained()) std::fprintf(stderr, "hdmnet_robust: warning: %s\n", network->describe().c_str());
-    return std::make_unique<RobustRegistration>(std::move(network), ransac ? ransac(c) : nullptr, o);
+    return std::make_unique<RobustRegistration>(std::move(network), ransac ? ransac(c) : nullptr, o,
+                                                verify ? std::optional<VerificationOptions>(v) : std::nullopt);
   });
 }
 

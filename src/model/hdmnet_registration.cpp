@@ -171,6 +171,7 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
 }
 
 double HDMNetRegistration::accept_confidence() const { return impl_->accept_confidence; }
+const Transform& HDMNetRegistration::T_network_scan() const { return impl_->T_network_scan; }
 
 double HDMNetRegistration::min_confidence() const { return impl_->min_confidence; }
 const std::string& HDMNetRegistration::min_confidence_source() const { return impl_->min_confidence_source; }

@@ -13,6 +13,7 @@
 #include "hdmnet/core/preprocess.h"
 #include "hdmnet/eval/evaluate.h"
 #include "hdmnet/methods/robust_registration.h"
+#include "hdmnet/methods/verification.h"
 #include "hdmnet/sim/simulate.h"
 #include "test_util.h"
 
@@ -192,6 +193,66 @@ TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
   plain.num_threads = 2;
   const RegistrationResult d = model::HDMNetRegistration(plain).register_pair(s_nus, t_nus);
   EXPECT_TRUE(c.T_target_source.isApprox(d.T_target_source, 1e-6));
+}
+
+namespace {
+
+// The robust mode of the shipped model with the calibrated verification and RANSAC, for scans in `mounting`'s axes.
+RobustRegistration robust_for(const std::string& mounting, double min_confidence, double accept) {
+  model::HDMNetRegistrationOptions o;
+  o.model_path = kModel;
+  o.num_threads = 2;
+  o.min_confidence = min_confidence;
+  o.T_kitti_sensor = model::sensor_mounting(mounting);
+  RobustRegistrationOptions r;
+  r.accept_confidence = accept;
+  return RobustRegistration(std::make_unique<model::HDMNetRegistration>(o), make_ransac_method(), r,
+                            VerificationOptions::calibrated());
+}
+
+// Registers the pair in KITTI axes and in nuScenes axes (p_nus = M^-1 p_kitti, told the mounting): the same answer,
+// moved into the scans' axes, with the same hypothesis kept and the same verdict. (Within 1 cm and 0.05 deg: turning
+// the source about z in either axes rounds its floats differently, and the network's estimate moves by that much.)
+void expect_same_in_both_axes(const PointCloud& source_kitti, const PointCloud& target_kitti, double min_confidence,
+                              double accept, const std::string& what) {
+  const Transform M = model::sensor_mounting("nuscenes");
+  RobustRegistration kitti = robust_for("kitti", min_confidence, accept);
+  RobustRegistration nus = robust_for("nuscenes", min_confidence, accept);
+  const PreparedPair a_in = prepare_pair(source_kitti, target_kitti, kitti.preprocessing());
+  const PreparedPair b_in =
+      prepare_pair(transformed(source_kitti, M.inverse()), transformed(target_kitti, M.inverse()), nus.preprocessing());
+  const RegistrationResult a = kitti.register_pair(a_in.source, a_in.target);
+  const RegistrationResult b = nus.register_pair(b_in.source, b_in.target);
+  const Transform b_in_kitti = M * b.T_target_source * M.inverse();
+  EXPECT_LT(rte_m(b_in_kitti, a.T_target_source), 0.01) << what;
+  EXPECT_LT(rre_deg(b_in_kitti, a.T_target_source), 0.05) << what;
+  EXPECT_EQ(a.valid, b.valid) << what << ": " << a.message << " | " << b.message;
+  EXPECT_EQ(a.message.substr(0, 40), b.message.substr(0, 40)) << what;
+  EXPECT_NEAR(a.verification.overlap, b.verification.overlap, 0.01) << what;
+  EXPECT_EQ(a.stage_times_ms.count("fallback"), b.stage_times_ms.count("fallback")) << what;
+}
+
+}  // namespace
+
+TEST_F(Robust, TheSameScansGiveTheSameAnswerInAnyMounting) {
+  const SimPair& p = sim_pair();
+  const double kNaN = std::numeric_limits<double>::quiet_NaN();
+  expect_same_in_both_axes(p.source, p.target, kNaN, kNaN, "the samplings");
+  expect_same_in_both_axes(transformed(p.source, yaw(150)), p.target, kNaN, std::numeric_limits<double>::infinity(),
+                           "yaw hypotheses");
+  expect_same_in_both_axes(p.source, p.target, 1.0, kNaN, "the fallback");  // every hypothesis declined
+}
+
+TEST_F(Robust, ARealNuScenesPairGivesTheSameAnswerInItsOwnAndInKittiAxes) {
+  const fs::path dir = fs::path(HDMNET_SOURCE_DIR) / "../shared/data/nuscenes_lidar_top/sequences/91/velodyne";
+  if (!fs::exists(dir / "000002.bin")) GTEST_SKIP() << "no real nuScenes scans at " << dir;
+  // The files are in LIDAR_TOP's axes: into KITTI's, p_kitti = M p_nus.
+  const Transform M = model::sensor_mounting("nuscenes");
+  const PointCloud s = transformed(read_point_cloud((dir / "000002.bin").string()), M);
+  const PointCloud t = transformed(read_point_cloud((dir / "000000.bin").string()), M);
+  const double kNaN = std::numeric_limits<double>::quiet_NaN();
+  expect_same_in_both_axes(s, t, kNaN, kNaN, "real nuScenes 2 -> 0");
+  expect_same_in_both_axes(s, t, 1.0, kNaN, "real nuScenes 2 -> 0, the fallback");
 }
 
 TEST(RobustOptions, BadOptionsAreErrors) {

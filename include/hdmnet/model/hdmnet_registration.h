@@ -105,6 +105,9 @@ class HDMNetRegistration : public RegistrationMethod {
   /// The calibrated median confidence of good registrations (`hdmnet calibrate`: the robust mode accepts a result
   /// this confident without trying more hypotheses); NaN when the checkpoint has none.
   double accept_confidence() const;
+  /// From the scans' axes to the axes the network was trained in (the sensor mounting): a method built around the
+  /// network does its own geometry in these, so that it treats every mounting alike.
+  const Transform& T_network_scan() const;
 
  private:
   struct Impl;
