@@ -90,7 +90,8 @@ Command add_register_command(CLI::App& app) {
           const auto it = r.stage_times_ms.find(name);
           return it == r.stage_times_ms.end() ? 0.0 : it->second;
         };
-        const double network_ms = method_name == "hdmnet" ? r.method_time_ms
+        const double verify_ms = stage("verification");
+        const double network_ms = method_name == "hdmnet" ? r.method_time_ms - verify_ms
                                   : a->robust             ? stage("samplings") + stage("yaw_hypotheses")
                                                           : stage("hdmnet");
         const double fallback_ms = stage("fallback");
@@ -136,6 +137,7 @@ Command add_register_command(CLI::App& app) {
                 {"network", network_ms},
                 {"refine", refine_ms},
                 {"fallback", fallback_ms},
+                {"verification", verify_ms},
                 {"end_to_end", total_ms},
                 {"model_load", load_ms}}}};
           std::cout << j.dump(2) << "\n";
@@ -161,8 +163,9 @@ Command add_register_command(CLI::App& app) {
           if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
           if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);
           std::printf(
-              "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s); model load %.1f ms\n",
-              total_ms, read_ms, prep_ms, network_ms, icp_text, load_ms);
+              "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s, verification "
+              "%.1f); model load %.1f ms\n",
+              total_ms, read_ms, prep_ms, network_ms, icp_text, verify_ms, load_ms);
           if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
         }
         return 0;

@@ -79,7 +79,7 @@ VerificationOptions VerificationOptions::calibrated() {
   // scripts/calibrate_verification.py on 2,960 estimates of the shipped model (hdmnet and hdmnet_icp_fast, measured
   // with verify=measure) on simulated validation pairs: sequences 06-07 and the rural 14 (seed 101), 32-beam 06-07
   // (seed 103), and the source turned by 30 to 180 deg; the tests decline at most 2% of the successes the network
-  // kept valid (docs/guide/registering.md "The valid flag").
+  // kept valid (docs/guide/registering.md "The verification", experiments/verification/run.sh).
   VerificationOptions o;
   o.min_overlap = 0.5161;
   o.max_slip_ratio = 1.0842;
@@ -169,8 +169,9 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
                   "along it is ambiguous",
                   v.slip_m, direction_text(v.weakest_direction).c_str(), v.slip_ratio);
   } else if (v.turn_ratio >= o.max_turn_ratio) {
-    std::snprintf(buf, sizeof buf, "turned by %+.0f deg it fits as well (overlap ratio %.2f): the yaw is ambiguous",
-                  v.turn_deg, v.turn_ratio);
+    std::snprintf(buf, sizeof buf,
+                  "turned by %+.0f deg it fits nearly as well (overlap ratio %.2f): the yaw is ambiguous", v.turn_deg,
+                  v.turn_ratio);
   } else {
     buf[0] = '\0';
   }

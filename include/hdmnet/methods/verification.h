@@ -15,7 +15,7 @@
 //               a turned estimate fits as well, the yaw is ambiguous.
 // An estimate passes when overlap >= min_overlap, constraint >= min_constraint, slip_ratio < max_slip_ratio and
 // turn_ratio < max_turn_ratio; otherwise `reason` names the first test it fails. The defaults were calibrated on
-// simulated validation pairs (docs/guide/registering.md "The valid flag").
+// simulated validation pairs (docs/guide/registering.md "The verification").
 #pragma once
 
 #include <cstdint>
