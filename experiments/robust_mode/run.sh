@@ -3,14 +3,15 @@
 # of SHARED_DATA (kitti00 pairs_refined, 10 pairs; kitti00_50, 41 pairs):
 #   (a) hdmnet, hdmnet_robust and RANSAC in one run per set: recall, and the time ratio robust / RANSAC measured on
 #       one machine state;
-#   (b) hdmnet and hdmnet_robust with every source turned by 30, 60, ..., 330 deg about its sensor (eval
-#       --source-yaw-deg); yaw 0 is (a).
-# Writes OUT/{kitti00,kitti00_50}/, OUT/yaw/<deg>/<set>/ and OUT/yaw_sweep.md (the table), and prints the table.
+#   (b) the table of hdmnet and hdmnet_robust with every source turned by 30, 60, ..., 330 deg about its sensor, from
+#       the runs of experiments/verification/run.sh (VERIFICATION/real/<set>/yaw<deg>/, every mode at every yaw).
+# Writes OUT/{kitti00,kitti00_50}/ and OUT/yaw_sweep.md (the table), and prints the table.
 source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
 MODEL=${MODEL:-models/hdmnet_kitti.pt}
 OUT=${OUT:-runs/robust}
 THREADS=${THREADS:-2}
 YAWS=${YAWS:-"30 60 90 120 150 180 210 240 270 300 330"}
+VERIFICATION=${VERIFICATION:-runs/verification}
 
 need "$SHARED_DATA/kitti00" SHARED_DATA
 need "$SHARED_DATA/kitti00_50" SHARED_DATA
@@ -22,16 +23,12 @@ for set in kitti00 kitti00_50; do
     --title "Real KITTI 00 ($set)"
 done
 for yaw in $YAWS; do
-  for set in kitti00 kitti00_50; do
-    "$HDMNET" eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
-      --methods hdmnet,hdmnet_robust --model "$MODEL" --source-yaw-deg "$yaw" --out "${OUT}/yaw/$yaw/$set" \
-      --threads "$THREADS" --title "Real KITTI 00 ($set), source turned by $yaw deg" --no-progress
-  done
+  for set in kitti00 kitti00_50; do need "$VERIFICATION/real/$set/yaw$yaw/pairs.csv" VERIFICATION; done
 done
 
-python3 - "${OUT}" $YAWS <<'EOF'
+python3 - "${OUT}" "$VERIFICATION" $YAWS <<'EOF'
 import csv, json, os, sys
-out, yaws = sys.argv[1], [0] + [int(y) for y in sys.argv[2:]]
+out, verification, yaws = sys.argv[1], sys.argv[2], [0] + [int(y) for y in sys.argv[3:]]
 def rows(d):
     return list(csv.DictReader(open(os.path.join(d, "pairs.csv"))))
 def stats(records, method):
@@ -47,7 +44,7 @@ total = {}
 for yaw in yaws:
     recs = []
     for s in ("kitti00", "kitti00_50"):
-        recs += rows(os.path.join(out, s) if yaw == 0 else os.path.join(out, "yaw", str(yaw), s))
+        recs += rows(os.path.join(out, s) if yaw == 0 else os.path.join(verification, "real", s, f"yaw{yaw}"))
     n, ok_h, _, _, _ = stats(recs, "hdmnet")
     n_r, ok_r, ms_r, fb, yk = stats(recs, "hdmnet_robust")
     lines.append(f"| {yaw} | {n} | {100 * ok_h / n:.1f}% | {100 * ok_r / n_r:.1f}% | {ms_r:.0f} | {yk} | {fb} |")
