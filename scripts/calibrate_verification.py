@@ -127,7 +127,7 @@ def by_yaw_tables(rows, th):
     def set_and_yaw(folder):
         head, tail = os.path.split(folder)
         if not tail.startswith("yaw"):
-            return folder, 0
+            return tail, 0
         return os.path.basename(head), int(tail[3:])
     for r in rows:
         r["set"], r["yaw"] = set_and_yaw(r["folder"])

@@ -136,9 +136,11 @@ def method_stats(runs, method):
         acc["method_time_sum"] += m["method_time_ms_mean"] * n
         acc["medians"].append(m["time_ms_median"])
         for note in notes.get(method, []):
-            if note.startswith("no hypothesis was confident"):
+            # The robust mode's note: "no hypothesis was valid (... kept ...): ransac fallback" (results before the
+            # verification: "... was confident ...").
+            if re.match(r"no hypothesis was (valid|confident)", note):
                 acc["fallback"] += 1
-            if re.match(r"(no hypothesis was confident \()?yaw [+-]?[1-9]\d* deg kept", note):
+            if re.match(r"(no hypothesis was (valid|confident) \()?yaw [+-]?[1-9]\d* deg kept", note):
                 acc["yaw_kept"] += 1
     return acc
 

@@ -49,7 +49,8 @@ Command add_register_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--robust", a->robust,
                 "Robust mode (the hdmnet_robust method of hdmnet eval): the most confident of 3 samplings; when all "
-                "are declined, yaw hypotheses every 30 deg; when none is confident, RANSAC, and the output says so")
+                "are declined, yaw hypotheses every 30 deg; when the one kept is declined or fails the verification, "
+                "RANSAC, and the output says so")
       ->excludes(sub->get_option("--refine"));
 
   return {
