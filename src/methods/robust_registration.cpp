@@ -158,7 +158,7 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     verify(r);
     if (!r.valid) {
       confident = false;
-      why_not = "; " + r.message;
+      why_not = "; verification: " + r.verification.reason;
     }
   }
   if (!confident && fallback_) {
