@@ -51,11 +51,18 @@ def load(folder, methods):
     return rows
 
 
+# Each test as VerificationOptions applies it, in the order of the thresholds: whether row r fails it at threshold
+# t. A test that was not measured (NaN) does not decline.
+FAILS = (
+    lambda r, t: r["overlap"] < t,       # min_overlap
+    lambda r, t: r["slip_ratio"] >= t,   # max_slip_ratio
+    lambda r, t: r["turn_ratio"] >= t,   # max_turn_ratio
+    lambda r, t: r["constraint"] < t,    # min_constraint
+)
+
+
 def passes(r, th):
-    min_overlap, max_slip, max_turn, min_constraint = th
-    # A test that was not measured (NaN) does not decline.
-    return r["method_valid"] and not (r["overlap"] < min_overlap or r["slip_ratio"] >= max_slip or
-                                      r["turn_ratio"] >= max_turn or r["constraint"] < min_constraint)
+    return r["method_valid"] and not any(fails(r, t) for fails, t in zip(FAILS, th))
 
 
 def score(rows, th):
@@ -98,10 +105,9 @@ def choose(rows, budget):
     method_declined = mask(lambda r: not r["method_valid"])
     failures = mask(lambda r: r["failure"])
     successes = ((1 << len(rows)) - 1) & ~failures
-    o_masks = [(o, mask(lambda r, o=o: r["overlap"] < o)) for o in overlaps]
-    s_masks = [(s, mask(lambda r, s=s: r["slip_ratio"] >= s)) for s in slips]
-    t_masks = [(t, mask(lambda r, t=t: r["turn_ratio"] >= t)) for t in turns]
-    c_masks = [(c, mask(lambda r, c=c: r["constraint"] < c)) for c in constraints]
+    o_masks, s_masks, t_masks, c_masks = (
+        [(v, mask(lambda r, v=v, fails=fails: fails(r, v))) for v in values]
+        for fails, values in zip(FAILS, (overlaps, slips, turns, constraints)))
     kept = successes & ~method_declined
     allowed = math.floor(budget * bin(kept).count("1"))
     best = None

@@ -153,15 +153,22 @@ std::string StepProfile::to_markdown() const {
 
 namespace {
 
-// Cuts `path` after its last newline (nothing when it ends in one or does not exist).
+// Cuts `path` after its last newline (nothing when it ends in one or does not exist). Reads back from the end only
+// as far as that newline: a long run's log is not read whole at each resume.
 void cut_partial_last_line(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) return;
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (text.empty() || text.back() == '\n') return;
-  const std::size_t keep = text.find_last_of('\n') == std::string::npos ? 0 : text.find_last_of('\n') + 1;
+  std::streamoff end = in.tellg(), keep = end;
+  char c = '\n';
+  while (keep > 0) {
+    in.seekg(keep - 1);
+    in.get(c);
+    if (c == '\n') break;
+    --keep;
+  }
+  if (keep == end) return;
   std::error_code ec;
-  fs::resize_file(path, keep, ec);
+  fs::resize_file(path, static_cast<std::uintmax_t>(keep), ec);
   if (ec) throw FileError(path, "cannot cut off a partial last line: " + ec.message());
 }
 
