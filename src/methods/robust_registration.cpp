@@ -70,7 +70,6 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   // the same answer in any mounting. M maps the scans' axes to the network's.
   const Transform M = network_->T_network_scan();
   const bool mounted = !M.isApprox(Transform::Identity(), 1e-12);
-  auto to_network = [&](const PointCloud& c) { return mounted ? transformed(c, M) : c; };
   auto to_scan = [&](const Transform& T) { return mounted ? Transform(M.inverse() * T * M) : T; };
 
   const std::size_t n = network_->preprocessing().num_points;
@@ -143,14 +142,18 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   // there, where RANSAC is less accurate than the network, and passed RANSAC's answer on unchecked.)
   bool confident = r.valid;
   std::string why_not = r.valid ? "" : "; " + r.message;
-  const PointCloud source_net = to_network(sources.front()), target_net = to_network(target_n);
+  // The verification of an estimate, on the clouds the network took, in its axes (copies only when mounted).
   auto verify = [&](RegistrationResult& x) {
     if (!verify_) return;
     const auto tv = SteadyClock::now();
-    const Transform T_scan = x.T_target_source;
-    x.T_target_source = Transform(M * T_scan * M.inverse());  // in the network's axes
-    verify_result(x, source_net, target_net, verification_);
-    x.T_target_source = T_scan;
+    if (mounted) {
+      const Transform T_scan = x.T_target_source;
+      x.T_target_source = Transform(M * T_scan * M.inverse());
+      verify_result(x, transformed(sources.front(), M), transformed(target_n, M), verification_);
+      x.T_target_source = T_scan;
+    } else {
+      verify_result(x, sources.front(), target_n, verification_);
+    }
     stages["verification"] += ms_since(tv);
   };
   if (confident) {
@@ -165,7 +168,8 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     // No hypothesis valid and verified: RANSAC, whose answer does not depend on yaw, in the network's axes, on the
     // whole voxelised clouds (more points than a sampling: a steadier answer).
     const auto t2 = SteadyClock::now();
-    RegistrationResult f = fallback_->register_pair(to_network(source), to_network(target));
+    RegistrationResult f = mounted ? fallback_->register_pair(transformed(source, M), transformed(target, M))
+                                   : fallback_->register_pair(source, target);
     f.T_target_source = to_scan(f.T_target_source);
     stages["fallback"] = ms_since(t2);
     f.message = std::string("no hypothesis was valid (") + text + why_not + "): " + fallback_->name() + " fallback" +
