@@ -104,7 +104,6 @@ int main(int argc, char** argv) {
   }
   model::HDMNetRegistrationOptions mo;
   mo.model_path = model;
-  mo.num_threads = threads;
   model::HDMNetRegistration net(mo);
 
   // Each variant is a RefinementOptions, run by refine_registration: the code hdmnet_icp runs.
@@ -142,7 +141,7 @@ int main(int argc, char** argv) {
     po.seed = eval_pair_seed(p.id, 0);
     const PreparedPair in = prepare_pair(read_point_cloud(p.source_path), read_point_cloud(p.target_path), po);
     const RegistrationResult r0 = net.register_pair(in.source, in.target);
-    net_ms.push_back(r0.method_time_ms);
+    net_ms.push_back(r0.timings.method_ms);
     net_rte.push_back(evaluate_pair(r0.T_target_source, p.T_target_source).rte_m);
     for (Variant& v : variants) {
       const auto t0 = SteadyClock::now();

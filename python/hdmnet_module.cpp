@@ -1,5 +1,6 @@
 // `import hdmnet`: scans in and out as NumPy arrays, registration by any method of this build (HDMNet, HDMNet + ICP,
-// the classical ones), with the GIL released while a registration runs.
+// the classical ones), with the GIL released while a registration runs: one Registration may serve several Python
+// threads at once.
 #include <dlfcn.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -14,11 +15,10 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/registration.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
-#include "hdmnet/model/runtime.h"
 #include "hdmnet/version.h"
 
 namespace py = pybind11;
@@ -96,25 +96,20 @@ class Registration {
                const std::optional<std::string>& refine, bool robust, uint64_t seed, int threads,
                const std::map<std::string, std::string>& options) {
     name_ = method;
-    if (robust) {
-      if (refine) throw py::value_error("robust=True and refine='icp' cannot be combined");
+    if (robust || refine) {
       if (method != "hdmnet")
-        throw py::value_error("robust=True is the robust mode of method 'hdmnet' (as hdmnet_robust)");
-      name_ = "hdmnet_robust";
-    }
-    if (refine) {
-      if (*refine != "icp" && *refine != "icp_fast")
-        throw py::value_error("refine must be None, 'icp' or 'icp_fast', got '" + *refine + "'");
-      if (method != "hdmnet")
-        throw py::value_error("refine='" + *refine + "' refines method 'hdmnet' (as hdmnet_" + *refine + ")");
-      name_ = "hdmnet_" + *refine;
+        throw py::value_error(std::string(robust ? "robust=True" : "refine=") +
+                              " applies to method 'hdmnet' (as hdmnet_robust, hdmnet_icp or hdmnet_icp_fast), not '" +
+                              method + "'");
+      try {
+        name_ = hdmnet::hdmnet_method_name(refine.value_or("none"), robust);
+      } catch (const hdmnet::Error& e) {
+        throw py::value_error(e.what());
+      }
     }
     const hdmnet::MethodRegistry registry = hdmnet::default_method_registry();
-    hdmnet::MethodConfig config;
-    config.preprocess.seed = seed;
-    config.seed = seed;
-    config.num_threads = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    config.settings = options;
+    hdmnet::MethodConfig config = hdmnet::front_end_config(
+        seed, threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), options);
     if (hdmnet::method_uses_model(name_)) {
       if (model && options.count("model")) throw py::value_error("model given twice (model= and options['model'])");
       if (!options.count("model")) config.settings["model"] = model ? *model : shipped_model();
@@ -132,13 +127,9 @@ class Registration {
   Result run(const FloatArray& source, const FloatArray& target) {
     const hdmnet::PointCloud s = to_cloud(source, "source"), t = to_cloud(target, "target");
     hdmnet::RegistrationResult r;
-    double prep_ms = 0;
     {
       py::gil_scoped_release release;
-      const auto t0 = hdmnet::SteadyClock::now();
-      const hdmnet::PreparedPair in = hdmnet::prepare_pair(s, t, method_->preprocessing());
-      prep_ms = hdmnet::ms_since(t0);
-      r = method_->register_pair(in.source, in.target);
+      r = hdmnet::register_scans(*method_, s, t);
     }
     Result out;
     out.T_target_source = py::array_t<double>({4, 4});
@@ -151,18 +142,9 @@ class Registration {
     out.confidence = r.confidence;
     out.message = r.message;
     out.method = name_;
-    out.timings_ms = r.stage_times_ms;
-    if (r.verification.measured)
-      out.verification = {{"overlap", r.verification.overlap},
-                          {"constraint", r.verification.constraint},
-                          {"slip_ratio", r.verification.slip_ratio},
-                          {"slip_m", r.verification.slip_m},
-                          {"turn_ratio", r.verification.turn_ratio},
-                          {"turn_deg", r.verification.turn_deg},
-                          {"passed", r.verification.reason.empty() ? 1.0 : 0.0}};
-    out.timings_ms["preprocess"] = prep_ms;
-    out.timings_ms["method"] = r.method_time_ms;
-    out.timings_ms["end_to_end"] = prep_ms + r.method_time_ms;
+    for (const auto& [k, ms] : hdmnet::timing_values(r.timings)) out.timings_ms[k] = ms;
+    for (const auto& [k, value] : hdmnet::verification_values(r.verification)) out.verification[k] = value;
+    if (r.verification.measured) out.verification["passed"] = r.verification.reason.empty() ? 1.0 : 0.0;
     return out;
   }
 
@@ -211,10 +193,14 @@ PYBIND11_MODULE(hdmnet, m) {
 
   m.def("shipped_model", &shipped_model, "Path of the shipped HDMNet checkpoint, or '' when it is not installed.");
 
+  // LibTorch's thread count (it may default to 1) and Open3D's log level are process-wide: set once, here, never
+  // inside a registration, so that registrations may run from several Python threads at once.
+  hdmnet::configure_libraries(0);
   m.def(
-      "set_num_threads", [](int n) { hdmnet::model::configure_runtime(n); }, py::arg("threads"),
-      "LibTorch's process-wide thread count (0 = every core), like torch.set_num_threads. Registrations use their "
-      "own `threads` argument for the duration of each call either way.");
+      "set_num_threads", [](int n) { hdmnet::configure_libraries(n); }, py::arg("threads"),
+      "The network's (LibTorch's) process-wide thread count, every core from import on (0 = every core), like "
+      "torch.set_num_threads: set it before registering. A Registration's own `threads` are the OpenMP threads of "
+      "its classical stages (ICP, FPFH, RANSAC) in each call.");
 
   py::class_<Result>(m, "Result", "A registration: T_target_source maps source points into the target frame.")
       .def_readonly("T_target_source", &Result::T_target_source, "4 x 4 float64 array")
@@ -226,7 +212,9 @@ PYBIND11_MODULE(hdmnet, m) {
                     "HDMNet: mean layer-1 correspondence confidence; ICP: fitness; RANSAC: inlier ratio")
       .def_readonly("message", &Result::message, "Why it is not valid, or notes")
       .def_readonly("method", &Result::method)
-      .def_readonly("timings_ms", &Result::timings_ms, "preprocess, method, end_to_end and the method's stages")
+      .def_readonly("timings_ms", &Result::timings_ms,
+                    "preprocess, network, refine, fallback, verification, method, end_to_end (as hdmnet register "
+                    "--json)")
       .def_readonly("verification", &Result::verification,
                     "The check after the estimate (HDMNet methods): overlap, constraint, slip_ratio, slip_m, "
                     "turn_ratio, turn_deg, passed (1 or 0); empty when none ran")
@@ -245,7 +233,8 @@ PYBIND11_MODULE(hdmnet, m) {
            "method: a name of hdmnet.methods(); model: an HDMNet checkpoint (default: the shipped one); refine: None "
            "or 'icp' / 'icp_fast' (hdmnet_icp / hdmnet_icp_fast); robust: the robust mode (hypotheses of sampling and "
            "yaw, RANSAC when none is valid and verified); "
-           "threads: 0 = every core; options: the method's settings, as `hdmnet eval --method-option`.")
+           "threads: OpenMP threads of the classical stages in each call, 0 = every core (the network's: "
+           "hdmnet.set_num_threads); options: the method's settings, as `hdmnet eval --method-option`.")
       .def("register", &Registration::run, py::arg("source"), py::arg("target"),
            "Registers two raw N x 3 / N x 4 float arrays (voxelised and sampled as the method expects).")
       .def_property_readonly("method", &Registration::name)

@@ -24,7 +24,7 @@ void check_fpfh_options(const FpfhOptions& o) {
 
 Eigen::MatrixXd compute_fpfh(const PointCloud& cloud, const FpfhOptions& o) {
   check_fpfh_options(o);
-  const ScopedOpen3DSettings settings(o.num_threads);
+  const ScopedOpenMPThreads threads(o.num_threads);
   auto pcd = to_open3d(cloud, "FPFH input cloud");
   return std::move(classical_detail::fpfh(*pcd, o)->data_);
 }
@@ -90,7 +90,7 @@ std::vector<FeatureMatch> match_features(const Eigen::MatrixXd& source_features,
 
   if (!(o.search_eps >= 0))
     throw Error("feature matching search_eps must be >= 0, got " + std::to_string(o.search_eps));
-  const ScopedOpen3DSettings settings(o.num_threads);
+  const ScopedOpenMPThreads threads(o.num_threads);
   const auto eps = static_cast<float>(o.search_eps);
 
   const std::vector<uint32_t> s2t = nearest_columns(target_features, source_features, eps);

@@ -73,14 +73,14 @@ RegistrationResult icp(const PointCloud& source, const PointCloud& target, const
                        const IcpOptions& options, IcpKind kind) {
   const auto t0 = std::chrono::steady_clock::now();
   check_options(options, kind != IcpKind::kPoint);
-  const ScopedOpen3DSettings settings(options.num_threads);
+  const ScopedOpenMPThreads threads(options.num_threads);
   const auto src = to_open3d(source, "ICP source cloud");
   const auto tgt = to_open3d(target, "ICP target cloud");
   if (kind != IcpKind::kPoint) estimate_normals(*tgt, options.normals_radius_m, options.normals_max_nn);
   // GICP's covariances come from the normals' neighbourhoods (Open3D computes them from the normals when present).
   if (kind == IcpKind::kGeneralized) estimate_normals(*src, options.normals_radius_m, options.normals_max_nn);
   RegistrationResult r = run_icp(*src, *tgt, T_init, options.max_correspondence_distance_m, options, kind);
-  r.method_time_ms = ms_since(t0);
+  r.timings.method_ms = ms_since(t0);
   return r;
 }
 
@@ -108,7 +108,7 @@ RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const
   if (distances_m.empty()) throw Error("multi-scale ICP needs at least one correspondence distance");
   for (double d : distances_m) check_positive(d, "multi-scale ICP correspondence distance");
   check_options(base, true);
-  const ScopedOpen3DSettings settings(base.num_threads);
+  const ScopedOpenMPThreads threads(base.num_threads);
   const auto src = to_open3d(source, "ICP source cloud");
   const auto tgt = to_open3d(target, "ICP target cloud");
   estimate_normals(*tgt, base.normals_radius_m, base.normals_max_nn);
@@ -127,7 +127,7 @@ RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const
     if (!result.valid) break;
   }
   result.stage_times_ms = std::move(stages);
-  result.method_time_ms = ms_since(t0);
+  result.timings.method_ms = ms_since(t0);
   return result;
 }
 

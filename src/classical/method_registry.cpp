@@ -108,8 +108,9 @@ class RefinedMethod : public RegistrationMethod {
       return coarse;
     }
     r.stage_times_ms[base_->name()] = base_ms;
-    r.stage_times_ms["icp"] = ms_since(t0) - base_ms;
-    r.method_time_ms = ms_since(t0);
+    r.timings.network_ms = coarse.timings.network_ms;
+    r.timings.refinement_ms = ms_since(t0) - base_ms;
+    r.timings.method_ms = ms_since(t0);
     return r;
   }
 

@@ -47,7 +47,7 @@ class IdentityMethod final : public RegistrationMethod {
     r.confidence = std::numeric_limits<double>::quiet_NaN();  // no notion of confidence
     r.valid = true;
     r.message = "sanity row: the identity as the estimate";
-    r.method_time_ms = ms_between(t0, Clock::now());
+    r.timings.method_ms = ms_between(t0, Clock::now());
     return r;
   }
 
@@ -96,9 +96,10 @@ class FgrMethod final : public RegistrationMethod {
   PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
-    const ScopedOpen3DSettings settings(common_.num_threads);
+    const ScopedOpenMPThreads threads(common_.num_threads);
     // FGR samples tuples with Open3D's global generator: seed it from the pair so that results do not depend on
-    // the order of pairs (single-threaded runs are then reproducible).
+    // the order of pairs (single-threaded runs are then reproducible), and take turns with other threads' calls.
+    const auto turn = open3d_random_turn();
     open3d::utility::random::Seed(content_seed(source, target, 0));
     auto src = to_open3d(source, "FGR source cloud");
     auto tgt = to_open3d(target, "FGR target cloud");
@@ -127,7 +128,7 @@ class FgrMethod final : public RegistrationMethod {
     const auto t3 = Clock::now();
     out.stage_times_ms = {
         {"features", ms_between(t0, t1)}, {"fgr", ms_between(t1, t2)}, {"fitness", ms_between(t2, t3)}};
-    out.method_time_ms = ms_between(t0, t3);
+    out.timings.method_ms = ms_between(t0, t3);
     return out;
   }
 
@@ -152,13 +153,13 @@ class RansacMethod final : public RegistrationMethod {
   RansacMethod(const ClassicalCommonOptions& c, const RansacMethodOptions& o) : common_(c), options_(o) {
     check_common(c);
     check_ransac(o);
-    options_.features.num_threads = options_.matching.num_threads = 0;  // ScopedOpen3DSettings below decides
+    options_.features.num_threads = options_.matching.num_threads = 0;  // ScopedOpenMPThreads below decides
   }
   std::string name() const override { return "ransac"; }
   PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
-    const ScopedOpen3DSettings settings(common_.num_threads);
+    const ScopedOpenMPThreads threads(common_.num_threads);
     auto src = to_open3d(source, "RANSAC source cloud");
     auto tgt = to_open3d(target, "RANSAC target cloud");
     const auto fs = fpfh(*src, options_.features);
@@ -177,6 +178,7 @@ class RansacMethod final : public RegistrationMethod {
     } else {
       // Seeded per pair (see FgrMethod). Open3D runs hypotheses on OpenMP threads, so only single-threaded runs
       // are bit-reproducible.
+      const auto turn = open3d_random_turn();
       open3d::utility::random::Seed(content_seed(source, target, options_.seed));
       const o3r::CorrespondenceCheckerBasedOnEdgeLength edge(options_.edge_length_ratio);
       const o3r::CorrespondenceCheckerBasedOnDistance distance(options_.max_correspondence_distance_m);
@@ -198,7 +200,7 @@ class RansacMethod final : public RegistrationMethod {
     const auto t3 = Clock::now();
     out.stage_times_ms = {
         {"features", ms_between(t0, t1)}, {"matching", ms_between(t1, t2)}, {"ransac", ms_between(t2, t3)}};
-    out.method_time_ms = ms_between(t0, t3);
+    out.timings.method_ms = ms_between(t0, t3);
     return out;
   }
 

@@ -6,7 +6,9 @@
 #include <cstring>
 
 #include <open3d/geometry/KDTreeSearchParam.h>
+#include <open3d/utility/Logging.h>
 
+#include "hdmnet/classical/registry.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
 
@@ -25,15 +27,15 @@ void estimate_normals(open3d::geometry::PointCloud& cloud, double radius_m, int 
   cloud.OrientNormalsTowardsCameraLocation(Eigen::Vector3d::Zero());
 }
 
-ScopedOpen3DSettings::ScopedOpen3DSettings(int num_threads)
-    : previous_threads_(omp_get_max_threads()), previous_verbosity_(open3d::utility::GetVerbosityLevel()) {
+ScopedOpenMPThreads::ScopedOpenMPThreads(int num_threads) : previous_threads_(omp_get_max_threads()) {
   if (num_threads > 0) omp_set_num_threads(num_threads);
-  open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error);
 }
 
-ScopedOpen3DSettings::~ScopedOpen3DSettings() {
-  omp_set_num_threads(previous_threads_);
-  open3d::utility::SetVerbosityLevel(previous_verbosity_);
+ScopedOpenMPThreads::~ScopedOpenMPThreads() { omp_set_num_threads(previous_threads_); }
+
+std::unique_lock<std::mutex> open3d_random_turn() {
+  static std::mutex m;
+  return std::unique_lock<std::mutex>(m);
 }
 
 int content_seed(const PointCloud& source, const PointCloud& target, uint64_t seed) {
@@ -48,3 +50,7 @@ void check_positive(double value, const char* name) {
 }
 
 }  // namespace hdmnet::classical_detail
+
+namespace hdmnet {
+void quiet_open3d_logging() { open3d::utility::SetVerbosityLevel(open3d::utility::VerbosityLevel::Error); }
+}  // namespace hdmnet

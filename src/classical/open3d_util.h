@@ -2,11 +2,11 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include <open3d/geometry/PointCloud.h>
 #include <open3d/pipelines/registration/Feature.h>
-#include <open3d/utility/Logging.h>
 
 #include "hdmnet/classical/features.h"
 #include "hdmnet/core/point_cloud.h"
@@ -25,19 +25,24 @@ void estimate_normals(open3d::geometry::PointCloud& cloud, double radius_m, int 
 std::shared_ptr<open3d::pipelines::registration::Feature> fpfh(open3d::geometry::PointCloud& cloud,
                                                                const FpfhOptions& options);
 
-/// For the duration of one call: OpenMP runs `num_threads` threads (0 = leave as is) and Open3D logs only errors
-/// (its warnings such as "too few correspondences" become our result messages instead). Both are restored after.
-class ScopedOpen3DSettings {
+/// For the duration of one call: Open3D's OpenMP loops run `num_threads` threads (0 = leave as is), restored after.
+/// omp_set_num_threads sets the nthreads-var of the calling thread's own data environment (OpenMP 5.0, 2.4.1 and
+/// 3.2.1), so this changes nothing for other threads: calls from several threads do not disturb one another.
+class ScopedOpenMPThreads {
  public:
-  explicit ScopedOpen3DSettings(int num_threads);
-  ~ScopedOpen3DSettings();
-  ScopedOpen3DSettings(const ScopedOpen3DSettings&) = delete;
-  ScopedOpen3DSettings& operator=(const ScopedOpen3DSettings&) = delete;
+  explicit ScopedOpenMPThreads(int num_threads);
+  ~ScopedOpenMPThreads();
+  ScopedOpenMPThreads(const ScopedOpenMPThreads&) = delete;
+  ScopedOpenMPThreads& operator=(const ScopedOpenMPThreads&) = delete;
 
  private:
   int previous_threads_ = 0;
-  open3d::utility::VerbosityLevel previous_verbosity_;
 };
+
+/// Open3D 0.16 draws FGR's tuples and RANSAC's samples from one process-wide generator, which its API only lets a
+/// caller seed: the calls that seed it hold this lock until they are done, so that each sees its own seeded stream
+/// (and gives the answer it gives alone) when several threads register at once.
+std::unique_lock<std::mutex> open3d_random_turn();
 
 /// A 32-bit seed derived from the content of both clouds and a user seed: deterministic per pair and independent of
 /// the order in which pairs are processed (so that sharded and resumed runs give the same answers).

@@ -53,6 +53,7 @@ Command add_calibrate_command(CLI::App& app) {
   sub->add_option("--seed", a->o.seed, "Sampling seed")->capture_default_str();
 
   return {sub, [a] {
+            configure_libraries(a->o.threads);
             const std::string model = resolve_model(a->model);
             if (model.empty()) throw Error("calibrate: no model given and no shipped model found");
             if (!model::checkpoint_is_trained(model))

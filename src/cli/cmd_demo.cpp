@@ -9,7 +9,6 @@
 #include <optional>
 #include <sstream>
 #include <thread>
-#include <tuple>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -218,7 +217,7 @@ int run_demo(const DemoArgs& a) {
   if (pair.T_gt) std::printf("  ground truth: %.2f m apart\n", pair.T_gt->translation().norm());
 
   // HDMNet, with what it saw and matched.
-  model::configure_runtime(threads);
+  configure_libraries(threads);
   const std::string model_path = resolve_model(a.model);
   const double t_load = now_s();
   model::HDMNetRegistration net({model_path, "cpu", a.seed});
@@ -242,38 +241,32 @@ int run_demo(const DemoArgs& a) {
   const std::string label =
       net.trained() ? (variant.empty() ? "HDMNet" : "HDMNet (" + variant + ")") : "HDMNet (random weights)";
   rows.push_back({"hdmnet", label, d.result.T_target_source, d.result.valid, d.result.valid ? "" : d.result.message,
-                  d.result.stage_times_ms.at("preprocess") + d.result.method_time_ms});
+                  d.result.timings.end_to_end_ms});
   std::printf("  %s: %.0f ms", rows.back().label.c_str(), rows.back().time_ms);
   step(" (model load %.0f ms)\n", load_ms);
 
-  // The classical baselines (and HDMNet + ICP) through the registry, on the evaluator's input preparation.
-  std::map<std::tuple<double, int, std::size_t, uint64_t>, PreparedPair> inputs;
+  // The classical baselines (and HDMNet + ICP) through the registry, each on its own input preparation.
   for (const std::string& name : methods) {
-    MethodConfig config;
-    config.preprocess.seed = a.seed;
-    config.num_threads = threads;
-    config.seed = a.seed;
-    if (method_uses_model(name)) config.settings["model"] = model_path;  // the weights of the HDMNet row
+    std::map<std::string, std::string> settings;
+    if (method_uses_model(name)) settings["model"] = model_path;  // the weights of the HDMNet row
+    MethodConfig config = front_end_config(a.seed, threads, settings);
     t0 = now_s();
     std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
-    const PreprocessOptions p = method->preprocessing();
-    const auto key = std::make_tuple(p.voxel_size_m, static_cast<int>(p.voxel_mode), p.num_points, p.seed);
-    auto it = inputs.find(key);
-    if (it == inputs.end()) it = inputs.emplace(key, prepare_pair(pair.source, pair.target, p)).first;
     Row row;
     row.name = name;
     row.label = registry.label(name);
     // HDMNet + ICP loads the same weights as the HDMNet row (same --model or the same default).
     if (name == "hdmnet_icp" && !net.trained()) row.label += " (random weights)";
     try {
-      const RegistrationResult r = method->register_pair(it->second.source, it->second.target);
+      const RegistrationResult r = register_scans(*method, pair.source, pair.target);
       row.T = r.T_target_source;
       row.valid = r.valid;
       if (!r.valid) row.note = r.message;
+      row.time_ms = r.timings.end_to_end_ms;  // as the HDMNet row: preprocessing and registration, not the loading
     } catch (const Error& e) {
       row.note = std::string("failed: ") + e.what();
+      row.time_ms = (now_s() - t0) * 1e3;
     }
-    row.time_ms = (now_s() - t0) * 1e3;
     std::printf("  %s: %.0f ms\n", row.label.c_str(), row.time_ms);
     std::fflush(stdout);
     rows.push_back(row);

@@ -116,6 +116,7 @@ Command add_eval_command(CLI::App& app) {
   sub->add_flag("--list-methods", a->list_methods, "List the methods of this build and exit");
 
   return {sub, [a] {
+            configure_libraries(a->o.threads);  // LibTorch's count is process-wide: set here, not per call
             const MethodRegistry registry = default_method_registry();
             if (a->list_methods) {
               for (const auto& n : registry.names()) std::printf("%-10s %s\n", n.c_str(), registry.label(n).c_str());

@@ -8,13 +8,25 @@
 #include "commands.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/registration.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
 
 namespace hdmnet::cli {
+
+namespace {
+// The verification's measurements and whether it passed; null when none ran.
+nlohmann::json verification_json(const Verification& v) {
+  if (!v.measured) return nullptr;
+  nlohmann::json j;
+  for (const auto& [k, value] : verification_values(v)) j[k] = value;
+  j["weakest_direction"] = {v.weakest_direction.x(), v.weakest_direction.y(), v.weakest_direction.z()};
+  j["passed"] = v.reason.empty();
+  return j;
+}
+}  // namespace
 
 Command add_register_command(CLI::App& app) {
   struct Args {
@@ -55,18 +67,16 @@ Command add_register_command(CLI::App& app) {
 
   return {
       sub, [a] {
-        model::configure_runtime(a->threads);
+        configure_libraries(a->threads);
         const bool refined = a->refine != "none";
-        const std::string method_name = a->robust ? "hdmnet_robust" : refined ? "hdmnet_" + a->refine : "hdmnet";
+        const std::string method_name = hdmnet_method_name(a->refine, a->robust);
         const MethodRegistry registry = default_method_registry();
         if (!registry.has(method_name))
           throw Error("--refine " + a->refine + " needs Open3D, which this training-only build of hdmnet leaves out");
         const std::string model_path = resolve_model(a->model);
-        MethodConfig config;  // the dataset's input (voxel 0.3 m, 16384 points), as hdmnet eval prepares it
-        config.preprocess.seed = a->seed;
-        config.seed = a->seed;
-        config.num_threads = model::runtime_threads();
-        config.settings = {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}};
+        MethodConfig config =
+            front_end_config(a->seed, model::runtime_threads(),
+                             {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}});
         const auto t0 = SteadyClock::now();
         const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
         const double load_ms = ms_since(t0);
@@ -74,30 +84,19 @@ Command add_register_command(CLI::App& app) {
         const PointCloud source = read_point_cloud(a->source);
         const PointCloud target = read_point_cloud(a->target);
         const double read_ms = ms_since(t1);
-        const auto t2 = SteadyClock::now();
-        PreparedPair in;
+        RegistrationResult r;
         try {
-          in = prepare_pair(source, target, method->preprocessing());
+          r = register_scans(*method, source, target);
         } catch (const Error& e) {  // a degenerate cloud: name its file
           const std::string what = e.what();
-          throw FileError(what.rfind("target", 0) == 0 ? a->target : a->source, what);
+          if (what.rfind("target", 0) == 0) throw FileError(a->target, what);
+          if (what.rfind("source", 0) == 0) throw FileError(a->source, what);
+          throw;
         }
-        const double prep_ms = ms_since(t2);
-        const RegistrationResult r = method->register_pair(in.source, in.target);
         if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
-        const std::string reason = r.valid ? "" : r.message;  // declined: why the estimate is not trusted
-        const std::string note = r.valid ? r.message : "";
-        const auto stage = [&r](const char* name) {
-          const auto it = r.stage_times_ms.find(name);
-          return it == r.stage_times_ms.end() ? 0.0 : it->second;
-        };
-        const double verify_ms = stage("verification");
-        const double network_ms = method_name == "hdmnet" ? r.method_time_ms - verify_ms
-                                  : a->robust             ? stage("samplings") + stage("yaw_hypotheses")
-                                                          : stage("hdmnet");
-        const double fallback_ms = stage("fallback");
-        const double refine_ms = stage("icp");
-        const double total_ms = read_ms + prep_ms + r.method_time_ms;
+        const std::string reason = r.reason(), note = r.note();
+        const Timings& tm = r.timings;
+        const double total_ms = read_ms + tm.end_to_end_ms;
         const bool trained = model::checkpoint_is_trained(model_path);
         const std::string model_text = model::describe_model(model_path, trained);
         const std::string model_id = model::model_id(model_path);
@@ -107,51 +106,29 @@ Command add_register_command(CLI::App& app) {
         if (a->json) {
           nlohmann::json rows = nlohmann::json::array();
           for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-          nlohmann::json j = {
-              {"source", a->source},
-              {"target", a->target},
-              {"method", method_name},
-              {"T_target_source", rows},
-              {"confidence", r.confidence},
-              {"refine", a->refine},
-              {"robust", a->robust},
-              {"valid", r.valid},
-              {"reason", reason},
-              {"note", note},
-              {"model", model_text},
-              {"model_id", model_id},
-              {"trained", trained},
-              {"verification", v.measured ? nlohmann::json{{"overlap", v.overlap},
-                                                           {"constraint", v.constraint},
-                                                           {"weakest_direction",
-                                                            {v.weakest_direction.x(), v.weakest_direction.y(),
-                                                             v.weakest_direction.z()}},
-                                                           {"slip_ratio", v.slip_ratio},
-                                                           {"slip_m", v.slip_m},
-                                                           {"turn_ratio", v.turn_ratio},
-                                                           {"turn_deg", v.turn_deg},
-                                                           {"passed", v.reason.empty()}}
-                                          : nlohmann::json()},
-              {"timings_ms",
-               {{"read", read_ms},
-                {"preprocess", prep_ms},
-                {"network", network_ms},
-                {"refine", refine_ms},
-                {"fallback", fallback_ms},
-                {"verification", verify_ms},
-                {"end_to_end", total_ms},
-                {"model_load", load_ms}}}};
+          nlohmann::json j = {{"source", a->source},        {"target", a->target},
+                              {"method", method_name},      {"T_target_source", rows},
+                              {"confidence", r.confidence}, {"refine", a->refine},
+                              {"robust", a->robust},        {"valid", r.valid},
+                              {"reason", reason},           {"note", note},
+                              {"model", model_text},        {"model_id", model_id},
+                              {"trained", trained},         {"verification", verification_json(v)}};
+          nlohmann::json& times = j["timings_ms"];
+          times["read"] = read_ms;
+          for (const auto& [k, ms] : timing_values(tm)) times[k] = ms;
+          times["end_to_end"] = total_ms;  // from reading the files
+          times["model_load"] = load_ms;
           std::cout << j.dump(2) << "\n";
         } else {
           std::printf("T_target_source =\n");
           for (int i = 0; i < 4; ++i) std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
           std::printf("confidence: %.4f (%s)\n", r.confidence,
-                      refined           ? "ICP's fitness"
-                      : fallback_ms > 0 ? "RANSAC's inlier ratio"
-                                        : "the network's");
+                      refined              ? "ICP's fitness"
+                      : tm.fallback_ms > 0 ? "RANSAC's inlier ratio"
+                                           : "the network's");
           if (refined)
             std::printf("refined:    by point-to-plane ICP%s in %.1f ms\n",
-                        a->refine == "icp_fast" ? " (fast preset)" : "", refine_ms);
+                        a->refine == "icp_fast" ? " (fast preset)" : "", tm.refinement_ms);
           std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
           if (v.measured)
             std::printf(
@@ -161,12 +138,12 @@ Command add_register_command(CLI::App& app) {
           if (!note.empty()) std::printf("note:       %s\n", note.c_str());
           std::printf("model:      %s (%s)\n", model_text.c_str(), model_id.c_str());
           char icp_text[32] = "";
-          if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", refine_ms);
-          if (fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", fallback_ms);
+          if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", tm.refinement_ms);
+          if (tm.fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", tm.fallback_ms);
           std::printf(
               "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s, verification "
               "%.1f); model load %.1f ms\n",
-              total_ms, read_ms, prep_ms, network_ms, icp_text, verify_ms, load_ms);
+              total_ms, read_ms, tm.preprocess_ms, tm.network_ms, icp_text, tm.verification_ms, load_ms);
           if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
         }
         return 0;

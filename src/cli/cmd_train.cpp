@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/kitti.h"
+#include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/runtime.h"
 #include "hdmnet/train/trainer.h"
 
@@ -186,7 +187,7 @@ Command add_train_command(CLI::App& app) {
   sub->add_flag("--hregnet", a->hregnet, "HRegNet's coarse layer (bilateral + neighbourhood consensus)");
 
   return {sub, [a] {
-            model::configure_runtime(a->threads);
+            configure_libraries(a->threads);
             train::TrainOptions o = a->o;
             o.stage = train::parse_stage(a->stage);
             o.model = model::HDMNetOptions::preset(a->preset);

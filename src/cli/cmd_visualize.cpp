@@ -7,6 +7,7 @@
 #include "figures.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/transform_io.h"
+#include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
 
@@ -47,7 +48,7 @@ Command add_visualize_command(CLI::App& app) {
             const PointCloud source = read_point_cloud(a->source);
             const PointCloud target = read_point_cloud(a->target);
             make_output_dir(a->out);
-            model::configure_runtime(a->threads);
+            configure_libraries(a->threads);
             const std::string model_path = resolve_model(a->model);
             model::HDMNetRegistration net({model_path, "cpu", a->seed});
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());

@@ -15,6 +15,7 @@ add_library(hdmnet_core
   knn.cpp
   kabsch.cpp
   metrics.cpp
+  registration.cpp
   registration_details.cpp
 )
 target_include_directories(hdmnet_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

@@ -141,6 +141,7 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   // decline it and it passes the verification. (Sending every one below the bar to RANSAC sent most nuScenes pairs
   // there, where RANSAC is less accurate than the network, and passed RANSAC's answer on unchecked.)
   bool confident = r.valid;
+  double verification_ms = 0, fallback_ms = 0;
   std::string why_not = r.valid ? "" : "; " + r.message;
   // The verification of an estimate, on the clouds the network took, in its axes (copies only when mounted).
   auto verify = [&](RegistrationResult& x) {
@@ -154,7 +155,7 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     } else {
       verify_result(x, sources.front(), target_n, verification_);
     }
-    stages["verification"] += ms_since(tv);
+    verification_ms += ms_since(tv);
   };
   if (confident) {
     r.message = text;
@@ -171,7 +172,7 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     RegistrationResult f = mounted ? fallback_->register_pair(transformed(source, M), transformed(target, M))
                                    : fallback_->register_pair(source, target);
     f.T_target_source = to_scan(f.T_target_source);
-    stages["fallback"] = ms_since(t2);
+    fallback_ms = ms_since(t2);
     f.message = std::string("no hypothesis was valid (") + text + why_not + "): " + fallback_->name() + " fallback" +
                 (f.message.empty() ? std::string() : ": " + f.message);
     verify(f);  // the fallback is checked as any other estimate
@@ -180,9 +181,13 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     if (r.valid) r.valid = false, r.declined = true;
     r.message = std::string(text) + why_not + "; no fallback method in this build";
   }
-  for (const auto& [k, ms] : r.stage_times_ms) stages.emplace(k, ms);
+  for (const auto& [k, ms] : r.stage_times_ms) stages.emplace(k, ms);  // the fallback's own stages
   r.stage_times_ms = stages;
-  r.method_time_ms = ms_since(t0);
+  r.timings = Timings{};
+  r.timings.network_ms = stages["samplings"] + (stages.count("yaw_hypotheses") ? stages["yaw_hypotheses"] : 0.0);
+  r.timings.fallback_ms = fallback_ms;
+  r.timings.verification_ms = verification_ms;
+  r.timings.method_ms = ms_since(t0);
   return r;
 }
 

@@ -184,7 +184,7 @@ void verify_result(RegistrationResult& r, const PointCloud& source, const PointC
   if (!r.valid && !r.declined) return;  // no estimate
   const auto t0 = SteadyClock::now();
   r.verification = verify_registration(source, target, r.T_target_source, options);
-  r.stage_times_ms["verification"] = ms_since(t0);
+  r.timings.verification_ms += ms_since(t0);
   if (r.valid && !r.verification.reason.empty()) {
     r.valid = false;
     r.declined = true;
@@ -221,7 +221,7 @@ class VerifiedMethod : public RegistrationMethod {
     const auto t0 = SteadyClock::now();
     RegistrationResult r = method_->register_pair(source, target);
     verify_result(r, source, target, options_);
-    r.method_time_ms = ms_since(t0);
+    r.timings.method_ms = ms_since(t0);
     return r;
   }
 

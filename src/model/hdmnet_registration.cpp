@@ -237,11 +237,10 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   check_size(source, "source");
   check_size(target, "target");
   const auto t0 = SteadyClock::now();
-  const ScopedThreads threads(options.num_threads);
   torch::InferenceMode guard;
   const HDMNetOutput out = net->forward(input(source), input(target));
   RegistrationResult r = result_of(out, 0);
-  r.method_time_ms = ms_since(t0);
+  r.timings.method_ms = r.timings.network_ms = ms_since(t0);
   if (details) {
     // The network works in the clouds' own coordinates (preprocessing neither centres nor scales), so its
     // keypoints and correspondences need no mapping back other than the sensor's mounting.
@@ -272,7 +271,6 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
   m.check_size(target, "target");
   for (const PointCloud& s : sources) m.check_size(s, "source");
   if (batch_size == 0) throw Error("hdmnet: register_sources needs a batch size of at least 1");
-  const ScopedThreads threads(m.options.num_threads);
   torch::InferenceMode guard;
   const auto t0 = SteadyClock::now();
   const PyramidOutput target_pyramid = m.net->pyramid_features(m.input(target));
@@ -295,18 +293,8 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
   }
   // Each hypothesis is charged an equal share of the whole call (the target's pyramid included).
   const double share_ms = sources.empty() ? 0.0 : ms_since(t0) / static_cast<double>(sources.size());
-  for (RegistrationResult& r : results) r.method_time_ms = share_ms;
+  for (RegistrationResult& r : results) r.timings.method_ms = r.timings.network_ms = share_ms;
   return results;
-}
-
-RegistrationResult HDMNetRegistration::register_scans(const PointCloud& source, const PointCloud& target) {
-  const auto t0 = SteadyClock::now();
-  const PreparedPair in = prepare_pair(source, target, preprocessing());
-  const double prep_ms = ms_since(t0);
-  RegistrationResult r = register_pair(in.source, in.target);
-  r.stage_times_ms["preprocess"] = prep_ms;
-  r.stage_times_ms["network"] = r.method_time_ms;
-  return r;
 }
 
 RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target) {
@@ -317,8 +305,8 @@ RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud
   d.target = std::move(in.target);
   const double prep_ms = ms_since(t0);
   d.result = impl_->run(d.source, d.target, &d);
-  d.result.stage_times_ms["preprocess"] = prep_ms;
-  d.result.stage_times_ms["network"] = d.result.method_time_ms;
+  d.result.timings.preprocess_ms = prep_ms;
+  d.result.timings.end_to_end_ms = prep_ms + d.result.timings.method_ms;
   return d;
 }
 

@@ -16,7 +16,6 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   if (!o.model_path.empty()) c.record_derived("model_fingerprint", file_fingerprint(o.model_path));
   o.device = c.get_string("device", "cpu");
   o.seed = c.seed;
-  o.num_threads = c.num_threads;
   // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
   o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
   // The scans' axes: kitti (x forward) or nuscenes (LIDAR_TOP, x right); `hdmnet eval --dataset nuscenes` sets it.

@@ -20,17 +20,15 @@ void configure_runtime(int threads) {
 
 int runtime_threads() { return at::get_num_threads(); }
 
-ScopedThreads::ScopedThreads(int threads) {
-  if (threads <= 0) return;
-  previous_ = at::get_num_threads();
-  if (previous_ != threads) at::set_num_threads(threads);
+namespace {
+std::recursive_mutex& seed_turns() {  // recursive: a guard may be nested in one thread
+  static std::recursive_mutex m;
+  return m;
 }
-
-ScopedThreads::~ScopedThreads() {
-  if (previous_ > 0 && at::get_num_threads() != previous_) at::set_num_threads(previous_);
-}
+}  // namespace
 
 struct ScopedTorchSeed::Saved {
+  std::unique_lock<std::recursive_mutex> turn{seed_turns()};  // taken first, released last
   at::Tensor state;
 };
 

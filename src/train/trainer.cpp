@@ -238,18 +238,6 @@ Batch make_batch(std::vector<PairSample>& samples, const torch::Device& device) 
   return b;
 }
 
-// LibTorch's CPU generator (weight initialisation, any torch random op): saved so that --resume continues its stream.
-torch::Tensor cpu_rng_state() {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  return gen.get_state();
-}
-void set_cpu_rng_state(const torch::Tensor& state) {
-  auto gen = at::detail::getDefaultCPUGenerator();
-  std::lock_guard<std::mutex> lock(gen.mutex());
-  gen.set_state(state);
-}
-
 Transform to_transform(const torch::Tensor& R, const torch::Tensor& t) {
   const auto Rc = R.to(torch::kDouble).contiguous(), tc = t.to(torch::kDouble).contiguous();
   Transform T = Transform::Identity();
@@ -263,9 +251,6 @@ Transform to_transform(const torch::Tensor& R, const torch::Tensor& t) {
 }  // namespace
 
 struct Trainer::State {
-  /// LibTorch's generator seeded with the run's seed for the trainer's lifetime, then restored (declared first, so
-  /// destroyed last).
-  std::unique_ptr<model::ScopedTorchSeed> torch_seed;
   TrainOptions o;
   std::unique_ptr<Distributed> dist;
   bool is_root = true;
@@ -438,7 +423,6 @@ struct Trainer::State {
       optimizer->save(opt);
       a.write("optimizer", opt);
       a.write("train_state", c10::IValue(state.dump()));
-      a.write("rng", cpu_rng_state());
       a.write("curves", c10::IValue(curves.to_json().dump()));
     });
   }
@@ -578,7 +562,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
   if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
     throw Error("train: --descriptor-loss must be matching or nce, got '" + s.o.descriptor_loss + "'");
-  s.torch_seed = std::make_unique<model::ScopedTorchSeed>(s.o.seed);
+  // Fresh weights (a new model, the layers --init lacks) are drawn from LibTorch's generator seeded with the run's
+  // seed, while the trainer is built; no step draws from it (the loader and the augmentations have their own).
+  const model::ScopedTorchSeed torch_seed(s.o.seed);
   try {
     s.device = torch::Device(s.o.device);
   } catch (const c10::Error&) {
@@ -616,9 +602,6 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
       // Runs from before val_min_gap validated at their one spacing.
       resumed_selection =
           j.contains("selection") ? j.at("selection") : nlohmann::json{{"val_min_gap", 0}, {"val_weight", 1.0}};
-      torch::Tensor rng;
-      a.read("rng", rng);
-      set_cpu_rng_state(rng);
       if (a.try_read("curves", curves))
         s.curves = TrainingCurves::from_json(nlohmann::json::parse(curves.toStringRef()));
       a.read("optimizer", optimizer_state);

@@ -55,7 +55,7 @@ TEST_P(MethodRecovers, KnownTransformOfStructuredScene) {
   const PairError e = evaluate_pair(r.T_target_source, pair.T_target_source);
   EXPECT_LT(e.rte_m, c.max_rte_m) << c.name;
   EXPECT_LT(e.rre_deg, c.max_rre_deg) << c.name;
-  EXPECT_GE(r.method_time_ms, 0.0);
+  EXPECT_GE(r.timings.method_ms, 0.0);
   if (c.name != "identity") {
     EXPECT_GT(r.confidence, 0.3) << "fitness / inlier ratio of a correct alignment";
     EXPECT_LE(r.confidence, 1.0);

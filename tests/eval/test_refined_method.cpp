@@ -75,7 +75,8 @@ TEST(RefinedMethod, IcpTakesAnEstimateInItsBasinToTheTruth) {
   EXPECT_GT(before.rte_m, 0.4);
   EXPECT_LT(after.rte_m, 0.1);
   EXPECT_LT(after.rre_deg, 0.3);
-  EXPECT_TRUE(r.stage_times_ms.count("fixed") && r.stage_times_ms.count("icp"));
+  EXPECT_TRUE(r.stage_times_ms.count("fixed"));  // the base, as a finer stage
+  EXPECT_GT(r.timings.refinement_ms, 0.0);
 }
 
 TEST(RefinedMethod, GicpOnSubsamplesAlsoReachesTheTruth) {

@@ -61,7 +61,6 @@ const SimPair& sim_pair() {
 std::unique_ptr<model::HDMNetRegistration> network(double min_confidence = std::nan("")) {
   model::HDMNetRegistrationOptions o;
   o.model_path = kModel;
-  o.num_threads = 2;
   o.min_confidence = min_confidence;
   return std::make_unique<model::HDMNetRegistration>(o);
 }
@@ -148,7 +147,7 @@ TEST_F(Robust, WithNothingConfidentRansacTakesOverAndSaysSo) {
   const PreparedPair in = prepare_pair(p.source, p.target, with_fallback.preprocessing());
   const RegistrationResult r = with_fallback.register_pair(in.source, in.target);
   EXPECT_NE(r.message.find("ransac fallback"), std::string::npos) << r.message;
-  EXPECT_TRUE(r.stage_times_ms.count("fallback"));
+  EXPECT_GT(r.timings.fallback_ms, 0.0);
   EXPECT_TRUE(r.valid) << r.message;
   const PairError e = error_of(r, p.T_target_source);
   EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " RRE " << e.rre_deg;
@@ -170,7 +169,6 @@ TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
   const RegistrationResult a = kitti->register_pair(in.source, in.target);
   model::HDMNetRegistrationOptions o;
   o.model_path = kModel;
-  o.num_threads = 2;
   o.T_kitti_sensor = M;
   model::HDMNetRegistration nus(o);
   const RegistrationResult b =
@@ -190,7 +188,6 @@ TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
   const RegistrationResult c = trained_in_nus.register_pair(s_nus, t_nus);
   model::HDMNetRegistrationOptions plain;
   plain.model_path = kModel;
-  plain.num_threads = 2;
   const RegistrationResult d = model::HDMNetRegistration(plain).register_pair(s_nus, t_nus);
   EXPECT_TRUE(c.T_target_source.isApprox(d.T_target_source, 1e-6));
 }
@@ -201,7 +198,6 @@ namespace {
 RobustRegistration robust_for(const std::string& mounting, double min_confidence, double accept) {
   model::HDMNetRegistrationOptions o;
   o.model_path = kModel;
-  o.num_threads = 2;
   o.min_confidence = min_confidence;
   o.T_kitti_sensor = model::sensor_mounting(mounting);
   RobustRegistrationOptions r;
@@ -229,7 +225,7 @@ void expect_same_in_both_axes(const PointCloud& source_kitti, const PointCloud& 
   EXPECT_EQ(a.valid, b.valid) << what << ": " << a.message << " | " << b.message;
   EXPECT_EQ(a.message.substr(0, 40), b.message.substr(0, 40)) << what;
   EXPECT_NEAR(a.verification.overlap, b.verification.overlap, 0.01) << what;
-  EXPECT_EQ(a.stage_times_ms.count("fallback"), b.stage_times_ms.count("fallback")) << what;
+  EXPECT_EQ(a.timings.fallback_ms > 0, b.timings.fallback_ms > 0) << what;
 }
 
 }  // namespace

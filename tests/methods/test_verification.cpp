@@ -124,7 +124,7 @@ TEST(Verification, AWrongEstimateOverlapsLessAndAFailingValidResultIsDeclined) {
   EXPECT_TRUE(r.declined);
   EXPECT_NE(r.message.find("verification: the scans overlap by"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("(network)"), std::string::npos) << r.message;
-  EXPECT_TRUE(r.stage_times_ms.count("verification"));
+  EXPECT_GT(r.timings.verification_ms, 0.0);
 
   RegistrationResult none;  // no estimate: nothing to verify
   none.message = "failed";

@@ -49,10 +49,12 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
 
   HDMNetRegistration reg({dir.file("tiny.pt"), "cpu", 4});
   const RegistrationDetails d = reg.register_scans_detailed(source, target);
-  const RegistrationResult r = reg.register_scans(source, target);
+  const RegistrationResult r = hdmnet::register_scans(reg, source, target);
   EXPECT_TRUE(d.result.T_target_source.isApprox(r.T_target_source, 1e-9));
   EXPECT_EQ(d.result.confidence, r.confidence);
-  EXPECT_TRUE(d.result.stage_times_ms.count("preprocess") && d.result.stage_times_ms.count("network"));
+  EXPECT_GT(d.result.timings.network_ms, 0.0);
+  EXPECT_DOUBLE_EQ(d.result.timings.end_to_end_ms, d.result.timings.preprocess_ms + d.result.timings.method_ms);
+  EXPECT_DOUBLE_EQ(r.timings.end_to_end_ms, r.timings.preprocess_ms + r.timings.method_ms);
 
   // The inputs are register_scans' preprocessing: source seed, target seed + 1.
   PreprocessOptions p = reg.preprocessing();
@@ -120,21 +122,31 @@ TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {
   // Two models from the same seed have the same weights: the seed, not the caller's stream, decides them.
   const PointCloud source = scene(1), target = scene(2);
   HDMNetRegistration again({"", "cpu", 3});
-  EXPECT_TRUE(random_weights.register_scans(source, target)
-                  .T_target_source.isApprox(again.register_scans(source, target).T_target_source, 1e-12));
+  EXPECT_TRUE(hdmnet::register_scans(random_weights, source, target)
+                  .T_target_source.isApprox(hdmnet::register_scans(again, source, target).T_target_source, 1e-12));
 }
 
-TEST(Runtime, ScopedThreadsRestoresLibTorchsThreadCount) {
+TEST(Runtime, RegistrationLeavesLibTorchsThreadCountAlone) {
+  // LibTorch's count is process-wide: a registration runs on it and never changes it.
   const int before = hdmnet::model::runtime_threads();
-  {
-    const hdmnet::model::ScopedThreads guard(before + 1);
-    EXPECT_EQ(hdmnet::model::runtime_threads(), before + 1);
-  }
+  HDMNetRegistration random_weights({"", "cpu", 3});
+  (void)hdmnet::register_scans(random_weights, scene(1), scene(2));
   EXPECT_EQ(hdmnet::model::runtime_threads(), before);
+}
+
+TEST(Runtime, NestedTorchSeedsRestoreInTurn) {
+  torch::manual_seed(5);
+  const auto expected = torch::rand({4});
+  torch::manual_seed(5);
   {
-    const hdmnet::model::ScopedThreads leave(0);
-    EXPECT_EQ(hdmnet::model::runtime_threads(), before);
+    const hdmnet::model::ScopedTorchSeed outer(1);
+    const auto a = torch::rand({4});
+    {
+      const hdmnet::model::ScopedTorchSeed inner(1);  // the same thread may nest guards
+      EXPECT_TRUE(torch::equal(torch::rand({4}), a));
+    }
   }
+  EXPECT_TRUE(torch::equal(torch::rand({4}), expected));
 }
 
 TEST(HDMNetRegistration, FindShippedModelTakesTheFirstFolderThatHasIt) {
@@ -198,7 +210,7 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
   const PointCloud source = scene(1), target = scene(2);
   HDMNetRegistration plain({dir.file("tiny.pt"), "cpu", 4});
-  const RegistrationResult r = plain.register_scans(source, target);
+  const RegistrationResult r = hdmnet::register_scans(plain, source, target);
   ASSERT_TRUE(r.valid) << r.message;  // no threshold stored: nothing declined
   EXPECT_EQ(plain.min_confidence(), 0.0);
   // A threshold above the result's confidence, stored with the model: the same estimate, declined, with the reason.
@@ -207,14 +219,14 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
                                  "{\"min_confidence\": " + std::to_string(t) + ", \"description\": \"by hand\"}");
   HDMNetRegistration calibrated({dir.file("calibrated.pt"), "cpu", 4});
   EXPECT_DOUBLE_EQ(calibrated.min_confidence(), std::stod(std::to_string(t)));
-  const RegistrationResult d = calibrated.register_scans(source, target);
+  const RegistrationResult d = hdmnet::register_scans(calibrated, source, target);
   EXPECT_FALSE(d.valid);
   EXPECT_TRUE(d.declined);
   EXPECT_TRUE(d.T_target_source.isApprox(r.T_target_source, 1e-12));
   EXPECT_NE(d.message.find("below the threshold"), std::string::npos) << d.message;
   EXPECT_NE(d.message.find("by hand"), std::string::npos) << d.message;
   // The caller's threshold wins: 0 never declines.
-  HDMNetRegistration off({dir.file("calibrated.pt"), "cpu", 4, 0, 0.0});
-  EXPECT_TRUE(off.register_scans(source, target).valid);
+  HDMNetRegistration off({dir.file("calibrated.pt"), "cpu", 4, 0.0});
+  EXPECT_TRUE(hdmnet::register_scans(off, source, target).valid);
   EXPECT_THROW(write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("x.pt"), "validity", "{oops"), Error);
 }

@@ -152,7 +152,7 @@ def test_the_robust_mode_is_the_command_line_tools(tmp_path):
                         hdmnet.read_point_cloud(str(tmp_path / "t.bin")), robust=True, seed=2)
     assert r.method == "hdmnet_robust"
     assert "hypotheses" in r.message or "fallback" in r.message, r.message
-    assert "samplings" in r.timings_ms or "method" in r.timings_ms
+    assert r.timings_ms["network"] > 0 and r.timings_ms["end_to_end"] >= r.timings_ms["method"]
     out = json.loads(subprocess.run([cli, "register", str(tmp_path / "s.bin"), str(tmp_path / "t.bin"), "--json",
                                      "--robust", "--seed", "2"], check=True, capture_output=True, text=True).stdout)
     assert out["robust"] and out["method"] == "hdmnet_robust"
@@ -198,6 +198,37 @@ def test_the_gil_is_released_while_registering():
         count += 1
     t.join()
     assert count > 10000, count
+
+
+def test_four_python_threads_sharing_a_registration_give_the_serial_results():
+    """One Registration per method serves 4 Python threads at once (each call releases the GIL): every result is
+    the serial run's, bit for bit. The classical stages run on 1 OpenMP thread (threads=1): Open3D's reductions
+    sum in a varying order on more, serial runs included."""
+    pairs = [(scene(30 + k), transform(4.0 * k, [1.5, -0.5 * k, 0.0])) for k in range(2)]
+    pairs = [(moved(s, np.linalg.inv(T)), s) for s, T in pairs]  # the target is the source moved by T
+    regs = [hdmnet.Registration("hdmnet", seed=4, threads=1),
+            hdmnet.Registration("hdmnet", refine="icp_fast", seed=4, threads=1),
+            hdmnet.Registration("ransac", seed=4, threads=1)]
+    jobs = [(r, p) for r in regs for p in pairs]
+    serial = [r.register(*p) for r, p in jobs]
+    results = [[None] * len(jobs) for _ in range(4)]
+
+    def work(t):
+        for k in range(len(jobs)):
+            j = (k + t) % len(jobs)  # each thread in another order
+            results[t][j] = jobs[j][0].register(*jobs[j][1])
+
+    threads = [threading.Thread(target=work, args=(t,)) for t in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for t in range(4):
+        for j, expected in enumerate(serial):
+            got = results[t][j]
+            assert np.array_equal(got.T_target_source, expected.T_target_source), (t, j)
+            assert got.confidence == expected.confidence and got.valid == expected.valid, (t, j)
+            assert got.message == expected.message, (t, j)
 
 
 def test_real_kitti_pair_with_the_shipped_model():

@@ -11,6 +11,11 @@
 
 namespace hdmnet {
 
+/// Open3D's process-wide log level set to errors only (its warnings, "too few correspondences" and the like, reach
+/// the results as messages instead). For `main` or a module's import (configure_libraries): no call of this library
+/// changes it.
+void quiet_open3d_logging();
+
 /// identity, icp_p2p, icp_p2pl, fgr, ransac (options read through MethodConfig, see docs/guide/evaluating.md).
 void add_classical_methods(MethodRegistry& registry);
 

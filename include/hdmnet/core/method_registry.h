@@ -31,7 +31,9 @@ namespace hdmnet {
 class MethodConfig {
  public:
   PreprocessOptions preprocess;  ///< the dataset's default input (voxel 0.3 m; 16384 KITTI / 8192 nuScenes points)
-  int num_threads = 1;           ///< threads the method may use inside one register_pair call
+  /// OpenMP threads of the method's own work in one register_pair call (Open3D's ICP, FPFH and RANSAC, the
+  /// verification); LibTorch's intra-op count is process-wide, set once (configure_libraries).
+  int num_threads = 1;
   uint64_t seed = 0;
   std::map<std::string, std::string> settings;
 

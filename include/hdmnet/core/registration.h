@@ -7,6 +7,8 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hdmnet/core/point_cloud.h"
 #include "hdmnet/core/preprocess.h"
@@ -37,6 +39,18 @@ struct Verification {
   std::string reason;  ///< why the estimate fails verification; empty when it passes (or was not measured)
 };
 
+/// Where a registration's time went, in milliseconds: typed, so that a front end reads its stages by field. A
+/// method fills the stages it has and leaves 0 where it has none.
+struct Timings {
+  double preprocess_ms = 0;    ///< voxelising and sampling both scans (register_scans; 0 from register_pair)
+  double network_ms = 0;       ///< the network's forward passes (every sampling and yaw hypothesis of the robust mode)
+  double refinement_ms = 0;    ///< ICP after the estimate (hdmnet_icp, hdmnet_icp_fast)
+  double fallback_ms = 0;      ///< the robust mode's RANSAC, when it kept no hypothesis
+  double verification_ms = 0;  ///< the check after the estimate
+  double method_ms = 0;        ///< everything inside register_pair: the stages above but preprocess_ms, and the rest
+  double end_to_end_ms = 0;    ///< preprocess_ms + method_ms (register_scans; method_ms alone from register_pair)
+};
+
 struct RegistrationResult {
   Transform T_target_source = Transform::Identity();
   /// Method-specific confidence in [0, 1] where the method has one (ICP: fitness; RANSAC: inlier ratio; HDMNet:
@@ -46,12 +60,27 @@ struct RegistrationResult {
   /// valid is false, yet T_target_source is the method's estimate, which it declined as untrustworthy (HDMNet: its
   /// confidence is below the model's calibrated threshold). False whenever valid is true.
   bool declined = false;
-  std::string message;        ///< why it is not valid, or notes
-  std::size_t inliers = 0;    ///< correspondences supporting the estimate, where the method counts them
-  double method_time_ms = 0;  ///< time inside register_pair
-  std::map<std::string, double> stage_times_ms;  ///< optional breakdown (features, matching, ...)
-  Verification verification;                     ///< the check after the estimate, where the method ran one
+  std::string message;      ///< why it is not valid, or notes
+  std::size_t inliers = 0;  ///< correspondences supporting the estimate, where the method counts them
+  Timings timings;
+  /// A method's finer stages beyond `timings`, for profiling (FPFH "features", ICP per distance "icp_1.00m", the
+  /// robust mode's "samplings" and "yaw_hypotheses", ...); names differ between methods.
+  std::map<std::string, double> stage_times_ms;
+  Verification verification;  ///< the check after the estimate, where the method ran one
+
+  /// Why the result is not valid (the method declined its estimate or failed); empty when it is valid.
+  std::string reason() const { return valid ? std::string() : message; }
+  /// The method's notes on a valid result (which hypothesis the robust mode kept, say); empty otherwise.
+  std::string note() const { return valid ? message : std::string(); }
 };
+
+/// The timings by name (preprocess, network, refine, fallback, verification, method, end_to_end), in that order, as
+/// the front ends report them (`hdmnet register --json`, Python's Result.timings_ms).
+std::vector<std::pair<std::string, double>> timing_values(const Timings& t);
+
+/// The verification's scalar measurements by name (overlap, constraint, slip_ratio, slip_m, turn_ratio,
+/// turn_deg), in that order, as front ends print them; empty when it was not measured.
+std::vector<std::pair<std::string, double>> verification_values(const Verification& v);
 
 class RegistrationMethod {
  public:
@@ -63,10 +92,19 @@ class RegistrationMethod {
   /// so that a table labelled "HDMNet" holds HDMNet.
   virtual std::string variant() const { return ""; }
   /// How the harness prepares this method's input from a raw scan (voxel size, sample count). The time of this
-  /// step counts in the end-to-end time, not in method_time_ms.
+  /// step counts in the end-to-end time, not in timings.method_ms.
   virtual PreprocessOptions preprocessing() const = 0;
-  /// Estimates T_target_source from two preprocessed clouds. Throws hdmnet::Error on invalid input.
+  /// Estimates T_target_source from two preprocessed clouds. Throws hdmnet::Error on invalid input. Every method of
+  /// this project may be called from several threads at once, on one instance: register_pair changes no state of
+  /// the method and no process-wide setting.
   virtual RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) = 0;
 };
+
+/// The one call to register two raw scans: prepares them as `method` expects (prepare_pair with its
+/// preprocessing(): voxel grid, sampling, the degenerate-cloud check) and registers them, with
+/// timings.preprocess_ms and timings.end_to_end_ms filled. Throws Error when a scan cannot be registered (the message
+/// starts with "source" or "target" for a degenerate one) or the method throws. Safe from any thread, as
+/// register_pair.
+RegistrationResult register_scans(RegistrationMethod& method, const PointCloud& source, const PointCloud& target);
 
 }  // namespace hdmnet

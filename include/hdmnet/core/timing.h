@@ -1,5 +1,5 @@
 // The one wall-clock helper of the project: the stage times that results and reports hold (RegistrationResult's
-// method_time_ms and stage_times_ms, the evaluator's end-to-end times).
+// timings and stage_times_ms, the evaluator's end-to-end times).
 #pragma once
 
 #include <chrono>

@@ -60,8 +60,9 @@ class RobustRegistration : public RegistrationMethod {
   std::string variant() const override { return network_->variant(); }
   /// The network's voxel size without sampling: the method draws its own samplings of the voxelised clouds.
   PreprocessOptions preprocessing() const override;
-  /// Voxelised clouds (prepare_pair with preprocessing()). stage_times_ms: "samplings", "yaw_hypotheses",
-  /// "fallback" (those that ran); `message` names the hypothesis kept, or the fallback and why.
+  /// Voxelised clouds (prepare_pair with preprocessing()). timings: network (samplings and yaw hypotheses),
+  /// fallback, verification; stage_times_ms: "samplings", "yaw_hypotheses" (when they ran) and the fallback's
+  /// stages; `message` names the hypothesis kept, or the fallback and why.
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
 
   const model::HDMNetRegistration& network() const { return *network_; }

@@ -52,7 +52,7 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
                                  const VerificationOptions& options);
 
 /// Verifies `result` (when it holds an estimate: valid or declined) and declines a valid one that fails, with the
-/// reason in its message. stage_times_ms gains "verification".
+/// reason in its message. Its time is added to timings.verification_ms.
 void verify_result(RegistrationResult& result, const PointCloud& source, const PointCloud& target,
                    const VerificationOptions& options);
 

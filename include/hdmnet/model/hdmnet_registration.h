@@ -20,8 +20,7 @@ struct HDMNetRegistrationOptions {
   /// model themselves: find_shipped_model).
   std::string model_path;
   std::string device = "cpu";
-  uint64_t seed = 0;    ///< sampling seed (and the random initialisation when there are no weights)
-  int num_threads = 0;  ///< LibTorch threads during each call (restored after); 0 = leave LibTorch's setting
+  uint64_t seed = 0;  ///< sampling seed (and the random initialisation when there are no weights)
   /// Results whose confidence is below this are declined (valid = false, declined = true, the reason in message).
   /// NaN: the threshold calibrated with the checkpoint (`hdmnet calibrate`; none = never decline); 0: never decline.
   double min_confidence = std::numeric_limits<double>::quiet_NaN();
@@ -86,10 +85,8 @@ class HDMNetRegistration : public RegistrationMethod {
   /// rounding; each is charged an equal share of the call's time.
   std::vector<RegistrationResult> register_sources(const std::vector<PointCloud>& sources, const PointCloud& target,
                                                    std::size_t batch_size = 4);
-  /// Raw scans: voxelise, sample (prepare_pair), register (what a user with two scans calls).
-  RegistrationResult register_scans(const PointCloud& source, const PointCloud& target);
-  /// register_scans plus what the network saw and matched (its input, keypoints of layers 1-3, the coarse
-  /// correspondences with their confidences), in the scans' coordinates: for pictures.
+  /// hdmnet::register_scans (core/registration.h) plus what the network saw and matched (its input, keypoints of layers
+  /// 1-3, the coarse correspondences with their confidences), in the scans' coordinates: for pictures.
   RegistrationDetails register_scans_detailed(const PointCloud& source, const PointCloud& target);
 
   /// True when the weights come from a trained checkpoint.

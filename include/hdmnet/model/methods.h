@@ -13,8 +13,8 @@ HDMNetRegistrationOptions registration_options(MethodConfig& config);
 }  // namespace model
 
 /// Adds "hdmnet". Options: hdmnet.model (a checkpoint; empty = random weights, with a warning on stderr),
-/// hdmnet.device (cpu, or cuda with a CUDA LibTorch). MethodConfig::num_threads is LibTorch's thread count during
-/// each registration (restored after), MethodConfig::seed the sampling seed.
+/// hdmnet.device (cpu, or cuda with a CUDA LibTorch). MethodConfig::seed is the sampling seed; LibTorch's thread
+/// count is the process's (configure_libraries).
 void add_model_methods(MethodRegistry& registry);
 
 }  // namespace hdmnet

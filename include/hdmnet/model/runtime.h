@@ -1,5 +1,6 @@
-// LibTorch's process-wide settings. A program sets them once in `main` (configure_runtime); library code changes
-// them only inside a scoped guard that restores them (no hidden global state). Light header: no torch.
+// LibTorch's process-wide settings. A program sets them once, in `main` or at a module's import (configure_runtime);
+// library calls never change them, so that registrations may run from several threads at once. Light header: no
+// torch.
 #pragma once
 
 #include <cstdint>
@@ -7,27 +8,17 @@
 
 namespace hdmnet::model {
 
-/// Sets LibTorch's intra-op thread count (it defaults to 1 on this class of machine) and one inter-op thread.
-/// threads <= 0 = every core. For `main`.
+/// Sets LibTorch's intra-op thread count (it may default to 1, e.g. in a container limited to a few cores) and one
+/// inter-op thread. threads <= 0 = every core. For `main` or a module's import, before the first registration: a
+/// thread that has already run LibTorch's work may keep the count it started with.
 void configure_runtime(int threads);
 /// LibTorch's current intra-op thread count.
 int runtime_threads();
 
-/// LibTorch's intra-op thread count set to `threads` for the guard's lifetime, then restored. threads <= 0 leaves
-/// it as it is.
-class ScopedThreads {
- public:
-  explicit ScopedThreads(int threads);
-  ~ScopedThreads();
-  ScopedThreads(const ScopedThreads&) = delete;
-  ScopedThreads& operator=(const ScopedThreads&) = delete;
-
- private:
-  int previous_ = 0;
-};
-
-/// LibTorch's default CPU generator seeded with `seed` for the guard's lifetime (weight initialisation, dropout,
-/// randperm draw from it), then put back in the state it had: a caller's own random stream is not disturbed.
+/// LibTorch's default CPU generator seeded with `seed` for the guard's lifetime, then put back in the state it had:
+/// for a module's weight initialisation, which LibTorch draws from that generator only. Guards in several threads
+/// take turns (a process-wide lock), so that each initialisation sees its own seed; hold one only while modules
+/// are built.
 class ScopedTorchSeed {
  public:
   explicit ScopedTorchSeed(uint64_t seed);
