@@ -11,6 +11,11 @@ add_library(hdmnet_sim
   route.cpp
   objects.cpp
   world.cpp
+  world_scene_params.cpp
+  world_roads.cpp
+  world_placement.cpp
+  world_scenes.cpp
+  world_terrain.cpp
   scan.cpp
   realism.cpp
   bev.cpp

@@ -101,6 +101,35 @@ TEST(Simulate, SameSeedGivesByteIdenticalFilesWhateverTheThreads) {
   EXPECT_NE(dataset_hash(all_files(c.path())), dataset_hash(fa));
 }
 
+TEST(Simulate, EverySceneTypeGivesTheSameBytesAsWhenThisTestWasWritten) {
+  // The simulator's output pinned per scene type (seed 11, 2 frames, scans and poses): a change to the world
+  // builder or the scanner that was meant to be a pure refactoring keeps these. A change on purpose updates them
+  // from the failure's message (and makes earlier simulated datasets differ from new ones of the same seed).
+  const std::map<std::string, uint64_t> expected = {{"urban", 2662649283281270176ull},
+                                                    {"residential", 6277223400820414521ull},
+                                                    {"highway", 1008104842824308853ull},
+                                                    {"rural", 14099162832529473877ull}};
+  for (const auto& [scene, hash] : expected) {
+    hdmnet::test::TempDir dir;
+    SimulateOptions o;
+    o.out_dir = dir.path().string();
+    o.sequences = {0};
+    o.frames = 2;
+    o.seed = 11;
+    o.scene = scene;
+    o.threads = 2;
+    simulate_dataset(o);
+    std::map<std::string, std::string> files = all_files(dir.path());
+    for (auto it = files.begin(); it != files.end();)  // simulation.json names the version that wrote it
+      it = it->first.find("velodyne") == std::string::npos && it->first.find("poses") == std::string::npos
+               ? files.erase(it)
+               : std::next(it);
+    ASSERT_EQ(files.size(), 3u) << scene;  // two scans and the poses
+    EXPECT_EQ(dataset_hash(files), hash) << scene << ": the simulated bytes changed (now " << dataset_hash(files)
+                                         << "ull)";
+  }
+}
+
 TEST(Simulate, KittiReaderGivesTheExactPosesAndPairsAlignStaticGeometry) {
   hdmnet::test::TempDir dir;
   SimulateOptions o;
