@@ -5,6 +5,7 @@ add_library(hdmnet_eval
   records.cpp
   calibration.cpp
   evaluate.cpp
+  run_evaluation.cpp
 )
 target_link_libraries(hdmnet_eval
   PUBLIC hdmnet_core hdmnet_data

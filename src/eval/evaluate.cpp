@@ -1,7 +1,8 @@
+// The evaluation harness's pairs, reports, shard merging and run comparison (include/hdmnet/eval/evaluate.h); the
+// run itself is run_evaluation.cpp.
 #include "hdmnet/eval/evaluate.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "eval_internal.h"
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
@@ -22,19 +24,20 @@
 namespace hdmnet {
 
 namespace fs = std::filesystem;
-using json = nlohmann::ordered_json;
+using eval_detail::json;
 
 // ---------------------------------------------------------------------------------------------------------------
 // Pairs
 
-namespace {
+namespace eval_detail {
 int resolved_gap(const DatasetOptions& o) {  // the data library's default, not a second copy of it
   DatasetSpec spec;
   spec.format = parse_dataset_format(o.dataset);
   spec.gap = o.gap;
   return spacing_of(spec);
 }
-}  // namespace
+}  // namespace eval_detail
+using namespace eval_detail;  // the helpers the run shares (eval_internal.h)
 
 std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
   if (o.root.empty()) throw Error("the dataset root (--root) is required");
@@ -97,7 +100,7 @@ uint64_t eval_pair_seed(const std::string& id, uint64_t seed) {
 // ---------------------------------------------------------------------------------------------------------------
 // Reports
 
-namespace {
+namespace eval_detail {
 
 const char* voxel_mode_name(VoxelMode m) { return m == VoxelMode::kCentroid ? "centroid" : "first"; }
 
@@ -197,7 +200,7 @@ json without(json j, std::initializer_list<const char*> keys) {
 }
 
 // The first key where two option objects differ, for an error message.
-std::string first_difference(const json& a, const json& b, const std::string& prefix = "") {
+std::string first_difference(const json& a, const json& b, const std::string& prefix) {
   if (a.is_object() && b.is_object()) {
     for (auto it = a.begin(); it != a.end(); ++it) {
       if (!b.contains(it.key())) return prefix + it.key() + " (only in one)";
@@ -235,301 +238,10 @@ RecallCurveOptions curves_of(const json& o) {
   return c;
 }
 
-const char* kOutputs[] = {"pairs.csv",      "summary.json",   "table.md",         "options.json",
-                          "recall_rte.png", "recall_rre.png", "recall_curves.png"};
+const char* const kOutputs[] = {"pairs.csv",      "summary.json",   "table.md",         "options.json",
+                                "recall_rte.png", "recall_rre.png", "recall_curves.png"};
 
-bool same_preprocessing(const PreprocessOptions& a, const PreprocessOptions& b) {
-  return a.voxel_size_m == b.voxel_size_m && a.voxel_mode == b.voxel_mode && a.num_points == b.num_points;
-}
-
-std::string status_line(const std::vector<std::string>& methods, const std::map<std::string, std::size_t>& done,
-                        const std::map<std::string, std::size_t>& ok) {
-  // Compact, so that the bar fits a terminal line with five methods: "recall% icp_p2p 14 icp_p2pl 33 ...".
-  std::string s = "recall%";
-  for (const auto& m : methods) {
-    const std::size_t n = done.count(m) ? done.at(m) : 0;
-    char buf[96];
-    if (n)
-      std::snprintf(buf, sizeof buf, " %s %.0f", m.c_str(),
-                    100.0 * static_cast<double>(ok.at(m)) / static_cast<double>(n));
-    else
-      std::snprintf(buf, sizeof buf, " %s -", m.c_str());
-    s += buf;
-  }
-  return s;
-}
-
-}  // namespace
-
-// ---------------------------------------------------------------------------------------------------------------
-// Running
-
-EvalReport run_evaluation(const EvalOptions& o, const MethodRegistry& registry) {
-  if (o.methods.empty()) throw Error("no methods given (--methods)");
-  if (o.out_dir.empty()) throw Error("no output folder given (--out)");
-  if (o.threads < 1) throw Error("--threads must be >= 1, got " + std::to_string(o.threads));
-  if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
-    throw Error("invalid shard " + std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count));
-  {
-    std::set<std::string> seen;
-    for (const auto& m : o.methods)
-      if (!seen.insert(m).second) throw Error("method '" + m + "' is listed twice in --methods");
-  }
-  // Method options must name a selected method: "ransac.max_iterations=..." without ransac is a mistake.
-  std::map<std::string, std::map<std::string, std::string>> settings;
-  for (const auto& [key, value] : o.method_options) {
-    const auto dot = key.find('.');
-    if (dot == std::string::npos || dot == 0 || dot + 1 == key.size())
-      throw Error("method option '" + key + "' must be METHOD.KEY=VALUE (e.g. ransac.max_iterations=50000)");
-    const std::string method = key.substr(0, dot);
-    if (std::find(o.methods.begin(), o.methods.end(), method) == o.methods.end())
-      throw Error("method option '" + key + "' is for '" + method + "', which is not among --methods");
-    settings[method][key.substr(dot + 1)] = value;
-  }
-
-  // Build the methods first: an unknown method or option fails before any work.
-  std::vector<std::unique_ptr<RegistrationMethod>> methods;
-  json method_options = json::object(), method_labels = json::object();
-  for (const auto& name : o.methods) {
-    MethodConfig config;
-    config.preprocess = o.preprocess;
-    config.num_threads = o.threads;
-    config.seed = o.seed;
-    config.settings = settings[name];
-    methods.push_back(registry.create(name, config));
-    if (methods.back()->name() != name)
-      throw Error("method '" + name + "' reports its name as '" + methods.back()->name() + "'");
-    method_options[name] = config.resolved();
-    const std::string variant = methods.back()->variant();  // a network's ablation or HRegNet mode, named
-    method_labels[name] = registry.label(name) + (variant.empty() ? "" : " (" + variant + ")");
-  }
-
-  std::vector<ScanPair> all_pairs = load_eval_pairs(o.data);
-  const std::size_t num_total = all_pairs.size();
-  if (o.limit > 0 && all_pairs.size() > o.limit) all_pairs.resize(o.limit);
-  std::vector<ScanPair> pairs;
-  for (std::size_t k = 0; k < all_pairs.size(); ++k)
-    if (static_cast<int>(k % static_cast<std::size_t>(o.shard_count)) == o.shard_index) pairs.push_back(all_pairs[k]);
-  if (pairs.empty())
-    throw Error("shard " + std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count) + " has no pairs (" +
-                std::to_string(all_pairs.size()) + " pairs in all)");
-
-  // The resolved options: saved beside the results, and the test of whether an existing OUTDIR can be resumed.
-  json options;
-  options["command"] = "eval";
-  options["hdmnet_version"] = HDMNET_VERSION;
-  options["dataset"] = {
-      {"dataset", o.data.dataset},
-      {"root", fs::absolute(o.data.root).lexically_normal().string()},
-      {"pairs_dir",
-       o.data.pairs_dir.empty() ? std::string() : fs::absolute(o.data.pairs_dir).lexically_normal().string()},
-      {"sequences", o.data.dataset == "kitti" ? o.data.sequences : std::string()},
-      {"gap", o.data.pairs_dir.empty() ? resolved_gap(o.data) : 0},
-      {"split", o.data.dataset == "nuscenes" && !o.data.pairs_dir.empty() ? o.data.split : std::string()},
-      {"nuscenes_version",
-       o.data.dataset == "nuscenes" && o.data.pairs_dir.empty() ? o.data.nuscenes_version : std::string()}};
-  // Only when given: the outputs of runs from before the option resume as they were.
-  if (o.data.min_gap > 0 && o.data.pairs_dir.empty()) options["dataset"]["min_gap"] = o.data.min_gap;
-  options["num_pairs_total"] = num_total;
-  options["limit"] = o.limit;
-  options["shard"] = {{"index", o.shard_index}, {"count", o.shard_count}};
-  options["num_pairs_shard"] = pairs.size();
-  options["methods"] = o.methods;
-  options["method_labels"] = method_labels;
-  options["method_options"] = method_options;
-  options["preprocess"] = {{"voxel_size_m", o.preprocess.voxel_size_m},
-                           {"voxel_mode", voxel_mode_name(o.preprocess.voxel_mode)},
-                           {"num_points", o.preprocess.num_points}};
-  options["seed"] = o.seed;
-  options["drop_non_finite"] = o.drop_non_finite;
-  if (o.source_yaw_deg != 0) options["source_yaw_deg"] = o.source_yaw_deg;  // absent when 0: older runs resume
-  options["success_criteria"] = {{"max_rte_m", o.criteria.max_rte_m}, {"max_rre_deg", o.criteria.max_rre_deg}};
-  options["recall_curves"] = {
-      {"max_rte_m", o.curves.max_rte_m}, {"max_rre_deg", o.curves.max_rre_deg}, {"steps", o.curves.steps}};
-  options["threads"] = o.threads;
-  options["title"] = o.title;
-  options["out_dir"] = fs::absolute(o.out_dir).lexically_normal().string();
-
-  fs::create_directories(o.out_dir);
-  const fs::path out(o.out_dir);
-  const std::string options_path = (out / "options.json").string();
-  if (o.overwrite) {
-    for (const char* f : kOutputs) fs::remove(out / f);
-  } else if (fs::exists(options_path)) {
-    // Resuming: everything that changes a record must match; methods may be added (their records are computed).
-    const json old = read_json(options_path);
-    const auto keys = {"methods", "method_labels", "method_options", "threads", "title", "out_dir", "hdmnet_version"};
-    std::string diff = first_difference(without(old, keys), without(options, keys));
-    for (const auto& m : o.methods)
-      if (diff.empty() && old.contains("method_options") && old["method_options"].contains(m))
-        diff = first_difference(old["method_options"][m], options["method_options"][m], "method_options." + m + ".");
-    if (!diff.empty())
-      throw Error(o.out_dir + " holds a run with other options (" + diff +
-                  "): use another --out, or --overwrite to start afresh");
-  } else if (fs::exists(out / "pairs.csv")) {
-    throw Error(o.out_dir + " has a pairs.csv but no options.json: use another --out, or --overwrite");
-  }
-  write_file_atomically(options_path, options.dump(2) + "\n");
-
-  PairsCsvAppender csv((out / "pairs.csv").string());
-  std::set<std::string> job_ids;
-  for (const auto& p : pairs) job_ids.insert(p.id);
-  std::set<std::pair<std::string, std::string>> done;
-  std::vector<PairRecord> records;
-  std::map<std::string, std::size_t> n_done, n_ok;
-  for (const auto& r : csv.existing()) {
-    if (!job_ids.count(r.id) || std::find(o.methods.begin(), o.methods.end(), r.method) == o.methods.end()) continue;
-    if (!done.insert({r.id, r.method}).second) continue;  // a duplicate row (two runs resumed at once): keep the first
-    records.push_back(r);
-    n_done[r.method]++;
-    n_ok[r.method] += to_pair_error(r).success && r.valid ? 1 : 0;
-  }
-  EvalReport report;
-  report.pairs = pairs.size();
-  report.rows_resumed = records.size();
-
-  ReadOptions ro;
-  ro.non_finite = o.drop_non_finite ? NonFinitePolicy::kDrop : NonFinitePolicy::kError;
-  // The bar counts the pairs with work left, so that a resumed run's rate and ETA are not flattered by skipped pairs.
-  std::size_t pairs_todo = 0;
-  for (const ScanPair& p : pairs)
-    for (const auto& m : o.methods)
-      if (!done.count({p.id, m})) {
-        ++pairs_todo;
-        break;
-      }
-  std::unique_ptr<ProgressBar> bar;
-  if (o.progress && pairs_todo > 0) bar = std::make_unique<ProgressBar>("eval", pairs_todo);
-  std::size_t pairs_done = 0;
-
-  auto record_failure = [&](const ScanPair& p, std::size_t m, const std::string& why, double e2e_ms) {
-    PairRecord r;
-    r.id = p.id;
-    r.method = o.methods[m];
-    r.error = why;
-    r.time_end_to_end_ms = e2e_ms;
-    csv.append(r);
-    records.push_back(r);
-    n_done[r.method]++;
-    n_ok[r.method] += 0;
-    ++report.rows_run;
-  };
-
-  for (const ScanPair& p : pairs) {
-    std::vector<std::size_t> needed;
-    for (std::size_t m = 0; m < methods.size(); ++m)
-      if (!done.count({p.id, o.methods[m]})) needed.push_back(m);
-    if (needed.empty()) continue;
-    {
-      const auto t_read = std::chrono::steady_clock::now();
-      PointCloud source_raw, target_raw;
-      std::string read_error;
-      try {
-        source_raw = read_point_cloud(p.source_path, ro);
-        target_raw = read_point_cloud(p.target_path, ro);
-      } catch (const std::exception& e) {
-        read_error = std::string("reading the scans: ") + e.what();
-      }
-      const double read_ms = ms_since(t_read);
-      // --source-yaw-deg: the source turned about its sensor's vertical axis, so the ground truth becomes
-      // T_target_source * Rz(yaw)^-1 (a test of how far the methods depend on the relative yaw).
-      Transform T_gt = p.T_target_source;
-      if (o.source_yaw_deg != 0 && read_error.empty()) {
-        Transform Rz = Transform::Identity();
-        Rz.linear() = rotation_from_ypr(o.source_yaw_deg * M_PI / 180.0, 0, 0);
-        source_raw = transformed(source_raw, Rz);
-        T_gt = p.T_target_source * Rz.inverse();
-      }
-      if (!read_error.empty()) {
-        for (std::size_t m : needed) record_failure(p, m, read_error, std::numeric_limits<double>::quiet_NaN());
-      } else {
-        // Methods sharing a preprocessing share its result; each is charged its full time (read included).
-        struct Prepared {
-          PreprocessOptions options;
-          PointCloud source, target;
-          double ms = 0;
-          std::string error;
-        };
-        std::vector<Prepared> prepared;
-        const uint64_t seed = eval_pair_seed(p.id, o.seed);
-        for (std::size_t m : needed) {
-          const PreprocessOptions po = methods[m]->preprocessing();
-          auto it = std::find_if(prepared.begin(), prepared.end(),
-                                 [&](const Prepared& x) { return same_preprocessing(x.options, po); });
-          if (it == prepared.end()) {
-            Prepared x;
-            x.options = po;
-            const auto t0 = std::chrono::steady_clock::now();
-            try {
-              PreprocessOptions s = po;
-              s.seed = seed;  // the pair's own seeds, so that its samples do not depend on the order of pairs
-              PreparedPair prepared_pair = prepare_pair(source_raw, target_raw, s);
-              x.source = std::move(prepared_pair.source);
-              x.target = std::move(prepared_pair.target);
-            } catch (const std::exception& e) {
-              x.error = std::string("preprocessing (voxel ") + std::to_string(po.voxel_size_m) + " m): " + e.what();
-            }
-            x.ms = ms_since(t0);
-            prepared.push_back(std::move(x));
-            it = prepared.end() - 1;
-          }
-          if (!it->error.empty()) {
-            record_failure(p, m, it->error, std::numeric_limits<double>::quiet_NaN());
-            continue;
-          }
-          PairRecord r;
-          r.id = p.id;
-          r.method = o.methods[m];
-          const auto t0 = std::chrono::steady_clock::now();
-          try {
-            const RegistrationResult res = methods[m]->register_pair(it->source, it->target);
-            r.time_method_ms = ms_since(t0);
-            r.valid = res.valid;
-            r.confidence = res.confidence;
-            r.inliers = res.inliers;
-            r.overlap = res.verification.overlap;
-            r.constraint = res.verification.constraint;
-            r.slip_ratio = res.verification.slip_ratio;
-            r.turn_ratio = res.verification.turn_ratio;
-            if (res.valid || res.declined) {
-              // A declined estimate keeps its errors, so that the validity flag itself can be scored; it counts
-              // as a failure all the same (to_pair_error).
-              const PairError e = evaluate_pair(res.T_target_source, T_gt, o.criteria);
-              r.rte_m = e.rte_m;
-              r.rre_deg = e.rre_deg;
-              r.success = res.valid && e.success;
-              r.has_estimate = true;
-              r.T_target_source = res.T_target_source;
-              if (!res.valid) r.error = res.message;
-              if (res.valid) r.note = res.message;
-            } else {
-              r.error = res.message.empty() ? "the method returned no estimate" : res.message;
-            }
-          } catch (const std::exception& e) {
-            r.time_method_ms = ms_since(t0);
-            r.valid = false;
-            r.error = e.what();
-          }
-          r.time_end_to_end_ms = read_ms + it->ms + r.time_method_ms;
-          csv.append(r);
-          records.push_back(r);
-          n_done[r.method]++;
-          n_ok[r.method] += r.success ? 1 : 0;
-          ++report.rows_run;
-        }
-      }
-    }
-    ++pairs_done;
-    if (bar) bar->update(pairs_done, status_line(o.methods, n_done, n_ok));
-  }
-  if (bar) bar->finish(status_line(o.methods, n_done, n_ok));
-
-  report.complete = records.size() == pairs.size() * methods.size();
-  report.summaries = summarize_records(records, o.methods, labels_of(options, o.methods), o.criteria, o.curves);
-  write_reports(o.out_dir, report.summaries, options, pairs.size(), report.complete, o.curves, o.plots,
-                report.table_markdown);
-  return report;
-}
+}  // namespace eval_detail
 
 // ---------------------------------------------------------------------------------------------------------------
 // Merging
