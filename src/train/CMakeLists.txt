@@ -1,6 +1,10 @@
 # hdmnet_train: the three training stages, checkpoints and resume, data-parallel training over c10d Gloo.
 add_library(hdmnet_train
   trainer.cpp
+  train_options.cpp
+  trainer_step.cpp
+  trainer_checkpoint.cpp
+  trainer_validation.cpp
   distributed.cpp
   training_curves.cpp
 )

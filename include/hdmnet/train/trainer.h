@@ -3,7 +3,6 @@
 #pragma once
 
 #include <array>
-#include <chrono>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -13,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hdmnet/core/timing.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/model/options.h"
 #include "hdmnet/train/distributed.h"
@@ -136,7 +136,7 @@ class PhaseClock {
 
  private:
   std::vector<std::pair<std::string, double>> seconds_;
-  std::chrono::steady_clock::time_point last_;
+  SteadyClock::time_point last_;
 };
 
 /// Where a training step's time goes (Trainer::benchmark): mean seconds per step by phase, in step order:

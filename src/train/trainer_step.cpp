@@ -1,0 +1,169 @@
+// One training step: batches from the loader's samples (augmented), the losses, the update. (Trainer::State,
+// src/train/trainer_state.h)
+#include "trainer_state.h"
+
+namespace hdmnet::train {
+
+namespace fs = std::filesystem;
+
+namespace trainer_detail {
+
+torch::Tensor cloud_tensor(const PointCloud& c) {
+  return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {static_cast<int64_t>(c.size()), 3},
+                          torch::kFloat)
+      .clone();
+}
+
+void augment(PairSample& s, const TrainOptions& o, int epoch) {
+  if (o.augment_reverse && Rng(pair_seed(o.seed ^ 0x5A5A5A5Aull, epoch, s.pair_index, 3)).uniform(0, 1) < 0.5) {
+    std::swap(s.source, s.target);
+    s.T_target_source = s.T_target_source.inverse();
+  }
+  if (o.augment_yaw_deg <= 0 && o.augment_tilt_deg <= 0) return;
+  Rng rng(pair_seed(o.seed ^ 0xA5A5A5A5ull, epoch, s.pair_index, 2));
+  const double d2r = M_PI / 180.0;
+  Transform A = Transform::Identity();
+  A.linear() = rotation_from_ypr(rng.uniform(-o.augment_yaw_deg, o.augment_yaw_deg) * d2r,
+                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r,
+                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r);
+  s.source = transformed(s.source, A);
+  s.T_target_source = s.T_target_source * A.inverse();
+}
+
+Batch make_batch(std::vector<PairSample>& samples, const torch::Device& device) {
+  Batch b;
+  std::vector<torch::Tensor> src, tgt, R, t;
+  for (auto& s : samples) {
+    src.push_back(cloud_tensor(s.source));
+    tgt.push_back(cloud_tensor(s.target));
+    Eigen::Matrix<float, 3, 3, Eigen::RowMajor> Rm = s.T_target_source.linear().cast<float>();
+    R.push_back(torch::from_blob(Rm.data(), {3, 3}, torch::kFloat).clone());
+    const Eigen::Vector3f tv = s.T_target_source.translation().cast<float>();
+    t.push_back(torch::tensor({tv.x(), tv.y(), tv.z()}));
+    b.ids.push_back(s.id);
+  }
+  b.source = torch::stack(src).to(device);
+  b.target = torch::stack(tgt).to(device);
+  b.R = torch::stack(R).to(device);
+  b.t = torch::stack(t).to(device);
+  return b;
+}
+
+Transform to_transform(const torch::Tensor& R, const torch::Tensor& t) {
+  const auto Rc = R.to(torch::kDouble).contiguous(), tc = t.to(torch::kDouble).contiguous();
+  Transform T = Transform::Identity();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) T.linear()(i, j) = Rc[i][j].item<double>();
+    T.translation()(i) = tc[i].item<double>();
+  }
+  return T;
+}
+
+}  // namespace trainer_detail
+
+using namespace trainer_detail;
+
+double Trainer::State::lr_for_epoch(int e) const {
+  return o.lr * std::pow(o.lr_gamma, o.lr_step_epochs > 0 ? e / o.lr_step_epochs : 0);
+}
+
+void Trainer::State::set_lr(double lr) {
+  for (auto& g : optimizer->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+}
+
+void Trainer::State::set_modes() {
+  net->train();
+  if (o.freeze_batch_norm) {
+    for (auto& m : net->modules(/*include_self=*/false))
+      if (dynamic_cast<torch::nn::BatchNorm1dImpl*>(m.get())) m->eval();
+  }
+  if (o.stage != Stage::kDetector && !detector_learns())  // the paper freezes the detector in stages 1b and 2
+    for (auto& m : net->pyramid()->named_children())
+      if (m.key().rfind("detector", 0) == 0) m.value()->eval();
+}
+
+torch::Tensor Trainer::State::loss_of(const Batch& b, HDMNetOutput* out_full, PhaseClock* clock) {
+  auto mark = [clock](const char* phase) {
+    if (clock) clock->mark(phase);
+  };
+  torch::Tensor loss;
+  // The chamfer and the contrastive losses differentiate the same ground-truth nearest pairs: found once when both
+  // run.
+  const bool nce = o.descriptor_loss == "nce";
+  auto shared_neighbours = [&](const model::PyramidOutput& s, const model::PyramidOutput& t, bool both_run) {
+    return both_run ? std::optional(model::ground_truth_neighbours(s, t, b.R, b.t)) : std::nullopt;
+  };
+  if (o.stage == Stage::kFull) {
+    *out_full = net->forward(b.source, b.target, clock ? std::function<void(const char*)>(mark) : nullptr);
+    const auto& s = out_full->source;
+    const auto& t = out_full->target;
+    const auto nn = shared_neighbours(s, t, detector_learns() && nce && o.full_matching_weight > 0);
+    const auto* shared = nn ? &*nn : nullptr;
+    loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
+    if (o.full_matching_weight > 0) loss = loss + o.full_matching_weight * descriptor_loss(s, t, b, shared);
+    if (detector_learns())
+      loss = loss + o.detector_loss_weight * model::probabilistic_chamfer_loss(s, t, b.R, b.t, shared);
+    if (o.coarse_position_weight > 0 || o.coarse_confidence_weight > 0) {
+      const auto c = model::correspondence_loss(out_full->steps[2], b.R, b.t);
+      loss = loss + o.coarse_position_weight * c.position + o.coarse_confidence_weight * c.confidence;
+    }
+  } else {
+    std::tie(out_full->source, out_full->target) = net->features(b.source, b.target);
+    mark("pyramid");
+    const auto& s = out_full->source;
+    const auto& t = out_full->target;
+    const auto nn = shared_neighbours(s, t, o.stage == Stage::kDescriptor && nce);
+    const auto* shared = nn ? &*nn : nullptr;
+    loss = model::probabilistic_chamfer_loss(s, t, b.R, b.t, shared);
+    if (o.stage == Stage::kDescriptor) loss = loss + descriptor_loss(s, t, b, shared);
+  }
+  mark("loss");
+  return loss;
+}
+
+std::vector<PairSample> Trainer::State::next_samples(std::size_t per_epoch) {
+  std::vector<PairSample> samples;
+  while (samples.size() < static_cast<std::size_t>(o.batch_size) && position + samples.size() < per_epoch) {
+    auto sample = train_loader->next();
+    if (!sample) break;
+    augment(*sample, o, epoch);
+    samples.push_back(std::move(*sample));
+  }
+  return samples;
+}
+
+Trainer::State::StepResult Trainer::State::train_step(std::vector<PairSample>& samples, PhaseClock* clock) {
+  auto mark = [clock](const char* phase) {
+    if (clock) clock->mark(phase);
+  };
+  const Batch b = make_batch(samples, device);
+  if (dist) dist->broadcast_from_rank0(buffers);  // BN statistics as rank 0's, as PyTorch DDP does
+  mark("batch");
+  optimizer->zero_grad();
+  HDMNetOutput out;
+  auto loss = loss_of(b, &out, clock);
+  loss.backward();
+  mark("backward");
+  if (dist) {
+    std::vector<torch::Tensor> grads;
+    for (auto& p : trainable)
+      if (p.grad().defined()) grads.push_back(p.grad());
+    dist->all_reduce_mean(grads);
+    mark("all-reduce");
+  }
+  StepResult r;
+  if (o.grad_clip_norm > 0) r.grad_norm = torch::nn::utils::clip_grad_norm_(trainable, o.grad_clip_norm);
+  optimizer->step();
+  r.loss = loss.item<double>();
+  mark("optimizer");
+  return r;
+}
+
+torch::Tensor Trainer::State::descriptor_loss(const model::PyramidOutput& s, const model::PyramidOutput& t,
+                                              const Batch& b, const model::PyramidNeighbours* neighbours) {
+  if (o.descriptor_loss == "nce")
+    return model::contrastive_descriptor_loss(s, t, b.R, b.t, /*radius_m=*/1.0, /*temperature=*/1.0, neighbours);
+  return model::matching_loss(s, t, b.R, b.t, {o.matching_temperature});
+}
+
+}  // namespace hdmnet::train
