@@ -9,6 +9,7 @@
 #include "hdmnet/classical/features.h"
 #include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/methods.h"
+#include "hdmnet/classical/registry.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/preprocess.h"
 
@@ -80,4 +81,11 @@ BENCHMARK_CAPTURE(BM_Method, icp_p2pl, "icp_p2pl")->Unit(benchmark::kMillisecond
 BENCHMARK_CAPTURE(BM_Method, fgr, "fgr")->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Method, ransac, "ransac")->Unit(benchmark::kMillisecond);
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  hdmnet::quiet_open3d_logging();  // Open3D's process-wide log level, once, as the hdmnet tool's main sets it
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -8,13 +8,13 @@
 
 #include <torch/csrc/autograd/profiler_legacy.h>
 
-#include <chrono>
 #include <filesystem>
 #include <map>
 #include <thread>
 
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/timing.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet.h"
 #include "hdmnet/model/ops/kabsch.h"
@@ -158,14 +158,13 @@ static void BM_HDMNetForward_Shipped(benchmark::State& state) {
   const auto src = cloud_tensor(kScan, 1, n, 1), tgt = cloud_tensor(kScan2, 2, n, 2);
   torch::InferenceMode guard;
   std::map<std::string, double> part_s;
-  auto last = std::chrono::steady_clock::now();
+  auto last = hdmnet::SteadyClock::now();
   const auto finished = [&](const char* part) {
-    const auto now = std::chrono::steady_clock::now();
-    part_s[part] += std::chrono::duration<double>(now - last).count();
-    last = now;
+    part_s[part] += hdmnet::seconds_since(last);
+    last = hdmnet::SteadyClock::now();
   };
   for (auto _ : state) {
-    last = std::chrono::steady_clock::now();
+    last = hdmnet::SteadyClock::now();
     benchmark::DoNotOptimize(net->forward(src, tgt, finished));
   }
   for (const auto& [part, s] : part_s) state.counters[part + "_ms"] = 1e3 * s / static_cast<double>(state.iterations());

@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
     }
   }
   model::configure_runtime(threads);
+  quiet_open3d_logging();
   // Allocations kept for reuse, as `hdmnet` keeps them (fresh memory is slow to touch here: docs/design/model.md).
   mallopt(M_MMAP_MAX, 0);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);

@@ -6,11 +6,11 @@
 #include <malloc.h>
 #include <torch/torch.h>
 
-#include <chrono>
 #include <cstdio>
 #include <functional>
 #include <string>
 
+#include "hdmnet/core/timing.h"
 #include "hdmnet/model/ops/attention_pool.h"
 #include "hdmnet/model/ops/batch_norm_relu.h"
 #include "hdmnet/model/ops/max_over.h"
@@ -20,9 +20,9 @@ using namespace hdmnet::model;
 
 namespace {
 double time_ms(const std::function<void()>& f) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = hdmnet::SteadyClock::now();
   f();
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return hdmnet::ms_since(t0);
 }
 
 // Best of `reps` alternated runs of each arm.

@@ -1,6 +1,5 @@
 #include "hdmnet/classical/icp.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 
@@ -71,7 +70,7 @@ RegistrationResult run_icp(const open3d::geometry::PointCloud& source, const ope
 
 RegistrationResult icp(const PointCloud& source, const PointCloud& target, const Transform& T_init,
                        const IcpOptions& options, IcpKind kind) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = SteadyClock::now();
   check_options(options, kind != IcpKind::kPoint);
   const ScopedOpenMPThreads threads(options.num_threads);
   const auto src = to_open3d(source, "ICP source cloud");
@@ -104,7 +103,7 @@ RegistrationResult icp_generalized(const PointCloud& source, const PointCloud& t
 RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const PointCloud& target,
                                                  const Transform& T_init_target_source,
                                                  const std::vector<double>& distances_m, const IcpOptions& base) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = SteadyClock::now();
   if (distances_m.empty()) throw Error("multi-scale ICP needs at least one correspondence distance");
   for (double d : distances_m) check_positive(d, "multi-scale ICP correspondence distance");
   check_options(base, true);
@@ -117,7 +116,7 @@ RegistrationResult icp_point_to_plane_multiscale(const PointCloud& source, const
   result.T_target_source = T_init_target_source;
   std::map<std::string, double> stages;
   for (double d : distances_m) {
-    const auto ts = std::chrono::steady_clock::now();
+    const auto ts = SteadyClock::now();
     RegistrationResult stage = run_icp(*src, *tgt, result.T_target_source, d, base, IcpKind::kPlane);
     char key[32];
     std::snprintf(key, sizeof key, "icp_%.2fm", d);

@@ -97,15 +97,15 @@ class FgrMethod final : public RegistrationMethod {
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     const ScopedOpenMPThreads threads(common_.num_threads);
-    // FGR samples tuples with Open3D's global generator: seed it from the pair so that results do not depend on
-    // the order of pairs (single-threaded runs are then reproducible), and take turns with other threads' calls.
-    const auto turn = open3d_random_turn();
-    open3d::utility::random::Seed(content_seed(source, target, 0));
     auto src = to_open3d(source, "FGR source cloud");
     auto tgt = to_open3d(target, "FGR target cloud");
     const auto fs = fpfh(*src, options_.features);
     const auto ft = fpfh(*tgt, options_.features);
     const auto t1 = Clock::now();
+    // FGR samples tuples with Open3D's global generator: seed it from the pair so that results do not depend on
+    // the order of pairs (single-threaded runs are then reproducible), and take turns with other threads' calls.
+    const auto turn = open3d_random_turn();
+    open3d::utility::random::Seed(content_seed(source, target, 0));
     const o3r::FastGlobalRegistrationOption fgr(options_.division_factor, /*use_absolute_scale=*/true,
                                                 /*decrease_mu=*/true, options_.max_correspondence_distance_m,
                                                 options_.iterations, options_.tuple_scale, options_.max_tuple_count,

@@ -2,7 +2,6 @@
 
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <vector>
@@ -36,7 +35,5 @@ std::string resolve_model(const std::string& given) {
   const fs::path bin = exe.parent_path();
   return model::find_shipped_model({bin / ".." / ".." / "models", bin / ".." / "share" / "hdmnet" / "models"});
 }
-
-double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 }  // namespace hdmnet::cli

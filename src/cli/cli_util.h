@@ -16,7 +16,4 @@ std::string find_shared_dir();
 /// random weights and says so).
 std::string resolve_model(const std::string& given);
 
-/// Seconds since an arbitrary epoch (steady clock).
-double now_s();
-
 }  // namespace hdmnet::cli

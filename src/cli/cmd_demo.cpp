@@ -19,6 +19,7 @@
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/metrics.h"
 #include "hdmnet/core/preprocess.h"
+#include "hdmnet/core/timing.h"
 #include "hdmnet/core/transform_io.h"
 #include "hdmnet/data/kitti_dataset.h"
 #include "hdmnet/methods/default_registry.h"
@@ -183,7 +184,7 @@ void step(const char* fmt, double seconds) {
 }
 
 int run_demo(const DemoArgs& a) {
-  const double t_start = now_s();
+  const auto t_start = SteadyClock::now();
   // Options first: a typo should not cost a minute of simulation.
   if (a.source.empty() != a.target.empty()) throw Error("--source and --target go together");
   if (!a.source.empty() && a.real) throw Error("--real and --source/--target exclude each other");
@@ -209,19 +210,19 @@ int run_demo(const DemoArgs& a) {
 
   std::printf("hdmnet demo\n");
   std::fflush(stdout);
-  double t0 = now_s();
+  auto t0 = SteadyClock::now();
   const DemoPair pair = a.real ? real_pair(a) : !a.source.empty() ? user_pair(a) : simulated_pair(a);
   std::printf("  pair: %s\n", pair.what.c_str());
   std::printf("  source %zu points, target %zu points", pair.source.size(), pair.target.size());
-  step(" (%.1f s)\n", now_s() - t0);
+  step(" (%.1f s)\n", seconds_since(t0));
   if (pair.T_gt) std::printf("  ground truth: %.2f m apart\n", pair.T_gt->translation().norm());
 
   // HDMNet, with what it saw and matched.
   configure_libraries(threads);
   const std::string model_path = resolve_model(a.model);
-  const double t_load = now_s();
+  const auto t_load = SteadyClock::now();
   model::HDMNetRegistration net({model_path, "cpu", a.seed});
-  const double load_ms = 1000 * (now_s() - t_load);
+  const double load_ms = ms_since(t_load);
   if (!net.trained()) {
     const std::string why = a.model.empty()
                                 ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
@@ -250,7 +251,7 @@ int run_demo(const DemoArgs& a) {
     std::map<std::string, std::string> settings;
     if (method_uses_model(name)) settings["model"] = model_path;  // the weights of the HDMNet row
     MethodConfig config = front_end_config(a.seed, threads, settings);
-    t0 = now_s();
+    t0 = SteadyClock::now();
     std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
     Row row;
     row.name = name;
@@ -265,7 +266,7 @@ int run_demo(const DemoArgs& a) {
       row.time_ms = r.timings.end_to_end_ms;  // as the HDMNet row: preprocessing and registration, not the loading
     } catch (const Error& e) {
       row.note = std::string("failed: ") + e.what();
-      row.time_ms = (now_s() - t0) * 1e3;
+      row.time_ms = ms_since(t0);
     }
     std::printf("  %s: %.0f ms\n", row.label.c_str(), row.time_ms);
     std::fflush(stdout);
@@ -273,7 +274,7 @@ int run_demo(const DemoArgs& a) {
   }
 
   // Pictures: HDMNet's two (Fig. 5a, 5b), then a bird's-eye view per other method.
-  t0 = now_s();
+  t0 = SteadyClock::now();
   const PointCloud src_view = display_cloud(pair.source), tgt_view = display_cloud(pair.target);
   const HDMNetFigures figs =
       write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label, model::model_id(model_path));
@@ -304,7 +305,7 @@ int run_demo(const DemoArgs& a) {
   const std::string table_path = (fs::path(a.out) / "table.md").string();
   write_file_atomically(table_path, "hdmnet demo: " + pair.what + "\n\n" + table +
                                         "\nsuccess: RTE < 2 m and RRE < 5 deg; time: preprocessing + method\n");
-  step("  pictures (%.1f s)\n\n", now_s() - t0);
+  step("  pictures (%.1f s)\n\n", seconds_since(t0));
 
   std::printf("%s", table.c_str());
   if (!pair.T_gt) std::printf("(no ground truth: errors cannot be computed)\n");
@@ -316,7 +317,7 @@ int run_demo(const DemoArgs& a) {
   std::printf("  %s\n", table_path.c_str());
   if (!saved.empty()) std::printf("the same pair again: %s\n", saved.c_str());
   if (!net.trained()) std::printf("(HDMNet ran with RANDOM WEIGHTS: see the warning above)\n");
-  std::printf("demo finished in %.1f s\n", now_s() - t_start);
+  std::printf("demo finished in %.1f s\n", seconds_since(t_start));
   return 0;
 }
 

@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "hdmnet/classical/icp.h"
+#include "hdmnet/classical/registry.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
@@ -59,6 +60,7 @@ Command add_pairs_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
 
   return {sub, [a] {
+            quiet_open3d_logging();  // Open3D's warnings would break the progress bar; the results say what failed
             std::error_code ec;
             fs::create_directories(a->out, ec);
             if (ec) throw FileError(a->out, "cannot create folder: " + ec.message());

@@ -91,7 +91,7 @@ Command add_register_command(CLI::App& app) {
           const std::string what = e.what();
           if (what.rfind("target", 0) == 0) throw FileError(a->target, what);
           if (what.rfind("source", 0) == 0) throw FileError(a->source, what);
-          throw;
+          throw Error(a->source + ", " + a->target + ": " + what);  // a pair-wide problem (the voxel grid's range)
         }
         if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
         const std::string reason = r.reason(), note = r.note();

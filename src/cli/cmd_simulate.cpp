@@ -11,6 +11,7 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/progress.h"
+#include "hdmnet/core/timing.h"
 #include "hdmnet/data/kitti_dataset.h"
 #include "hdmnet/sim/bev.h"
 #include "hdmnet/sim/realism.h"
@@ -143,14 +144,14 @@ Command add_simulate_command(CLI::App& app) {
               o.calib_path = a->calib;
               o.nuscenes_version = a->nuscenes_version;
               o.nuscenes_sweeps = a->nuscenes_sweeps;
-              const double t0 = now_s();
+              const auto t0 = SteadyClock::now();
               std::unique_ptr<ProgressBar> bar;
               const auto summary = sim::simulate_dataset(o, [&](std::size_t done, std::size_t total) {
                 if (!bar) bar = std::make_unique<ProgressBar>("simulate", total);
                 bar->update(done);
               });
               if (bar) bar->finish();
-              const double dt = now_s() - t0;
+              const double dt = seconds_since(t0);
               for (const auto& s : summary.sequences)
                 std::printf("sequence %s: %-11s %4d scans, %7.1f m driven, %6.0f points/scan, %zu triangles\n",
                             sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans, s.path_length_m,

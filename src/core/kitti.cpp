@@ -45,21 +45,27 @@ void append_12(std::string& out, const Transform& T, const char* fmt) {
 
 bool blank(const std::string& line) { return line.find_first_not_of(" \t\r") == std::string::npos; }
 
-}  // namespace
-
-std::vector<Transform> read_kitti_poses(const std::string& path) {
+// Calls row(tokens, line number) for every non-blank line of the text file `path`, split on white space.
+template <typename Row>
+void for_each_row(const std::string& path, Row&& row) {
   auto in = detail::open_text(path);
-  std::vector<Transform> poses;
   std::string line;
   int n = 0;
   while (std::getline(in, line)) {
     ++n;
-    if (blank(line)) continue;
-    const auto tokens = split_ws(line);
+    if (!blank(line)) row(split_ws(line), n);
+  }
+}
+
+}  // namespace
+
+std::vector<Transform> read_kitti_poses(const std::string& path) {
+  std::vector<Transform> poses;
+  for_each_row(path, [&](const std::vector<std::string>& tokens, int n) {
     if (tokens.size() != 12)
       throw FileError(path, "a pose line needs 12 numbers (3x4 row-major), got " + std::to_string(tokens.size()), n);
     poses.push_back(rigid_from_12(parse_12(tokens, 0, path, n), path, n));
-  }
+  });
   if (poses.empty()) throw FileError(path, "contains no poses");
   return poses;
 }
@@ -128,21 +134,15 @@ Transform kitti_relative_pose(const Transform& T_world_cam0_src, const Transform
 }
 
 std::vector<PairEntry> read_pair_list(const std::string& path) {
-  auto in = detail::open_text(path);
   std::vector<PairEntry> pairs;
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line)) {
-    ++n;
-    if (blank(line)) continue;
-    const auto tokens = split_ws(line);
+  for_each_row(path, [&](const std::vector<std::string>& tokens, int n) {
     if (tokens.size() != 14)
       throw FileError(
           path,
           "a pair line needs 14 fields (src dst and a 3x4 row-major transform), got " + std::to_string(tokens.size()),
           n);
     pairs.push_back({tokens[0], tokens[1], rigid_from_12(parse_12(tokens, 2, path, n), path, n)});
-  }
+  });
   return pairs;
 }
 

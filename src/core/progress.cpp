@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "hdmnet/core/timing.h"
+
 namespace hdmnet {
 
 std::string format_duration(double s) {
@@ -25,7 +27,7 @@ ProgressBar::ProgressBar(std::string label, std::size_t total, double plain_inte
       plain_interval_s_(plain_interval_s),
       initial_(initial),
       terminal_(::isatty(STDERR_FILENO) == 1),
-      start_(std::chrono::steady_clock::now()),
+      start_(SteadyClock::now()),
       last_draw_(start_ - std::chrono::hours(1)) {}
 
 ProgressBar::~ProgressBar() {
@@ -36,10 +38,8 @@ void ProgressBar::update(std::size_t done, const std::string& status) {
   std::lock_guard<std::mutex> lock(mutex_);
   last_done_ = done;
   last_status_ = status;
-  const auto now = std::chrono::steady_clock::now();
-  const double since = std::chrono::duration<double>(now - last_draw_).count();
-  if (since < (terminal_ ? 0.1 : plain_interval_s_)) return;
-  last_draw_ = now;
+  if (seconds_since(last_draw_) < (terminal_ ? 0.1 : plain_interval_s_)) return;
+  last_draw_ = SteadyClock::now();
   draw(done, status, false);
 }
 
@@ -51,7 +51,7 @@ void ProgressBar::finish(const std::string& status) {
 }
 
 void ProgressBar::draw(std::size_t done, const std::string& status, bool final) {
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  const double elapsed = seconds_since(start_);
   const std::size_t done_now = done > initial_ ? done - initial_ : 0;  // by this process
   const double rate = elapsed > 0 ? static_cast<double>(done_now) / elapsed : 0.0;
   const double eta = (total_ && rate > 0) ? static_cast<double>(total_ - std::min(done, total_)) / rate : NAN;

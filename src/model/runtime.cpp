@@ -15,7 +15,12 @@ void configure_runtime(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(threads);
   static std::once_flag interop_set;  // LibTorch allows setting the inter-op pool once, before first use
-  std::call_once(interop_set, [] { at::set_num_interop_threads(1); });
+  std::call_once(interop_set, [] {
+    try {
+      at::set_num_interop_threads(1);
+    } catch (const c10::Error&) {  // the program (PyTorch in the same process, say) set it first: leave it
+    }
+  });
 }
 
 int runtime_threads() { return at::get_num_threads(); }

@@ -15,6 +15,7 @@
 #include "hdmnet/methods/robust_registration.h"
 #include "hdmnet/methods/verification.h"
 #include "hdmnet/sim/simulate.h"
+#include "simulated_pairs.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -31,30 +32,9 @@ Transform yaw(double deg) {
 }
 
 // One simulated KITTI-layout pair, frames 0 and 10 of an urban sequence (about 10 m apart), read once.
-struct SimPair {
-  PointCloud source, target;
-  Transform T_target_source;
-};
+using SimPair = hdmnet::test::SimulatedPair;
 const SimPair& sim_pair() {
-  static const SimPair pair = [] {
-    const hdmnet::test::TempDir dir;
-    sim::SimulateOptions o;
-    o.out_dir = dir.path().string();
-    o.sequences = {8};
-    o.frames = 11;
-    o.scene = "urban";
-    sim::simulate_dataset(o);
-    DatasetOptions d;
-    d.root = o.out_dir;
-    d.sequences = "08";
-    d.gap = 10;
-    const std::vector<ScanPair> pairs = load_eval_pairs(d);
-    SimPair p;
-    p.source = read_point_cloud(pairs.at(0).source_path);
-    p.target = read_point_cloud(pairs.at(0).target_path);
-    p.T_target_source = pairs.at(0).T_target_source;
-    return p;
-  }();
+  static const SimPair pair = hdmnet::test::simulated_urban_pairs(11, {0}).front();
   return pair;
 }
 

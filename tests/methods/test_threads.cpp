@@ -11,13 +11,10 @@
 #include <thread>
 #include <vector>
 
-#include "hdmnet/core/io.h"
 #include "hdmnet/core/registration.h"
-#include "hdmnet/eval/evaluate.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/runtime.h"
-#include "hdmnet/sim/simulate.h"
-#include "test_util.h"
+#include "simulated_pairs.h"
 
 using namespace hdmnet;
 
@@ -25,31 +22,13 @@ namespace {
 
 const std::string kModel = std::string(HDMNET_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
 
-struct ScanPairClouds {
-  PointCloud source, target;
-};
-
-// Two simulated urban pairs about 10 m apart (frames 0 and 10 to 10 frames on), and the first with its source
-// turned by 150 deg (the robust mode then searches yaw hypotheses).
-std::vector<ScanPairClouds> pairs() {
-  const hdmnet::test::TempDir dir;
-  sim::SimulateOptions o;
-  o.out_dir = dir.path().string();
-  o.sequences = {8};
-  o.frames = 21;
-  o.scene = "urban";
-  sim::simulate_dataset(o);
-  DatasetOptions d;
-  d.root = o.out_dir;
-  d.sequences = "08";
-  d.gap = 10;
-  const std::vector<ScanPair> all = load_eval_pairs(d);  // frames i -> i + 10
-  std::vector<ScanPairClouds> out;
-  for (std::size_t i : {0, 10})
-    out.push_back({read_point_cloud(all.at(i).source_path), read_point_cloud(all.at(i).target_path)});
+// Two simulated urban pairs about 10 m apart (frames 0 and 10 to 10 frames on), and the first with its source turned
+// by 150 deg (the robust mode then searches yaw hypotheses).
+std::vector<hdmnet::test::SimulatedPair> pairs() {
+  std::vector<hdmnet::test::SimulatedPair> out = hdmnet::test::simulated_urban_pairs(21, {0, 10});
   Transform turn = Transform::Identity();
   turn.linear() = Eigen::AngleAxisd(150 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  out.push_back({transformed(out.front().source, turn), out.front().target});
+  out.push_back({transformed(out.front().source, turn), out.front().target, Transform::Identity()});
   return out;
 }
 
@@ -64,7 +43,7 @@ Outcome outcome(const RegistrationResult& r) { return {r.T_target_source.matrix(
 
 TEST(Threads, FourThreadsSharingOneMethodGiveTheSerialResults) {
   configure_libraries(2);  // as `main` does: LibTorch's count once, for every thread
-  const std::vector<ScanPairClouds> scans = pairs();
+  const std::vector<hdmnet::test::SimulatedPair> scans = pairs();
   ASSERT_EQ(scans.size(), 3u);
   const MethodRegistry registry = default_method_registry();
   const std::vector<std::string> names = {"hdmnet", "hdmnet_icp_fast", "hdmnet_robust", "ransac"};

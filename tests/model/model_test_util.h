@@ -9,6 +9,7 @@
 
 #include "hdmnet/core/point_cloud.h"
 #include "hdmnet/model/options.h"
+#include "tiny_model.h"
 
 namespace hdmnet::model::test {
 
@@ -17,18 +18,6 @@ inline torch::Tensor cloud_batch(const PointCloud& c) {
   return torch::from_blob(const_cast<Eigen::Vector3f*>(c.xyz.data()), {1, static_cast<int64_t>(c.size()), 3},
                           torch::kFloat)
       .clone();
-}
-
-/// A tiny configuration: fast enough for many forward passes in a test on a loaded 2-core machine.
-inline HDMNetOptions tiny_options() {
-  HDMNetOptions o;
-  o.num_points = 512;
-  o.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
-  o.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
-  o.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
-  o.coarse_width = 32;
-  o.mask_hidden = 8;
-  return o;
 }
 
 inline torch::Tensor random_rotations(int64_t B) {

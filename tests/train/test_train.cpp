@@ -17,6 +17,7 @@
 #include "hdmnet/train/trainer.h"
 #include "hdmnet/train/training_curves.h"
 #include "test_util.h"
+#include "tiny_model.h"
 
 extern char** environ;
 
@@ -41,21 +42,10 @@ const std::string& dataset() {
   return root;
 }
 
-model::HDMNetOptions tiny_model() {
-  model::HDMNetOptions m;
-  m.num_points = 512;
-  m.layers[0] = {128, 16, {8, 8, 16}, {8, 16}};
-  m.layers[1] = {64, 8, {16, 16, 32}, {16, 32}};
-  m.layers[2] = {32, 8, {16, 16, 32}, {16, 32}};
-  m.coarse_width = 32;
-  m.mask_hidden = 8;
-  return m;
-}
-
 train::TrainOptions options(const std::string& out, int batch) {
   train::TrainOptions o;
   o.stage = train::Stage::kFull;
-  o.model = tiny_model();
+  o.model = model::test::tiny_options();
   o.train_data.root = dataset();
   o.train_data.sequences = {0};
   o.train_data.gap = 4;
@@ -121,7 +111,7 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_LT(max_difference(wa, wb), 1e-6);
   // Training moved the weights away from their initialisation (same seed, same init).
   torch::manual_seed(3);
-  model::HDMNet fresh(tiny_model());
+  model::HDMNet fresh(model::test::tiny_options());
   std::vector<torch::Tensor> w0;
   for (auto& p : fresh->parameters()) w0.push_back(p.detach().clone());
   std::vector<torch::Tensor> wa_params(wa.begin(), wa.begin() + static_cast<long>(w0.size()));
@@ -271,7 +261,7 @@ TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   hdmnet::test::TempDir dir;
   // A common starting point, then two steps of stage full with and without --train-detector.
   torch::manual_seed(3);
-  model::HDMNet start(tiny_model());
+  model::HDMNet start(model::test::tiny_options());
   model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
   auto detector_weights = [](const std::string& checkpoint) {
     auto net = model::load_checkpoint(checkpoint, torch::kCPU);
@@ -301,7 +291,7 @@ TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
   // contradicting switch is refused.
   hdmnet::test::TempDir dir;
   torch::manual_seed(3);
-  model::HDMNet start(tiny_model());
+  model::HDMNet start(model::test::tiny_options());
   model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
   auto o = options(dir.file("no_fs"), 2);
   o.init_checkpoint = dir.file("start.pt");

@@ -1,11 +1,12 @@
 // Progress for long work: a bar with rate and ETA on a terminal, plain periodic lines otherwise (logs, CI).
 #pragma once
 
-#include <chrono>
 #include <cstddef>
 #include <cstdio>
 #include <mutex>
 #include <string>
+
+#include "hdmnet/core/timing.h"
 
 namespace hdmnet {
 
@@ -30,7 +31,7 @@ class ProgressBar {
   std::size_t initial_;
   bool terminal_;
   bool finished_ = false;
-  std::chrono::steady_clock::time_point start_, last_draw_;
+  SteadyClock::time_point start_, last_draw_;
   std::size_t last_done_ = 0;
   std::string last_status_;
   std::mutex mutex_;

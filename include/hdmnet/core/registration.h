@@ -48,7 +48,7 @@ struct Timings {
   double fallback_ms = 0;      ///< the robust mode's RANSAC, when it kept no hypothesis
   double verification_ms = 0;  ///< the check after the estimate
   double method_ms = 0;        ///< everything inside register_pair: the stages above but preprocess_ms, and the rest
-  double end_to_end_ms = 0;    ///< preprocess_ms + method_ms (register_scans; method_ms alone from register_pair)
+  double end_to_end_ms = 0;    ///< preprocess_ms + method_ms (register_scans; 0 from register_pair)
 };
 
 struct RegistrationResult {
