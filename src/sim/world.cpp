@@ -53,7 +53,7 @@ namespace world_detail {
 World WorldBuilder::build() {
   World w;
   w.type = o_.type;
-  p_ = params_for(o_.type, rng_);
+  p_ = params_for(o_.type, recipe(o_.type), rng_);
   make_route(w);
   make_drive(w);
   type_ = o_.type;
@@ -62,20 +62,7 @@ World WorldBuilder::build() {
   add_cross_streets();
   build_station_index();
   build_roads();
-  switch (type_) {
-    case SceneType::kUrban:
-      urban();
-      break;
-    case SceneType::kResidential:
-      residential();
-      break;
-    case SceneType::kHighway:
-      highway();
-      break;
-    case SceneType::kRural:
-      rural();
-      break;
-  }
+  (this->*recipe(type_).populate)();  // what stands beside the roads
   terrain();
   agents(w);
   w.static_mesh = std::move(mesh_);

@@ -57,8 +57,47 @@ struct TypeParams {
   double crown = 0.0;          ///< lateral extent of the flat crown (highway: the median)
 };
 
-/// The parameters of a scene type, some drawn from `rng` (lanes, parking, sidewalk width).
-TypeParams params_for(SceneType type, Rng& rng);
+class WorldBuilder;
+
+/// A value that is `a` with probability p and `b` otherwise (one uniform draw); `a` without a draw when p >= 1.
+struct Either {
+  double p = 1, a = 0, b = 0;
+  double draw(Rng& rng) const { return p >= 1 ? a : rng.uniform01() < p ? a : b; }
+};
+
+/// A value uniform in [lo, hi] (one draw); `lo` without a draw when the two are equal.
+struct Span {
+  double lo = 0, hi = 0;
+  double draw(Rng& rng) const { return lo == hi ? lo : rng.uniform(lo, hi); }
+};
+
+/// A scene type as data: its road, its route, its traffic, and what stands beside its roads (the builder's member
+/// that places it). One per type: WorldBuilder::recipe (world_scenes.cpp).
+struct SceneRecipe {
+  // The road (TypeParams), drawn in this order: lanes, lane width, parking lane, sidewalk.
+  Either lanes_per_direction;
+  Span lane_w_m;
+  Either parking_w_m;
+  double curb_h_m = 0;
+  Span sidewalk_w_m;
+  bool median_barrier = false;
+  Material verge_material = Material::kGrass, terrain_material = Material::kGrass;
+  double verge_end_h_m = 0;  ///< the verge's outer edge above the road (urban and residential: from the curb)
+  double elevation_amp_m = 0, elevation_wavelength_m = 0, hills_amp_m = 0, roughness = 0, blend_w_m = 15;
+  double speed_limit_mps = 0, stop_probability = 0, crown_m = 0;
+  // The route: straights, each followed by a 90 deg corner with probability corner_p (no draw when 0), else a bend.
+  Span straight_m;
+  double corner_p = 0;
+  Span corner_radius_m, bend_deg, bend_radius_m;
+  // The traffic: cars per lane and km at speeds drawn from car_speed_mps, pedestrians per km.
+  double cars_per_lane_km = 0;
+  Span car_speed_mps;
+  double pedestrians_per_km = 0;
+  void (WorldBuilder::*populate)() = nullptr;  ///< what stands beside the roads
+};
+
+/// The road of a scene type, drawn from `rng` where its recipe draws (lanes, lane width, parking lane, sidewalk).
+TypeParams params_for(SceneType type, const SceneRecipe& recipe, Rng& rng);
 
 /// The cross section of a road of type `type`; `mouth_left` / `mouth_right` flatten that side to road level where
 /// a cross street joins.
@@ -121,6 +160,9 @@ class WorldBuilder {
   WorldBuilder(const WorldOptions& o, uint64_t seed) : o_(o), seed_(seed), rng_(splitmix(seed)) {}
 
   World build();
+
+  /// The recipe of a scene type (world_scenes.cpp).
+  static const SceneRecipe& recipe(SceneType type);
 
  private:
   // --- route and drive -------------------------------------------------------------------------------------

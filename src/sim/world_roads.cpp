@@ -27,40 +27,15 @@ void WorldBuilder::make_route(World& w) {
   // The drive starts on a straight, so the first scans see a street and not a junction.
   pieces.push_back({o_.margin_m + rng_.uniform(20.0, 80.0), 0.0});
   total = pieces.back().length_m;
+  const SceneRecipe& r = recipe(o_.type);
   while (total < needed) {
-    double straight = 0;
-    switch (o_.type) {
-      case SceneType::kUrban:
-        straight = rng_.uniform(60, 200);
-        pieces.push_back({straight, 0.0});
-        total += straight;
-        if (rng_.uniform01() < 0.65)
-          turn(M_PI / 2, rng_.uniform(18, 26));
-        else
-          turn(rng_.uniform(8, 20) * M_PI / 180, rng_.uniform(80, 200));
-        break;
-      case SceneType::kResidential:
-        straight = rng_.uniform(40, 150);
-        pieces.push_back({straight, 0.0});
-        total += straight;
-        if (rng_.uniform01() < 0.55)
-          turn(M_PI / 2, rng_.uniform(14, 22));
-        else
-          turn(rng_.uniform(15, 40) * M_PI / 180, rng_.uniform(40, 120));
-        break;
-      case SceneType::kHighway:
-        straight = rng_.uniform(200, 800);
-        pieces.push_back({straight, 0.0});
-        total += straight;
-        turn(rng_.uniform(5, 20) * M_PI / 180, rng_.uniform(600, 1500));
-        break;
-      case SceneType::kRural:
-        straight = rng_.uniform(20, 150);
-        pieces.push_back({straight, 0.0});
-        total += straight;
-        turn(rng_.uniform(10, 60) * M_PI / 180, rng_.uniform(60, 300));
-        break;
-    }
+    const double straight = r.straight_m.draw(rng_);
+    pieces.push_back({straight, 0.0});
+    total += straight;
+    if (r.corner_p > 0 && rng_.uniform01() < r.corner_p)
+      turn(M_PI / 2, r.corner_radius_m.draw(rng_));
+    else
+      turn(r.bend_deg.draw(rng_) * M_PI / 180, r.bend_radius_m.draw(rng_));
   }
   std::vector<ElevationWave> elevation;
   for (int k = 0; k < 3; ++k)

@@ -6,74 +6,25 @@
 
 namespace hdmnet::sim::world_detail {
 
-TypeParams params_for(SceneType type, Rng& rng) {
+TypeParams params_for(SceneType type, const SceneRecipe& r, Rng& rng) {
   TypeParams p;
-  switch (type) {
-    case SceneType::kUrban:
-      p.lanes_per_direction = rng.uniform01() < 0.5 ? 1 : 2;
-      p.lane_w = 3.25;
-      p.parking_w = rng.uniform01() < 0.7 ? 2.2 : 0.0;
-      p.curb_h = 0.15;
-      p.sidewalk_w = rng.uniform(3.0, 5.5);
-      p.verge_material = Material::kConcrete;
-      p.terrain_material = Material::kConcrete;
-      p.elevation_amp = 0.8;
-      p.elevation_wavelength = 700;
-      p.hills_amp = 0.2;
-      p.roughness = 0.01;
-      p.speed_limit = 14.0;
-      p.stop_probability = 0.15;
-      break;
-    case SceneType::kResidential:
-      p.lanes_per_direction = 1;
-      p.lane_w = 3.2;
-      p.parking_w = rng.uniform01() < 0.5 ? 2.0 : 0.0;
-      p.curb_h = 0.12;
-      p.sidewalk_w = rng.uniform(1.5, 2.5);
-      p.verge_material = Material::kGrass;
-      p.terrain_material = Material::kGrass;
-      p.elevation_amp = 2.0;
-      p.elevation_wavelength = 500;
-      p.hills_amp = 0.8;
-      p.roughness = 0.04;
-      p.speed_limit = 11.0;
-      p.stop_probability = 0.1;
-      break;
-    case SceneType::kHighway:
-      p.lanes_per_direction = rng.uniform01() < 0.5 ? 2 : 3;
-      p.lane_w = 3.75;
-      p.curb_h = 0.0;
-      p.sidewalk_w = 0.0;
-      p.median_barrier = true;
-      p.verge_material = Material::kGrass;
-      p.terrain_material = Material::kGrass;
-      p.verge_end_h = -0.3;
-      p.elevation_amp = 4.0;
-      p.elevation_wavelength = 1500;
-      p.hills_amp = 5.0;
-      p.roughness = 0.05;
-      p.blend_w = 25.0;
-      p.speed_limit = 15.0;
-      p.stop_probability = 0.02;
-      p.crown = 0.3;
-      break;
-    case SceneType::kRural:
-      p.lanes_per_direction = 1;
-      p.lane_w = rng.uniform(2.8, 3.2);
-      p.curb_h = 0.0;
-      p.sidewalk_w = 0.0;
-      p.verge_material = Material::kGrass;
-      p.terrain_material = Material::kGrass;
-      p.verge_end_h = -0.15;
-      p.elevation_amp = 6.0;
-      p.elevation_wavelength = 500;
-      p.hills_amp = 6.0;
-      p.roughness = 0.08;
-      p.blend_w = 20.0;
-      p.speed_limit = 15.0;
-      p.stop_probability = 0.05;
-      break;
-  }
+  p.lanes_per_direction = static_cast<int>(r.lanes_per_direction.draw(rng));
+  p.lane_w = r.lane_w_m.draw(rng);
+  p.parking_w = r.parking_w_m.draw(rng);
+  p.curb_h = r.curb_h_m;
+  p.sidewalk_w = r.sidewalk_w_m.draw(rng);
+  p.median_barrier = r.median_barrier;
+  p.verge_material = r.verge_material;
+  p.terrain_material = r.terrain_material;
+  p.verge_end_h = r.verge_end_h_m;
+  p.elevation_amp = r.elevation_amp_m;
+  p.elevation_wavelength = r.elevation_wavelength_m;
+  p.hills_amp = r.hills_amp_m;
+  p.roughness = r.roughness;
+  p.blend_w = r.blend_w_m;
+  p.speed_limit = r.speed_limit_mps;
+  p.stop_probability = r.stop_probability;
+  p.crown = r.crown_m;
   if (type == SceneType::kHighway) {
     p.road_half = 0.3 + 1.0 + p.lanes_per_direction * p.lane_w + 2.5;
     p.corridor_half = p.road_half + 1.0;

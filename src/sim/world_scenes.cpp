@@ -1,6 +1,7 @@
 // The scene types' recipes: what each puts beside its roads (urban, residential, highway, rural). (WorldBuilder,
 // src/sim/world_builder.h)
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "hdmnet/core/error.h"
@@ -8,6 +9,68 @@
 #include "world_builder.h"
 
 namespace hdmnet::sim::world_detail {
+
+const SceneRecipe& WorldBuilder::recipe(SceneType type) {
+  static const std::array<SceneRecipe, 4> recipes = [] {
+    std::array<SceneRecipe, 4> t;
+    SceneRecipe& u = t[static_cast<int>(SceneType::kUrban)];
+    u.lanes_per_direction = {0.5, 1, 2};
+    u.lane_w_m = {3.25, 3.25};
+    u.parking_w_m = {0.7, 2.2, 0.0};
+    u.curb_h_m = 0.15;
+    u.sidewalk_w_m = {3.0, 5.5};
+    u.verge_material = u.terrain_material = Material::kConcrete;
+    u.elevation_amp_m = 0.8, u.elevation_wavelength_m = 700, u.hills_amp_m = 0.2, u.roughness = 0.01;
+    u.speed_limit_mps = 14.0, u.stop_probability = 0.15;
+    u.straight_m = {60, 200}, u.corner_p = 0.65, u.corner_radius_m = {18, 26};
+    u.bend_deg = {8, 20}, u.bend_radius_m = {80, 200};
+    u.cars_per_lane_km = 8, u.car_speed_mps = {5, 13}, u.pedestrians_per_km = 40;
+    u.populate = &WorldBuilder::urban;
+
+    SceneRecipe& r = t[static_cast<int>(SceneType::kResidential)];
+    r.lanes_per_direction = {1, 1, 1};
+    r.lane_w_m = {3.2, 3.2};
+    r.parking_w_m = {0.5, 2.0, 0.0};
+    r.curb_h_m = 0.12;
+    r.sidewalk_w_m = {1.5, 2.5};
+    r.verge_material = r.terrain_material = Material::kGrass;
+    r.elevation_amp_m = 2.0, r.elevation_wavelength_m = 500, r.hills_amp_m = 0.8, r.roughness = 0.04;
+    r.speed_limit_mps = 11.0, r.stop_probability = 0.1;
+    r.straight_m = {40, 150}, r.corner_p = 0.55, r.corner_radius_m = {14, 22};
+    r.bend_deg = {15, 40}, r.bend_radius_m = {40, 120};
+    r.cars_per_lane_km = 3, r.car_speed_mps = {4, 11}, r.pedestrians_per_km = 10;
+    r.populate = &WorldBuilder::residential;
+
+    SceneRecipe& h = t[static_cast<int>(SceneType::kHighway)];
+    h.lanes_per_direction = {0.5, 2, 3};
+    h.lane_w_m = {3.75, 3.75};
+    h.parking_w_m = {1, 0.0, 0.0};
+    h.median_barrier = true;
+    h.verge_material = h.terrain_material = Material::kGrass;
+    h.verge_end_h_m = -0.3;
+    h.elevation_amp_m = 4.0, h.elevation_wavelength_m = 1500, h.hills_amp_m = 5.0, h.roughness = 0.05;
+    h.blend_w_m = 25.0, h.speed_limit_mps = 15.0, h.stop_probability = 0.02, h.crown_m = 0.3;
+    h.straight_m = {200, 800}, h.corner_p = 0;  // no corners: long straights and wide curves
+    h.bend_deg = {5, 20}, h.bend_radius_m = {600, 1500};
+    h.cars_per_lane_km = 8, h.car_speed_mps = {18, 32}, h.pedestrians_per_km = 0;
+    h.populate = &WorldBuilder::highway;
+
+    SceneRecipe& l = t[static_cast<int>(SceneType::kRural)];
+    l.lanes_per_direction = {1, 1, 1};
+    l.lane_w_m = {2.8, 3.2};
+    l.parking_w_m = {1, 0.0, 0.0};
+    l.verge_material = l.terrain_material = Material::kGrass;
+    l.verge_end_h_m = -0.15;
+    l.elevation_amp_m = 6.0, l.elevation_wavelength_m = 500, l.hills_amp_m = 6.0, l.roughness = 0.08;
+    l.blend_w_m = 20.0, l.speed_limit_mps = 15.0, l.stop_probability = 0.05;
+    l.straight_m = {20, 150}, l.corner_p = 0;  // winding: every straight ends in a curve
+    l.bend_deg = {10, 60}, l.bend_radius_m = {60, 300};
+    l.cars_per_lane_km = 2, l.car_speed_mps = {9, 22}, l.pedestrians_per_km = 1;
+    l.populate = &WorldBuilder::rural;
+    return t;
+  }();
+  return recipes.at(static_cast<std::size_t>(type));
+}
 
 void WorldBuilder::urban() {
   const double front = p_.corridor_half + p_.verge_w;

@@ -63,33 +63,9 @@ void WorldBuilder::terrain() {
 
 void WorldBuilder::agents(World& w) {
   const double km = (s_hi_ - s_lo_) / 1000.0;
-  double per_lane_km = 0, v_lo = 0, v_hi = 0, peds_km = 0;
-  switch (type_) {
-    case SceneType::kUrban:
-      per_lane_km = 8;
-      v_lo = 5;
-      v_hi = 13;
-      peds_km = 40;
-      break;
-    case SceneType::kResidential:
-      per_lane_km = 3;
-      v_lo = 4;
-      v_hi = 11;
-      peds_km = 10;
-      break;
-    case SceneType::kHighway:
-      per_lane_km = 8;
-      v_lo = 18;
-      v_hi = 32;
-      peds_km = 0;
-      break;
-    case SceneType::kRural:
-      per_lane_km = 2;
-      v_lo = 9;
-      v_hi = 22;
-      peds_km = 1;
-      break;
-  }
+  const SceneRecipe& r = recipe(type_);
+  const double per_lane_km = r.cars_per_lane_km, v_lo = r.car_speed_mps.lo, v_hi = r.car_speed_mps.hi,
+               peds_km = r.pedestrians_per_km;
   auto car_agent = [&](double lateral, int direction) {
     Agent a;
     a.kind = AgentKind::kCar;
