@@ -27,6 +27,8 @@ install(TARGETS hdmnet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/hdmnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.h" PATTERN "sim" EXCLUDE)
 install(FILES ${PROJECT_BINARY_DIR}/generated/hdmnet/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hdmnet)
+# The sensor profiles, to copy and edit for a sensor of one's own (the library has them built in).
+install(DIRECTORY sensors/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/sensors FILES_MATCHING PATTERN "*.json")
 if(EXISTS ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt)
   install(FILES ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/models)
 endif()

@@ -90,7 +90,9 @@ Command add_simulate_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--seed", a->seed, "Master seed: the same seed and flags give byte-identical files")
       ->capture_default_str();
-  sub->add_option("--sensor", a->sensor, "hdl64e (KITTI) or hdl32e (nuScenes; the default of --layout nuscenes)")
+  sub->add_option("--sensor", a->sensor,
+                  "A built-in sensor profile: hdl64e (KITTI), hdl32e (nuScenes; the default of --layout nuscenes), "
+                  "vlp16, vlp32c, os1-64, os1-128; or a profile file, FILE.json (sensors/ has the built-in ones)")
       ->capture_default_str();
   sub->add_option("--scene", a->scene, "urban, residential, highway, rural or mixed (one per sequence)")
       ->capture_default_str();

@@ -48,7 +48,11 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   // starting behind the car, so it faces forward (azimuth 0) at the middle of the sweep, t_ref (KITTI's cameras
   // are triggered then). The direction is the real scans': static structure behind the car is nearer on the
   // right of the seam than on its left, by speed x sweep time (docs/design/realism.md).
+  // A clockwise sensor (SensorModel::counter_clockwise false) turns the other way from the same start.
   std::vector<double> tau(C);
+  auto azimuth = [&](int c) {
+    return sensor.counter_clockwise ? -M_PI + 2.0 * M_PI * tau[c] : M_PI - 2.0 * M_PI * tau[c];
+  };
   std::vector<Transform> pose(C);
   for (int c = 0; c < C; ++c) {
     tau[c] = (c + phase) / C;
@@ -96,7 +100,7 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   std::vector<Eigen::Vector3f> dir_local(n);
   const double jitter = fx.azimuth_jitter_deg * M_PI / 180.0;
   for (int c = 0; c < C; ++c) {
-    const double az0 = -M_PI + 2.0 * M_PI * tau[c];
+    const double az0 = azimuth(c);
     const Eigen::Matrix3d R = pose[c].linear();
     const Eigen::Vector3d t = pose[c].translation();
     for (int b = 0; b < B; ++b) {
@@ -183,7 +187,7 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   std::vector<int> columns(C);
   std::iota(columns.begin(), columns.end(), 0);
   auto az_ccw = [&](int c) {
-    double a = std::fmod(-M_PI + 2.0 * M_PI * tau[c], 2.0 * M_PI);
+    double a = std::fmod(azimuth(c), 2.0 * M_PI);
     return a < 0 ? a + 2.0 * M_PI : a;
   };
   std::sort(columns.begin(), columns.end(), [&](int a, int b) { return az_ccw(a) < az_ccw(b); });

@@ -1,6 +1,12 @@
 #include "hdmnet/sim/sensor.h"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <utility>
 
 #include "hdmnet/core/error.h"
 
@@ -19,56 +25,133 @@ void SensorModel::validate() const {
     throw Error("sensor '" + name + "': need 0 <= min_range_m < max_range_m");
 }
 
-SensorModel hdl64e_kitti() {
+namespace {
+
+using json = nlohmann::json;
+
+// The profiles of sensors/*.json, built in: {"name", "json text"} pairs (src/sim/CMakeLists.txt generates them).
+const std::vector<std::pair<std::string, std::string>>& builtin_profiles() {
+  static const std::vector<std::pair<std::string, std::string>> profiles = {
+#include "hdmnet/sim/sensor_profiles.inc"
+  };
+  return profiles;
+}
+
+void check_keys(const json& j, std::initializer_list<const char*> known, const std::string& what, const char* where) {
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find_if(known.begin(), known.end(), [&](const char* k) { return it.key() == k; }) == known.end())
+      throw FileError(what, std::string("unknown field '") + it.key() + "' in " + where);
+}
+
+Eigen::Vector3d vector3(const json& j, const std::string& what, const char* field) {
+  if (!j.is_array() || j.size() != 3) throw FileError(what, std::string(field) + " must be 3 numbers");
+  return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+void read_beams(const json& b, SensorModel& s, const std::string& what) {
+  check_keys(b, {"elevations_deg", "uniform", "height_offsets_m"}, what, "beams");
+  if (b.contains("elevations_deg") == b.contains("uniform"))
+    throw FileError(what, "beams needs elevations_deg or uniform (one of the two)");
+  if (b.contains("elevations_deg")) {
+    s.elevations_deg = b.at("elevations_deg").get<std::vector<double>>();
+    for (std::size_t i = 1; i < s.elevations_deg.size(); ++i)
+      if (!(s.elevations_deg[i] <= s.elevations_deg[i - 1]))
+        throw FileError(what, "beams.elevations_deg must run from the highest beam down");
+  } else {
+    const json& u = b.at("uniform");
+    check_keys(u, {"top_deg", "bottom_deg", "count"}, what, "beams.uniform");
+    const double top = u.at("top_deg").get<double>(), bottom = u.at("bottom_deg").get<double>();
+    const int count = u.at("count").get<int>();
+    if (count < 2 || !(top > bottom)) throw FileError(what, "beams.uniform needs count >= 2 and top_deg > bottom_deg");
+    for (int i = 0; i < count; ++i) s.elevations_deg.push_back(top + (bottom - top) * i / (count - 1.0));
+  }
+  const auto offsets = b.value("height_offsets_m", std::vector<double>{0.0});
+  if (offsets.size() == 1)
+    s.beam_height_offsets_m.assign(s.elevations_deg.size(), offsets.front());
+  else
+    s.beam_height_offsets_m = offsets;  // one per beam (validate() checks the count)
+}
+
+}  // namespace
+
+SensorModel parse_sensor_profile(const std::string& json_text, const std::string& what) {
+  json j;
+  try {
+    j = json::parse(json_text);
+  } catch (const json::exception& e) {
+    throw FileError(what, std::string("not valid JSON: ") + e.what());
+  }
   SensorModel s;
-  s.name = "hdl64e";
-  // Upper block: 32 lasers from +2.0 deg in 1/3 deg steps; lower block: 32 lasers from -8.83 to -24.9 deg.
-  for (int i = 0; i < 32; ++i) {
-    s.elevations_deg.push_back(2.0 - i / 3.0);
-    s.beam_height_offsets_m.push_back(0.20);
+  try {
+    check_keys(j,
+               {"name", "description", "source", "beams", "azimuth_columns", "rotation_hz", "rotation", "range_m",
+                "mounting", "ego_body"},
+               what, "the profile");
+    s.name = j.at("name").get<std::string>();
+    s.source = j.value("source", std::string());
+    read_beams(j.at("beams"), s, what);
+    s.azimuth_columns = j.at("azimuth_columns").get<int>();
+    s.rotation_hz = j.at("rotation_hz").get<double>();
+    const std::string rotation = j.value("rotation", std::string("counter-clockwise"));
+    if (rotation != "counter-clockwise" && rotation != "clockwise")
+      throw FileError(what, "rotation must be counter-clockwise or clockwise, got '" + rotation + "'");
+    s.counter_clockwise = rotation == "counter-clockwise";
+    const json& r = j.at("range_m");
+    check_keys(r, {"min", "max"}, what, "range_m");
+    s.min_range_m = r.at("min").get<double>();
+    s.max_range_m = r.at("max").get<double>();
+    const json& m = j.at("mounting");
+    check_keys(m, {"translation_m", "rotation_wxyz"}, what, "mounting");
+    const json& q = m.at("rotation_wxyz");
+    if (!q.is_array() || q.size() != 4) throw FileError(what, "mounting.rotation_wxyz must be 4 numbers");
+    const Eigen::Quaterniond quat(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>());
+    if (!(quat.norm() > 0.5)) throw FileError(what, "mounting.rotation_wxyz is not a rotation (norm near 0)");
+    s.T_ego_sensor = Transform::Identity();
+    s.T_ego_sensor.linear() = quat.normalized().toRotationMatrix();
+    s.T_ego_sensor.translation() = vector3(m.at("translation_m"), what, "mounting.translation_m");
+    for (const json& box : j.value("ego_body", json::array())) {
+      check_keys(box, {"min_m", "max_m"}, what, "ego_body");
+      s.ego_body.push_back(
+          {vector3(box.at("min_m"), what, "ego_body.min_m"), vector3(box.at("max_m"), what, "ego_body.max_m")});
+    }
+  } catch (const json::exception& e) {  // a missing field or one of the wrong type
+    throw FileError(what, std::string("not a sensor profile: ") + e.what());
   }
-  for (int j = 0; j < 32; ++j) {
-    s.elevations_deg.push_back(-8.83 + (-24.9 + 8.83) * j / 31.0);
-    s.beam_height_offsets_m.push_back(0.13);
+  try {
+    s.validate();
+  } catch (const Error& e) {
+    throw FileError(what, e.what());
   }
-  s.azimuth_columns = 2083;
-  s.rotation_hz = 10.0;
-  s.min_range_m = 2.5;
-  s.max_range_m = 120.0;
-  s.T_ego_sensor = Transform::Identity();
-  s.T_ego_sensor.translation() = Eigen::Vector3d(0.0, 0.0, 1.73);
-  // The occluding outline of the KITTI car (ego origin on the road below the sensor): a body and a cabin box,
-  // fitted to the share of returns each of the real scans' lowest rings loses (docs/design/realism.md).
-  s.ego_body = {{{-1.65, -0.82, 0.20}, {1.99, 0.82, 1.16}}, {{-0.72, -0.70, 0.20}, {0.24, 0.70, 1.19}}};
   return s;
 }
 
-SensorModel hdl32e_nuscenes() {
-  SensorModel s;
-  s.name = "hdl32e";
-  for (int i = 0; i < 32; ++i) {
-    s.elevations_deg.push_back(10.67 + (-30.67 - 10.67) * i / 31.0);
-    s.beam_height_offsets_m.push_back(0.0);
-  }
-  s.azimuth_columns = 1085;
-  s.rotation_hz = 20.0;
-  s.min_range_m = 1.0;
-  s.max_range_m = 100.0;
-  // LIDAR_TOP of the kind nuScenes' calibrated_sensor table records: 0.94 m ahead of the rear axle, 1.84 m up,
-  // sensor x axis pointing to the right of the car (a yaw of about -90 deg) with a slight tilt.
-  const Eigen::Quaterniond q(0.7077955119163518, -0.006492242056004365, 0.010646214713995808, -0.7063073142877817);
-  s.T_ego_sensor = Transform::Identity();
-  s.T_ego_sensor.linear() = q.normalized().toRotationMatrix();
-  s.T_ego_sensor.translation() = Eigen::Vector3d(0.943713, 0.0, 1.84023);
-  // Renault Zoe (ego origin at the rear axle on the road): body and cabin.
-  s.ego_body = {{{-0.85, -0.88, 0.15}, {3.25, 0.88, 0.95}}, {{-0.55, -0.75, 0.15}, {2.05, 0.75, 1.56}}};
-  return s;
+SensorModel read_sensor_profile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw FileError(path, "cannot open the sensor profile");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_sensor_profile(text.str(), path);
 }
 
-SensorModel sensor_by_name(const std::string& name) {
-  if (name == "hdl64e") return hdl64e_kitti();
-  if (name == "hdl32e") return hdl32e_nuscenes();
-  throw Error("unknown sensor '" + name + "' (expected hdl64e or hdl32e)");
+std::vector<std::string> builtin_sensor_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, text] : builtin_profiles()) names.push_back(name);
+  return names;
 }
+
+SensorModel sensor_by_name(const std::string& name_or_path) {
+  const bool is_path = name_or_path.find('/') != std::string::npos ||
+                       (name_or_path.size() > 5 && name_or_path.compare(name_or_path.size() - 5, 5, ".json") == 0);
+  if (is_path) return read_sensor_profile(name_or_path);
+  for (const auto& [name, text] : builtin_profiles())
+    if (name == name_or_path) return parse_sensor_profile(text, "built-in sensor profile " + name + ".json");
+  std::string known;
+  for (const auto& n : builtin_sensor_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("unknown sensor '" + name_or_path + "' (built in: " + known + "; or a profile file, NAME.json)");
+}
+
+SensorModel hdl64e_kitti() { return sensor_by_name("hdl64e"); }
+
+SensorModel hdl32e_nuscenes() { return sensor_by_name("hdl32e"); }
 
 }  // namespace hdmnet::sim

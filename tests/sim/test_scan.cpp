@@ -8,6 +8,7 @@
 #include "hdmnet/sim/realism.h"
 #include "hdmnet/sim/scan.h"
 #include "sim_test_util.h"
+#include "test_util.h"
 
 using namespace hdmnet;
 using namespace hdmnet::sim;
@@ -36,7 +37,94 @@ TEST(Sensor, Hdl32eSpansItsFieldEvenly) {
   for (int b = 1; b < 32; ++b) EXPECT_NEAR(s.elevations_deg[b - 1] - s.elevations_deg[b], 41.34 / 31.0, 1e-9);
   EXPECT_NEAR(s.T_ego_sensor.translation().z(), 1.84, 0.01);
   EXPECT_DOUBLE_EQ(s.sweep_duration_s(), 0.05);
-  EXPECT_THROW(sensor_by_name("vlp16"), Error);
+  EXPECT_THROW(sensor_by_name("hdl128"), Error);
+}
+
+TEST(Sensor, TheBuiltInProfilesAreTheModelsTheyReplaced) {
+  // The two sensors written into code before they became profiles, rebuilt here from their formulas: every number
+  // must come back bit for bit (their simulated scans stay the same for a seed).
+  const SensorModel k = sensor_by_name("hdl64e");
+  ASSERT_EQ(k.num_beams(), 64);
+  for (int i = 0; i < 32; ++i) {
+    EXPECT_EQ(k.elevations_deg[i], 2.0 - i / 3.0) << i;
+    EXPECT_EQ(k.elevations_deg[32 + i], -8.83 + (-24.9 + 8.83) * i / 31.0) << i;
+    EXPECT_EQ(k.beam_height_offsets_m[i], 0.20);
+    EXPECT_EQ(k.beam_height_offsets_m[32 + i], 0.13);
+  }
+  EXPECT_EQ(k.azimuth_columns, 2083);
+  EXPECT_EQ(k.min_range_m, 2.5);
+  EXPECT_EQ(k.max_range_m, 120.0);
+  EXPECT_TRUE(k.T_ego_sensor.linear().isIdentity(0.0));
+  EXPECT_EQ(k.T_ego_sensor.translation(), Eigen::Vector3d(0.0, 0.0, 1.73));
+  ASSERT_EQ(k.ego_body.size(), 2u);
+  EXPECT_EQ(k.ego_body[0].min_m, Eigen::Vector3d(-1.65, -0.82, 0.20));
+  EXPECT_EQ(k.ego_body[1].max_m, Eigen::Vector3d(0.24, 0.70, 1.19));
+  EXPECT_TRUE(k.counter_clockwise);
+
+  const SensorModel n = sensor_by_name("hdl32e");
+  for (int i = 0; i < 32; ++i) EXPECT_EQ(n.elevations_deg[i], 10.67 + (-30.67 - 10.67) * i / 31.0) << i;
+  const Eigen::Quaterniond q(0.7077955119163518, -0.006492242056004365, 0.010646214713995808, -0.7063073142877817);
+  EXPECT_EQ(n.T_ego_sensor.linear(), q.normalized().toRotationMatrix());
+  EXPECT_EQ(n.T_ego_sensor.translation(), Eigen::Vector3d(0.943713, 0.0, 1.84023));
+  EXPECT_EQ(n.azimuth_columns, 1085);
+  EXPECT_EQ(n.rotation_hz, 20.0);
+  EXPECT_EQ(n.ego_body[1].max_m, Eigen::Vector3d(2.05, 0.75, 1.56));
+}
+
+TEST(Sensor, EveryBuiltInProfileHasItsDatasheetsBeamsAndNamesItsSource) {
+  struct Expected {
+    const char* name;
+    int beams;
+    double top_deg, bottom_deg;
+  };
+  const std::vector<Expected> expected = {{"hdl32e", 32, 10.67, -30.67}, {"hdl64e", 64, 2.0, -24.9},
+                                          {"os1-128", 128, 22.5, -22.5}, {"os1-64", 64, 22.5, -22.5},
+                                          {"vlp16", 16, 15.0, -15.0},    {"vlp32c", 32, 15.0, -25.0}};
+  EXPECT_EQ(builtin_sensor_names().size(), expected.size());
+  for (const Expected& e : expected) {
+    const SensorModel s = sensor_by_name(e.name);
+    EXPECT_EQ(s.name, e.name);
+    EXPECT_FALSE(s.source.empty()) << e.name;
+    EXPECT_EQ(s.num_beams(), e.beams) << e.name;
+    EXPECT_NEAR(s.elevations_deg.front(), e.top_deg, 1e-9) << e.name;
+    EXPECT_NEAR(s.elevations_deg.back(), e.bottom_deg, 1e-9) << e.name;
+  }
+  const SensorModel v = sensor_by_name("vlp16");  // 2 deg apart
+  for (int b = 1; b < 16; ++b) EXPECT_NEAR(v.elevations_deg[b - 1] - v.elevations_deg[b], 2.0, 1e-12);
+}
+
+TEST(Sensor, AProfileFileIsReadAndABadOneIsAClearError) {
+  hdmnet::test::TempDir dir;
+  const std::string good = R"({"name": "mine", "beams": {"uniform": {"top_deg": 10, "bottom_deg": -20, "count": 4}},
+    "azimuth_columns": 900, "rotation_hz": 5, "rotation": "clockwise", "range_m": {"min": 0.5, "max": 60},
+    "mounting": {"translation_m": [0, 0, 2], "rotation_wxyz": [1, 0, 0, 0]}})";
+  const std::string path = dir.file("mine.json");
+  hdmnet::test::write_bytes(path, good);
+  const SensorModel s = sensor_by_name(path);
+  EXPECT_EQ(s.name, "mine");
+  EXPECT_EQ(s.elevations_deg, (std::vector<double>{10, 0, -10, -20}));
+  EXPECT_EQ(s.beam_height_offsets_m, std::vector<double>(4, 0.0));
+  EXPECT_FALSE(s.counter_clockwise);
+  EXPECT_DOUBLE_EQ(s.sweep_duration_s(), 0.2);
+  EXPECT_TRUE(s.ego_body.empty());
+  auto error_of = [&](const std::string& text) {
+    hdmnet::test::write_bytes(path, text);
+    try {
+      sensor_by_name(path);
+    } catch (const FileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string bad = good;
+  bad.replace(bad.find("\"rotation_hz\""), 13, "\"rotation_Hz\"");
+  EXPECT_NE(error_of(bad).find("unknown field 'rotation_Hz'"), std::string::npos) << error_of(bad);
+  EXPECT_NE(error_of("{oops").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(error_of(R"({"name": "x"})").find("not a sensor profile"), std::string::npos);
+  EXPECT_NE(error_of(good.substr(0, good.find("\"rotation\"")) + "\"rotation\": \"sideways\"}").find("rotation"),
+            std::string::npos);
+  EXPECT_NE(error_of("{}").find(path), std::string::npos);  // the file is named
+  EXPECT_THROW(sensor_by_name(dir.file("absent.json")), FileError);
 }
 
 TEST(Route, PiecesAreEvaluatedExactly) {
@@ -91,10 +179,10 @@ TEST(Route, DrivesStayWithinSpeedAndAccelerationLimits) {
 
 TEST(Scan, PointsLieOnTheBeamsOfTheElevationTable) {
   const double t_ref = 2.0;
-  const World w = test::corridor_world(0.0, t_ref);
+  const World w = sim::test::corridor_world(0.0, t_ref);
   RayCaster rc(w.static_mesh);
   const SensorModel s = hdl64e_kitti();
-  const ScanResult r = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 11);
+  const ScanResult r = simulate_scan(w, rc, s, sim::test::exact_effects(), t_ref, 11);
   ASSERT_GT(r.cloud.size(), 50000u);
   ASSERT_TRUE(r.cloud.has_ring());
   std::vector<int> per_beam(64, 0);
@@ -118,10 +206,10 @@ TEST(Scan, PointsLieOnTheBeamsOfTheElevationTable) {
 
 TEST(Scan, OnlySurfacesReturnNoSkyNoFartherThanMaxRange) {
   const double t_ref = 2.0;
-  const World w = test::corridor_world(0.0, t_ref);
+  const World w = sim::test::corridor_world(0.0, t_ref);
   RayCaster rc(w.static_mesh);
   const SensorModel s = hdl64e_kitti();
-  const ScanResult r = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 5);
+  const ScanResult r = simulate_scan(w, rc, s, sim::test::exact_effects(), t_ref, 5);
   EXPECT_GT(r.no_hit, 10000u);  // the beams above the walls and beyond the ground's edge see sky
   EXPECT_EQ(r.rays, static_cast<std::size_t>(64 * s.azimuth_columns));
   EXPECT_EQ(r.cloud.size() + r.no_hit + r.dropped + r.blocked_by_ego, r.rays);
@@ -139,38 +227,41 @@ TEST(Scan, MotionDistortionShowsAsTheSeamBehindTheCar) {
   // At 10 m/s a 0.1 s sweep starts 0.5 m behind and ends 0.5 m ahead of the pose at its middle: the wall behind
   // the car appears 0.5 m nearer on the right (start of the counter-clockwise sweep) and 0.5 m farther on the
   // left (its end).
+  // A clockwise sensor starts behind the car too, on the other side: the seam's sides swap.
   const double v = 10.0, t_ref = 2.0;
-  const World w = test::corridor_world(v, t_ref);
+  const World w = sim::test::corridor_world(v, t_ref);
   RayCaster rc(w.static_mesh);
-  const SensorModel s = hdl64e_kitti();
-  for (bool distortion : {true, false}) {
-    ScanEffects fx = test::exact_effects();
-    fx.motion_distortion = distortion;
-    const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 9);
-    double front = 0, left_rear = 0, right_rear = 0;
-    int nf = 0, nl = 0, nr = 0;
-    for (const auto& p : r.cloud.xyz) {
-      if (p.z() < -1.0 || std::abs(p.y()) > 0.5) continue;
-      if (p.x() > 10) front += p.x(), ++nf;
-      if (p.x() < -10 && p.y() > 0) left_rear += p.x(), ++nl;
-      if (p.x() < -10 && p.y() < 0) right_rear += p.x(), ++nr;
+  for (bool ccw : {true, false})
+    for (bool distortion : {true, false}) {
+      SensorModel s = hdl64e_kitti();
+      s.counter_clockwise = ccw;
+      ScanEffects fx = sim::test::exact_effects();
+      fx.motion_distortion = distortion;
+      const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 9);
+      double front = 0, left_rear = 0, right_rear = 0;
+      int nf = 0, nl = 0, nr = 0;
+      for (const auto& p : r.cloud.xyz) {
+        if (p.z() < -1.0 || std::abs(p.y()) > 0.5) continue;
+        if (p.x() > 10) front += p.x(), ++nf;
+        if (p.x() < -10 && p.y() > 0) left_rear += p.x(), ++nl;
+        if (p.x() < -10 && p.y() < 0) right_rear += p.x(), ++nr;
+      }
+      ASSERT_GT(nf, 20);
+      ASSERT_GT(nl, 10);
+      ASSERT_GT(nr, 10);
+      const double shift = (distortion ? 0.5 * v * s.sweep_duration_s() : 0.0) * (ccw ? 1 : -1);
+      EXPECT_NEAR(front / nf, 20.0, 0.02) << "distortion " << distortion << ", ccw " << ccw;
+      EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
+      EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
     }
-    ASSERT_GT(nf, 20);
-    ASSERT_GT(nl, 10);
-    ASSERT_GT(nr, 10);
-    const double shift = distortion ? 0.5 * v * s.sweep_duration_s() : 0.0;
-    EXPECT_NEAR(front / nf, 20.0, 0.02) << "distortion " << distortion;
-    EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "distortion " << distortion;
-    EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "distortion " << distortion;
-  }
 }
 
 TEST(Scan, RangeNoiseAndRandomDropout) {
   const double t_ref = 2.0;
-  const World w = test::corridor_world(0.0, t_ref);
+  const World w = sim::test::corridor_world(0.0, t_ref);
   RayCaster rc(w.static_mesh);
   const SensorModel s = hdl64e_kitti();
-  ScanEffects fx = test::exact_effects();
+  ScanEffects fx = sim::test::exact_effects();
   fx.range_noise_m = 0.02;
   const ScanResult noisy = simulate_scan(w, rc, s, fx, t_ref, 21);
   double sum = 0, sum2 = 0;
@@ -187,8 +278,8 @@ TEST(Scan, RangeNoiseAndRandomDropout) {
   EXPECT_NEAR(mean, 0.0, 0.005);
   EXPECT_NEAR(sd, 0.02, 0.004);
 
-  const ScanResult all = simulate_scan(w, rc, s, test::exact_effects(), t_ref, 21);
-  fx = test::exact_effects();
+  const ScanResult all = simulate_scan(w, rc, s, sim::test::exact_effects(), t_ref, 21);
+  fx = sim::test::exact_effects();
   fx.random_dropout = 0.5;
   const ScanResult half = simulate_scan(w, rc, s, fx, t_ref, 21);
   EXPECT_NEAR(static_cast<double>(half.cloud.size()) / static_cast<double>(all.cloud.size()), 0.5, 0.02);
@@ -196,10 +287,10 @@ TEST(Scan, RangeNoiseAndRandomDropout) {
 
 TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
   const double t_ref = 2.0;
-  const World w = test::corridor_world(0.0, t_ref);
+  const World w = sim::test::corridor_world(0.0, t_ref);
   RayCaster rc(w.static_mesh);
   const SensorModel s = hdl64e_kitti();
-  ScanEffects fx = test::exact_effects();
+  ScanEffects fx = sim::test::exact_effects();
   fx.self_occlusion = true;
   const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 2);
   EXPECT_GT(r.blocked_by_ego, 0u);

@@ -1,5 +1,7 @@
 // Spinning multi-beam LiDAR sensors and the vehicles they are mounted on: beam elevations, firing pattern, mounting,
-// and the ego-vehicle body that occludes the lowest beams.
+// and the ego-vehicle body that occludes the lowest beams. Each sensor is a profile, a small JSON file
+// (sensors/*.json in the source tree, share/hdmnet/sensors when installed; built into the library), so that a user's
+// own sensor is a file, not code.
 #pragma once
 
 #include <string>
@@ -17,6 +19,7 @@ struct EgoBox {
 
 struct SensorModel {
   std::string name;
+  std::string source;  ///< where the numbers come from (the datasheet, the dataset's calibration)
   /// One elevation per beam, index 0 the highest: the order in which KITTI's .bin files store their rings.
   std::vector<double> elevations_deg;
   /// Height of each beam's emitter above the sensor-frame origin. On the HDL-64E the upper block of lasers sits
@@ -25,6 +28,9 @@ struct SensorModel {
   std::vector<double> beam_height_offsets_m;
   int azimuth_columns = 2048;  ///< firings per revolution (per beam)
   double rotation_hz = 10.0;   ///< revolutions per second; one sweep lasts 1 / rotation_hz
+  /// The turning direction seen from above: counter-clockwise (azimuth increasing with time, as the real KITTI
+  /// scans' seam shows) or clockwise.
+  bool counter_clockwise = true;
   double min_range_m = 2.0;
   double max_range_m = 120.0;
   /// T_ego_sensor: the sensor frame in the ego-vehicle frame (KITTI: 1.73 m above the road, axes aligned).
@@ -39,15 +45,30 @@ struct SensorModel {
   void validate() const;
 };
 
-/// Velodyne HDL-64E S2 as mounted on the KITTI car: the published vertical angles (upper block +2.0 to -8.33 deg
-/// in 1/3 deg steps, lower block -8.83 to -24.9 deg in ~1/2 deg steps: uneven spacing), 1.73 m above the road,
-/// 10 Hz. The azimuth step is 0.173 deg (2083 firings per beam): the real KITTI scans' rings hold up to ~2130
-/// points and their consecutive points are mostly 0.17-0.18 deg apart, not the 0.09 deg of the datasheet.
+/// A sensor profile from its JSON text; `what` names it in errors (FileError). Fields: name, description, source,
+/// beams {elevations_deg: [...] highest first, or uniform: {top_deg, bottom_deg, count}; height_offsets_m: one value
+/// or one per beam}, azimuth_columns, rotation_hz, rotation ("counter-clockwise" or "clockwise"), range_m {min, max},
+/// mounting {translation_m: [x, y, z], rotation_wxyz: [w, x, y, z]} (the sensor in the ego frame: x forward, y
+/// left, z up, origin on the road), ego_body [{min_m, max_m}, ...]. Unknown fields are errors (a typo is not
+/// silently ignored).
+SensorModel parse_sensor_profile(const std::string& json_text, const std::string& what);
+/// A profile file; FileError naming it when it cannot be read or is not a valid profile.
+SensorModel read_sensor_profile(const std::string& path);
+/// The built-in profiles' names: hdl32e, hdl64e, os1-128, os1-64, vlp16, vlp32c.
+std::vector<std::string> builtin_sensor_names();
+/// A built-in profile by name, or a profile file by path (a name with a '/' or ending in .json). Throws Error naming
+/// the built-in ones for an unknown name.
+SensorModel sensor_by_name(const std::string& name_or_path);
+
+/// Velodyne HDL-64E S2 as mounted on the KITTI car (profile hdl64e): the published vertical angles (upper block
+/// +2.0 to -8.33 deg in 1/3 deg steps, lower block -8.83 to -24.9 deg in ~1/2 deg steps: uneven spacing), 1.73 m
+/// above the road, 10 Hz. The azimuth step is 0.173 deg (2083 firings per beam): the real KITTI scans' rings hold
+/// up to ~2130 points and their consecutive points are mostly 0.17-0.18 deg apart, not the 0.09 deg of the
+/// datasheet.
 SensorModel hdl64e_kitti();
-/// Velodyne HDL-32E as mounted on the nuScenes car: 32 beams evenly from +10.67 to -30.67 deg, 20 Hz with
-/// 1085 firings per beam (0.33 deg), the LIDAR_TOP mounting of nuScenes (1.84 m, x to the right of the car).
+/// Velodyne HDL-32E as mounted on the nuScenes car (profile hdl32e): 32 beams evenly from +10.67 to -30.67 deg,
+/// 20 Hz with 1085 firings per beam (0.33 deg), the LIDAR_TOP mounting of nuScenes (1.84 m, x to the right of the
+/// car).
 SensorModel hdl32e_nuscenes();
-/// "hdl64e" or "hdl32e"; throws hdmnet::Error otherwise.
-SensorModel sensor_by_name(const std::string& name);
 
 }  // namespace hdmnet::sim

@@ -24,7 +24,7 @@ struct SimulateOptions {
   std::vector<int> sequences = {0};
   int frames = 200;  ///< KITTI layout: scans per sequence (10 Hz); nuScenes: keyframes (samples) per scene
   uint64_t seed = 7;
-  std::string sensor = "hdl64e";  ///< hdl64e or hdl32e
+  std::string sensor = "hdl64e";  ///< a built-in sensor profile (sensor_by_name) or a profile file
   std::string scene = "mixed";    ///< urban, residential, highway, rural or mixed (one of them per sequence)
   int threads = 1;                ///< worker threads (0: all cores); the output does not depend on it
   DatasetLayout layout = DatasetLayout::kKitti;
