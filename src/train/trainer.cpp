@@ -59,88 +59,13 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   torch::serialize::InputArchive optimizer_state;
   nlohmann::json resumed_selection;  // what the resumed run's best_val_loss measured
   if (s.o.resume) {
-    std::optional<std::string> resumed_mounting;  // absent in runs from before the option: not checked
-    s.net = model::load_checkpoint(last, s.device, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
-      c10::IValue state, curves;
-      if (!a.try_read("train_state", state)) throw FileError(last, "not a training checkpoint (no train_state)");
-      const auto j = nlohmann::json::parse(state.toStringRef());
-      if (j.at("stage") != stage_name(s.o.stage))
-        throw FileError(last, std::string("checkpoint is of stage ") + j.at("stage").get<std::string>() +
-                                  ", this run is stage " + stage_name(s.o.stage));
-      s.epoch = j.at("epoch");
-      s.position = j.at("position");
-      s.step = j.at("step");
-      if (j.contains("sensor_mounting")) resumed_mounting = j.at("sensor_mounting").get<std::string>();
-      // JSON has no infinity: "no validation yet" is stored as null.
-      s.best_val_loss = j.at("best_val_loss").is_null() ? std::numeric_limits<double>::infinity()
-                                                        : j.at("best_val_loss").get<double>();
-      // Runs from before val_min_gap validated at their one spacing.
-      resumed_selection =
-          j.contains("selection") ? j.at("selection") : nlohmann::json{{"val_min_gap", 0}, {"val_weight", 1.0}};
-      if (a.try_read("curves", curves))
-        s.curves = TrainingCurves::from_json(nlohmann::json::parse(curves.toStringRef()));
-      a.read("optimizer", optimizer_state);
-    });
-    const std::string conflict = s.o.architecture.first_conflict(s.net->options());
-    if (!conflict.empty())
-      throw FileError(last, "--resume: the run was trained with " + conflict + " otherwise; drop the switch");
-    // Resuming with another mounting would train on differently turned scans without a word.
-    if (resumed_mounting && *resumed_mounting != s.o.sensor_mounting)
-      throw FileError(last, "--resume: the run was trained with --sensor-mounting '" + *resumed_mounting +
-                                "', this command gives '" + s.o.sensor_mounting + "'");
-  } else if (!s.o.init_checkpoint.empty()) {
-    s.net = model::load_checkpoint(s.o.init_checkpoint, s.device);
-    if (!s.o.architecture.first_conflict(s.net->options()).empty()) {
-      model::HDMNetOptions m = s.net->options();
-      s.o.architecture.apply(m);
-      std::vector<std::string> fresh;
-      s.net = model::with_architecture(s.net, m, &fresh);
-      if (s.is_root)
-        std::printf("init: %s with the switches given; %zu weights start fresh (%s%s)\n", s.o.init_checkpoint.c_str(),
-                    fresh.size(), fresh.empty() ? "" : fresh.front().c_str(), fresh.size() > 1 ? ", ..." : "");
-    }
+    s.resume_from(last, optimizer_state, resumed_selection);
   } else {
-    s.o.architecture.apply(s.o.model);
-    s.net = HDMNet(s.o.model);
-    s.net->to(s.device);
-  }
-  if (!s.o.resume && (s.o.num_points > 0 || !s.o.keypoints.empty())) {  // a resumed run keeps its own sizes
-    model::HDMNetOptions m = s.net->options();
-    if (s.o.num_points > 0) m.num_points = s.o.num_points;
-    if (!s.o.keypoints.empty()) {
-      if (s.o.keypoints.size() != 3) throw Error("train: --keypoints takes three numbers (layers 1, 2, 3)");
-      for (std::size_t l = 0; l < 3; ++l) m.layers[l].num_keypoints = s.o.keypoints[l];
-    }
-    s.net = model::with_sampling(s.net, m);  // validates m
+    s.init_weights();
   }
   s.o.model = s.net->options();
 
-  // What learns in this stage (docs/design/model.md "Training stages"): the detector alone in 1a; everything but the
-  // detector in 1b and 2.
-  std::set<const void*> detector;
-  for (const auto& p : s.net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
-  for (auto& p : s.net->parameters()) {
-    const bool is_detector = detector.count(p.unsafeGetTensorImpl()) > 0;
-    const bool learn = s.o.stage == Stage::kDetector ? is_detector : !is_detector || s.detector_learns();
-    p.set_requires_grad(learn);
-    if (learn) s.trainable.push_back(p);
-  }
-  s.optimizer = std::make_unique<torch::optim::Adam>(s.trainable, torch::optim::AdamOptions(s.o.lr));
-  if (s.o.resume) {
-    try {
-      s.optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
-    } catch (const c10::Error&) {
-      throw FileError(last,
-                      "--resume: its optimizer state does not fit the parameters this command trains (resume "
-                      "with the run's own options, OUT/options.json: --stage, --train-detector, ...)");
-    }
-    for (auto& [key, state] : s.optimizer->state()) {
-      auto& adam = static_cast<torch::optim::AdamParamState&>(*state);
-      adam.exp_avg(adam.exp_avg().to(s.device));
-      adam.exp_avg_sq(adam.exp_avg_sq().to(s.device));
-      if (adam.max_exp_avg_sq().defined()) adam.max_exp_avg_sq(adam.max_exp_avg_sq().to(s.device));
-    }
-  }
+  s.make_optimizer(last, optimizer_state);
 
   for (auto& b : s.net->buffers()) s.buffers.push_back(b);
   // Every rank starts from rank 0's weights.
@@ -160,52 +85,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   lo.world_size = s.dist ? s.dist->world_size() : 1;
   lo.cache_bytes = s.o.cache_bytes;
   if (!s.o.sensor_mounting.empty()) lo.T_network_sensor = model::sensor_mounting(s.o.sensor_mounting);
-  if (!s.o.val_data.root.empty()) {
-    // A validation's pairs: max_val_pairs spread over the list, then (val_both_directions) their reverses.
-    auto validation_pairs = [&](const DatasetSpec& spec) {
-      std::vector<ScanPair> pairs = load_scan_pairs(spec);
-      if (s.o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(s.o.max_val_pairs))
-        pairs = evenly_spaced(pairs, static_cast<std::size_t>(s.o.max_val_pairs));
-      return s.o.val_both_directions ? with_reversed_pairs(pairs) : pairs;
-    };
-    const std::vector<ScanPair> pairs = validation_pairs(s.o.val_data);
-    LoaderOptions vo = lo;  // the same samples at every validation, in list order
-    vo.seed = s.o.seed + 1;
-    if (!pairs.empty()) s.val_loader = std::make_unique<PairLoader>(pairs, vo);
-    if (s.o.val_min_gap > 0) {
-      // The shorter spacings: val_min_gap..gap-1, each once (one spacing alone when that is a single one).
-      DatasetSpec shorter = s.o.val_data;
-      shorter.gap = spacing_of(s.o.val_data) - 1;
-      shorter.min_gap = s.o.val_min_gap < shorter.gap ? s.o.val_min_gap : 0;
-      shorter.gap_share = 0;
-      if (!shorter.pair_lists.empty())
-        throw Error("train: --val-min-gap needs validation pairs from the poses or tables; pair lists fix their pairs");
-      if (shorter.gap < 1 || s.o.val_min_gap > shorter.gap)
-        throw Error("train: --val-min-gap " + std::to_string(s.o.val_min_gap) + " must be below the spacing " +
-                    std::to_string(spacing_of(s.o.val_data)));
-      const std::vector<ScanPair> short_pairs = validation_pairs(shorter);
-      if (!short_pairs.empty()) s.val_short_loader = std::make_unique<PairLoader>(short_pairs, vo);
-      s.val_weight = s.val_short_loader ? longest_spacing_share(s.o.train_data) : 1;
-    }
-  }
-  // Checkpoints from before the validation pairs were part of the selection: the pairs the run started with
-  // (OUT/options.json) stand for them; without that file they are unknown, and best.pt is chosen afresh.
+  s.make_validation_loaders(lo);
   if (s.o.choose_best_afresh && !s.o.resume) throw Error("train: --choose-best-afresh needs --resume");
-  if (s.o.resume && !resumed_selection.contains("val_sequences")) {
-    const fs::path started = fs::path(s.o.out_dir) / "options.json";
-    try {
-      const auto j = nlohmann::json::parse(std::ifstream(started));
-      resumed_selection["val_sequences"] = j.at("val_data").at("sequences");
-      resumed_selection["max_val_pairs"] = j.at("max_val_pairs");
-      resumed_selection["val_both_directions"] = j.at("val_both_directions");
-    } catch (const nlohmann::json::exception&) {
-      resumed_selection["val_sequences"] = nullptr;  // unknown: differs from any
-    }
-  }
-  if (s.o.resume && (s.o.choose_best_afresh || resumed_selection != s.selection())) {
-    s.best_val_loss = std::numeric_limits<double>::infinity();  // incomparable losses: best.pt is chosen afresh
-    s.selection_changed_from = resumed_selection;
-  }
+  if (s.o.resume) s.compare_selection(std::move(resumed_selection));
   lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));
   lo.shuffle = true;
   lo.seed = s.o.seed;

@@ -79,4 +79,65 @@ nlohmann::json Trainer::State::selection() const {
   return j;
 }
 
+void Trainer::State::resume_from(const std::string& last, torch::serialize::InputArchive& optimizer_state,
+                                 nlohmann::json& resumed_selection) {
+  std::optional<std::string> resumed_mounting;  // absent in runs from before the option: not checked
+  net = model::load_checkpoint(last, device, nullptr, nullptr, [&](torch::serialize::InputArchive& a) {
+    c10::IValue state, curves_value;
+    if (!a.try_read("train_state", state)) throw FileError(last, "not a training checkpoint (no train_state)");
+    const auto j = nlohmann::json::parse(state.toStringRef());
+    if (j.at("stage") != stage_name(o.stage))
+      throw FileError(last, std::string("checkpoint is of stage ") + j.at("stage").get<std::string>() +
+                                ", this run is stage " + stage_name(o.stage));
+    epoch = j.at("epoch");
+    position = j.at("position");
+    step = j.at("step");
+    if (j.contains("sensor_mounting")) resumed_mounting = j.at("sensor_mounting").get<std::string>();
+    // JSON has no infinity: "no validation yet" is stored as null.
+    best_val_loss =
+        j.at("best_val_loss").is_null() ? std::numeric_limits<double>::infinity() : j.at("best_val_loss").get<double>();
+    // Runs from before val_min_gap validated at their one spacing.
+    resumed_selection =
+        j.contains("selection") ? j.at("selection") : nlohmann::json{{"val_min_gap", 0}, {"val_weight", 1.0}};
+    if (a.try_read("curves", curves_value))
+      curves = TrainingCurves::from_json(nlohmann::json::parse(curves_value.toStringRef()));
+    a.read("optimizer", optimizer_state);
+  });
+  const std::string conflict = o.architecture.first_conflict(net->options());
+  if (!conflict.empty())
+    throw FileError(last, "--resume: the run was trained with " + conflict + " otherwise; drop the switch");
+  // Resuming with another mounting would train on differently turned scans without a word.
+  if (resumed_mounting && *resumed_mounting != o.sensor_mounting)
+    throw FileError(last, "--resume: the run was trained with --sensor-mounting '" + *resumed_mounting +
+                              "', this command gives '" + o.sensor_mounting + "'");
+}
+
+void Trainer::State::init_weights() {
+  if (!o.init_checkpoint.empty()) {
+    net = model::load_checkpoint(o.init_checkpoint, device);
+    if (!o.architecture.first_conflict(net->options()).empty()) {
+      model::HDMNetOptions m = net->options();
+      o.architecture.apply(m);
+      std::vector<std::string> fresh;
+      net = model::with_architecture(net, m, &fresh);
+      if (is_root)
+        std::printf("init: %s with the switches given; %zu weights start fresh (%s%s)\n", o.init_checkpoint.c_str(),
+                    fresh.size(), fresh.empty() ? "" : fresh.front().c_str(), fresh.size() > 1 ? ", ..." : "");
+    }
+  } else {
+    o.architecture.apply(o.model);
+    net = HDMNet(o.model);
+    net->to(device);
+  }
+  if (!o.resume && (o.num_points > 0 || !o.keypoints.empty())) {  // a resumed run keeps its own sizes
+    model::HDMNetOptions m = net->options();
+    if (o.num_points > 0) m.num_points = o.num_points;
+    if (!o.keypoints.empty()) {
+      if (o.keypoints.size() != 3) throw Error("train: --keypoints takes three numbers (layers 1, 2, 3)");
+      for (std::size_t l = 0; l < 3; ++l) m.layers[l].num_keypoints = o.keypoints[l];
+    }
+    net = model::with_sampling(net, m);  // validates m
+  }
+}
+
 }  // namespace hdmnet::train

@@ -133,6 +133,20 @@ struct Trainer::State {
   // The epoch end's validations. "val" keeps the spacing `gap` alone (comparable across a run's history); with
   // val_min_gap the shorter spacings follow as "val_short", and best.pt is chosen on their weighted losses.
   Validations validations(double elapsed_s);
+
+  // Building the trainer (its constructor, in order).
+  /// Weights, position, best validation loss and curves from the run's last.pt; its optimizer state and what its
+  /// best_val_loss measured (trainer_checkpoint.cpp).
+  void resume_from(const std::string& last, torch::serialize::InputArchive& optimizer_state,
+                   nlohmann::json& resumed_selection);
+  /// Weights from --init (the switches given applied, new layers fresh) or fresh, at the sampling asked for.
+  void init_weights();
+  /// What learns in this stage, and Adam over it (with the resumed run's state).
+  void make_optimizer(const std::string& last, torch::serialize::InputArchive& optimizer_state);
+  /// The validation loaders (trainer_validation.cpp).
+  void make_validation_loaders(const LoaderOptions& lo);
+  /// On resume: best.pt is chosen afresh when the run validated otherwise (or when asked).
+  void compare_selection(nlohmann::json resumed_selection);
 };
 
 }  // namespace hdmnet::train

@@ -166,4 +166,33 @@ torch::Tensor Trainer::State::descriptor_loss(const model::PyramidOutput& s, con
   return model::matching_loss(s, t, b.R, b.t, {o.matching_temperature});
 }
 
+void Trainer::State::make_optimizer(const std::string& last, torch::serialize::InputArchive& optimizer_state) {
+  // What learns in this stage (docs/design/model.md "Training stages"): the detector alone in 1a; everything but the
+  // detector in 1b and 2.
+  std::set<const void*> detector;
+  for (const auto& p : net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
+  for (auto& p : net->parameters()) {
+    const bool is_detector = detector.count(p.unsafeGetTensorImpl()) > 0;
+    const bool learn = o.stage == Stage::kDetector ? is_detector : !is_detector || detector_learns();
+    p.set_requires_grad(learn);
+    if (learn) trainable.push_back(p);
+  }
+  optimizer = std::make_unique<torch::optim::Adam>(trainable, torch::optim::AdamOptions(o.lr));
+  if (o.resume) {
+    try {
+      optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
+    } catch (const c10::Error&) {
+      throw FileError(last,
+                      "--resume: its optimizer state does not fit the parameters this command trains (resume "
+                      "with the run's own options, OUT/options.json: --stage, --train-detector, ...)");
+    }
+    for (auto& [key, state] : optimizer->state()) {
+      auto& adam = static_cast<torch::optim::AdamParamState&>(*state);
+      adam.exp_avg(adam.exp_avg().to(device));
+      adam.exp_avg_sq(adam.exp_avg_sq().to(device));
+      if (adam.max_exp_avg_sq().defined()) adam.max_exp_avg_sq(adam.max_exp_avg_sq().to(device));
+    }
+  }
+}
+
 }  // namespace hdmnet::train

@@ -123,4 +123,55 @@ Trainer::State::Validations Trainer::State::validations(double elapsed_s) {
   return out;
 }
 
+void Trainer::State::make_validation_loaders(const LoaderOptions& lo) {
+  if (!o.val_data.root.empty()) {
+    // A validation's pairs: max_val_pairs spread over the list, then (val_both_directions) their reverses.
+    auto validation_pairs = [&](const DatasetSpec& spec) {
+      std::vector<ScanPair> pairs = load_scan_pairs(spec);
+      if (o.max_val_pairs > 0 && pairs.size() > static_cast<std::size_t>(o.max_val_pairs))
+        pairs = evenly_spaced(pairs, static_cast<std::size_t>(o.max_val_pairs));
+      return o.val_both_directions ? with_reversed_pairs(pairs) : pairs;
+    };
+    const std::vector<ScanPair> pairs = validation_pairs(o.val_data);
+    LoaderOptions vo = lo;  // the same samples at every validation, in list order
+    vo.seed = o.seed + 1;
+    if (!pairs.empty()) val_loader = std::make_unique<PairLoader>(pairs, vo);
+    if (o.val_min_gap > 0) {
+      // The shorter spacings: val_min_gap..gap-1, each once (one spacing alone when that is a single one).
+      DatasetSpec shorter = o.val_data;
+      shorter.gap = spacing_of(o.val_data) - 1;
+      shorter.min_gap = o.val_min_gap < shorter.gap ? o.val_min_gap : 0;
+      shorter.gap_share = 0;
+      if (!shorter.pair_lists.empty())
+        throw Error("train: --val-min-gap needs validation pairs from the poses or tables; pair lists fix their pairs");
+      if (shorter.gap < 1 || o.val_min_gap > shorter.gap)
+        throw Error("train: --val-min-gap " + std::to_string(o.val_min_gap) + " must be below the spacing " +
+                    std::to_string(spacing_of(o.val_data)));
+      const std::vector<ScanPair> short_pairs = validation_pairs(shorter);
+      if (!short_pairs.empty()) val_short_loader = std::make_unique<PairLoader>(short_pairs, vo);
+      val_weight = val_short_loader ? longest_spacing_share(o.train_data) : 1;
+    }
+  }
+}
+
+void Trainer::State::compare_selection(nlohmann::json resumed_selection) {
+  // Checkpoints from before the validation pairs were part of the selection: the pairs the run started with
+  // (OUT/options.json) stand for them; without that file they are unknown, and best.pt is chosen afresh.
+  if (!resumed_selection.contains("val_sequences")) {
+    const fs::path started = fs::path(o.out_dir) / "options.json";
+    try {
+      const auto j = nlohmann::json::parse(std::ifstream(started));
+      resumed_selection["val_sequences"] = j.at("val_data").at("sequences");
+      resumed_selection["max_val_pairs"] = j.at("max_val_pairs");
+      resumed_selection["val_both_directions"] = j.at("val_both_directions");
+    } catch (const nlohmann::json::exception&) {
+      resumed_selection["val_sequences"] = nullptr;  // unknown: differs from any
+    }
+  }
+  if (o.choose_best_afresh || resumed_selection != selection()) {
+    best_val_loss = std::numeric_limits<double>::infinity();  // incomparable losses: best.pt is chosen afresh
+    selection_changed_from = resumed_selection;
+  }
+}
+
 }  // namespace hdmnet::train
