@@ -160,26 +160,30 @@ bool holds_dataset(const std::string& dir) {
   return false;
 }
 
-SimulateSummary simulate_dataset(const SimulateOptions& o,
-                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+namespace {
+
+// The options checked before anything is written; the sensor they name.
+SensorModel checked_sensor(const SimulateOptions& o) {
   if (o.out_dir.empty()) throw Error("simulate: no output folder");
   if (o.sequences.empty()) throw Error("simulate: no sequences");
   if (o.frames < 1) throw Error("simulate: --frames must be at least 1, got " + std::to_string(o.frames));
   for (int s : o.sequences)
     if (s < 0 || s > 9999) throw Error("simulate: sequence number " + std::to_string(s) + " out of range 0-9999");
-  const SensorModel sensor = sensor_by_name(o.sensor);
+  SensorModel sensor = sensor_by_name(o.sensor);
   sensor.validate();
   if (o.layout == DatasetLayout::kNuscenes && sensor.num_beams() != 32)
     throw Error("simulate: the nuScenes layout is written with the 32-beam sensor (--sensor hdl32e), not " + o.sensor);
   if (o.layout == DatasetLayout::kNuscenes && o.nuscenes_version.rfind("v1.0-", 0) != 0)
     throw Error("simulate: the nuScenes version must start with v1.0- (got '" + o.nuscenes_version + "')");
-  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  (void)sequence_scene_type(o.scene, 0);  // validates the scene name before anything is written
+  (void)sequence_scene_type(o.scene, 0);  // validates the scene name
+  return sensor;
+}
 
-  const fs::path root(o.out_dir);
-  const std::string meta_name =
-      o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
-  std::map<int, nlohmann::json> kept_entries;  // KITTI layout: the sequences of earlier runs that this one keeps
+// An existing dataset is refused, or with --overwrite the sequences this run writes are removed from it; the
+// sequences of earlier runs that stay (KITTI layout) are returned for the description.
+std::map<int, nlohmann::json> clear_out_dir(const SimulateOptions& o, const fs::path& root,
+                                            const std::string& meta_name) {
+  std::map<int, nlohmann::json> kept_entries;
   if (holds_dataset(o.out_dir)) {
     if (!o.overwrite)
       throw Error(o.out_dir +
@@ -198,13 +202,12 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
       remove_path(root / "sweeps" / "LIDAR_TOP");
     }
   }
-  make_dirs(root);
-  const KittiCalib calib = o.calib_path.empty() ? default_kitti_calib() : read_kitti_calib(o.calib_path);
+  return kept_entries;
+}
 
-  // Plans: sweep times and files of every sequence, so that the progress total is known.
-  const double sweep = sensor.sweep_duration_s();
+// Sweep times and files of every sequence, so that the progress total is known.
+std::vector<std::vector<SweepPlan>> plan_sweeps(const SimulateOptions& o, const fs::path& root, double sweep) {
   std::vector<std::vector<SweepPlan>> plans;
-  std::size_t total = 0;
   for (int seq : o.sequences) {
     std::vector<SweepPlan> plan;
     if (o.layout == DatasetLayout::kKitti) {
@@ -229,117 +232,105 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
         plan.push_back({t, (root / name).string(), name, key});
       }
     }
-    total += plan.size();
     plans.push_back(std::move(plan));
   }
 
-  SimulateSummary summary;
-  std::mutex progress_mutex;
-  std::size_t done = 0;
-  std::vector<detail::NuscenesScene> nu_scenes;
-  for (std::size_t si = 0; si < o.sequences.size(); ++si) {
-    const int seq = o.sequences[si];
-    const uint64_t sseed = sequence_seed(o.seed, seq);
-    const std::vector<SweepPlan>& plan = plans[si];
-    WorldOptions wo = o.world;
-    wo.type = sequence_scene_type(o.scene, sseed);
-    wo.duration_s = plan.back().t_ref_s + sweep + 0.2;
-    const World world = generate_world(wo, sseed);
-    const RayCaster caster(world.static_mesh);
+  return plans;
+}
 
-    std::vector<double> points(plan.size(), 0.0);
-    std::atomic<std::size_t> next{0};
-    std::atomic<bool> failed{false};
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    auto worker = [&] {
-      while (!failed) {
-        const std::size_t k = next.fetch_add(1);
-        if (k >= plan.size()) return;
-        try {
-          const SweepPlan& sp = plan[k];
-          ScanResult r =
-              simulate_scan(world, caster, sensor, o.effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
-          points[k] = static_cast<double>(r.cloud.size());
-          if (o.layout == DatasetLayout::kKitti) {
-            r.cloud.ring.clear();  // KITTI .bin: x y z reflectance
-          } else {
-            // nuScenes .pcd.bin: intensity 0-255, ring numbered from the lowest beam as the Velodyne driver does.
-            for (auto& v : r.cloud.intensity) v *= 255.0f;
-            for (auto& b : r.cloud.ring) b = static_cast<uint16_t>(sensor.num_beams() - 1 - b);
-          }
-          write_point_cloud(sp.path, r.cloud);
-          std::lock_guard<std::mutex> lock(progress_mutex);
-          ++done;
-          if (progress) progress(done, total);
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (!error) error = std::current_exception();
-          failed = true;
+// The sweeps of one sequence, on `threads` threads, each written as it is done; returns each sweep's point count.
+std::vector<double> scan_sequence(const SimulateOptions& o, const SensorModel& sensor, const World& world,
+                                  uint64_t sseed, const std::vector<SweepPlan>& plan, int threads,
+                                  const std::function<void()>& one_done) {
+  const RayCaster caster(world.static_mesh);
+  std::vector<double> points(plan.size(), 0.0);
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    while (!failed) {
+      const std::size_t k = next.fetch_add(1);
+      if (k >= plan.size()) return;
+      try {
+        const SweepPlan& sp = plan[k];
+        ScanResult r =
+            simulate_scan(world, caster, sensor, o.effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
+        points[k] = static_cast<double>(r.cloud.size());
+        if (o.layout == DatasetLayout::kKitti) {
+          r.cloud.ring.clear();  // KITTI .bin: x y z reflectance
+        } else {
+          // nuScenes .pcd.bin: intensity 0-255, ring numbered from the lowest beam as the Velodyne driver does.
+          for (auto& v : r.cloud.intensity) v *= 255.0f;
+          for (auto& b : r.cloud.ring) b = static_cast<uint16_t>(sensor.num_beams() - 1 - b);
         }
+        write_point_cloud(sp.path, r.cloud);
+        one_done();
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        failed = true;
       }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-    worker();
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
-
-    SequenceSummary ss;
-    ss.sequence = seq;
-    ss.scene = world.type;
-    ss.scans = static_cast<int>(plan.size());
-    ss.triangles = world.static_mesh.num_triangles();
-    ss.path_length_m = world.drive.s_at(plan.back().t_ref_s) - world.drive.s_at(plan.front().t_ref_s);
-    double sum = 0;
-    for (double p : points) sum += p;
-    ss.mean_points = sum / static_cast<double>(points.size());
-    summary.sequences.push_back(ss);
-    summary.scans += plan.size();
-
-    if (o.layout == DatasetLayout::kKitti) {
-      // Poses in the cam0 convention of KITTI: P_i = Tr T_velo0_velo(i) Tr^-1, so that the reader's
-      // T_velo(i) = Tr^-1 P_i Tr gives back the simulator's exact sensor poses (at each sweep's middle).
-      const Transform T_w_velo0 = sensor_pose(world, sensor, plan.front().t_ref_s);
-      std::vector<Transform> poses;
-      std::string times;
-      char buf[64];
-      for (const auto& sp : plan) {
-        const Transform T_velo0_velo = T_w_velo0.inverse() * sensor_pose(world, sensor, sp.t_ref_s);
-        poses.push_back(calib.T_cam0_velo * T_velo0_velo * calib.T_cam0_velo.inverse());
-        std::snprintf(buf, sizeof buf, "%.6e\n", sp.t_ref_s - plan.front().t_ref_s);
-        times += buf;
-      }
-      make_dirs(root / "poses");
-      write_kitti_poses((root / "poses" / (sequence_name(seq) + ".txt")).string(), poses);
-      write_kitti_calib((root / "sequences" / sequence_name(seq) / "calib.txt").string(), calib);
-      write_file_atomically((root / "sequences" / sequence_name(seq) / "times.txt").string(), times);
-    } else {
-      detail::NuscenesScene sc;
-      char name[32];
-      std::snprintf(name, sizeof name, "scene-%04d", seq);
-      sc.name = name;
-      sc.description =
-          std::string("hdmnet simulation, ") + scene_type_name(world.type) + " scene, seed " + std::to_string(o.seed);
-      std::snprintf(name, sizeof name, "nsim-%04d", seq);
-      sc.log_name = name;
-      sc.location = std::string("simulated-") + scene_type_name(world.type);
-      sc.T_ego_lidar = sensor.T_ego_sensor;
-      for (const auto& sp : plan) {
-        detail::NuscenesSweep sw;
-        sw.timestamp_us = 1533151600000000ll + static_cast<int64_t>(seq) * 100000000ll + std::llround(sp.t_ref_s * 1e6);
-        sw.filename = sp.rel_path;
-        sw.key_frame = sp.key_frame;
-        sw.T_global_ego = world.ego_pose(sp.t_ref_s);
-        sc.sweeps.push_back(std::move(sw));
-      }
-      nu_scenes.push_back(std::move(sc));
     }
-  }
-  if (o.layout == DatasetLayout::kNuscenes)
-    detail::write_nuscenes_tables(o.out_dir, o.nuscenes_version, o.seed, nu_scenes);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
 
-  // The resolved run, beside the data (no timings or thread counts: the file is part of the reproducible output).
+  return points;
+}
+
+// KITTI layout: the sequence's poses, calib.txt and times.txt.
+void write_kitti_sequence(const fs::path& root, int seq, const World& world, const SensorModel& sensor,
+                          const std::vector<SweepPlan>& plan, const KittiCalib& calib) {
+  // Poses in the cam0 convention of KITTI: P_i = Tr T_velo0_velo(i) Tr^-1, so that the reader's
+  // T_velo(i) = Tr^-1 P_i Tr gives back the simulator's exact sensor poses (at each sweep's middle).
+  const Transform T_w_velo0 = sensor_pose(world, sensor, plan.front().t_ref_s);
+  std::vector<Transform> poses;
+  std::string times;
+  char buf[64];
+  for (const auto& sp : plan) {
+    const Transform T_velo0_velo = T_w_velo0.inverse() * sensor_pose(world, sensor, sp.t_ref_s);
+    poses.push_back(calib.T_cam0_velo * T_velo0_velo * calib.T_cam0_velo.inverse());
+    std::snprintf(buf, sizeof buf, "%.6e\n", sp.t_ref_s - plan.front().t_ref_s);
+    times += buf;
+  }
+  make_dirs(root / "poses");
+  write_kitti_poses((root / "poses" / (sequence_name(seq) + ".txt")).string(), poses);
+  write_kitti_calib((root / "sequences" / sequence_name(seq) / "calib.txt").string(), calib);
+  write_file_atomically((root / "sequences" / sequence_name(seq) / "times.txt").string(), times);
+}
+
+// nuScenes layout: the sequence as a scene of the tables.
+detail::NuscenesScene nuscenes_scene(int seq, uint64_t seed, const World& world, const SensorModel& sensor,
+                                     const std::vector<SweepPlan>& plan) {
+  detail::NuscenesScene sc;
+  char name[32];
+  std::snprintf(name, sizeof name, "scene-%04d", seq);
+  sc.name = name;
+  sc.description =
+      std::string("hdmnet simulation, ") + scene_type_name(world.type) + " scene, seed " + std::to_string(seed);
+  std::snprintf(name, sizeof name, "nsim-%04d", seq);
+  sc.log_name = name;
+  sc.location = std::string("simulated-") + scene_type_name(world.type);
+  sc.T_ego_lidar = sensor.T_ego_sensor;
+  for (const auto& sp : plan) {
+    detail::NuscenesSweep sw;
+    sw.timestamp_us = 1533151600000000ll + static_cast<int64_t>(seq) * 100000000ll + std::llround(sp.t_ref_s * 1e6);
+    sw.filename = sp.rel_path;
+    sw.key_frame = sp.key_frame;
+    sw.T_global_ego = world.ego_pose(sp.t_ref_s);
+    sc.sweeps.push_back(std::move(sw));
+  }
+  return sc;
+}
+
+// The resolved run, beside the data (no timings or thread counts: the file is part of the reproducible output).
+void write_description(const SimulateOptions& o, const SensorModel& sensor, const fs::path& root,
+                       const std::string& meta_name, const SimulateSummary& summary,
+                       std::map<int, nlohmann::json> kept_entries) {
   nlohmann::json meta;
   meta["generator"] = std::string("hdmnet ") + HDMNET_VERSION + " simulate";
   meta["layout"] = layout_name(o.layout);
@@ -372,6 +363,63 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
                             {"frames", o.frames}};
   for (auto& [sequence, entry] : entries) meta["sequences"].push_back(std::move(entry));
   write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
+}
+
+}  // namespace
+
+SimulateSummary simulate_dataset(const SimulateOptions& o,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  const SensorModel sensor = checked_sensor(o);
+  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const fs::path root(o.out_dir);
+  const std::string meta_name =
+      o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
+  std::map<int, nlohmann::json> kept_entries = clear_out_dir(o, root, meta_name);
+  make_dirs(root);
+  const KittiCalib calib = o.calib_path.empty() ? default_kitti_calib() : read_kitti_calib(o.calib_path);
+  const double sweep = sensor.sweep_duration_s();
+  const std::vector<std::vector<SweepPlan>> plans = plan_sweeps(o, root, sweep);
+  std::size_t total = 0, done = 0;
+  for (const auto& plan : plans) total += plan.size();
+  std::mutex progress_mutex;
+  const std::function<void()> one_done = [&] {
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    ++done;
+    if (progress) progress(done, total);
+  };
+
+  SimulateSummary summary;
+  std::vector<detail::NuscenesScene> nu_scenes;
+  for (std::size_t si = 0; si < o.sequences.size(); ++si) {
+    const int seq = o.sequences[si];
+    const uint64_t sseed = sequence_seed(o.seed, seq);
+    const std::vector<SweepPlan>& plan = plans[si];
+    WorldOptions wo = o.world;
+    wo.type = sequence_scene_type(o.scene, sseed);
+    wo.duration_s = plan.back().t_ref_s + sweep + 0.2;
+    const World world = generate_world(wo, sseed);
+    const std::vector<double> points = scan_sequence(o, sensor, world, sseed, plan, threads, one_done);
+
+    SequenceSummary ss;
+    ss.sequence = seq;
+    ss.scene = world.type;
+    ss.scans = static_cast<int>(plan.size());
+    ss.triangles = world.static_mesh.num_triangles();
+    ss.path_length_m = world.drive.s_at(plan.back().t_ref_s) - world.drive.s_at(plan.front().t_ref_s);
+    double sum = 0;
+    for (double p : points) sum += p;
+    ss.mean_points = sum / static_cast<double>(points.size());
+    summary.sequences.push_back(ss);
+    summary.scans += plan.size();
+
+    if (o.layout == DatasetLayout::kKitti)
+      write_kitti_sequence(root, seq, world, sensor, plan, calib);
+    else
+      nu_scenes.push_back(nuscenes_scene(seq, o.seed, world, sensor, plan));
+  }
+  if (o.layout == DatasetLayout::kNuscenes)
+    detail::write_nuscenes_tables(o.out_dir, o.nuscenes_version, o.seed, nu_scenes);
+  write_description(o, sensor, root, meta_name, summary, std::move(kept_entries));
   return summary;
 }
 
