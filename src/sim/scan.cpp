@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <numeric>
 
 #include "hdmnet/core/error.h"
@@ -29,6 +31,119 @@ double ray_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const EgoBox&
     if (t0 > t1) return std::numeric_limits<double>::infinity();
   }
   return t0 > 0.0 ? t0 : std::numeric_limits<double>::infinity();
+}
+
+// One ray's report; range <= 0 where there is none.
+struct Return {
+  float range = -1.0f, intensity = 0.0f;
+  Material material = Material::kAsphalt;
+  bool dynamic = false;
+};
+
+// Moving agents near the sensor, at the start and the end of the sweep (linear motion in between); null without.
+std::unique_ptr<DynamicScene> moving_agents(const World& world, const RayCaster& caster, const SensorModel& sensor,
+                                            const ScanEffects& fx, double t_ref, const Transform& T_world_sensor) {
+  const double T = sensor.sweep_duration_s();
+  if (!fx.moving_agents || world.agents.empty()) return nullptr;
+  const double t0 = fx.motion_distortion ? t_ref - T / 2 : t_ref, t1 = fx.motion_distortion ? t_ref + T / 2 : t_ref;
+  const double s_ego0 = world.drive.s_at(t0), s_ego1 = world.drive.s_at(t1);
+  TriangleMesh m0, m1;
+  const Eigen::Vector3d centre = T_world_sensor.translation();
+  for (const auto& a : world.agents) {
+    const double s = agent_arc_length(a, t_ref, world.drive.s_at(t_ref));
+    if (s < 0.0 || s > world.route.length_m()) continue;
+    const Transform P0 = agent_pose(a, world.route, t0, s_ego0);
+    if ((P0.translation() - centre).norm() > sensor.max_range_m + 10.0) continue;
+    TriangleMesh a0 = a.mesh, a1 = a.mesh;
+    a0.transform(P0);
+    a1.transform(agent_pose(a, world.route, t1, s_ego1));
+    m0.append(a0);
+    m1.append(a1);
+  }
+  return m0.triangles.empty() ? nullptr : caster.build_dynamic(m0, m1);
+}
+
+// What the sensor reports of each ray's hit (slot b * C + c; range <= 0 where nothing): the detection, dropout,
+// glass, range and intensity noise, in ray order (a fixed number of random draws per ray keeps the stream
+// reproducible). Counts the rays that see nothing or are dropped in `out`.
+std::vector<Return> apply_effects(const std::vector<Ray>& rays, const std::vector<Hit>& hits,
+                                  const std::vector<uint32_t>& ray_slot, std::size_t n, const SensorModel& sensor,
+                                  const ScanEffects& fx, Rng& rng, ScanResult& out) {
+  std::vector<Return> returns(n);
+  const double log_p50 = std::log(0.1 / (fx.detection_range_m * fx.detection_range_m));
+  for (std::size_t k = 0; k < rays.size(); ++k) {
+    const double u_detect = rng.uniform01(), u_drop = rng.uniform01(), u_pass = rng.uniform01(),
+                 u_depth = rng.uniform01();
+    const double noise = rng.normal(), inoise = rng.normal();
+    const Hit& h = hits[k];
+    if (!h.valid()) {
+      ++out.no_hit;  // sky, or nothing within the maximum range
+      continue;
+    }
+    const MaterialOptics optics = material_optics(h.material);
+    double r = h.distance_m;
+    double cos_i = std::abs(static_cast<double>(h.normal.dot(rays[k].direction)));
+    double rho = std::clamp(optics.reflectivity * h.albedo_scale, 0.01, 1.0);
+    const bool interior =
+        u_pass >= optics.pass_probability && u_pass < optics.pass_probability + optics.interior_probability;
+    if (interior) {
+      // Through the glazing onto something indoors: a diffuse surface some way behind the pane.
+      r += optics.interior_depth_m * (0.1 + 0.9 * u_depth);
+      rho = 0.3;
+      cos_i = 0.7;
+    }
+    if (optics.retro_reflective) cos_i = std::max(cos_i, 0.8);
+    bool keep = r >= sensor.min_range_m && cos_i >= fx.min_cos_incidence && u_drop >= fx.random_dropout &&
+                u_pass >= optics.pass_probability;
+    if (keep) {
+      const double log_p = std::log(rho * std::pow(cos_i, fx.incidence_exponent) / (r * r));
+      const double p_detect = 1.0 / (1.0 + std::exp(-(log_p - log_p50) / fx.detection_softness));
+      keep = u_detect < p_detect;
+    }
+    if (!keep) {
+      ++out.dropped;
+      continue;
+    }
+    Return& ret = returns[ray_slot[k]];
+    ret.range = static_cast<float>(r + fx.range_noise_m * noise);
+    // Reported intensity: compressed in reflectivity and mildly weakened at oblique incidence (KITTI's dark
+    // asphalt still reads ~0.2-0.25); retro-reflectors near saturation.
+    const double base =
+        optics.retro_reflective ? 0.7 + 0.25 * rho : 0.1 + 0.6 * std::pow(rho, 0.6) * (0.6 + 0.4 * cos_i);
+    ret.intensity = static_cast<float>(std::clamp(base + fx.intensity_noise * inoise, 0.0, 0.99));
+    ret.material = h.material;
+    ret.dynamic = h.dynamic;
+  }
+  return returns;
+}
+
+// The returns as the sweep's cloud and labels, ring by ring from the highest beam, each ring counter-clockwise
+// from azimuth 0 (KITTI's order). `azimuth(c)`: column c's azimuth.
+void write_cloud(const std::vector<Return>& returns, const std::vector<Eigen::Vector3f>& dir_local,
+                 const SensorModel& sensor, const std::function<double(int)>& azimuth, ScanResult& out) {
+  const int B = sensor.num_beams(), C = sensor.azimuth_columns;
+  const std::size_t n = static_cast<std::size_t>(B) * C;
+  std::vector<int> columns(C);
+  std::iota(columns.begin(), columns.end(), 0);
+  auto az_ccw = [&](int c) {
+    double a = std::fmod(azimuth(c), 2.0 * M_PI);
+    return a < 0 ? a + 2.0 * M_PI : a;
+  };
+  std::sort(columns.begin(), columns.end(), [&](int a, int b) { return az_ccw(a) < az_ccw(b); });
+  out.cloud.reserve(n / 2, true, true);
+  for (int b = 0; b < B; ++b) {
+    const Eigen::Vector3f o(0.0f, 0.0f, static_cast<float>(sensor.beam_height_offsets_m[b]));
+    for (int c : columns) {
+      const std::size_t slot = static_cast<std::size_t>(b) * C + c;
+      const Return& ret = returns[slot];
+      if (ret.range <= 0.0f) continue;
+      out.cloud.xyz.push_back(o + ret.range * dir_local[slot]);
+      out.cloud.intensity.push_back(ret.intensity);
+      out.cloud.ring.push_back(static_cast<uint16_t>(b));
+      out.labels.material.push_back(ret.material);
+      out.labels.dynamic.push_back(ret.dynamic ? 1 : 0);
+    }
+  }
 }
 
 }  // namespace
@@ -62,26 +177,7 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   ScanResult out;
   out.T_world_sensor = sensor_pose(world, sensor, t_ref);
 
-  // Moving agents near the sensor, at the start and the end of the sweep (linear motion in between).
-  std::unique_ptr<DynamicScene> dynamic;
-  if (fx.moving_agents && !world.agents.empty()) {
-    const double t0 = fx.motion_distortion ? t_ref - T / 2 : t_ref, t1 = fx.motion_distortion ? t_ref + T / 2 : t_ref;
-    const double s_ego0 = world.drive.s_at(t0), s_ego1 = world.drive.s_at(t1);
-    TriangleMesh m0, m1;
-    const Eigen::Vector3d centre = out.T_world_sensor.translation();
-    for (const auto& a : world.agents) {
-      const double s = agent_arc_length(a, t_ref, world.drive.s_at(t_ref));
-      if (s < 0.0 || s > world.route.length_m()) continue;
-      const Transform P0 = agent_pose(a, world.route, t0, s_ego0);
-      if ((P0.translation() - centre).norm() > sensor.max_range_m + 10.0) continue;
-      TriangleMesh a0 = a.mesh, a1 = a.mesh;
-      a0.transform(P0);
-      a1.transform(agent_pose(a, world.route, t1, s_ego1));
-      m0.append(a0);
-      m1.append(a1);
-    }
-    if (!m0.triangles.empty()) dynamic = caster.build_dynamic(m0, m1);
-  }
+  const std::unique_ptr<DynamicScene> dynamic = moving_agents(world, caster, sensor, fx, t_ref, out.T_world_sensor);
 
   std::vector<double> sin_el(B), cos_el(B);
   for (int b = 0; b < B; ++b) {
@@ -131,80 +227,9 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   std::vector<Hit> hits;
   caster.intersect(rays, hits, dynamic.get());
 
-  // Effects, in ray order (a fixed number of random draws per ray keeps the stream reproducible).
-  struct Return {
-    float range = -1.0f, intensity = 0.0f;
-    Material material = Material::kAsphalt;
-    bool dynamic = false;
-  };
-  std::vector<Return> returns(n);
-  const double log_p50 = std::log(0.1 / (fx.detection_range_m * fx.detection_range_m));
-  for (std::size_t k = 0; k < rays.size(); ++k) {
-    const double u_detect = rng.uniform01(), u_drop = rng.uniform01(), u_pass = rng.uniform01(),
-                 u_depth = rng.uniform01();
-    const double noise = rng.normal(), inoise = rng.normal();
-    const Hit& h = hits[k];
-    if (!h.valid()) {
-      ++out.no_hit;  // sky, or nothing within the maximum range
-      continue;
-    }
-    const MaterialOptics optics = material_optics(h.material);
-    double r = h.distance_m;
-    double cos_i = std::abs(static_cast<double>(h.normal.dot(rays[k].direction)));
-    double rho = std::clamp(optics.reflectivity * h.albedo_scale, 0.01, 1.0);
-    const bool interior =
-        u_pass >= optics.pass_probability && u_pass < optics.pass_probability + optics.interior_probability;
-    if (interior) {
-      // Through the glazing onto something indoors: a diffuse surface some way behind the pane.
-      r += optics.interior_depth_m * (0.1 + 0.9 * u_depth);
-      rho = 0.3;
-      cos_i = 0.7;
-    }
-    if (optics.retro_reflective) cos_i = std::max(cos_i, 0.8);
-    bool keep = r >= sensor.min_range_m && cos_i >= fx.min_cos_incidence && u_drop >= fx.random_dropout &&
-                u_pass >= optics.pass_probability;
-    if (keep) {
-      const double log_p = std::log(rho * std::pow(cos_i, fx.incidence_exponent) / (r * r));
-      const double p_detect = 1.0 / (1.0 + std::exp(-(log_p - log_p50) / fx.detection_softness));
-      keep = u_detect < p_detect;
-    }
-    if (!keep) {
-      ++out.dropped;
-      continue;
-    }
-    Return& ret = returns[ray_slot[k]];
-    ret.range = static_cast<float>(r + fx.range_noise_m * noise);
-    // Reported intensity: compressed in reflectivity and mildly weakened at oblique incidence (KITTI's dark
-    // asphalt still reads ~0.2-0.25); retro-reflectors near saturation.
-    const double base =
-        optics.retro_reflective ? 0.7 + 0.25 * rho : 0.1 + 0.6 * std::pow(rho, 0.6) * (0.6 + 0.4 * cos_i);
-    ret.intensity = static_cast<float>(std::clamp(base + fx.intensity_noise * inoise, 0.0, 0.99));
-    ret.material = h.material;
-    ret.dynamic = h.dynamic;
-  }
+  const std::vector<Return> returns = apply_effects(rays, hits, ray_slot, n, sensor, fx, rng, out);
 
-  // Output order: ring by ring from the highest beam, each ring counter-clockwise from azimuth 0.
-  std::vector<int> columns(C);
-  std::iota(columns.begin(), columns.end(), 0);
-  auto az_ccw = [&](int c) {
-    double a = std::fmod(azimuth(c), 2.0 * M_PI);
-    return a < 0 ? a + 2.0 * M_PI : a;
-  };
-  std::sort(columns.begin(), columns.end(), [&](int a, int b) { return az_ccw(a) < az_ccw(b); });
-  out.cloud.reserve(n / 2, true, true);
-  for (int b = 0; b < B; ++b) {
-    const Eigen::Vector3f o(0.0f, 0.0f, static_cast<float>(sensor.beam_height_offsets_m[b]));
-    for (int c : columns) {
-      const std::size_t slot = static_cast<std::size_t>(b) * C + c;
-      const Return& ret = returns[slot];
-      if (ret.range <= 0.0f) continue;
-      out.cloud.xyz.push_back(o + ret.range * dir_local[slot]);
-      out.cloud.intensity.push_back(ret.intensity);
-      out.cloud.ring.push_back(static_cast<uint16_t>(b));
-      out.labels.material.push_back(ret.material);
-      out.labels.dynamic.push_back(ret.dynamic ? 1 : 0);
-    }
-  }
+  write_cloud(returns, dir_local, sensor, azimuth, out);
   return out;
 }
 
