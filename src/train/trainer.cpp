@@ -144,30 +144,7 @@ std::vector<nlohmann::json> Trainer::validate_only() {
 bool Trainer::run() {
   State& s = *s_;
   if (s.o.out_dir.empty()) throw Error("train: --out is required");
-  if (s.is_root) {
-    fs::create_directories(s.o.out_dir);
-    // options.json describes the run as it was started (its init checkpoint, its sizes): a resumed run keeps it and
-    // logs the resuming command's options instead, which leave those empty.
-    const std::string options_path = (fs::path(s.o.out_dir) / "options.json").string();
-    const bool keep_options = s.o.resume && fs::exists(options_path);
-    if (!keep_options) write_file_atomically(options_path, s.o.to_json().dump(2) + "\n");
-    const std::string log_path = (fs::path(s.o.out_dir) / "train_log.jsonl").string();
-    cut_partial_last_line(log_path);  // an interrupted write's remains: the next line starts on a line of its own
-    s.log.open(log_path, std::ios::app);
-    if (!s.log) throw FileError((fs::path(s.o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
-    if (keep_options) s.log_line({{"type", "resume"}, {"step", s.step}, {"options", s.o.to_json()}});
-    if (!s.selection_changed_from.is_null()) {
-      s.log_line({{"type", "selection_changed"},
-                  {"step", s.step},
-                  {"from", s.selection_changed_from},
-                  {"to", s.selection()},
-                  {"requested", s.o.choose_best_afresh}});
-      if (s.selection_changed_from != s.selection())
-        std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
-                    s.selection_changed_from.dump().c_str(), s.selection().dump().c_str());
-      if (s.o.choose_best_afresh) std::printf("resume: best.pt is chosen afresh, as asked (--choose-best-afresh)\n");
-    }
-  }
+  if (s.is_root) s.open_run();
   const auto t_start = SteadyClock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0
                                     ? std::min(s.train_loader->samples_per_epoch(),
@@ -226,32 +203,11 @@ bool Trainer::run() {
         t_window = SteadyClock::now();
       }
       if (s.o.checkpoint_every_steps > 0 && s.step % s.o.checkpoint_every_steps == 0) s.save("last.pt");
-      const bool out_of_time = s.o.max_hours > 0 && seconds_since(t_start) > s.o.max_hours * 3600;
-      const bool asked = s.o.stop_requested && s.o.stop_requested();
-      // Every rank must stop at the same step (a rank still training would wait for the others forever): the
-      // clocks differ, and a signal may reach one rank only, so they stop when any of them wants to.
-      double why = asked ? 2 : out_of_time ? 1 : 0;
-      if (s.dist && (s.o.max_hours > 0 || s.o.stop_requested)) why = s.dist->all_reduce_max(why);
-      if (why > 0) stop_reason = why > 1 ? "interrupted" : "max_hours";
-      if (s.o.max_total_steps > 0 && steps_this_run >= s.o.max_total_steps && stop_reason.empty())
-        stop_reason = "max_steps";
+      stop_reason = s.stop_reason_after_step(steps_this_run, t_start);
       if (!stop_reason.empty()) break;
     }
     if (!stop_reason.empty()) break;
-    // Epoch end: validate, keep the best, checkpoint.
-    const auto vals = s.validations(seconds_since(t_start));
-    for (const auto& record : vals.records) s.log_line(record);
-    const EpochValidation& v = vals.main;
-    const double selection_loss = vals.selection_loss;
-    s.curves.add_val(s.step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
-    ++s.epoch;
-    s.position = 0;
-    if (v.pairs > 0 && selection_loss < s.best_val_loss) {
-      s.best_val_loss = selection_loss;
-      s.save("best.pt");
-    }
-    s.save("last.pt");
-    if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
+    s.end_epoch(seconds_since(t_start));
   }
   const bool stopped_early = !stop_reason.empty();
   if (stopped_early) {
@@ -259,20 +215,7 @@ bool Trainer::run() {
     if (s.is_root) s.curves.write_png((fs::path(s.o.out_dir) / "curves.png").string());
   }
   bar.finish();
-  if (s.dist) {
-    // Replicas must hold identical parameters: compare with rank 0's.
-    double diff = 0;
-    {
-      torch::NoGradGuard g;
-      std::vector<torch::Tensor> copies;
-      for (auto& p : s.net->parameters()) copies.push_back(p.detach().clone());
-      s.dist->broadcast_from_rank0(copies);
-      std::size_t i = 0;
-      for (auto& p : s.net->parameters()) diff = std::max(diff, (p.detach() - copies[i++]).abs().max().item<double>());
-    }
-    diff = s.dist->all_reduce_max(diff);
-    s.log_line({{"type", "replicas"}, {"world_size", s.dist->world_size()}, {"max_parameter_difference", diff}});
-  }
+  if (s.dist) s.compare_replicas();
   s.log_line({{"type", "end"},
               {"step", s.step},
               {"epoch", s.epoch},

@@ -140,4 +140,29 @@ void Trainer::State::init_weights() {
   }
 }
 
+void Trainer::State::open_run() {
+  fs::create_directories(o.out_dir);
+  // options.json describes the run as it was started (its init checkpoint, its sizes): a resumed run keeps it and
+  // logs the resuming command's options instead, which leave those empty.
+  const std::string options_path = (fs::path(o.out_dir) / "options.json").string();
+  const bool keep_options = o.resume && fs::exists(options_path);
+  if (!keep_options) write_file_atomically(options_path, o.to_json().dump(2) + "\n");
+  const std::string log_path = (fs::path(o.out_dir) / "train_log.jsonl").string();
+  cut_partial_last_line(log_path);  // an interrupted write's remains: the next line starts on a line of its own
+  log.open(log_path, std::ios::app);
+  if (!log) throw FileError((fs::path(o.out_dir) / "train_log.jsonl").string(), "cannot open for appending");
+  if (keep_options) log_line({{"type", "resume"}, {"step", step}, {"options", o.to_json()}});
+  if (!selection_changed_from.is_null()) {
+    log_line({{"type", "selection_changed"},
+              {"step", step},
+              {"from", selection_changed_from},
+              {"to", selection()},
+              {"requested", o.choose_best_afresh}});
+    if (selection_changed_from != selection())
+      std::printf("resume: the validation differs from the run's (%s, now %s): best.pt is chosen afresh\n",
+                  selection_changed_from.dump().c_str(), selection().dump().c_str());
+    if (o.choose_best_afresh) std::printf("resume: best.pt is chosen afresh, as asked (--choose-best-afresh)\n");
+  }
+}
+
 }  // namespace hdmnet::train

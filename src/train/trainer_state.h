@@ -147,6 +147,16 @@ struct Trainer::State {
   void make_validation_loaders(const LoaderOptions& lo);
   /// On resume: best.pt is chosen afresh when the run validated otherwise (or when asked).
   void compare_selection(nlohmann::json resumed_selection);
+
+  // Running (Trainer::run).
+  /// options.json (kept on resume), the log opened for appending, a resume and a changed selection logged.
+  void open_run();
+  /// Why the run stops after this step, the same on every rank: "interrupted", "max_hours", "max_steps" or "".
+  std::string stop_reason_after_step(int64_t steps_this_run, SteadyClock::time_point t_start);
+  /// Epoch end: validate, keep the best (best.pt), checkpoint (last.pt), the curves.
+  void end_epoch(double elapsed_s);
+  /// Data parallel: rank 0's parameters against every rank's, logged.
+  void compare_replicas();
 };
 
 }  // namespace hdmnet::train

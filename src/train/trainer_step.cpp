@@ -195,4 +195,31 @@ void Trainer::State::make_optimizer(const std::string& last, torch::serialize::I
   }
 }
 
+std::string Trainer::State::stop_reason_after_step(int64_t steps_this_run, SteadyClock::time_point t_start) {
+  const bool out_of_time = o.max_hours > 0 && seconds_since(t_start) > o.max_hours * 3600;
+  const bool asked = o.stop_requested && o.stop_requested();
+  // Every rank must stop at the same step (a rank still training would wait for the others forever): the
+  // clocks differ, and a signal may reach one rank only, so they stop when any of them wants to.
+  double why = asked ? 2 : out_of_time ? 1 : 0;
+  if (dist && (o.max_hours > 0 || o.stop_requested)) why = dist->all_reduce_max(why);
+  if (why > 0) return why > 1 ? "interrupted" : "max_hours";
+  if (o.max_total_steps > 0 && steps_this_run >= o.max_total_steps) return "max_steps";
+  return "";
+}
+
+void Trainer::State::compare_replicas() {
+  // Replicas must hold identical parameters: compare with rank 0'
+  double diff = 0;
+  {
+    torch::NoGradGuard g;
+    std::vector<torch::Tensor> copies;
+    for (auto& p : net->parameters()) copies.push_back(p.detach().clone());
+    dist->broadcast_from_rank0(copies);
+    std::size_t i = 0;
+    for (auto& p : net->parameters()) diff = std::max(diff, (p.detach() - copies[i++]).abs().max().item<double>());
+  }
+  diff = dist->all_reduce_max(diff);
+  log_line({{"type", "replicas"}, {"world_size", dist->world_size()}, {"max_parameter_difference", diff}});
+}
+
 }  // namespace hdmnet::train

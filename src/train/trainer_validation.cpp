@@ -174,4 +174,21 @@ void Trainer::State::compare_selection(nlohmann::json resumed_selection) {
   }
 }
 
+void Trainer::State::end_epoch(double elapsed_s) {
+  // Epoch end: validate, keep the best, checkpoint.
+  const auto vals = validations(elapsed_s);
+  for (const auto& record : vals.records) log_line(record);
+  const EpochValidation& v = vals.main;
+  const double selection_loss = vals.selection_loss;
+  curves.add_val(step, v.loss, v.recall, v.rte_mean_m, v.rre_mean_deg);
+  ++epoch;
+  position = 0;
+  if (v.pairs > 0 && selection_loss < best_val_loss) {
+    best_val_loss = selection_loss;
+    save("best.pt");
+  }
+  save("last.pt");
+  if (is_root) curves.write_png((fs::path(o.out_dir) / "curves.png").string());
+}
+
 }  // namespace hdmnet::train
