@@ -86,6 +86,22 @@ void check_fgr(const FgrMethodOptions& o) {
   if (o.max_tuple_count <= 0) throw Error("FGR max_tuple_count must be positive");
 }
 
+// Both clouds in Open3D with their FPFH descriptors (normals estimated inside): what FGR and RANSAC start from.
+struct FeatureClouds {
+  std::shared_ptr<open3d::geometry::PointCloud> source, target;
+  std::shared_ptr<open3d::pipelines::registration::Feature> source_features, target_features;
+};
+
+FeatureClouds feature_clouds(const PointCloud& source, const PointCloud& target, const FpfhOptions& options,
+                             const std::string& method) {
+  FeatureClouds f;
+  f.source = to_open3d(source, method + " source cloud");
+  f.target = to_open3d(target, method + " target cloud");
+  f.source_features = fpfh(*f.source, options);
+  f.target_features = fpfh(*f.target, options);
+  return f;
+}
+
 class FgrMethod final : public RegistrationMethod {
  public:
   FgrMethod(const ClassicalCommonOptions& c, const FgrMethodOptions& o) : common_(c), options_(o) {
@@ -97,10 +113,7 @@ class FgrMethod final : public RegistrationMethod {
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     const ScopedOpenMPThreads threads(common_.num_threads);
-    auto src = to_open3d(source, "FGR source cloud");
-    auto tgt = to_open3d(target, "FGR target cloud");
-    const auto fs = fpfh(*src, options_.features);
-    const auto ft = fpfh(*tgt, options_.features);
+    const auto [src, tgt, fs, ft] = feature_clouds(source, target, options_.features, "FGR");
     const auto t1 = Clock::now();
     // FGR samples tuples with Open3D's global generator: seed it from the pair so that results do not depend on
     // the order of pairs (single-threaded runs are then reproducible), and take turns with other threads' calls.
@@ -160,10 +173,7 @@ class RansacMethod final : public RegistrationMethod {
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     const ScopedOpenMPThreads threads(common_.num_threads);
-    auto src = to_open3d(source, "RANSAC source cloud");
-    auto tgt = to_open3d(target, "RANSAC target cloud");
-    const auto fs = fpfh(*src, options_.features);
-    const auto ft = fpfh(*tgt, options_.features);
+    const auto [src, tgt, fs, ft] = feature_clouds(source, target, options_.features, "RANSAC");
     const auto t1 = Clock::now();
     const std::vector<FeatureMatch> matches = match_features(fs->data_, ft->data_, options_.matching);
     o3r::CorrespondenceSet corres;
