@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "hdmnet/core/error.h"
+#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/core/transform.h"
 #include "hdmnet/data/nuscenes_dataset.h"
@@ -157,7 +158,9 @@ std::shared_ptr<const PointCloud> PairLoader::voxelized(const std::string& path)
       throw FileError(path, std::string("preprocessing failed: ") + e.what());
     }
   }
-  if (cloud.empty()) throw FileError(path, "preprocessing failed: the cloud is empty after voxelisation");
+  // The check prepare_pair makes: a cloud no registration can use is refused, naming its file, rather than trained on.
+  if (const std::string problem = registrable_problem(cloud); !problem.empty())
+    throw FileError(path, "cannot be registered: " + problem);
   auto shared = std::make_shared<const PointCloud>(std::move(cloud));
   if (options_.cache_bytes > 0) {
     const std::size_t bytes = shared->size() * (sizeof(Eigen::Vector3f) + (shared->has_intensity() ? 4 : 0) +

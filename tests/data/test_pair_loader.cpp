@@ -124,6 +124,29 @@ TEST(PairLoader, AMountingTurnsBothCloudsAndConjugatesTheTruth) {
   }
 }
 
+TEST(PairLoader, ACloudNoRegistrationCanUseIsRefusedNamingItsFile) {
+  // prepare_pair's check: a scan whose points lie on a line (a fence seen end on, a broken sensor) is not trained on.
+  hdmnet::test::TempDir dir;
+  const auto pairs = make_dataset(dir.path(), 3);
+  PointCloud line;
+  for (int i = 0; i < 500; ++i) line.xyz.emplace_back(0.1f * static_cast<float>(i), 0.0f, 0.0f);
+  write_point_cloud(pairs.front().source_path, line);
+  LoaderOptions o;
+  o.preprocess.num_points = 64;
+  o.num_threads = 1;
+  o.shuffle = false;
+  PairLoader loader(pairs, o);
+  loader.start_epoch(0);
+  try {
+    (void)loader.next();
+    FAIL() << "a degenerate cloud was loaded";
+  } catch (const FileError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(pairs.front().source_path), std::string::npos) << what;
+    EXPECT_NE(what.find("lie on a line"), std::string::npos) << what;
+  }
+}
+
 TEST(PairLoader, ShufflesPerEpochAndShardsByRank) {
   hdmnet::test::TempDir dir;
   const auto pairs = make_dataset(dir.path(), 12);
