@@ -26,6 +26,68 @@ nlohmann::json verification_json(const Verification& v) {
   j["passed"] = v.reason.empty();
   return j;
 }
+
+// What `register` reports, as JSON or as text.
+struct Report {
+  std::string source, target, method, refine, model_text, model_id, out;
+  bool robust = false, trained = false;
+  RegistrationResult r;
+  double read_ms = 0, load_ms = 0;
+};
+
+void print_json(const Report& p) {
+  const RegistrationResult& r = p.r;
+  const Eigen::Matrix4d M = r.T_target_source.matrix();
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
+  nlohmann::json j = {{"source", p.source},         {"target", p.target},
+                      {"method", p.method},         {"T_target_source", rows},
+                      {"confidence", r.confidence}, {"refine", p.refine},
+                      {"robust", p.robust},         {"valid", r.valid},
+                      {"reason", r.reason()},       {"note", r.note()},
+                      {"model", p.model_text},      {"model_id", p.model_id},
+                      {"trained", p.trained},       {"verification", verification_json(r.verification)}};
+  nlohmann::json& times = j["timings_ms"];
+  times["read"] = p.read_ms;
+  for (const auto& [k, ms] : timing_values(r.timings)) times[k] = ms;
+  times["end_to_end"] = p.read_ms + r.timings.end_to_end_ms;  // from reading the files
+  times["model_load"] = p.load_ms;
+  std::cout << j.dump(2) << "\n";
+}
+
+void print_text(const Report& p) {
+  const RegistrationResult& r = p.r;
+  const Timings& tm = r.timings;
+  const Verification& v = r.verification;
+  const bool refined = p.refine != "none";
+  const Eigen::Matrix4d M = r.T_target_source.matrix();
+  std::printf("T_target_source =\n");
+  for (int i = 0; i < 4; ++i) std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
+  std::printf("confidence: %.4f (%s)\n", r.confidence,
+              refined              ? "ICP's fitness"
+              : tm.fallback_ms > 0 ? "RANSAC's inlier ratio"
+                                   : "the network's");
+  if (refined)
+    std::printf("refined:    by point-to-plane ICP%s in %.1f ms\n", p.refine == "icp_fast" ? " (fast preset)" : "",
+                tm.refinement_ms);
+  std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + r.reason()).c_str());
+  if (v.measured)
+    std::printf(
+        "verified:   overlap %.2f, weakest constraint %.3f, best shift %+.1f m at ratio %.2f, best "
+        "turn %+.0f deg at ratio %.2f\n",
+        v.overlap, v.constraint, v.slip_m, v.slip_ratio, v.turn_deg, v.turn_ratio);
+  if (!r.note().empty()) std::printf("note:       %s\n", r.note().c_str());
+  std::printf("model:      %s (%s)\n", p.model_text.c_str(), p.model_id.c_str());
+  char icp_text[32] = "";
+  if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", tm.refinement_ms);
+  if (tm.fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", tm.fallback_ms);
+  std::printf(
+      "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s, verification "
+      "%.1f); model load %.1f ms\n",
+      p.read_ms + tm.end_to_end_ms, p.read_ms, tm.preprocess_ms, tm.network_ms, icp_text, tm.verification_ms,
+      p.load_ms);
+  if (!p.out.empty()) std::printf("wrote %s\n", p.out.c_str());
+}
 }  // namespace
 
 Command add_register_command(CLI::App& app) {
@@ -68,7 +130,6 @@ Command add_register_command(CLI::App& app) {
   return {
       sub, [a] {
         configure_libraries(a->threads);
-        const bool refined = a->refine != "none";
         const std::string method_name = hdmnet_method_name(a->refine, a->robust);
         const MethodRegistry registry = default_method_registry();
         if (!registry.has(method_name))
@@ -94,58 +155,16 @@ Command add_register_command(CLI::App& app) {
           throw Error(a->source + ", " + a->target + ": " + what);  // a pair-wide problem (the voxel grid's range)
         }
         if (!r.valid && !r.declined) throw Error("register: " + method_name + " failed: " + r.message);
-        const std::string reason = r.reason(), note = r.note();
-        const Timings& tm = r.timings;
-        const double total_ms = read_ms + tm.end_to_end_ms;
-        const bool trained = model::checkpoint_is_trained(model_path);
-        const std::string model_text = model::describe_model(model_path, trained);
-        const std::string model_id = model::model_id(model_path);
+        Report report{a->source, a->target, method_name, a->refine, {},      {},
+                      a->out,    a->robust, false,       r,         read_ms, load_ms};
+        report.trained = model::checkpoint_is_trained(model_path);
+        report.model_text = model::describe_model(model_path, report.trained);
+        report.model_id = model::model_id(model_path);
         if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
-        const Eigen::Matrix4d M = r.T_target_source.matrix();
-        const Verification& v = r.verification;
-        if (a->json) {
-          nlohmann::json rows = nlohmann::json::array();
-          for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-          nlohmann::json j = {{"source", a->source},        {"target", a->target},
-                              {"method", method_name},      {"T_target_source", rows},
-                              {"confidence", r.confidence}, {"refine", a->refine},
-                              {"robust", a->robust},        {"valid", r.valid},
-                              {"reason", reason},           {"note", note},
-                              {"model", model_text},        {"model_id", model_id},
-                              {"trained", trained},         {"verification", verification_json(v)}};
-          nlohmann::json& times = j["timings_ms"];
-          times["read"] = read_ms;
-          for (const auto& [k, ms] : timing_values(tm)) times[k] = ms;
-          times["end_to_end"] = total_ms;  // from reading the files
-          times["model_load"] = load_ms;
-          std::cout << j.dump(2) << "\n";
-        } else {
-          std::printf("T_target_source =\n");
-          for (int i = 0; i < 4; ++i) std::printf("  % .9f % .9f % .9f % .9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
-          std::printf("confidence: %.4f (%s)\n", r.confidence,
-                      refined              ? "ICP's fitness"
-                      : tm.fallback_ms > 0 ? "RANSAC's inlier ratio"
-                                           : "the network's");
-          if (refined)
-            std::printf("refined:    by point-to-plane ICP%s in %.1f ms\n",
-                        a->refine == "icp_fast" ? " (fast preset)" : "", tm.refinement_ms);
-          std::printf("valid:      %s\n", r.valid ? "yes" : ("NO: " + reason).c_str());
-          if (v.measured)
-            std::printf(
-                "verified:   overlap %.2f, weakest constraint %.3f, best shift %+.1f m at ratio %.2f, best "
-                "turn %+.0f deg at ratio %.2f\n",
-                v.overlap, v.constraint, v.slip_m, v.slip_ratio, v.turn_deg, v.turn_ratio);
-          if (!note.empty()) std::printf("note:       %s\n", note.c_str());
-          std::printf("model:      %s (%s)\n", model_text.c_str(), model_id.c_str());
-          char icp_text[32] = "";
-          if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", tm.refinement_ms);
-          if (tm.fallback_ms > 0) std::snprintf(icp_text, sizeof icp_text, ", fallback %.1f", tm.fallback_ms);
-          std::printf(
-              "time:       %.1f ms end to end (read %.1f, preprocess %.1f, network %.1f%s, verification "
-              "%.1f); model load %.1f ms\n",
-              total_ms, read_ms, tm.preprocess_ms, tm.network_ms, icp_text, tm.verification_ms, load_ms);
-          if (!a->out.empty()) std::printf("wrote %s\n", a->out.c_str());
-        }
+        if (a->json)
+          print_json(report);
+        else
+          print_text(report);
         return 0;
       }};
 }
