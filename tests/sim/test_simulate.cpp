@@ -13,9 +13,11 @@
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/core/knn.h"
+#include "hdmnet/core/random.h"
 #include "hdmnet/data/kitti_dataset.h"
 #include "hdmnet/data/nuscenes_dataset.h"
 #include "hdmnet/sim/simulate.h"
+#include "hdmnet/sim/world.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -101,32 +103,58 @@ TEST(Simulate, SameSeedGivesByteIdenticalFilesWhateverTheThreads) {
   EXPECT_NE(dataset_hash(all_files(c.path())), dataset_hash(fa));
 }
 
-TEST(Simulate, EverySceneTypeGivesTheSameBytesAsWhenThisTestWasWritten) {
-  // The simulator's output pinned per scene type (seed 11, 2 frames, scans and poses): a change to the world
-  // builder or the scanner that was meant to be a pure refactoring keeps these. A change on purpose updates them
-  // from the failure's message (and makes earlier simulated datasets differ from new ones of the same seed).
-  const std::map<std::string, uint64_t> expected = {{"urban", 2662649283281270176ull},
-                                                    {"residential", 6277223400820414521ull},
-                                                    {"highway", 1008104842824308853ull},
-                                                    {"rural", 14099162832529473877ull}};
+namespace {
+
+// FNV-1a over a world's static mesh, its agents and the ego's poses over the drive: every number the world
+// builder makes (the scans are then a function of the world, the sensor and Embree's ray casting).
+uint64_t world_hash(const World& w) {
+  uint64_t h = kFnv1aOffset;
+  auto mesh = [&h](const TriangleMesh& m) {
+    h = fnv1a(m.vertices.data(), m.vertices.size() * sizeof(m.vertices[0]), h);
+    h = fnv1a(m.triangles.data(), m.triangles.size() * sizeof(m.triangles[0]), h);
+    h = fnv1a(m.materials.data(), m.materials.size() * sizeof(m.materials[0]), h);
+    h = fnv1a(m.albedo_scale.data(), m.albedo_scale.size() * sizeof(m.albedo_scale[0]), h);
+  };
+  mesh(w.static_mesh);
+  for (const Agent& a : w.agents) {
+    mesh(a.mesh);
+    const double v[] = {a.lateral_m,
+                        a.height_m,
+                        a.s0_m,
+                        a.speed_mps,
+                        a.speed_wave_m,
+                        a.speed_wave_period_s,
+                        a.speed_wave_phase_rad,
+                        static_cast<double>(a.direction),
+                        a.follows_ego ? 1.0 : 0.0,
+                        static_cast<double>(a.kind)};
+    h = fnv1a(v, sizeof v, h);
+  }
+  for (double t = 0; t <= 2.0; t += 0.25) {
+    const Eigen::Matrix4d T = w.ego_pose(t).matrix();
+    h = fnv1a(T.data(), sizeof(double) * 16, h);
+  }
+  return h;
+}
+
+}  // namespace
+
+TEST(Simulate, EverySceneTypeBuildsTheSameWorldAsWhenThisTestWasWritten) {
+  // The world builder's output pinned per scene type (seed 11): a change to it that was meant to be a pure
+  // refactoring keeps these. A change on purpose updates them from the failure's message (and makes datasets
+  // simulated before differ from new ones of the same seed). The scans themselves are compared across thread
+  // counts above; across CPUs, Embree's choice of instruction set may change the last bits of a hit.
+  const std::map<std::string, uint64_t> expected = {{"urban", 9886850634032213664ull},
+                                                    {"residential", 8705272047603743911ull},
+                                                    {"highway", 3593507493471349595ull},
+                                                    {"rural", 1908440944229018326ull}};
   for (const auto& [scene, hash] : expected) {
-    hdmnet::test::TempDir dir;
-    SimulateOptions o;
-    o.out_dir = dir.path().string();
-    o.sequences = {0};
-    o.frames = 2;
-    o.seed = 11;
-    o.scene = scene;
-    o.threads = 2;
-    simulate_dataset(o);
-    std::map<std::string, std::string> files = all_files(dir.path());
-    for (auto it = files.begin(); it != files.end();)  // simulation.json names the version that wrote it
-      it = it->first.find("velodyne") == std::string::npos && it->first.find("poses") == std::string::npos
-               ? files.erase(it)
-               : std::next(it);
-    ASSERT_EQ(files.size(), 3u) << scene;  // two scans and the poses
-    EXPECT_EQ(dataset_hash(files), hash) << scene << ": the simulated bytes changed (now " << dataset_hash(files)
-                                         << "ull)";
+    WorldOptions o;
+    o.type = parse_scene_type(scene);
+    o.duration_s = 2.0;
+    const World w = generate_world(o, 11);
+    EXPECT_GT(w.static_mesh.num_triangles(), 10000u) << scene;
+    EXPECT_EQ(world_hash(w), hash) << scene << ": the world changed (now " << world_hash(w) << "ull)";
   }
 }
 
