@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/preprocess.h"
@@ -27,6 +28,20 @@ int spacing_of(const DatasetSpec& spec) {
 double longest_spacing_share(const DatasetSpec& spec) {
   if (spec.min_gap <= 0) return 1;
   return spec.gap_share > 0 ? spec.gap_share : 1.0 / (spacing_of(spec) - spec.min_gap + 1);
+}
+
+nlohmann::json simulated_sensor(const DatasetSpec& spec) {
+  const std::string name = spec.format == DatasetFormat::kKitti ? "simulation.json"
+                                                                : "simulation_" + spec.nuscenes_version + ".json";
+  const std::string path = (std::filesystem::path(spec.root) / name).string();
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    return j.contains("sensor") ? j.at("sensor") : nlohmann::json();
+  } catch (const nlohmann::json::exception& e) {
+    throw FileError(path, std::string("not a simulation description: ") + e.what());
+  }
 }
 
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec) {

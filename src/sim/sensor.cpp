@@ -12,6 +12,16 @@
 
 namespace hdmnet::sim {
 
+std::string SensorModel::axes_name() const {
+  const Eigen::Matrix3d R = T_ego_sensor.linear();
+  // Within 10 deg: a mounting's small tilt (nuScenes' LIDAR_TOP leans by about 1 deg) keeps its axes.
+  const double c = std::cos(10.0 * M_PI / 180.0);
+  const bool z_up = R.col(2).z() > c;
+  if (z_up && R.col(0).x() > c) return "kitti";
+  if (z_up && -R.col(0).y() > c) return "nuscenes";
+  return "other";
+}
+
 void SensorModel::validate() const {
   if (elevations_deg.empty()) throw Error("sensor '" + name + "': no beams");
   if (beam_height_offsets_m.size() != elevations_deg.size())

@@ -336,6 +336,7 @@ void write_description(const SimulateOptions& o, const SensorModel& sensor, cons
   meta["layout"] = layout_name(o.layout);
   meta["seed"] = o.seed;
   meta["sensor"] = {{"name", sensor.name},
+                    {"axes", sensor.axes_name()},
                     {"beams", sensor.num_beams()},
                     {"azimuth_columns", sensor.azimuth_columns},
                     {"rotation_hz", sensor.rotation_hz},

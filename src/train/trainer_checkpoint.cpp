@@ -41,6 +41,11 @@ std::string Trainer::State::sensor_axes() const {
   return "nuscenes";
 }
 
+std::string Trainer::State::scan_mounting() const {
+  if (!o.sensor_mounting.empty()) return o.sensor_mounting;
+  return o.train_data.format == DatasetFormat::kNuscenes ? "nuscenes" : "kitti";
+}
+
 void Trainer::State::save(const std::string& name) {
   if (!is_root) return;
   nlohmann::json state = {{"epoch", epoch},
@@ -58,7 +63,9 @@ void Trainer::State::save(const std::string& name) {
                          {"train_data", o.train_data.root},
                          {"seed", o.seed},
                          // The axes of the training scans: what HDMNetRegistration turns other scans into.
-                         {"sensor_axes", sensor_axes()}};
+                         {"sensor_axes", sensor_axes()},
+                         {"sensor_mounting", scan_mounting()}};
+  if (!training_sensor.is_null()) meta["sensor"] = training_sensor;
   model::save_checkpoint((fs::path(o.out_dir) / name).string(), net, meta, [&](torch::serialize::OutputArchive& a) {
     torch::serialize::OutputArchive opt;
     optimizer->save(opt);

@@ -99,6 +99,11 @@ struct Trainer::State {
   /// The axes the network trains in (checkpoint metadata "sensor_axes"): KITTI's when the scans are turned into them
   /// (--sensor-mounting), else the data's own.
   std::string sensor_axes() const;
+  /// The mounting of the training sensor's own scans (checkpoint metadata "sensor_mounting", what `register
+  /// --sensor` gives scans of it): --sensor-mounting when given, else the data's own axes.
+  std::string scan_mounting() const;
+  /// The simulated training data's sensor (checkpoint metadata "sensor"; simulated_sensor), null for real data.
+  nlohmann::json training_sensor;
 
   // Which modules learn in this stage, and in which mode they run.
   void set_modes();

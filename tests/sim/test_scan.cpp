@@ -89,6 +89,12 @@ TEST(Sensor, EveryBuiltInProfileHasItsDatasheetsBeamsAndNamesItsSource) {
     EXPECT_NEAR(s.elevations_deg.front(), e.top_deg, 1e-9) << e.name;
     EXPECT_NEAR(s.elevations_deg.back(), e.bottom_deg, 1e-9) << e.name;
   }
+  // Axes by mounting: KITTI's car carries its sensor x forward, nuScenes' LIDAR_TOP x to the right.
+  EXPECT_EQ(sensor_by_name("hdl64e").axes_name(), "kitti");
+  EXPECT_EQ(sensor_by_name("hdl32e").axes_name(), "nuscenes");
+  SensorModel turned = sensor_by_name("hdl64e");
+  turned.T_ego_sensor.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_EQ(turned.axes_name(), "other");
   const SensorModel v = sensor_by_name("vlp16");  // 2 deg apart
   for (int b = 1; b < 16; ++b) EXPECT_NEAR(v.elevations_deg[b - 1] - v.elevations_deg[b], 2.0, 1e-12);
 }

@@ -109,6 +109,12 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_NE(read_text(dir.file("b/train_log.jsonl")).find("\"type\":\"resume\""), std::string::npos);
   const auto wa = weights(dir.file("a/last.pt")), wb = weights(dir.file("b/last.pt"));
   EXPECT_LT(max_difference(wa, wb), 1e-6);
+  // The checkpoint names the sensor that simulated its training data, and the mounting of that sensor's scans.
+  const nlohmann::json meta = model::read_checkpoint_info(dir.file("a/last.pt")).metadata;
+  EXPECT_EQ(meta.at("sensor").at("name"), "hdl64e");
+  EXPECT_EQ(meta.at("sensor").at("beams"), 64);
+  EXPECT_EQ(meta.at("sensor").at("axes"), "kitti");
+  EXPECT_EQ(meta.at("sensor_mounting"), "kitti");
   // Training moved the weights away from their initialisation (same seed, same init).
   torch::manual_seed(3);
   model::HDMNet fresh(model::test::tiny_options());

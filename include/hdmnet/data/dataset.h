@@ -14,6 +14,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "hdmnet/core/io.h"
 #include "hdmnet/core/point_cloud.h"
 #include "hdmnet/core/preprocess.h"
@@ -46,6 +48,11 @@ struct DatasetSpec {
 /// again for `gap_share` has its id suffixed with '#' and the copy's number, from 2 (ids stay unique; each copy
 /// is sampled afresh).
 std::vector<ScanPair> load_scan_pairs(const DatasetSpec& spec);
+
+/// The sensor that simulated a spec's data: the "sensor" record of the description `hdmnet simulate` writes beside it
+/// (simulation.json, or simulation_VERSION.json in the nuScenes layout), or null when the data was not simulated.
+/// Throws FileError when the description exists but cannot be parsed.
+nlohmann::json simulated_sensor(const DatasetSpec& spec);
 
 /// The spacing `gap` a spec means (its default resolved: 10 frames for KITTI, 2 key frames for nuScenes).
 int spacing_of(const DatasetSpec& spec);

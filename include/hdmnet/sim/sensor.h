@@ -41,6 +41,9 @@ struct SensorModel {
   int num_beams() const { return static_cast<int>(elevations_deg.size()); }
   double sweep_duration_s() const { return 1.0 / rotation_hz; }
   double azimuth_step_deg() const { return 360.0 / azimuth_columns; }
+  /// The axes its scans come in, by where the sensor's x axis points on the vehicle: "kitti" (forward, y left),
+  /// "nuscenes" (to the right, y forward: LIDAR_TOP) or "other". The network's mountings (`--sensor-mounting`).
+  std::string axes_name() const;
   /// Throws hdmnet::Error when the model is inconsistent (no beams, offsets of the wrong size, bad ranges).
   void validate() const;
 };

@@ -1,0 +1,112 @@
+#!/usr/bin/env bash
+# A model for your LiDAR, from its sensor profile alone (docs/guide/your_data.md): simulates training, validation and
+# test scans of SENSOR (a built-in profile name, or a profile file FILE.json), fine-tunes INIT (the shipped KITTI
+# model) on them for HOURS hours as two Gloo ranks on this machine, takes the checkpoint the run chose on its simulated
+# validation pairs (best.pt), calibrates its validity flag on those pairs, and measures it and INIT on the simulated
+# test split. No real scans and no poses are needed: the simulator's ground truth is exact.
+#
+# Data (in $DATA_ROOT/sensor_NAME/, NAME the profile's name; generated once):
+#   train/  seed 101, sequences 00-05 (mixed scenes) and 11-12 (rural), FRAMES scans each
+#   val/    seed 101, sequences 06-07 (mixed) and 13 (rural), VAL_FRAMES scans each   (checkpoint choice, the flag)
+#   test/   seed 7, sequences 08-10 (mixed) and 14 (rural), VAL_FRAMES scans each     (the measurement only)
+# Training pairs are every spacing from 1 to 10 frames (0 to about 10 m), half of them 10 frames apart, turned by up
+# to 20 deg and reversed at random, in the network's axes (KITTI's: the profile's mounting says whether its scans
+# need turning, as nuScenes' LIDAR_TOP's do).
+#
+# Writes OUT/:
+#   hdmnet_NAME.pt     the model: calibrated, its metadata naming the sensor and the mounting of the sensor's scans
+#   run/               the training run (train_log.jsonl, curves.png; last.pt continues it)
+#   recall_hours.png   validation recall and RTE against training hours
+#   calibration/       the flag's calibration on the validation pairs
+#   eval/, eval_init/  the model and INIT on the test split (summary.json, report.md)
+# Run it again with the same SENSOR and OUT to train HOURS more; the steps after training are redone.
+#
+# Usage: [HOURS=1.5] [INIT=models/hdmnet_kitti.pt] scripts/train_for_sensor.sh SENSOR OUT
+# Other variables: FRAMES (200), VAL_FRAMES (100), NUM_POINTS (default 16384 for 64 beams or more, else 8192),
+# LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation).
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
+[ $# -eq 2 ] || { sed -n '/^# Usage:/,/^# Other/p' "$0" >&2; exit 2; }
+sensor=$1 out=$2
+HOURS=${HOURS:-1.5}
+INIT=${INIT:-models/hdmnet_kitti.pt}
+FRAMES=${FRAMES:-200}
+VAL_FRAMES=${VAL_FRAMES:-100}
+LR=${LR:-0.00025}
+PORT=${PORT:-29545}
+THREADS=${THREADS:-2}
+need "$INIT" INIT
+
+# sensor_field ROOT KEY: a field of the sensor record in ROOT/simulation.json.
+sensor_field() {
+  python3 -c "import json, sys; print(json.load(open(sys.argv[1] + '/simulation.json'))['sensor'][sys.argv[2]])" "$1" "$2"
+}
+# simulate ROOT SEED FRAMES SEQUENCES SCENE [--overwrite]: one call of hdmnet simulate, skipped when done.
+simulate() {
+  local root=$1 seed=$2 frames=$3 sequences=$4 scene=$5 last=${4##*[-,]}
+  shift 5
+  [ -f "$root/poses/$last.txt" ] && return 0
+  "$HDMNET" simulate --sensor "$sensor" --out "$root" --seed "$seed" --frames "$frames" --sequences "$sequences" \
+    --scene "$scene" --threads "$THREADS" "$@"
+}
+
+# The profile's name names the data and the model (a file is read once here, so a bad one stops the script first).
+probe=$(mktemp -d)
+trap 'rm -rf "$probe"' EXIT
+"$HDMNET" simulate --sensor "$sensor" --out "$probe/sim" --frames 1 --threads 1 > /dev/null
+name=$(sensor_field "$probe/sim" name)
+axes=$(sensor_field "$probe/sim" axes)
+beams=$(sensor_field "$probe/sim" beams)
+if [ "$axes" = other ]; then
+  echo "$HDMNET_SCRIPT: $sensor: the network takes scans in KITTI's axes (x forward) or nuScenes' (x right, y" \
+    "forward); this profile's mounting points its x axis elsewhere" >&2
+  exit 1
+fi
+data=$DATA_ROOT/sensor_$name
+if [ -z "${NUM_POINTS:-}" ]; then
+  if [ "$beams" -ge 64 ]; then NUM_POINTS=16384; else NUM_POINTS=8192; fi
+fi
+echo "$HDMNET_SCRIPT: $name, $beams beams, scans in $axes axes; data in $data, model in $out"
+
+simulate "$data/train" 101 "$FRAMES" 00-05 mixed
+simulate "$data/train" 101 "$FRAMES" 11-12 rural --overwrite
+simulate "$data/val" 101 "$VAL_FRAMES" 06-07 mixed
+simulate "$data/val" 101 "$VAL_FRAMES" 13 rural --overwrite
+simulate "$data/test" 7 "$VAL_FRAMES" 08-10 mixed
+simulate "$data/test" 7 "$VAL_FRAMES" 14 rural --overwrite
+
+run=$out/run
+args=(train --stage full --root "$data/train" --train-sequences 00-05,11-12 --val-root "$data/val"
+      --val-sequences 06-07,13 --sensor-mounting "$axes" --gap 10 --min-gap 1 --gap-share 0.5 --val-min-gap 1
+      --batch-size 2 --lr "$LR" --lr-step-epochs 10 --descriptor-loss nce --full-matching-weight 1
+      --augment-yaw-deg 20 --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 200
+      --max-val-pairs 40 --val-both-directions --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1
+      --max-hours "$HOURS" --out "$run")
+if [ -f "$run/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points "$NUM_POINTS"); fi
+scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
+[ -f "$run/best.pt" ] || {
+  echo "$HDMNET_SCRIPT: $run has not validated yet (every 200 steps): run it again, or with more HOURS" >&2
+  exit 1
+}
+"$HDMNET" curves "$run" --out "$out/recall_hours.png"
+
+model=$out/hdmnet_$name.pt
+"$HDMNET" calibrate --model "$run/best.pt" --root "$data/val" --sequences 06-07,13 --gap 10 --min-gap 1 \
+  --out "$out/calibration" --write-model "$model" --threads "$THREADS"
+for m in "$model" "$INIT"; do
+  dir=$out/eval
+  [ "$m" = "$INIT" ] && dir=$out/eval_init
+  "$HDMNET" eval --dataset kitti --root "$data/test" --sequences 08-10,14 --methods hdmnet,hdmnet_icp --model "$m" \
+    --method-option hdmnet.sensor_mounting="$axes" --method-option hdmnet_icp.sensor_mounting="$axes" \
+    --out "$dir" --threads "$THREADS" --title "Simulated $name test split (seed 7), $(basename "$m")"
+done
+python3 - "$out" "$model" "$INIT" <<'PY'
+import json, sys
+out, model, init = sys.argv[1:]
+print(f"{'model':<28} {'method':<11} {'pairs':>5} {'recall':>7} {'RTE (m)':>8} {'RRE (deg)':>9}")
+for name, d in ((model, "eval"), (init, "eval_init")):
+    for method, m in json.load(open(f"{out}/{d}/summary.json"))["methods"].items():
+        rte = m.get("rte_mean_m") or float("nan")
+        rre = m.get("rre_mean_deg") or float("nan")
+        print(f"{name.split('/')[-1]:<28} {method:<11} {m['pairs']:>5} {m['recall']:>7.1%} {rte:>8.3f} {rre:>9.3f}")
+PY
+echo "$HDMNET_SCRIPT: the model: $model (register its sensor's scans with --model $model --sensor-mounting $axes)"
