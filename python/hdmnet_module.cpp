@@ -30,7 +30,8 @@ using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>
 
 // The shipped model beside this module: build/python/ -> models/ of the checkout; installed under
 // PREFIX/lib/python3/dist-packages -> PREFIX/share/hdmnet/models; then the configured install folder.
-std::string shipped_model() {
+// With a sensor (kitti, nuscenes or a profile's name): the shipped model for it, '' when none is shipped.
+std::string shipped_model(const std::string& sensor = "kitti") {
   std::vector<fs::path> dirs;
   Dl_info info{};
   if (dladdr(reinterpret_cast<void*>(&shipped_model), &info) && info.dli_fname) {
@@ -39,7 +40,7 @@ std::string shipped_model() {
     dirs.push_back(here / ".." / ".." / ".." / "share" / "hdmnet" / "models");
   }
   dirs.emplace_back(HDMNET_INSTALL_MODEL_DIR);
-  return hdmnet::model::find_shipped_model(dirs);
+  return hdmnet::model::find_shipped_model(dirs, hdmnet::model::shipped_model_name(sensor));
 }
 
 // N x 3 (x y z) or N x 4 (x y z intensity) float array -> PointCloud.
@@ -84,6 +85,7 @@ struct Result {
   bool declined = false;
   double confidence = 0;
   std::string message;
+  std::string warning;
   std::string method;
   std::map<std::string, double> timings_ms;
   std::map<std::string, double> verification;
@@ -141,6 +143,7 @@ class Registration {
     out.declined = r.declined;
     out.confidence = r.confidence;
     out.message = r.message;
+    out.warning = r.warning;
     out.method = name_;
     for (const auto& [k, ms] : hdmnet::timing_values(r.timings)) out.timings_ms[k] = ms;
     for (const auto& [k, value] : hdmnet::verification_values(r.verification)) out.verification[k] = value;
@@ -191,7 +194,9 @@ PYBIND11_MODULE(hdmnet, m) {
       "The methods of this build as (name, label) pairs: identity, icp_p2p, icp_p2pl, fgr, ransac, hdmnet, "
       "hdmnet_icp.");
 
-  m.def("shipped_model", &shipped_model, "Path of the shipped HDMNet checkpoint, or '' when it is not installed.");
+  m.def("shipped_model", &shipped_model, py::arg("sensor") = "kitti",
+        "Path of the shipped HDMNet checkpoint for a sensor (kitti: HDL-64E; nuscenes: HDL-32E; or a sensor "
+        "profile's name), or '' when none is installed. A model registers its sensor's scans in their own axes.");
 
   // LibTorch's thread count (it may default to 1) and Open3D's log level are process-wide: set once, here, never
   // inside a registration, so that registrations may run from several Python threads at once.
@@ -211,6 +216,8 @@ PYBIND11_MODULE(hdmnet, m) {
       .def_readonly("confidence", &Result::confidence,
                     "HDMNet: mean layer-1 correspondence confidence; ICP: fitness; RANSAC: inlier ratio")
       .def_readonly("message", &Result::message, "Why it is not valid, or notes")
+      .def_readonly("warning", &Result::warning,
+                    "About the input, whatever the result (scans of another sensor than the model's); '' when none")
       .def_readonly("method", &Result::method)
       .def_readonly("timings_ms", &Result::timings_ms,
                     "preprocess, network, refine, fallback, verification, method, end_to_end (as hdmnet register "

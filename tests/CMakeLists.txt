@@ -34,7 +34,7 @@ hdmnet_add_test(test_datasets
   SOURCES data/test_kitti_input.cpp data/test_nuscenes_dataset.cpp data/test_pair_loader.cpp
   LIBS hdmnet_data nlohmann_json::nlohmann_json)
 hdmnet_add_test(test_sim
-  SOURCES sim/test_raycaster.cpp sim/test_scan.cpp sim/test_simulate.cpp
+  SOURCES sim/test_raycaster.cpp sim/test_scan.cpp sim/test_simulate.cpp sim/test_beam_spacing.cpp
   LIBS hdmnet_sim hdmnet_data)
 hdmnet_add_test(test_sim_cli SOURCES sim/test_simulate_cli.cpp LIBS hdmnet_data)
 target_compile_definitions(test_sim_cli PRIVATE HDMNET_CLI="$<TARGET_FILE:hdmnet>")

@@ -87,6 +87,7 @@ class RefinedMethod : public RegistrationMethod {
   }
   std::string name() const override { return name_; }
   std::string variant() const override { return base_->variant(); }
+  std::string check_scan(const PointCloud& raw_scan) const override { return base_->check_scan(raw_scan); }
   PreprocessOptions preprocessing() const override { return preprocess_; }
 
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {

@@ -4,8 +4,10 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 #include <vector>
 
+#include "hdmnet/core/error.h"
 #include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet::cli {
@@ -26,14 +28,39 @@ std::string find_shared_dir() {
   return {};
 }
 
-std::string resolve_model(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("HDMNET_MODEL"); env && *env) return env;
+namespace {
+// Where the shipped models are for this binary: models/ of the checkout, or share/hdmnet/models/ when installed.
+std::vector<fs::path> shipped_model_dirs() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   if (ec) return {};
   const fs::path bin = exe.parent_path();
-  return model::find_shipped_model({bin / ".." / ".." / "models", bin / ".." / "share" / "hdmnet" / "models"});
+  return {bin / ".." / ".." / "models", bin / ".." / "share" / "hdmnet" / "models"};
+}
+}  // namespace
+
+std::string resolve_model(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("HDMNET_MODEL"); env && *env) return env;
+  return model::find_shipped_model(shipped_model_dirs());
+}
+
+std::string resolve_sensor_model(const std::string& sensor) {
+  const std::vector<fs::path> dirs = shipped_model_dirs();
+  const std::string path = model::find_shipped_model(dirs, model::shipped_model_name(sensor));
+  if (!path.empty()) return path;
+  std::set<std::string> shipped;
+  std::error_code ec;
+  for (const fs::path& d : dirs)
+    for (const auto& e : fs::directory_iterator(d, ec)) {
+      const std::string f = e.path().filename().string();
+      if (f.rfind("hdmnet_", 0) == 0 && e.path().extension() == ".pt") shipped.insert(f);
+    }
+  std::string list;
+  for (const std::string& f : shipped) list += (list.empty() ? "" : ", ") + f;
+  throw Error("--sensor " + sensor + ": no model for it is shipped (" + model::shipped_model_name(sensor) +
+              "; shipped: " + (list.empty() ? "none" : list) +
+              "); make one with scripts/train_for_sensor.sh and give it with --model");
 }
 
 }  // namespace hdmnet::cli

@@ -15,5 +15,8 @@ std::string find_shared_dir();
 /// PREFIX/share/hdmnet/models/hdmnet_kitti.pt when installed). Empty when none is there (the network then runs with
 /// random weights and says so).
 std::string resolve_model(const std::string& given);
+/// The shipped model for a sensor (`--sensor`: a profile name, or kitti / nuscenes), found as resolve_model finds
+/// the shipped one; Error naming the shipped models when there is none for it.
+std::string resolve_sensor_model(const std::string& sensor);
 
 }  // namespace hdmnet::cli

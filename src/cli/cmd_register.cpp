@@ -40,13 +40,12 @@ void print_json(const Report& p) {
   const Eigen::Matrix4d M = r.T_target_source.matrix();
   nlohmann::json rows = nlohmann::json::array();
   for (int i = 0; i < 4; ++i) rows.push_back({M(i, 0), M(i, 1), M(i, 2), M(i, 3)});
-  nlohmann::json j = {{"source", p.source},         {"target", p.target},
-                      {"method", p.method},         {"T_target_source", rows},
-                      {"confidence", r.confidence}, {"refine", p.refine},
-                      {"robust", p.robust},         {"valid", r.valid},
-                      {"reason", r.reason()},       {"note", r.note()},
-                      {"model", p.model_text},      {"model_id", p.model_id},
-                      {"trained", p.trained},       {"verification", verification_json(r.verification)}};
+  nlohmann::json j = {
+      {"source", p.source},      {"target", p.target},         {"method", p.method},
+      {"T_target_source", rows}, {"confidence", r.confidence}, {"refine", p.refine},
+      {"robust", p.robust},      {"valid", r.valid},           {"reason", r.reason()},
+      {"note", r.note()},        {"warning", r.warning},       {"model", p.model_text},
+      {"model_id", p.model_id},  {"trained", p.trained},       {"verification", verification_json(r.verification)}};
   nlohmann::json& times = j["timings_ms"];
   times["read"] = p.read_ms;
   for (const auto& [k, ms] : timing_values(r.timings)) times[k] = ms;
@@ -77,6 +76,7 @@ void print_text(const Report& p) {
         "turn %+.0f deg at ratio %.2f\n",
         v.overlap, v.constraint, v.slip_m, v.slip_ratio, v.turn_deg, v.turn_ratio);
   if (!r.note().empty()) std::printf("note:       %s\n", r.note().c_str());
+  if (!r.warning.empty()) std::printf("warning:    %s\n", r.warning.c_str());
   std::printf("model:      %s (%s)\n", p.model_text.c_str(), p.model_id.c_str());
   char icp_text[32] = "";
   if (refined) std::snprintf(icp_text, sizeof icp_text, ", ICP %.1f", tm.refinement_ms);
@@ -92,7 +92,7 @@ void print_text(const Report& p) {
 
 Command add_register_command(CLI::App& app) {
   struct Args {
-    std::string source, target, model, out, device = "cpu", refine = "none", mounting = "kitti";
+    std::string source, target, model, sensor, out, device = "cpu", refine = "none", mounting;
     bool json = false, robust = false;
     int threads = 0;
     uint64_t seed = 0;
@@ -103,7 +103,12 @@ Command add_register_command(CLI::App& app) {
                                      "the confidence and timings");
   sub->add_option("SRC", a->source, "Source scan (.bin, .pcd.bin, .pcd, .ply)")->required();
   sub->add_option("TGT", a->target, "Target scan")->required();
-  sub->add_option("--model", a->model, "Checkpoint (default: the shipped model, models/hdmnet_kitti.pt)");
+  CLI::Option* model_option =
+      sub->add_option("--model", a->model, "Checkpoint (default: the shipped model, models/hdmnet_kitti.pt)");
+  sub->add_option("--sensor", a->sensor,
+                  "The shipped model for this sensor, and its scans' mounting: kitti (HDL-64E) or nuscenes (HDL-32E, "
+                  "LIDAR_TOP axes), or a sensor profile's name (hdl64e, hdl32e, ...)")
+      ->excludes(model_option);
   sub->add_flag("--json", a->json, "Print one JSON object: T_target_source, confidence, timings in ms");
   sub->add_option("--out", a->out, "Write the source transformed into the target frame (any supported format)");
   sub->add_option("--threads", a->threads, "LibTorch threads (0 = all cores)")->capture_default_str();
@@ -117,10 +122,9 @@ Command add_register_command(CLI::App& app) {
       ->check(CLI::IsMember({"none", "icp", "icp_fast"}))
       ->capture_default_str();
   sub->add_option("--sensor-mounting", a->mounting,
-                  "The scans' axes: kitti (x forward, y left) or nuscenes (LIDAR_TOP: x right, y forward); the network "
-                  "was trained in KITTI's, the result is in the scans' own")
-      ->check(CLI::IsMember({"kitti", "nuscenes"}))
-      ->capture_default_str();
+                  "The scans' axes: kitti (x forward, y left) or nuscenes (LIDAR_TOP: x right, y forward); default: "
+                  "those of the model's sensor (kitti for the shipped model). The result is in the scans' own")
+      ->check(CLI::IsMember({"kitti", "nuscenes"}));
   sub->add_flag("--robust", a->robust,
                 "Robust mode (the hdmnet_robust method of hdmnet eval): the most confident of 3 samplings; when all "
                 "are declined, yaw hypotheses every 30 deg; when the one kept is declined or fails the verification, "
@@ -134,10 +138,10 @@ Command add_register_command(CLI::App& app) {
         const MethodRegistry registry = default_method_registry();
         if (!registry.has(method_name))
           throw Error("--refine " + a->refine + " needs Open3D, which this training-only build of hdmnet leaves out");
-        const std::string model_path = resolve_model(a->model);
-        MethodConfig config =
-            front_end_config(a->seed, model::runtime_threads(),
-                             {{"model", model_path}, {"device", a->device}, {"sensor_mounting", a->mounting}});
+        const std::string model_path = a->sensor.empty() ? resolve_model(a->model) : resolve_sensor_model(a->sensor);
+        std::map<std::string, std::string> settings = {{"model", model_path}, {"device", a->device}};
+        if (!a->mounting.empty()) settings["sensor_mounting"] = a->mounting;  // else the model's (registration_options)
+        MethodConfig config = front_end_config(a->seed, model::runtime_threads(), settings);
         const auto t0 = SteadyClock::now();
         const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
         const double load_ms = ms_since(t0);

@@ -17,6 +17,7 @@ add_library(hdmnet_core
   metrics.cpp
   registration.cpp
   registration_details.cpp
+  beam_spacing.cpp
 )
 target_include_directories(hdmnet_core PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                            $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated> $<INSTALL_INTERFACE:include>)

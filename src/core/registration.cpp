@@ -20,8 +20,10 @@ std::vector<std::pair<std::string, double>> verification_values(const Verificati
 RegistrationResult register_scans(RegistrationMethod& method, const PointCloud& source, const PointCloud& target) {
   const auto t0 = SteadyClock::now();
   const PreparedPair in = prepare_pair(source, target, method.preprocessing());
+  std::string warning = method.check_scan(source);  // both scans come from one sensor: the source speaks for both
   const double preprocess_ms = ms_since(t0);
   RegistrationResult r = method.register_pair(in.source, in.target);
+  r.warning = std::move(warning);
   r.timings.preprocess_ms = preprocess_ms;
   r.timings.end_to_end_ms = preprocess_ms + r.timings.method_ms;
   return r;

@@ -216,6 +216,7 @@ class VerifiedMethod : public RegistrationMethod {
   }
   std::string name() const override { return method_->name(); }
   std::string variant() const override { return method_->variant(); }
+  std::string check_scan(const PointCloud& raw_scan) const override { return method_->check_scan(raw_scan); }
   PreprocessOptions preprocessing() const override { return method_->preprocessing(); }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = SteadyClock::now();

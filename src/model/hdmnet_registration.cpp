@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "hdmnet/core/beam_spacing.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/file_fingerprint.h"
 #include "hdmnet/core/timing.h"
@@ -59,10 +60,21 @@ Transform sensor_mounting(const std::string& name) {
   throw Error("unknown sensor mounting '" + name + "' (known: kitti, nuscenes)");
 }
 
-std::string find_shipped_model(const std::vector<fs::path>& dirs) {
+std::string shipped_model_name(const std::string& sensor) {
+  if (sensor == "hdl64e" || sensor == "kitti") return kShippedModelName;
+  if (sensor == "nuscenes") return "hdmnet_hdl32e.pt";
+  return "hdmnet_" + sensor + ".pt";
+}
+
+std::string model_sensor_mounting(const std::string& path) {
+  if (path.empty()) return "kitti";
+  return read_checkpoint_info(path).metadata.value("sensor_mounting", std::string("kitti"));
+}
+
+std::string find_shipped_model(const std::vector<fs::path>& dirs, const std::string& file_name) {
   std::error_code ec;
   for (const auto& d : dirs) {
-    const fs::path c = d / kShippedModelName;
+    const fs::path c = d / file_name;
     if (fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
   }
   return {};
@@ -119,6 +131,9 @@ struct HDMNetRegistration::Impl {
   /// From the scans' axes to the network's: T_network_kitti * T_kitti_sensor.
   Transform T_network_scan = Transform::Identity();
   bool mounted = false;  ///< T_network_scan is not the identity
+  /// The sensor the model was trained for, and its beams' spacing (beam_spacing_deg of its elevation table).
+  std::string sensor_name;
+  double sensor_spacing_deg = std::numeric_limits<double>::quiet_NaN();
 
   /// A cloud as the network takes it: in the axes it was trained in (the mounting applied), on the device.
   torch::Tensor input(const PointCloud& cloud) const {
@@ -156,6 +171,17 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
   const std::string axes = m.info.metadata.value("sensor_axes", std::string("kitti"));
   m.T_network_scan = sensor_mounting(axes).inverse() * options.T_kitti_sensor;
   m.mounted = !m.T_network_scan.isApprox(Transform::Identity(), 1e-12);
+  if (m.info.metadata.contains("sensor")) {
+    const auto& sensor = m.info.metadata.at("sensor");
+    m.sensor_name = sensor.value("name", std::string("unnamed"));
+    if (sensor.contains("elevations_deg"))
+      m.sensor_spacing_deg = beam_spacing_deg(sensor.at("elevations_deg").get<std::vector<double>>());
+  } else if (m.info.metadata.value("trained", false)) {
+    // Checkpoints from before the trainer recorded its sensor were trained on simulated HDL-64E scans (beams 1/3
+    // and 0.52 deg apart in its upper and lower block: the hdl64e profile's median gap is 0.5 deg).
+    m.sensor_name = "hdl64e";
+    m.sensor_spacing_deg = 0.5;
+  }
   if (!std::isnan(options.min_confidence)) {
     if (!(options.min_confidence >= 0)) throw Error("hdmnet: min_confidence must be >= 0 (or NaN for the model's)");
     m.min_confidence = options.min_confidence;
@@ -169,6 +195,24 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.accept_confidence =
         m.info.metadata.at(kValidityMetadataKey).value("accept_confidence", std::numeric_limits<double>::quiet_NaN());
 }
+
+std::string HDMNetRegistration::check_scan(const PointCloud& raw_scan) const {
+  const Impl& m = *impl_;
+  if (std::isnan(m.sensor_spacing_deg)) return {};
+  const double seen = beam_spacing_deg(raw_scan);
+  if (std::isnan(seen)) return {};
+  constexpr double kAlike = 1.5;  // a 64-beam sensor against a 32-beam one differs by 2.7 (0.5 against 1.33 deg)
+  const double ratio = seen / m.sensor_spacing_deg;
+  if (ratio <= kAlike && ratio >= 1.0 / kAlike) return {};
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "the scan's beams are %.2f deg apart, those of the model's sensor (%s) %.2f deg: the model was made "
+                "for another sensor and may register these scans worse (a model for yours: docs/guide/your_data.md)",
+                seen, m.sensor_name.c_str(), m.sensor_spacing_deg);
+  return text;
+}
+
+const std::string& HDMNetRegistration::sensor_name() const { return impl_->sensor_name; }
 
 double HDMNetRegistration::accept_confidence() const { return impl_->accept_confidence; }
 const Transform& HDMNetRegistration::T_network_scan() const { return impl_->T_network_scan; }

@@ -19,7 +19,8 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
   o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
   // The scans' axes: kitti (x forward) or nuscenes (LIDAR_TOP, x right); `hdmnet eval --dataset nuscenes` sets it.
-  o.T_kitti_sensor = sensor_mounting(c.get_string("sensor_mounting", "kitti"));
+  // Unset: the axes of the scans the model was made for.
+  o.T_kitti_sensor = sensor_mounting(c.get_string("sensor_mounting", model_sensor_mounting(o.model_path)));
   return o;
 }
 

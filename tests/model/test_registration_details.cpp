@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -11,6 +12,7 @@
 #include "hdmnet/core/random.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/model/methods.h"
 #include "hdmnet/model/runtime.h"
 #include "model_test_util.h"
 #include "test_util.h"
@@ -229,4 +231,68 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   HDMNetRegistration off({dir.file("calibrated.pt"), "cpu", 4, 0.0});
   EXPECT_TRUE(hdmnet::register_scans(off, source, target).valid);
   EXPECT_THROW(write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("x.pt"), "validity", "{oops"), Error);
+}
+
+namespace {
+// A scan of a cylinder 20 m around the sensor, one ring per elevation, a return every 0.2 deg of azimuth: the beam
+// structure of a spinning LiDAR, with the spacing known exactly.
+PointCloud rings(int beams, double top_deg, double spacing_deg) {
+  PointCloud c;
+  for (int b = 0; b < beams; ++b) {
+    const double el = (top_deg - b * spacing_deg) * M_PI / 180.0;
+    for (int k = 0; k < 1800; ++k) {
+      const double az = k * 0.2 * M_PI / 180.0;
+      c.xyz.emplace_back(20.0 * std::cos(az), 20.0 * std::sin(az), 20.0 * std::tan(el));
+    }
+  }
+  return c;
+}
+}  // namespace
+
+TEST(HDMNetRegistration, ScansOfAnotherSensorThanTheModelsAreSaidToBe) {
+  hdmnet::test::TempDir dir;
+  HDMNet net(tiny());
+  const PointCloud beams64 = rings(64, 2.0, 0.42), beams32 = rings(32, 10.67, 1.33), beams16 = rings(16, 15, 2.0);
+  // No sensor record: a checkpoint trained before the trainer wrote one saw HDL-64E scans (0.5 deg).
+  save_checkpoint(dir.file("old.pt"), net, {{"trained", true}});
+  const HDMNetRegistration old({dir.file("old.pt")});
+  EXPECT_EQ(old.sensor_name(), "hdl64e");
+  EXPECT_EQ(old.check_scan(beams64), "");
+  EXPECT_NE(old.check_scan(beams32).find("1.33 deg apart"), std::string::npos) << old.check_scan(beams32);
+  EXPECT_NE(old.check_scan(beams16).find("(hdl64e) 0.50 deg"), std::string::npos) << old.check_scan(beams16);
+  // A 32-beam model: the other way round.
+  nlohmann::json elevations = nlohmann::json::array();
+  for (int b = 0; b < 32; ++b) elevations.push_back(10.67 - b * 1.3336);
+  save_checkpoint(dir.file("hdl32.pt"), net,
+                  {{"trained", true}, {"sensor", {{"name", "hdl32e"}, {"beams", 32}, {"elevations_deg", elevations}}}});
+  HDMNetRegistration hdl32({dir.file("hdl32.pt")});
+  EXPECT_EQ(hdl32.sensor_name(), "hdl32e");
+  EXPECT_EQ(hdl32.check_scan(beams32), "");
+  EXPECT_NE(hdl32.check_scan(beams64).find("0.42 deg apart"), std::string::npos);
+  // register_scans passes it on, whatever the result; random weights and beamless clouds say nothing.
+  EXPECT_NE(register_scans(hdl32, beams64, beams64).warning, "");
+  EXPECT_EQ(register_scans(hdl32, beams32, beams32).warning, "");
+  EXPECT_EQ(HDMNetRegistration({""}).check_scan(beams32), "");
+  EXPECT_EQ(old.check_scan(scene(1)), "");  // 20 m walls seen from far away: too few returns within 80 m
+}
+
+TEST(HDMNetRegistration, TheModelsSensorMountingIsTheDefaultAndItsShippedFileIsNamedByTheSensor) {
+  hdmnet::test::TempDir dir;
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("nus.pt"), net, {{"trained", true}, {"sensor_mounting", "nuscenes"}});
+  save_checkpoint(dir.file("kitti.pt"), net, {{"trained", true}});
+  EXPECT_EQ(model_sensor_mounting(dir.file("nus.pt")), "nuscenes");
+  EXPECT_EQ(model_sensor_mounting(dir.file("kitti.pt")), "kitti");
+  EXPECT_EQ(model_sensor_mounting(""), "kitti");
+  EXPECT_THROW(model_sensor_mounting(dir.file("missing.pt")), hdmnet::FileError);
+  // The method registry's default mounting: the model's; a given one wins.
+  MethodConfig c;
+  c.settings = {{"model", dir.file("nus.pt")}};
+  EXPECT_TRUE(registration_options(c).T_kitti_sensor.isApprox(sensor_mounting("nuscenes")));
+  c.settings["sensor_mounting"] = "kitti";
+  EXPECT_TRUE(registration_options(c).T_kitti_sensor.isApprox(Transform::Identity()));
+  EXPECT_EQ(shipped_model_name("kitti"), "hdmnet_kitti.pt");
+  EXPECT_EQ(shipped_model_name("hdl64e"), "hdmnet_kitti.pt");
+  EXPECT_EQ(shipped_model_name("nuscenes"), "hdmnet_hdl32e.pt");
+  EXPECT_EQ(shipped_model_name("vlp16"), "hdmnet_vlp16.pt");
 }

@@ -67,6 +67,9 @@ struct RegistrationResult {
   /// robust mode's "samplings" and "yaw_hypotheses", ...); names differ between methods.
   std::map<std::string, double> stage_times_ms;
   Verification verification;  ///< the check after the estimate, where the method ran one
+  /// About the input, whatever the result (register_scans: RegistrationMethod::check_scan, e.g. scans of another
+  /// sensor than the model's); empty when there is nothing to say.
+  std::string warning;
 
   /// Why the result is not valid (the method declined its estimate or failed); empty when it is valid.
   std::string reason() const { return valid ? std::string() : message; }
@@ -98,11 +101,15 @@ class RegistrationMethod {
   /// this project may be called from several threads at once, on one instance: register_pair changes no state of
   /// the method and no process-wide setting.
   virtual RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) = 0;
+  /// What the method has to say about a raw scan before it registers it, empty when nothing: a network made for one
+  /// sensor says when the scan shows another's beams. Safe from any thread, as register_pair.
+  virtual std::string check_scan(const PointCloud& /*raw_scan*/) const { return {}; }
 };
 
 /// The one call to register two raw scans: prepares them as `method` expects (prepare_pair with its
 /// preprocessing(): voxel grid, sampling, the degenerate-cloud check) and registers them, with
-/// timings.preprocess_ms and timings.end_to_end_ms filled. Throws Error when a scan cannot be registered (the message
+/// timings.preprocess_ms (the check_scan of the source included) and timings.end_to_end_ms filled, and `warning`
+/// set from method.check_scan(source). Throws Error when a scan cannot be registered (the message
 /// starts with "source" or "target" for a degenerate one) or the method throws. Safe from any thread, as
 /// register_pair.
 RegistrationResult register_scans(RegistrationMethod& method, const PointCloud& source, const PointCloud& target);

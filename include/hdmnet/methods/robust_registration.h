@@ -58,6 +58,7 @@ class RobustRegistration : public RegistrationMethod {
 
   std::string name() const override { return "hdmnet_robust"; }
   std::string variant() const override { return network_->variant(); }
+  std::string check_scan(const PointCloud& raw_scan) const override { return network_->check_scan(raw_scan); }
   /// The network's voxel size without sampling: the method draws its own samplings of the voxelised clouds.
   PreprocessOptions preprocessing() const override;
   /// Voxelised clouds (prepare_pair with preprocessing()). timings: network (samplings and yaw hypotheses),

@@ -28,7 +28,8 @@ struct HDMNetRegistrationOptions {
   /// the sensor). With the checkpoint's own axes (metadata "sensor_axes", written by the trainer: kitti, or
   /// nuscenes for a model trained on nuScenes-layout data), the clouds are turned into the axes the network was
   /// trained in and the estimate turned back (T = M^-1 T' M), so the result is in the scans' own frames.
-  /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward).
+  /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward); sensor_mounting(
+  /// model_sensor_mounting(model_path)) for the scans of the sensor the model was made for.
   Transform T_kitti_sensor = Transform::Identity();
 };
 
@@ -41,8 +42,16 @@ inline constexpr const char* kValidityMetadataKey = "validity";
 
 /// The shipped model's file name, models/hdmnet_kitti.pt in a checkout and share/hdmnet/models/ when installed.
 inline constexpr const char* kShippedModelName = "hdmnet_kitti.pt";
-/// The first of `dirs` that holds kShippedModelName, as a canonical path to that file; empty when none does.
-std::string find_shipped_model(const std::vector<std::filesystem::path>& dirs);
+/// The file name of the shipped model for a sensor, by its profile's name: kShippedModelName for hdl64e (KITTI's
+/// sensor), hdmnet_NAME.pt for the others (hdmnet_hdl32e.pt). "kitti" and "nuscenes" name their datasets' sensors.
+std::string shipped_model_name(const std::string& sensor);
+/// The first of `dirs` that holds `file_name`, as a canonical path to that file; empty when none does.
+std::string find_shipped_model(const std::vector<std::filesystem::path>& dirs,
+                               const std::string& file_name = kShippedModelName);
+/// The mounting of the scans of the sensor a checkpoint was trained for (metadata "sensor_mounting", which the
+/// trainer writes: nuscenes for a model of nuScenes' LIDAR_TOP), the default of `sensor_mounting` in the method
+/// registry; "kitti" when the checkpoint has none, and for an empty path. Throws FileError naming an unreadable file.
+std::string model_sensor_mounting(const std::string& path);
 
 /// True when `path` is a checkpoint marked as trained (reads its header only); false for an empty path. Throws
 /// FileError naming the file when it cannot be read.
@@ -79,6 +88,13 @@ class HDMNetRegistration : public RegistrationMethod {
   PreprocessOptions preprocessing() const override;
   /// Clouds already voxelised and sampled to preprocessing().num_points (prepare_pair with preprocessing()).
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
+  /// A warning when the raw scan's beams (beam_spacing_deg) are more than 1.5 times closer or farther apart than
+  /// those of the sensor the model was trained for (checkpoint metadata "sensor"; a checkpoint without it was
+  /// trained on HDL-64E scans); empty otherwise, or when the scan shows no beams.
+  std::string check_scan(const PointCloud& raw_scan) const override;
+  /// The name of the model's sensor (metadata "sensor"; "hdl64e" for a trained checkpoint without it), empty for
+  /// random weights.
+  const std::string& sensor_name() const;
   /// Registers each of `sources` onto `target` (all preprocessed to preprocessing().num_points) in batches of
   /// `batch_size`, with the target's feature pyramid computed once: the hypotheses of the robust mode (other
   /// samplings, the source turned by a yaw). Result i is what register_pair(sources[i], target) returns, to float
