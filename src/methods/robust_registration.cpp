@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/metrics.h"
@@ -38,6 +40,94 @@ struct Hypothesis {
   std::string label;
   Transform H = Transform::Identity();  ///< applied to the source before the network (identity: none)
 };
+
+// The hypotheses tried so far and the network's answers to them, in the order tried.
+struct Search {
+  std::vector<PointCloud> sources;  // the source's samplings
+  PointCloud target;                // the target's one sampling
+  std::vector<Hypothesis> hypotheses;
+  std::vector<RegistrationResult> results;
+  std::size_t best = 0;  // the most confident (the first of equals)
+  double network_ms = 0;
+  std::map<std::string, double> stages;  // "samplings", "yaw_hypotheses"
+
+  void add(std::vector<RegistrationResult> more) {
+    for (RegistrationResult& r : more) results.push_back(std::move(r));
+    for (std::size_t i = 0; i < results.size(); ++i)
+      if (results[i].confidence > results[best].confidence) best = i;
+  }
+};
+
+// Step 1: `samplings` samplings of the source (seeds as prepare_pair's: source s, target s + 1) against one of the
+// target, batched.
+Search search_samplings(model::HDMNetRegistration& network, const RobustRegistrationOptions& o,
+                        const PointCloud& source, const PointCloud& target) {
+  const auto t0 = SteadyClock::now();
+  const std::size_t n = network.preprocessing().num_points;
+  const uint64_t seed = o.seed ^ size_seed(source, target);
+  Search s;
+  s.target = random_sample(target, n, seed + 1);
+  for (int k = 0; k < o.samplings; ++k) {
+    s.sources.push_back(random_sample(source, n, seed + 2 * static_cast<uint64_t>(k)));
+    s.hypotheses.push_back({"sampling " + std::to_string(k + 1), Transform::Identity()});
+  }
+  s.add(network.register_sources(s.sources, s.target, o.batch_size));
+  s.network_ms = s.stages["samplings"] = ms_since(t0);
+  return s;
+}
+
+// The accept bar: the model's calibrated median confidence of good registrations; without one, the validity
+// threshold (then only the samplings' agreement decides whether to search).
+double accept_bar(const model::HDMNetRegistration& network, const RobustRegistrationOptions& o) {
+  double accept = o.accept_confidence;
+  if (std::isnan(accept)) accept = network.accept_confidence();
+  if (std::isnan(accept)) accept = network.min_confidence();
+  return accept;
+}
+
+// Do the samplings agree? A sure registration does not depend on the sampling, a wrong one usually does. The most
+// confident estimate needs one other sampling within agree_rte_m / agree_rre_deg (a majority of 3: one sampling gone
+// astray does not make the search necessary; all astray does).
+struct Agreement {
+  bool agree = false;
+  std::string text;  // for the message
+};
+
+Agreement agreement_of(const Search& s, const RobustRegistrationOptions& o) {
+  int agreeing = 0;
+  double spread_m = 0, spread_deg = 0;
+  const Transform& best = s.results[s.best].T_target_source;
+  for (std::size_t i = 0; i < s.results.size(); ++i) {
+    const double dm = rte_m(s.results[i].T_target_source, best);
+    const double dd = rre_deg(s.results[i].T_target_source, best);
+    spread_m = std::max(spread_m, dm);
+    spread_deg = std::max(spread_deg, dd);
+    if (i != s.best && dm <= o.agree_rte_m && dd <= o.agree_rre_deg) ++agreeing;
+  }
+  char text[160];
+  std::snprintf(text, sizeof text, "%d of the other %d samplings agree with it; all within %.2f m, %.2f deg", agreeing,
+                o.samplings - 1, spread_m, spread_deg);
+  return {o.samplings == 1 || agreeing >= 1, text};
+}
+
+// Step 2: perhaps a relative yaw beyond what the network was trained for. The turns are about the vertical axis of
+// the network's axes (z), mapped into the scans' axes by `to_scan`.
+template <typename ToScan>
+void search_yaws(model::HDMNetRegistration& network, const RobustRegistrationOptions& o, const ToScan& to_scan,
+                 Search& s) {
+  const auto t1 = SteadyClock::now();
+  std::vector<PointCloud> turned;
+  for (double yaw = o.yaw_step_deg; yaw < 360 - 1e-9; yaw += o.yaw_step_deg) {
+    char label[48];
+    std::snprintf(label, sizeof label, "yaw %+.0f deg", yaw > 180 ? yaw - 360 : yaw);
+    s.hypotheses.push_back({label, to_scan(yaw_about_sensor(yaw))});
+    turned.push_back(transformed(s.sources.front(), s.hypotheses.back().H));
+  }
+  s.add(network.register_sources(turned, s.target, o.batch_size));
+  const double ms = ms_since(t1);
+  s.stages["yaw_hypotheses"] = ms;
+  s.network_ms += ms;
+}
 
 }  // namespace
 
@@ -72,71 +162,21 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
   const bool mounted = !M.isApprox(Transform::Identity(), 1e-12);
   auto to_scan = [&](const Transform& T) { return mounted ? Transform(M.inverse() * T * M) : T; };
 
-  const std::size_t n = network_->preprocessing().num_points;
-  const uint64_t seed = options_.seed ^ size_seed(source, target);
-  // Target: one sampling; source: `samplings` of them (seeds as prepare_pair's: source s, target s + 1).
-  const PointCloud target_n = random_sample(target, n, seed + 1);
-  std::vector<PointCloud> sources;
-  std::vector<Hypothesis> hypotheses;
-  for (int k = 0; k < options_.samplings; ++k) {
-    sources.push_back(random_sample(source, n, seed + 2 * static_cast<uint64_t>(k)));
-    hypotheses.push_back({"sampling " + std::to_string(k + 1), Transform::Identity()});
-  }
-  std::vector<RegistrationResult> results = network_->register_sources(sources, target_n, options_.batch_size);
-  std::size_t best = 0;
-  auto pick_best = [&] {
-    for (std::size_t i = 0; i < results.size(); ++i)
-      if (results[i].confidence > results[best].confidence) best = i;
-  };
-  pick_best();
-  std::map<std::string, double> stages{{"samplings", ms_since(t0)}};
+  Search search = search_samplings(*network_, options_, source, target);
+  const double accept = accept_bar(*network_, options_);
+  const Agreement agreement = agreement_of(search, options_);
+  const RegistrationResult& first = search.results[search.best];
+  if (!(first.valid && first.confidence >= accept && agreement.agree) && options_.yaw_step_deg > 0)
+    search_yaws(*network_, options_, to_scan, search);  // less sure than a typical good registration
 
-  // The accept bar: the model's calibrated median confidence of good registrations; without one, the validity
-  // threshold (then only the samplings' agreement decides whether to search).
-  double accept = options_.accept_confidence;
-  if (std::isnan(accept)) accept = network_->accept_confidence();
-  if (std::isnan(accept)) accept = network_->min_confidence();
-  // Do the samplings agree? A sure registration does not depend on the sampling, a wrong one usually does. The
-  // most confident estimate needs one other sampling within agree_rte_m / agree_rre_deg (a majority of 3: one
-  // sampling gone astray does not make the search necessary; all astray does).
-  int agreeing = 0;
-  double spread_m = 0, spread_deg = 0;
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    const double dm = rte_m(results[i].T_target_source, results[best].T_target_source);
-    const double dd = rre_deg(results[i].T_target_source, results[best].T_target_source);
-    spread_m = std::max(spread_m, dm);
-    spread_deg = std::max(spread_deg, dd);
-    if (i != best && dm <= options_.agree_rte_m && dd <= options_.agree_rre_deg) ++agreeing;
-  }
-  const bool agree = options_.samplings == 1 || agreeing >= 1;
-  char agreement[160];
-  std::snprintf(agreement, sizeof agreement, "%d of the other %d samplings agree with it; all within %.2f m, %.2f deg",
-                agreeing, options_.samplings - 1, spread_m, spread_deg);
-  const bool sure = results[best].valid && results[best].confidence >= accept && agree;
-  if (!sure && options_.yaw_step_deg > 0) {
-    // Less sure than a typical good registration: perhaps a relative yaw beyond what the network was trained for.
-    // The turns are about the vertical axis of the network's axes (z), mapped into the scans' axes.
-    const auto t1 = SteadyClock::now();
-    std::vector<PointCloud> turned;
-    for (double yaw = options_.yaw_step_deg; yaw < 360 - 1e-9; yaw += options_.yaw_step_deg) {
-      char label[48];
-      std::snprintf(label, sizeof label, "yaw %+.0f deg", yaw > 180 ? yaw - 360 : yaw);
-      hypotheses.push_back({label, to_scan(yaw_about_sensor(yaw))});
-      turned.push_back(transformed(sources.front(), hypotheses.back().H));
-    }
-    std::vector<RegistrationResult> more = network_->register_sources(turned, target_n, options_.batch_size);
-    for (RegistrationResult& r : more) results.push_back(std::move(r));
-    pick_best();
-    stages["yaw_hypotheses"] = ms_since(t1);
-  }
-
-  RegistrationResult r = results[best];
+  RegistrationResult r = search.results[search.best];
   // The network registered H * source: T_target_source = T' * H.
-  r.T_target_source = r.T_target_source * hypotheses[best].H;
+  r.T_target_source = r.T_target_source * search.hypotheses[search.best].H;
   char text[320];
   std::snprintf(text, sizeof text,
                 "%s kept: the most confident of %zu hypotheses (confidence %.4g, accept bar %.4g; %s)",
-                hypotheses[best].label.c_str(), results.size(), r.confidence, accept, agreement);
+                search.hypotheses[search.best].label.c_str(), search.results.size(), r.confidence, accept,
+                agreement.text.c_str());
   // The accept bar only decides whether to search; the most confident hypothesis is kept when the network did not
   // decline it and it passes the verification. (Sending every one below the bar to RANSAC sent most nuScenes pairs
   // there, where RANSAC is less accurate than the network, and passed RANSAC's answer on unchecked.)
@@ -150,10 +190,10 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     if (mounted) {
       const Transform T_scan = x.T_target_source;
       x.T_target_source = Transform(M * T_scan * M.inverse());
-      verify_result(x, transformed(sources.front(), M), transformed(target_n, M), verification_);
+      verify_result(x, transformed(search.sources.front(), M), transformed(search.target, M), verification_);
       x.T_target_source = T_scan;
     } else {
-      verify_result(x, sources.front(), target_n, verification_);
+      verify_result(x, search.sources.front(), search.target, verification_);
     }
     verification_ms += ms_since(tv);
   };
@@ -181,10 +221,10 @@ RegistrationResult RobustRegistration::register_pair(const PointCloud& source, c
     if (r.valid) r.valid = false, r.declined = true;
     r.message = std::string(text) + why_not + "; no fallback method in this build";
   }
-  for (const auto& [k, ms] : r.stage_times_ms) stages.emplace(k, ms);  // the fallback's own stages
-  r.stage_times_ms = stages;
+  for (const auto& [k, ms] : r.stage_times_ms) search.stages.emplace(k, ms);  // the fallback's own stages
+  r.stage_times_ms = std::move(search.stages);
   r.timings = Timings{};
-  r.timings.network_ms = stages["samplings"] + (stages.count("yaw_hypotheses") ? stages["yaw_hypotheses"] : 0.0);
+  r.timings.network_ms = search.network_ms;
   r.timings.fallback_ms = fallback_ms;
   r.timings.verification_ms = verification_ms;
   r.timings.method_ms = ms_since(t0);

@@ -7,6 +7,7 @@
 
 #include "hdmnet/core/beam_spacing.h"
 #include "hdmnet/core/io.h"
+#include "hdmnet/core/preprocess.h"
 #include "hdmnet/sim/scan.h"
 #include "hdmnet/sim/world.h"
 #include "test_util.h"
@@ -55,4 +56,10 @@ TEST(BeamSpacing, RealScansTellA64BeamSensorFromA32BeamOne) {
   EXPECT_LT(kitti, 0.6);
   EXPECT_NEAR(nuscenes, (10.67 + 30.67) / 31, 0.15);
   std::printf("beam spacing: real KITTI %.3f deg, real nuScenes %.3f deg\n", kitti, nuscenes);
+  const PointCloud raw =
+      read_point_cloud((fs::path(shared) / "data/kitti00/sequences/00/velodyne/000000.bin").string());
+  // Voxelised as the network's input is, a scan keeps its beams (0.44 deg here).
+  const double voxelised = beam_spacing_deg(voxel_downsample(raw, 0.3));
+  EXPECT_GT(voxelised, 0.3);
+  EXPECT_LT(voxelised, 0.6);
 }

@@ -11,8 +11,9 @@ namespace hdmnet {
 
 /// The median angle between vertically neighbouring beams in a raw scan in its sensor's frame (z up): in narrow
 /// azimuth columns, the returns' elevations are sorted and the gaps between neighbouring beams taken (gaps under
-/// 0.1 deg are returns of one beam). NaN when the scan shows no beam structure: fewer than 2,000 returns 3-80 m
-/// away, or no column with two beams (a voxelised or merged cloud has no beams).
+/// 0.1 deg are returns of one beam). A scan voxelised at 0.3 m keeps its spacing; a cloud not in its sensor's frame
+/// (a map, merged scans) has none to show, and gives a meaningless value. NaN for fewer than 2,000 returns 3-80 m
+/// away, or no column with two beams.
 double beam_spacing_deg(const PointCloud& scan);
 
 /// The median gap between adjacent elevations of a beam table (any order; NaN for fewer than two beams).
