@@ -183,18 +183,17 @@ void step(const char* fmt, double seconds) {
   std::fflush(stdout);
 }
 
-int run_demo(const DemoArgs& a) {
-  const auto t_start = SteadyClock::now();
-  // Options first: a typo should not cost a minute of simulation.
+// The options checked, and the methods to run beside HDMNet (which always runs, with its pictures): a typo should not
+// cost a minute of simulation.
+std::vector<std::string> checked_methods(const DemoArgs& a, const MethodRegistry& registry) {
   if (a.source.empty() != a.target.empty()) throw Error("--source and --target go together");
   if (!a.source.empty() && a.real) throw Error("--real and --source/--target exclude each other");
   if (!a.gt.empty() && a.source.empty()) throw Error("--gt goes with --source/--target (the other pairs bring theirs)");
   if ((!a.kitti_root.empty() || !a.pairs_dir.empty() || a.pair >= 0) && !a.real)
     throw Error("--kitti-root, --pairs-dir and --pair go with --real");
-  const MethodRegistry registry = default_method_registry();
   std::vector<std::string> methods;
   for (const std::string& m : split_commas(a.methods)) {
-    if (m == "hdmnet") continue;  // always run, with its pictures
+    if (m == "hdmnet") continue;
     if (m == "hdmnet_icp" && !registry.has(m)) {
       std::printf("note: hdmnet_icp (HDMNet refined by ICP) is not in this build; skipped\n");
       continue;
@@ -205,6 +204,87 @@ int run_demo(const DemoArgs& a) {
     }
     methods.push_back(m);
   }
+  return methods;
+}
+
+// Says loudly that HDMNet's row and pictures mean nothing when it runs with random weights.
+void warn_if_untrained(const model::HDMNetRegistration& net, const DemoArgs& a) {
+  if (net.trained()) return;
+  const std::string why = a.model.empty()
+                              ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
+                              : "the checkpoint " + a.model + " is marked as not trained";
+  const std::string stars(96, '*');
+  std::printf(
+      "\n  %s\n  WARNING: HDMNet runs with RANDOM WEIGHTS: %s.\n  Its row, registration.png and "
+      "keypoints.png are meaningless.\n  %s\n\n",
+      stars.c_str(), why.c_str(), stars.c_str());
+  std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
+}
+
+// A baseline (or HDMNet + ICP, with the HDMNet row's weights) through the registry, on its own input preparation.
+Row baseline_row(const MethodRegistry& registry, const std::string& name, const DemoArgs& a, int threads,
+                 const std::string& model_path, bool trained, const DemoPair& pair) {
+  std::map<std::string, std::string> settings;
+  if (method_uses_model(name)) settings["model"] = model_path;
+  MethodConfig config = front_end_config(a.seed, threads, settings);
+  const auto t0 = SteadyClock::now();
+  std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
+  Row row;
+  row.name = name;
+  row.label = registry.label(name);
+  if (name == "hdmnet_icp" && !trained) row.label += " (random weights)";
+  try {
+    const RegistrationResult r = register_scans(*method, pair.source, pair.target);
+    row.T = r.T_target_source;
+    row.valid = r.valid;
+    if (!r.valid) row.note = r.message;
+    row.time_ms = r.timings.end_to_end_ms;  // as the HDMNet row: preprocessing and registration, not the loading
+  } catch (const Error& e) {
+    row.note = std::string("failed: ") + e.what();
+    row.time_ms = ms_since(t0);
+  }
+  std::printf("  %s: %.0f ms\n", row.label.c_str(), row.time_ms);
+  std::fflush(stdout);
+  return row;
+}
+
+// HDMNet's two pictures (Fig. 5a, 5b), then a bird's-eye view per other method that gave an estimate.
+std::vector<std::string> write_pictures(const DemoArgs& a, const DemoPair& pair, const RegistrationDetails& d,
+                                        const std::vector<Row>& rows, const std::string& model_path) {
+  const PointCloud src_view = display_cloud(pair.source), tgt_view = display_cloud(pair.target);
+  const HDMNetFigures figs =
+      write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label, model::model_id(model_path));
+  std::vector<std::string> pictures = {figs.registration, figs.keypoints};
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    if (!rows[i].valid) continue;
+    const std::string path = (fs::path(a.out) / (rows[i].name + ".png")).string();
+    std::string title = rows[i].label;
+    if (pair.T_gt) title += ": " + error_text(rows[i].T, *pair.T_gt);
+    write_alignment_figure(path, src_view, tgt_view, rows[i].T, title);
+    pictures.push_back(path);
+  }
+  return pictures;
+}
+
+// The simulated pair itself (source.bin, target.bin, gt.txt), so that it can be fed to `hdmnet visualize`,
+// `register` or `eval`; returns the command that shows it again.
+std::string save_simulated_pair(const DemoArgs& a, const DemoPair& pair, std::vector<std::string>& files) {
+  const std::string s = (fs::path(a.out) / "source.bin").string(), t = (fs::path(a.out) / "target.bin").string(),
+                    g = (fs::path(a.out) / "gt.txt").string();
+  PointCloud sc = pair.source, tc = pair.target;
+  sc.ring.clear();  // KITTI .bin: x y z reflectance
+  tc.ring.clear();
+  write_point_cloud(s, sc);
+  write_point_cloud(t, tc);
+  write_transform_file(g, *pair.T_gt, "T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]");
+  files.insert(files.end(), {s, t, g});
+  return "hdmnet visualize " + s + " " + t + " --gt " + g + " --out DIR";
+}
+
+int run_demo(const DemoArgs& a) {
+  const auto t_start = SteadyClock::now();
+  const MethodRegistry registry = default_method_registry();
+  const std::vector<std::string> methods = checked_methods(a, registry);
   make_output_dir(a.out);
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
@@ -223,17 +303,7 @@ int run_demo(const DemoArgs& a) {
   const auto t_load = SteadyClock::now();
   model::HDMNetRegistration net({model_path, "cpu", a.seed});
   const double load_ms = ms_since(t_load);
-  if (!net.trained()) {
-    const std::string why = a.model.empty()
-                                ? "no trained model was found (models/hdmnet_kitti.pt) and none was given with --model"
-                                : "the checkpoint " + a.model + " is marked as not trained";
-    const std::string stars(96, '*');
-    std::printf(
-        "\n  %s\n  WARNING: HDMNet runs with RANDOM WEIGHTS: %s.\n  Its row, registration.png and "
-        "keypoints.png are meaningless.\n  %s\n\n",
-        stars.c_str(), why.c_str(), stars.c_str());
-    std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
-  }
+  warn_if_untrained(net, a);
   std::printf("  model: %s (%s)\n", net.describe().c_str(), model::model_id(model_path).c_str());
   const RegistrationDetails d = net.register_scans_detailed(pair.source, pair.target);
   std::vector<Row> rows;
@@ -245,62 +315,12 @@ int run_demo(const DemoArgs& a) {
                   d.result.timings.end_to_end_ms});
   std::printf("  %s: %.0f ms", rows.back().label.c_str(), rows.back().time_ms);
   step(" (model load %.0f ms)\n", load_ms);
+  for (const std::string& name : methods)
+    rows.push_back(baseline_row(registry, name, a, threads, model_path, net.trained(), pair));
 
-  // The classical baselines (and HDMNet + ICP) through the registry, each on its own input preparation.
-  for (const std::string& name : methods) {
-    std::map<std::string, std::string> settings;
-    if (method_uses_model(name)) settings["model"] = model_path;  // the weights of the HDMNet row
-    MethodConfig config = front_end_config(a.seed, threads, settings);
-    t0 = SteadyClock::now();
-    std::unique_ptr<RegistrationMethod> method = registry.create(name, config);
-    Row row;
-    row.name = name;
-    row.label = registry.label(name);
-    // HDMNet + ICP loads the same weights as the HDMNet row (same --model or the same default).
-    if (name == "hdmnet_icp" && !net.trained()) row.label += " (random weights)";
-    try {
-      const RegistrationResult r = register_scans(*method, pair.source, pair.target);
-      row.T = r.T_target_source;
-      row.valid = r.valid;
-      if (!r.valid) row.note = r.message;
-      row.time_ms = r.timings.end_to_end_ms;  // as the HDMNet row: preprocessing and registration, not the loading
-    } catch (const Error& e) {
-      row.note = std::string("failed: ") + e.what();
-      row.time_ms = ms_since(t0);
-    }
-    std::printf("  %s: %.0f ms\n", row.label.c_str(), row.time_ms);
-    std::fflush(stdout);
-    rows.push_back(row);
-  }
-
-  // Pictures: HDMNet's two (Fig. 5a, 5b), then a bird's-eye view per other method.
   t0 = SteadyClock::now();
-  const PointCloud src_view = display_cloud(pair.source), tgt_view = display_cloud(pair.target);
-  const HDMNetFigures figs =
-      write_hdmnet_figures(a.out, src_view, tgt_view, d, pair.T_gt, rows.front().label, model::model_id(model_path));
-  std::vector<std::string> pictures = {figs.registration, figs.keypoints};
-  for (std::size_t i = 1; i < rows.size(); ++i) {
-    if (!rows[i].valid) continue;
-    const std::string path = (fs::path(a.out) / (rows[i].name + ".png")).string();
-    std::string title = rows[i].label;
-    if (pair.T_gt) title += ": " + error_text(rows[i].T, *pair.T_gt);
-    write_alignment_figure(path, src_view, tgt_view, rows[i].T, title);
-    pictures.push_back(path);
-  }
-  // The simulated pair itself, so that it can be fed to `hdmnet visualize` / `register` / `eval`.
-  std::string saved;
-  if (!a.real && a.source.empty()) {
-    const std::string s = (fs::path(a.out) / "source.bin").string(), t = (fs::path(a.out) / "target.bin").string(),
-                      g = (fs::path(a.out) / "gt.txt").string();
-    PointCloud sc = pair.source, tc = pair.target;
-    sc.ring.clear();  // KITTI .bin: x y z reflectance
-    tc.ring.clear();
-    write_point_cloud(s, sc);
-    write_point_cloud(t, tc);
-    write_transform_file(g, *pair.T_gt, "T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]");
-    pictures.insert(pictures.end(), {s, t, g});
-    saved = "hdmnet visualize " + s + " " + t + " --gt " + g + " --out DIR";
-  }
+  std::vector<std::string> pictures = write_pictures(a, pair, d, rows, model_path);
+  const std::string again = !a.real && a.source.empty() ? save_simulated_pair(a, pair, pictures) : "";
   const std::string table = table_text(rows, pair.T_gt);
   const std::string table_path = (fs::path(a.out) / "table.md").string();
   write_file_atomically(table_path, "hdmnet demo: " + pair.what + "\n\n" + table +
@@ -315,7 +335,7 @@ int run_demo(const DemoArgs& a) {
   std::printf("output folder: %s\n", fs::weakly_canonical(a.out).string().c_str());
   for (const auto& p : pictures) std::printf("  %s\n", p.c_str());
   std::printf("  %s\n", table_path.c_str());
-  if (!saved.empty()) std::printf("the same pair again: %s\n", saved.c_str());
+  if (!again.empty()) std::printf("the same pair again: %s\n", again.c_str());
   if (!net.trained()) std::printf("(HDMNet ran with RANDOM WEIGHTS: see the warning above)\n");
   std::printf("demo finished in %.1f s\n", seconds_since(t_start));
   return 0;
