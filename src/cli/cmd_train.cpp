@@ -11,6 +11,9 @@
 #include "hdmnet/core/kitti.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/runtime.h"
+#ifndef HDMNET_TRAIN_ONLY
+#include "hdmnet/sim/sensor.h"
+#endif
 #include "hdmnet/train/trainer.h"
 
 namespace hdmnet::cli {
@@ -61,7 +64,7 @@ struct TrainArgs {
   std::string train_sequences = "00-05", val_sequences = "06-07";
   int gap = 0, min_gap = 0, val_min_gap = 0, threads = 0, num_points = 0, benchmark = 0, benchmark_warmup = 3;
   std::vector<int> keypoints;
-  std::string profile_trace;
+  std::string profile_trace, sensor;
   double cache_gib = 4, gap_share = 0;
   bool no_dm = false, no_std = false, no_fs = false, no_mask = false, hregnet = false, validate_only = false;
 };
@@ -78,6 +81,11 @@ void add_data_options(CLI::App* sub, TrainArgs& a) {
   sub->add_option("--sensor-mounting", a.o.sensor_mounting,
                   "The scans' mounting (kitti, nuscenes): train in KITTI's axes, turning the scans (default: the "
                   "data's own axes)");
+#ifndef HDMNET_TRAIN_ONLY
+  sub->add_option("--sensor", a.sensor,
+                  "The sensor of real training scans, which the checkpoints record (a built-in profile's name or a "
+                  "profile FILE.json; default: the simulated data's own, none for real data)");
+#endif
   sub->add_option("--train-sequences", a.train_sequences, "e.g. 00-05")->capture_default_str();
   sub->add_option("--val-sequences", a.val_sequences, "e.g. 06-07; 'none' to skip validation")->capture_default_str();
   sub->add_option("--gap", a.gap, "Frames between source and target (0: 10 KITTI, 2 nuScenes)");
@@ -207,6 +215,9 @@ train::TrainOptions train_options(const TrainArgs& a) {
   o.num_points = a.num_points;
   o.keypoints = a.keypoints;
   o.cache_bytes = static_cast<std::size_t>(a.cache_gib * (1ull << 30));
+#ifndef HDMNET_TRAIN_ONLY
+  if (!a.sensor.empty()) o.sensor = sim::sensor_record(sim::sensor_by_name(a.sensor));
+#endif
   if (a.benchmark == 0 && !a.validate_only && o.out_dir.empty()) throw Error("train: --out is required");
   if (a.validate_only && o.init_checkpoint.empty() && !o.resume)
     throw Error("train: --validate-only validates a checkpoint: give --init (or --resume with --out)");

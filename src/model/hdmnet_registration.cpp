@@ -176,9 +176,10 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.sensor_name = sensor.value("name", std::string("unnamed"));
     if (sensor.contains("elevations_deg"))
       m.sensor_spacing_deg = beam_spacing_deg(sensor.at("elevations_deg").get<std::vector<double>>());
-  } else if (m.info.metadata.value("trained", false)) {
-    // Checkpoints from before the trainer recorded its sensor were trained on simulated HDL-64E scans (beams 1/3
-    // and 0.52 deg apart in its upper and lower block: the hdl64e profile's median gap is 0.5 deg).
+  } else if (m.info.metadata.value("trained", false) && !m.info.metadata.contains("sensor_mounting")) {
+    // Checkpoints from before the trainer recorded its sensor (and its mounting) were trained on simulated HDL-64E
+    // scans (beams 1/3 and 0.52 deg apart in its upper and lower block: the hdl64e profile's median gap is 0.5 deg).
+    // A newer one without a sensor was trained on real scans of a sensor not named: nothing to compare with.
     m.sensor_name = "hdl64e";
     m.sensor_spacing_deg = 0.5;
   }

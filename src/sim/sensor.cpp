@@ -12,6 +12,16 @@
 
 namespace hdmnet::sim {
 
+nlohmann::json sensor_record(const SensorModel& s) {
+  return {{"name", s.name},
+          {"axes", s.axes_name()},
+          {"beams", s.num_beams()},
+          {"azimuth_columns", s.azimuth_columns},
+          {"rotation_hz", s.rotation_hz},
+          {"max_range_m", s.max_range_m},
+          {"elevations_deg", s.elevations_deg}};
+}
+
 std::string SensorModel::axes_name() const {
   const Eigen::Matrix3d R = T_ego_sensor.linear();
   // Within 10 deg: a mounting's small tilt (nuScenes' LIDAR_TOP leans by about 1 deg) keeps its axes.

@@ -335,13 +335,7 @@ void write_description(const SimulateOptions& o, const SensorModel& sensor, cons
   meta["generator"] = std::string("hdmnet ") + HDMNET_VERSION + " simulate";
   meta["layout"] = layout_name(o.layout);
   meta["seed"] = o.seed;
-  meta["sensor"] = {{"name", sensor.name},
-                    {"axes", sensor.axes_name()},
-                    {"beams", sensor.num_beams()},
-                    {"azimuth_columns", sensor.azimuth_columns},
-                    {"rotation_hz", sensor.rotation_hz},
-                    {"max_range_m", sensor.max_range_m},
-                    {"elevations_deg", sensor.elevations_deg}};
+  meta["sensor"] = sensor_record(sensor);
   meta["frames"] = o.frames;
   meta["scene"] = o.scene;
   meta["effects"] = {

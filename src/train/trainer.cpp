@@ -86,7 +86,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   lo.cache_bytes = s.o.cache_bytes;
   if (!s.o.sensor_mounting.empty()) lo.T_network_sensor = model::sensor_mounting(s.o.sensor_mounting);
   s.make_validation_loaders(lo);
-  s.training_sensor = simulated_sensor(s.o.train_data);
+  s.training_sensor = s.o.sensor.is_null() ? simulated_sensor(s.o.train_data) : s.o.sensor;
   if (s.o.choose_best_afresh && !s.o.resume) throw Error("train: --choose-best-afresh needs --resume");
   if (s.o.resume) s.compare_selection(std::move(resumed_selection));
   lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));

@@ -260,6 +260,11 @@ TEST(HDMNetRegistration, ScansOfAnotherSensorThanTheModelsAreSaidToBe) {
   EXPECT_EQ(old.check_scan(beams64), "");
   EXPECT_NE(old.check_scan(beams32).find("1.33 deg apart"), std::string::npos) << old.check_scan(beams32);
   EXPECT_NE(old.check_scan(beams16).find("(hdl64e) 0.50 deg"), std::string::npos) << old.check_scan(beams16);
+  // Trained since the trainer records its sensor, on real scans of a sensor not named: nothing to compare with.
+  save_checkpoint(dir.file("real.pt"), net, {{"trained", true}, {"sensor_mounting", "kitti"}});
+  const HDMNetRegistration real({dir.file("real.pt")});
+  EXPECT_EQ(real.sensor_name(), "");
+  EXPECT_EQ(real.check_scan(beams16), "");
   // A 32-beam model: the other way round.
   nlohmann::json elevations = nlohmann::json::array();
   for (int b = 0; b < 32; ++b) elevations.push_back(10.67 - b * 1.3336);

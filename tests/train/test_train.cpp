@@ -115,6 +115,15 @@ TEST(Train, InterruptedRunResumesExactly) {
   EXPECT_EQ(meta.at("sensor").at("beams"), 64);
   EXPECT_EQ(meta.at("sensor").at("axes"), "kitti");
   EXPECT_EQ(meta.at("sensor_mounting"), "kitti");
+  // The sensor given for real scans wins over the data's description.
+  {
+    auto o = options(dir.file("c"), 2);
+    o.max_total_steps = 1;
+    o.sensor = {{"name", "vlp16"}, {"beams", 16}};
+    train::Trainer c(o);
+    c.run();
+  }
+  EXPECT_EQ(model::read_checkpoint_info(dir.file("c/last.pt")).metadata.at("sensor").at("name"), "vlp16");
   // Training moved the weights away from their initialisation (same seed, same init).
   torch::manual_seed(3);
   model::HDMNet fresh(model::test::tiny_options());

@@ -89,11 +89,12 @@ class HDMNetRegistration : public RegistrationMethod {
   /// Clouds already voxelised and sampled to preprocessing().num_points (prepare_pair with preprocessing()).
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
   /// A warning when the raw scan's beams (beam_spacing_deg) are more than 1.5 times closer or farther apart than
-  /// those of the sensor the model was trained for (checkpoint metadata "sensor"; a checkpoint without it was
-  /// trained on HDL-64E scans); empty otherwise, or when the scan shows no beams.
+  /// those of the sensor the model was trained for (checkpoint metadata "sensor"; a trained checkpoint from before
+  /// the trainer recorded its sensor and mounting saw HDL-64E scans); empty otherwise, when the model's sensor is
+  /// not known (trained on real scans of a sensor not named), or when the scan shows no beams.
   std::string check_scan(const PointCloud& raw_scan) const override;
-  /// The name of the model's sensor (metadata "sensor"; "hdl64e" for a trained checkpoint without it), empty for
-  /// random weights.
+  /// The name of the model's sensor (metadata "sensor"; "hdl64e" for a trained checkpoint from before the trainer
+  /// recorded it), empty when not known and for random weights.
   const std::string& sensor_name() const;
   /// Registers each of `sources` onto `target` (all preprocessed to preprocessing().num_points) in batches of
   /// `batch_size`, with the target's feature pyramid computed once: the hypotheses of the robust mode (other

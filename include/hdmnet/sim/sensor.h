@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "hdmnet/core/transform.h"
 
 namespace hdmnet::sim {
@@ -57,6 +59,9 @@ struct SensorModel {
 SensorModel parse_sensor_profile(const std::string& json_text, const std::string& what);
 /// A profile file; FileError naming it when it cannot be read or is not a valid profile.
 SensorModel read_sensor_profile(const std::string& path);
+/// What a dataset's description (simulation.json) and a checkpoint (metadata "sensor") record of a sensor: name,
+/// axes, beams, azimuth_columns, rotation_hz, max_range_m, elevations_deg.
+nlohmann::json sensor_record(const SensorModel& sensor);
 /// The built-in profiles' names: hdl32e, hdl64e, os1-128, os1-64, vlp16, vlp32c.
 std::vector<std::string> builtin_sensor_names();
 /// A built-in profile by name, or a profile file by path (a name with a '/' or ending in .json). Throws Error naming

@@ -53,6 +53,10 @@ struct TrainOptions {
   /// trained on nuScenes-layout scans starts from, and stays compatible with, a KITTI model. Empty: the data's own
   /// axes (the checkpoint records them: nuscenes for nuScenes-layout data).
   std::string sensor_mounting;
+  /// The sensor of the training scans, as its checkpoints record it (metadata "sensor": name, beams,
+  /// elevations_deg, ...; sim::sensor_record), which tells HDMNetRegistration::check_scan what its scans look like.
+  /// Null: the simulated data's own (simulated_sensor), none for real data.
+  nlohmann::json sensor;
   std::string out_dir;
 
   int epochs = 20;
