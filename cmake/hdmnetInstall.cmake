@@ -1,6 +1,6 @@
 # The CMake package: `find_package(hdmnet)` gives hdmnet::core, hdmnet::methods, hdmnet::model, ... (the same
 # names as the ALIAS targets of a build that add_subdirectory()s this project). Installs the libraries, their
-# headers, the `hdmnet` tool and the shipped model (share/hdmnet/models/).
+# headers, the `hdmnet` tool and the shipped models (share/hdmnet/models/).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -29,9 +29,8 @@ install(DIRECTORY include/hdmnet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
 install(FILES ${PROJECT_BINARY_DIR}/generated/hdmnet/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hdmnet)
 # The sensor profiles, to copy and edit for a sensor of one's own (the library has them built in).
 install(DIRECTORY sensors/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/sensors FILES_MATCHING PATTERN "*.json")
-if(EXISTS ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt)
-  install(FILES ${PROJECT_SOURCE_DIR}/models/hdmnet_kitti.pt DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/models)
-endif()
+# The shipped models, one per sensor (hdmnet_kitti.pt for the HDL-64E, hdmnet_hdl32e.pt, ...: `register --sensor`).
+install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hdmnet/models FILES_MATCHING PATTERN "hdmnet_*.pt")
 
 set(HDMNET_PACKAGE_HAS_CLASSICAL OFF)
 if(TARGET hdmnet_classical)

@@ -31,8 +31,8 @@ double longest_spacing_share(const DatasetSpec& spec) {
 }
 
 nlohmann::json simulated_sensor(const DatasetSpec& spec) {
-  const std::string name = spec.format == DatasetFormat::kKitti ? "simulation.json"
-                                                                : "simulation_" + spec.nuscenes_version + ".json";
+  const std::string name =
+      spec.format == DatasetFormat::kKitti ? "simulation.json" : "simulation_" + spec.nuscenes_version + ".json";
   const std::string path = (std::filesystem::path(spec.root) / name).string();
   std::ifstream in(path);
   if (!in) return nullptr;

@@ -1,0 +1,122 @@
+#!/usr/bin/env bash
+# Ships a candidate checkpoint as the KITTI model, models/hdmnet_kitti.pt, only when it is at least as good as the
+# shipped one on the simulated validation pairs, and then re-measures everything the docs say of the shipped model.
+#
+#   1. The gate (about 10 minutes on 2 cores). The candidate and the shipped model, the network alone (no validity
+#      flag, no verification), on every 4th validation pair: seed 101, sequences 06-07 (mixed scenes) and 14
+#      (rural), at every spacing from 1 to 10 frames (what the long run validates on; the test split and the real
+#      scans play no part). The candidate passes when its recall is at least the shipped model's on each of the three
+#      sequences, and its mean RTE and RRE over the pairs both register are no higher. Otherwise the script stops
+#      (exit code 3) and nothing is changed.
+#   2. The candidate becomes models/hdmnet_kitti.pt; the shipped model is kept as models/hdmnet_kitti.previous.pt
+#      until the script ends (restore it with `mv models/hdmnet_kitti.previous.pt models/hdmnet_kitti.pt`).
+#   3. Its validity threshold is calibrated (scripts/calibrate_validity.sh), and the verification's thresholds are
+#      measured for it (experiments/verification/run.sh, stages measure and calibrate). They are code
+#      (include/hdmnet/methods/verification.h): when they change, the script stops (exit code 4) for them to be
+#      written there and built, and is run again.
+#   4. Every result the docs cite as the shipped model's is measured again: scripts/evaluate_model.sh (runs/eval),
+#      experiments/verification/run.sh (runs/verification), experiments/robust_mode/run.sh (runs/robust),
+#      experiments/mounting/run.sh (runs/mounting), the real nuScenes scans (runs/eval/nuscenes_lidar_top) and the
+#      simulated nuScenes split (runs/paper_tables/nuscenes_sim). About 2 to 2.5 hours on 2 cores, most of it the
+#      verification's turned scans and RANSAC.
+#   5. scripts/update_docs.py --hdmnet rewrites the docs' tables, the model's id and the pictures from the new
+#      results; `scripts/update_docs.py --check` must then pass.
+# The comparison of step 1 is in RESULTS/gate.md (default runs/release).
+#
+# Usage: [RESULTS=runs/release] [GATE_ONLY=1] scripts/release_model.sh CANDIDATE.pt
+source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
+[ $# -eq 1 ] || { sed -n '/^# Usage:/p' "$0" >&2; exit 2; }
+candidate=$1
+shipped=models/hdmnet_kitti.pt
+RESULTS=${RESULTS:-runs/release}
+VAL=${VAL:-$DATA_ROOT/sim_train}
+GATE_ONLY=${GATE_ONLY:-0}
+THREADS=${THREADS:-2}
+need "$candidate"
+need "$shipped"
+[ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
+[ -f "$VAL/poses/14.txt" ] ||
+  "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
+
+# 1. The gate.
+for who in candidate shipped; do
+  m=$candidate
+  [ "$who" = shipped ] && m=$shipped
+  "$HDMNET" eval --dataset kitti --root "$VAL" --sequences 06-07,14 --gap 10 --min-gap 1 --shard 0/4 --methods hdmnet \
+    --model "$m" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off --threads "$THREADS" \
+    --out "$RESULTS/gate_$who" --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")" \
+    > /dev/null
+done
+passed=0
+python3 - "$RESULTS" "$candidate" "$shipped" <<'PY' || passed=$?
+import csv, sys
+results, candidate, shipped = sys.argv[1:]
+def records(who):
+    with open(f"{results}/gate_{who}/pairs.csv") as f:
+        return {r["id"]: r for r in csv.DictReader(f) if r["method"] == "hdmnet"}
+c, s = records("candidate"), records("shipped")
+seqs = sorted({i.split("/")[0] for i in c})
+lines = [f"# The gate: {candidate} against {shipped}", "",
+         "The network alone, no flag, on every 4th validation pair (seed 101, every spacing 1-10 frames).", "",
+         "| sequence | pairs | recall, candidate | recall, shipped |", "|---|---|---|---|"]
+ok = True
+for q in seqs:
+    ids = [i for i in c if i.startswith(q + "/")]
+    rc = sum(c[i]["success"] == "1" for i in ids) / len(ids)
+    rs = sum(s[i]["success"] == "1" for i in ids) / len(ids)
+    ok &= rc >= rs
+    lines.append(f"| {q} | {len(ids)} | {rc:.2%} | {rs:.2%} |")
+both = [i for i in c if c[i]["success"] == "1" and s[i]["success"] == "1"]
+mean = lambda d, k: sum(float(d[i][k]) for i in both) / max(1, len(both))
+rte_c, rte_s, rre_c, rre_s = mean(c, "rte_m"), mean(s, "rte_m"), mean(c, "rre_deg"), mean(s, "rre_deg")
+ok &= rte_c <= rte_s and rre_c <= rre_s
+lines += ["", f"Over the {len(both)} pairs both register: RTE {rte_c:.3f} m against {rte_s:.3f} m, "
+          f"RRE {rre_c:.3f} deg against {rre_s:.3f} deg.", "",
+          "**The candidate passes.**" if ok else "**The candidate does not pass: the shipped model stays.**"]
+open(f"{results}/gate.md", "w").write("\n".join(lines) + "\n")
+print("\n".join(lines))
+sys.exit(0 if ok else 3)
+PY
+[ "$passed" -eq 0 ] || exit "$passed"
+[ "$GATE_ONLY" = 1 ] && exit 0
+
+# 2. The candidate becomes the shipped model. 3. Its validity threshold (calibrate_validity.sh writes it into the
+# model, keeping the weights, options and metadata and leaving out a training run's optimizer state), then the
+# verification's thresholds.
+cp "$shipped" models/hdmnet_kitti.previous.pt
+cp "$candidate" "$shipped"
+export HDMNET_MODEL=$shipped MODEL=$shipped
+scripts/calibrate_validity.sh
+thresholds=runs/verification/calibration/thresholds.md
+before=$(sed -n 2p "$thresholds")
+STAGES="measure calibrate" experiments/verification/run.sh
+if [ "$(sed -n 2p "$thresholds")" != "$before" ]; then
+  echo "$HDMNET_SCRIPT: the verification's thresholds changed (runs/verification/calibration/thresholds.md):" \
+    "write them into include/hdmnet/methods/verification.h, rebuild, and run the rest of this script" >&2
+  exit 4
+fi
+
+# 4. Every result the docs cite as the shipped model's.
+scripts/evaluate_model.sh
+STAGES="real test table" experiments/verification/run.sh
+experiments/robust_mode/run.sh
+experiments/mounting/run.sh
+nus=$SHARED_DATA/nuscenes_lidar_top
+if [ -d "$nus" ]; then
+  "$HDMNET" eval --dataset kitti --root "$nus" --sequences 91 --pairs-dir "$nus/pairs" --num-points 8192 \
+    --method-option hdmnet.sensor_mounting=nuscenes --method-option hdmnet_icp.sensor_mounting=nuscenes \
+    --method-option hdmnet_robust.sensor_mounting=nuscenes \
+    --methods hdmnet,hdmnet_icp,hdmnet_robust,icp_p2p,icp_p2pl,fgr,ransac --threads "$THREADS" --overwrite \
+    --out runs/eval/nuscenes_lidar_top --title "Real nuScenes LIDAR_TOP, 15 pairs k -> k+2"
+fi
+[ -d "$DATA_ROOT/sim_nus32/v1.0-sim" ] || "$HDMNET" simulate --layout nuscenes --out "$DATA_ROOT/sim_nus32" \
+  --sequences 08-10 --frames 40 --seed 7 --threads 2
+"$HDMNET" eval --dataset nuscenes --root "$DATA_ROOT/sim_nus32" --nuscenes-version v1.0-sim \
+  --methods hdmnet,hdmnet_icp,icp_p2p,icp_p2pl,fgr,ransac --threads "$THREADS" --overwrite \
+  --out runs/paper_tables/nuscenes_sim
+
+# 5. The docs.
+python3 scripts/update_docs.py --hdmnet "$HDMNET"
+python3 scripts/update_docs.py --check
+rm models/hdmnet_kitti.previous.pt
+echo "$HDMNET_SCRIPT: $candidate is the shipped model; review and commit models/, runs/ and docs/"
