@@ -6,7 +6,8 @@
 #      flag, no verification), on every 4th validation pair: seed 101, sequences 06-07 (mixed scenes) and 14
 #      (rural), at every spacing from 1 to 10 frames (what the long run validates on; the test split and the real
 #      scans play no part). The candidate passes when its recall is at least the shipped model's on each of the three
-#      sequences, and its mean RTE and RRE over the pairs both register are no higher. Otherwise the script stops
+#      sequences, both at the benchmark's spacing (10 frames) and at the shorter ones, and its mean RTE and RRE over
+#      the pairs both register are no higher. Otherwise the script stops
 #      (exit code 3) and nothing is changed.
 #   2. The candidate becomes models/hdmnet_kitti.pt; the shipped model is kept as models/hdmnet_kitti.previous.pt
 #      until the script ends (restore it with `mv models/hdmnet_kitti.previous.pt models/hdmnet_kitti.pt`).
@@ -54,18 +55,21 @@ results, candidate, shipped = sys.argv[1:]
 def records(who):
     with open(f"{results}/gate_{who}/pairs.csv") as f:
         return {r["id"]: r for r in csv.DictReader(f) if r["method"] == "hdmnet"}
+def cell(pair_id):  # ("06", "10 frames") from "06/000010-000020"
+    seq, frames = pair_id.split("/")
+    a, b = frames.split("-")
+    return seq, "10 frames" if abs(int(b) - int(a)) == 10 else "1-9 frames"
 c, s = records("candidate"), records("shipped")
-seqs = sorted({i.split("/")[0] for i in c})
 lines = [f"# The gate: {candidate} against {shipped}", "",
          "The network alone, no flag, on every 4th validation pair (seed 101, every spacing 1-10 frames).", "",
-         "| sequence | pairs | recall, candidate | recall, shipped |", "|---|---|---|---|"]
+         "| sequence | spacing | pairs | recall, candidate | recall, shipped |", "|---|---|---|---|---|"]
 ok = True
-for q in seqs:
-    ids = [i for i in c if i.startswith(q + "/")]
+for key in sorted({cell(i) for i in c}):
+    ids = [i for i in c if cell(i) == key]
     rc = sum(c[i]["success"] == "1" for i in ids) / len(ids)
     rs = sum(s[i]["success"] == "1" for i in ids) / len(ids)
     ok &= rc >= rs
-    lines.append(f"| {q} | {len(ids)} | {rc:.2%} | {rs:.2%} |")
+    lines.append(f"| {key[0]} | {key[1]} | {len(ids)} | {rc:.2%} | {rs:.2%} |")
 both = [i for i in c if c[i]["success"] == "1" and s[i]["success"] == "1"]
 mean = lambda d, k: sum(float(d[i][k]) for i in both) / max(1, len(both))
 rte_c, rte_s, rre_c, rre_s = mean(c, "rte_m"), mean(s, "rte_m"), mean(c, "rre_deg"), mean(s, "rre_deg")
