@@ -26,7 +26,7 @@
 # LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation).
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 [ $# -eq 2 ] || { sed -n '/^# Usage:/,/^# Other/p' "$0" >&2; exit 2; }
-sensor=$1 out=$2
+sensor=$1 dest=$2
 HOURS=${HOURS:-1.5}
 INIT=${INIT:-models/hdmnet_kitti.pt}
 FRAMES=${FRAMES:-200}
@@ -65,7 +65,7 @@ data=$DATA_ROOT/sensor_$name
 if [ -z "${NUM_POINTS:-}" ]; then
   if [ "$beams" -ge 64 ]; then NUM_POINTS=16384; else NUM_POINTS=8192; fi
 fi
-echo "$HDMNET_SCRIPT: $name, $beams beams, scans in $axes axes; data in $data, model in $out"
+echo "$HDMNET_SCRIPT: $name, $beams beams, scans in $axes axes; data in $data, model in $dest"
 
 simulate "$data/train" 101 "$FRAMES" 00-05 mixed
 simulate "$data/train" 101 "$FRAMES" 11-12 rural --overwrite
@@ -74,7 +74,7 @@ simulate "$data/val" 101 "$VAL_FRAMES" 13 rural --overwrite
 simulate "$data/test" 7 "$VAL_FRAMES" 08-10 mixed
 simulate "$data/test" 7 "$VAL_FRAMES" 14 rural --overwrite
 
-run=$out/run
+run=$dest/run
 args=(train --stage full --root "$data/train" --train-sequences 00-05,11-12 --val-root "$data/val"
       --val-sequences 06-07,13 --sensor-mounting "$axes" --gap 10 --min-gap 1 --gap-share 0.5 --val-min-gap 1
       --batch-size 2 --lr "$LR" --lr-step-epochs 10 --descriptor-loss nce --full-matching-weight 1
@@ -87,26 +87,29 @@ scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
   echo "$HDMNET_SCRIPT: $run has not validated yet (every 200 steps): run it again, or with more HOURS" >&2
   exit 1
 }
-"$HDMNET" curves "$run" --out "$out/recall_hours.png"
+"$HDMNET" curves "$run" --out "$dest/recall_hours.png"
 
-model=$out/hdmnet_$name.pt
+model=$dest/hdmnet_$name.pt
 "$HDMNET" calibrate --model "$run/best.pt" --root "$data/val" --sequences 06-07,13 --gap 10 --min-gap 1 \
-  --out "$out/calibration" --write-model "$model" --threads "$THREADS"
+  --out "$dest/calibration" --write-model "$model" --threads "$THREADS"
 for m in "$model" "$INIT"; do
-  dir=$out/eval
-  [ "$m" = "$INIT" ] && dir=$out/eval_init
+  dir=$dest/eval
+  [ "$m" = "$INIT" ] && dir=$dest/eval_init
   "$HDMNET" eval --dataset kitti --root "$data/test" --sequences 08-10,14 --methods hdmnet,hdmnet_icp --model "$m" \
     --method-option hdmnet.sensor_mounting="$axes" --method-option hdmnet_icp.sensor_mounting="$axes" \
     --out "$dir" --threads "$THREADS" --title "Simulated $name test split (seed 7), $(basename "$m")"
 done
-python3 - "$out" "$model" "$INIT" <<'PY'
+python3 - "$dest" "$model" "$INIT" <<'PY'
 import json, sys
-out, model, init = sys.argv[1:]
-print(f"{'model':<28} {'method':<11} {'pairs':>5} {'recall':>7} {'RTE (m)':>8} {'RRE (deg)':>9}")
+dest, model, init = sys.argv[1:]
+print(f"{'model':<28} {'method':<11} {'pairs':>5} {'recall':>7} {'no flag':>8} {'RTE (m)':>8} {'RRE (deg)':>9}")
 for name, d in ((model, "eval"), (init, "eval_init")):
-    for method, m in json.load(open(f"{out}/{d}/summary.json"))["methods"].items():
+    for method, m in json.load(open(f"{dest}/{d}/summary.json"))["methods"].items():
         rte = m.get("rte_mean_m") or float("nan")
         rre = m.get("rre_mean_deg") or float("nan")
-        print(f"{name.split('/')[-1]:<28} {method:<11} {m['pairs']:>5} {m['recall']:>7.1%} {rte:>8.3f} {rre:>9.3f}")
+        f = m["validity_flag"]  # the good estimates the flag declined count as failures in `recall`
+        unflagged = m["recall"] + (f["declined"] - f["declined_failures"]) / m["pairs"]
+        print(f"{name.split('/')[-1]:<28} {method:<11} {m['pairs']:>5} {m['recall']:>7.1%} {unflagged:>8.1%} "
+              f"{rte:>8.3f} {rre:>9.3f}")
 PY
 echo "$HDMNET_SCRIPT: the model: $model (register its sensor's scans with --model $model --sensor-mounting $axes)"
