@@ -183,6 +183,41 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
   EXPECT_LT(refined.rre_deg, 0.2);
 }
 
+TEST(Cli, SensorPicksTheModelForItAndAScanOfAnotherSensorIsSaidToBe) {
+  // Real nuScenes LIDAR_TOP scans (32 beams, x right): `--sensor nuscenes` takes the HDL-32E model in the scans' own
+  // axes and registers the pair within the success criterion, with nothing to warn about; the KITTI model, given the
+  // mounting, warns that the scan's beams are not its sensor's.
+  HDMNET_REQUIRE_SHARED(shared);
+  if (std::getenv("HDMNET_MODEL") || !fs::exists(fs::path(HDMNET_SOURCE_DIR) / "models/hdmnet_hdl32e.pt"))
+    GTEST_SKIP() << "no shipped HDL-32E model (models/hdmnet_hdl32e.pt) in this checkout";
+  const std::string root = shared + "/data/nuscenes_lidar_top";
+  const std::string velo = root + "/sequences/91/velodyne/";
+  hdmnet::Transform T_gt;
+  bool found = false;
+  for (const auto& p : hdmnet::read_pair_list(root + "/pairs/91.txt"))
+    if (p.source == "000000" && p.target == "000002") T_gt = p.T_target_source, found = true;
+  ASSERT_TRUE(found);
+  auto json_of = [&](const std::string& extra) {
+    const CliRun r = run("register " + velo + "000000.bin " + velo + "000002.bin --json" + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  };
+  const auto j = json_of(" --sensor nuscenes");
+  EXPECT_NE(j["model"].get<std::string>().find("hdmnet_hdl32e.pt"), std::string::npos);
+  EXPECT_EQ(j["warning"], "");
+  hdmnet::Transform est;
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) est.matrix()(i, k) = j["T_target_source"][i][k].get<double>();
+  const hdmnet::PairError e = hdmnet::evaluate_pair(est, T_gt);
+  EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg";
+  const auto kitti = json_of(" --sensor-mounting nuscenes");
+  EXPECT_NE(kitti["warning"].get<std::string>().find("(hdl64e)"), std::string::npos) << kitti.dump();
+  // A sensor with no shipped model is an error naming the file it looked for.
+  const CliRun none = run("register " + velo + "000000.bin " + velo + "000002.bin --sensor vlp16");
+  EXPECT_NE(none.exit_code, 0);
+  EXPECT_NE(none.output.find("hdmnet_vlp16.pt"), std::string::npos) << none.output;
+}
+
 TEST(Cli, DegenerateCloudsAreRefusedNamingTheFile) {
   TempDir dir;
   std::string scan, ten, repeated, zeros, line;

@@ -249,3 +249,25 @@ def test_real_kitti_pair_with_the_shipped_model():
     rte, rre = errors(r.T_target_source, T_gt)
     assert r.valid and rte < 2.0 and rre < 5.0, (rte, rre)  # the benchmark's success criterion
     assert r.verification["passed"] == 1.0 and r.verification["overlap"] > 0.5, r.verification
+
+
+def test_the_model_for_a_sensor_registers_its_scans_in_their_own_axes_and_warns_about_others():
+    shared = os.environ.get("HDMNET_SHARED_DIR", os.path.join(HERE, "..", "..", "..", "shared"))
+    root = os.path.join(shared, "data", "nuscenes_lidar_top")
+    if not os.path.isdir(root):
+        pytest.skip(f"{root} is absent (the project's shared data)")
+    model = hdmnet.shipped_model("nuscenes")
+    if not model:
+        pytest.skip("no shipped HDL-32E model in this build")
+    assert model.endswith("hdmnet_hdl32e.pt") and hdmnet.shipped_model("vlp16") == ""
+    line = open(os.path.join(root, "pairs", "91.txt")).read().split("\n")[0].split()
+    T_gt = np.eye(4)
+    T_gt[:3, :] = np.array([float(v) for v in line[2:14]]).reshape(3, 4)
+    velo = os.path.join(root, "sequences", "91", "velodyne")
+    src = hdmnet.read_point_cloud(os.path.join(velo, f"{int(line[0]):06d}.bin"))
+    tgt = hdmnet.read_point_cloud(os.path.join(velo, f"{int(line[1]):06d}.bin"))
+    r = hdmnet.register(src, tgt, model=model)  # no mounting given: the model's own (LIDAR_TOP, x right)
+    rte, rre = errors(r.T_target_source, T_gt)
+    assert rte < 2.0 and rre < 5.0 and r.warning == "", (rte, rre, r.warning)
+    kitti = hdmnet.Registration("hdmnet", options={"sensor_mounting": "nuscenes"}).register(src, tgt)  # KITTI model
+    assert "(hdl64e)" in kitti.warning, kitti.warning
