@@ -112,4 +112,5 @@ for name, d in ((model, "eval"), (init, "eval_init")):
         print(f"{name.split('/')[-1]:<28} {method:<11} {m['pairs']:>5} {m['recall']:>7.1%} {unflagged:>8.1%} "
               f"{rte:>8.3f} {rre:>9.3f}")
 PY
-echo "$HDMNET_SCRIPT: the model: $model (register its sensor's scans with --model $model --sensor-mounting $axes)"
+echo "$HDMNET_SCRIPT: the model: $model (register its sensor's scans with --model $model; their mounting, $axes," \
+  "is the model's own)"
