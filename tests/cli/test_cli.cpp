@@ -26,6 +26,22 @@ namespace {
 using hdmnet::test::CliRun;
 using hdmnet::test::contains;
 CliRun run(const std::string& args) { return hdmnet::test::run_command(HDMNET_CLI, args); }
+
+// The ground truth of pair source -> target in an HRegNet pair list (a failed expectation when it is not listed).
+hdmnet::Transform listed_pair(const std::string& list, const std::string& source, const std::string& target) {
+  for (const auto& p : hdmnet::read_pair_list(list))
+    if (p.source == source && p.target == target) return p.T_target_source;
+  ADD_FAILURE() << list << " does not list " << source << " -> " << target;
+  return hdmnet::Transform::Identity();
+}
+
+// `register --json`'s T_target_source.
+hdmnet::Transform transform_of(const nlohmann::json& j) {
+  hdmnet::Transform T;
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k) T.matrix()(i, k) = j["T_target_source"][i][k].get<double>();
+  return T;
+}
 std::string kitti_bin(std::initializer_list<float> values) {
   std::string b;
   for (float v : values) hdmnet::test::append_le(b, v);
@@ -160,20 +176,13 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
     GTEST_SKIP() << "no shipped model (models/hdmnet_kitti.pt) in this checkout";
   const std::string root = shared + "/data/kitti00";
   const std::string velo = root + "/sequences/00/velodyne/";
-  hdmnet::Transform T_gt;
-  bool found = false;
-  for (const auto& p : hdmnet::read_pair_list(root + "/pairs_refined/00.txt"))
-    if (p.source == "000010" && p.target == "000000") T_gt = p.T_target_source, found = true;
-  ASSERT_TRUE(found);
+  const hdmnet::Transform T_gt = listed_pair(root + "/pairs_refined/00.txt", "000010", "000000");
   auto error_of = [&](const std::string& extra) {
     const CliRun r = run("register " + velo + "000010.bin " + velo + "000000.bin --json" + extra);
     EXPECT_EQ(r.exit_code, 0) << r.output;
     const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
     EXPECT_TRUE(j["trained"].get<bool>());
-    hdmnet::Transform est;
-    for (int i = 0; i < 4; ++i)
-      for (int k = 0; k < 4; ++k) est.matrix()(i, k) = j["T_target_source"][i][k].get<double>();
-    return hdmnet::evaluate_pair(est, T_gt);
+    return hdmnet::evaluate_pair(transform_of(j), T_gt);
   };
   const hdmnet::PairError net = error_of("");
   EXPECT_TRUE(net.success) << "RTE " << net.rte_m << " m, RRE " << net.rre_deg << " deg";
@@ -192,11 +201,7 @@ TEST(Cli, SensorPicksTheModelForItAndAScanOfAnotherSensorIsSaidToBe) {
     GTEST_SKIP() << "no shipped HDL-32E model (models/hdmnet_hdl32e.pt) in this checkout";
   const std::string root = shared + "/data/nuscenes_lidar_top";
   const std::string velo = root + "/sequences/91/velodyne/";
-  hdmnet::Transform T_gt;
-  bool found = false;
-  for (const auto& p : hdmnet::read_pair_list(root + "/pairs/91.txt"))
-    if (p.source == "000000" && p.target == "000002") T_gt = p.T_target_source, found = true;
-  ASSERT_TRUE(found);
+  const hdmnet::Transform T_gt = listed_pair(root + "/pairs/91.txt", "000000", "000002");
   auto json_of = [&](const std::string& extra) {
     const CliRun r = run("register " + velo + "000000.bin " + velo + "000002.bin --json" + extra);
     EXPECT_EQ(r.exit_code, 0) << r.output;
@@ -205,10 +210,7 @@ TEST(Cli, SensorPicksTheModelForItAndAScanOfAnotherSensorIsSaidToBe) {
   const auto j = json_of(" --sensor nuscenes");
   EXPECT_NE(j["model"].get<std::string>().find("hdmnet_hdl32e.pt"), std::string::npos);
   EXPECT_EQ(j["warning"], "");
-  hdmnet::Transform est;
-  for (int i = 0; i < 4; ++i)
-    for (int k = 0; k < 4; ++k) est.matrix()(i, k) = j["T_target_source"][i][k].get<double>();
-  const hdmnet::PairError e = hdmnet::evaluate_pair(est, T_gt);
+  const hdmnet::PairError e = hdmnet::evaluate_pair(transform_of(j), T_gt);
   EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg";
   const auto kitti = json_of(" --sensor-mounting nuscenes");
   EXPECT_NE(kitti["warning"].get<std::string>().find("(hdl64e)"), std::string::npos) << kitti.dump();
