@@ -9,6 +9,7 @@
 # Writes RESULTS/MODEL/SET/ (hdmnet eval folders; MODEL the file name without .pt) and prints one table.
 # Usage: [SENSORS="hdl64e hdl32e vlp16 os1-128"] [RESULTS=runs/cross_sensor] scripts/cross_sensor.sh MODEL.pt...
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
+source scripts/lib/sensor_splits.sh
 [ $# -ge 1 ] || { sed -n '/^# Usage:/p' "$0" >&2; exit 2; }
 SENSORS=${SENSORS:-hdl64e hdl32e vlp16 os1-128}
 RESULTS=${RESULTS:-runs/cross_sensor}
@@ -20,10 +21,7 @@ for m in "$@"; do need "$m"; done
 sets=()
 for sensor in $SENSORS; do
   root=$DATA_ROOT/sensor_$sensor/test
-  [ -f "$root/poses/10.txt" ] || "$HDMNET" simulate --sensor "$sensor" --out "$root" --seed 7 --frames "$FRAMES" \
-    --sequences 08-10 --scene mixed --threads "$THREADS"
-  [ -f "$root/poses/14.txt" ] || "$HDMNET" simulate --sensor "$sensor" --out "$root" --seed 7 --frames "$FRAMES" \
-    --sequences 14 --scene rural --overwrite --threads "$THREADS"
+  simulate_test_split "$sensor" "$root" "$FRAMES"
   axes=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['sensor']['axes'])" "$root/simulation.json")
   sets+=("sim_$sensor $root 08-10,14 - $axes")
 done

@@ -25,6 +25,7 @@
 # Other variables: FRAMES (200), VAL_FRAMES (100), NUM_POINTS (default 16384 for 64 beams or more, else 8192),
 # LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation).
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
+source scripts/lib/sensor_splits.sh
 [ $# -eq 2 ] || { sed -n '/^# Usage:/,/^# Other/p' "$0" >&2; exit 2; }
 sensor=$1 dest=$2
 HOURS=${HOURS:-1.5}
@@ -39,14 +40,6 @@ need "$INIT" INIT
 # sensor_field ROOT KEY: a field of the sensor record in ROOT/simulation.json.
 sensor_field() {
   python3 -c "import json, sys; print(json.load(open(sys.argv[1] + '/simulation.json'))['sensor'][sys.argv[2]])" "$1" "$2"
-}
-# simulate ROOT SEED FRAMES SEQUENCES SCENE [--overwrite]: one call of hdmnet simulate, skipped when done.
-simulate() {
-  local root=$1 seed=$2 frames=$3 sequences=$4 scene=$5 last=${4##*[-,]}
-  shift 5
-  [ -f "$root/poses/$last.txt" ] && return 0
-  "$HDMNET" simulate --sensor "$sensor" --out "$root" --seed "$seed" --frames "$frames" --sequences "$sequences" \
-    --scene "$scene" --threads "$THREADS" "$@"
 }
 
 # The profile's name names the data and the model (a file is read once here, so a bad one stops the script first).
@@ -67,12 +60,11 @@ if [ -z "${NUM_POINTS:-}" ]; then
 fi
 echo "$HDMNET_SCRIPT: $name, $beams beams, scans in $axes axes; data in $data, model in $dest"
 
-simulate "$data/train" 101 "$FRAMES" 00-05 mixed
-simulate "$data/train" 101 "$FRAMES" 11-12 rural --overwrite
-simulate "$data/val" 101 "$VAL_FRAMES" 06-07 mixed
-simulate "$data/val" 101 "$VAL_FRAMES" 13 rural --overwrite
-simulate "$data/test" 7 "$VAL_FRAMES" 08-10 mixed
-simulate "$data/test" 7 "$VAL_FRAMES" 14 rural --overwrite
+simulate_split "$sensor" "$data/train" 101 "$FRAMES" 00-05 mixed
+simulate_split "$sensor" "$data/train" 101 "$FRAMES" 11-12 rural --overwrite
+simulate_split "$sensor" "$data/val" 101 "$VAL_FRAMES" 06-07 mixed
+simulate_split "$sensor" "$data/val" 101 "$VAL_FRAMES" 13 rural --overwrite
+simulate_test_split "$sensor" "$data/test" "$VAL_FRAMES"
 
 run=$dest/run
 args=(train --stage full --root "$data/train" --train-sequences 00-05,11-12 --val-root "$data/val"
