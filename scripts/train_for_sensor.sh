@@ -2,8 +2,9 @@
 # A model for your LiDAR, from its sensor profile alone (docs/guide/your_data.md): simulates training, validation and
 # test scans of SENSOR (a built-in profile name, or a profile file FILE.json), fine-tunes INIT (the shipped KITTI
 # model) on them for HOURS hours as two Gloo ranks on this machine, takes the checkpoint the run chose on its simulated
-# validation pairs (best.pt), calibrates its validity flag on those pairs, and measures it and INIT on the simulated
-# test split. No real scans and no poses are needed: the simulator's ground truth is exact.
+# validation pairs (best.pt), calibrates its validity flag on those pairs (the confidence threshold and the
+# verification's thresholds, which depend on the sensor's density), and measures it and INIT on the simulated test
+# split. No real scans and no poses are needed: the simulator's ground truth is exact.
 #
 # Data (in $DATA_ROOT/sensor_NAME/, NAME the profile's name; generated once):
 #   train/  seed 101, sequences 00-05 (mixed scenes) and 11-12 (rural), FRAMES scans each
@@ -17,7 +18,8 @@
 #   hdmnet_NAME.pt     the model: calibrated, its metadata naming the sensor and the mounting of the sensor's scans
 #   run/               the training run (train_log.jsonl, curves.png; last.pt continues it)
 #   recall_hours.png   validation recall and RTE against training hours
-#   calibration/       the flag's calibration on the validation pairs
+#   calibration/       the flag's calibration on the validation pairs (calibration.json: the confidence;
+#                      verification.json: the verification's thresholds, from the pairs and turned copies of them)
 #   eval/, eval_init/  the model and INIT on the test split (summary.json, report.md)
 # Run it again with the same SENSOR and OUT to train HOURS more; the steps after training are redone.
 #
@@ -82,7 +84,7 @@ scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
 "$HDMNET" curves "$run" --out "$dest/recall_hours.png"
 
 model=$dest/hdmnet_$name.pt
-"$HDMNET" calibrate --model "$run/best.pt" --root "$data/val" --sequences 06-07,13 --gap 10 --min-gap 1 \
+"$HDMNET" calibrate --model "$run/best.pt" --root "$data/val" --sequences 06-07,13 --gap 10 --min-gap 1 --verification \
   --out "$dest/calibration" --write-model "$model" --threads "$THREADS"
 for m in "$model" "$INIT"; do
   dir=$dest/eval

@@ -1,4 +1,7 @@
-// hdmnet calibrate: the validity threshold of a model, chosen on simulated validation pairs and stored with it.
+// hdmnet calibrate: the validity threshold of a model, chosen on simulated validation pairs and stored with it; with
+// --verification, the verification's thresholds too (methods/verification.h), measured on the same pairs and on a
+// share of them with the source turned.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -17,11 +20,64 @@ namespace hdmnet::cli {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// The verification's thresholds for the model of `base` (evaluated with verify=measure into base.out_dir, its
+// records `records`): the same pairs again, every `turned_every`-th with the source turned by each of `turns`, into
+// base.out_dir/turned_YAW, then calibrate_verification over all of them. Returns the metadata object (a threshold
+// that declines nothing is left out: JSON holds no infinity).
+nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::vector<PairRecord> records,
+                                                 double min_confidence, const std::vector<double>& turns,
+                                                 int turned_every, double max_declined) {
+  for (double yaw : turns) {
+    EvalOptions t = base;
+    t.source_yaw_deg = yaw;
+    t.shard_index = 0;
+    t.shard_count = turned_every;
+    char name[64];
+    std::snprintf(name, sizeof name, "turned_%g", yaw);
+    t.out_dir = (fs::path(base.out_dir) / name).string();
+    t.title = base.title + ", source turned by " + std::string(name + 7) + " deg";
+    run_evaluation(t, default_method_registry());
+    auto turned = read_pairs_csv((fs::path(t.out_dir) / "pairs.csv").string()).records;
+    records.insert(records.end(), turned.begin(), turned.end());
+  }
+  const VerificationCalibration v =
+      calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined);
+  char description[320];
+  std::snprintf(description, sizeof description,
+                "calibrated on %zu estimates of %s, sequences %s (every %d-th pair also turned by %zu yaws): %zu of "
+                "%zu failures left valid, %zu of the %zu successes the confidence keeps declined",
+                v.estimates, base.data.root.c_str(), base.data.sequences.c_str(), turned_every, turns.size(),
+                v.failures_valid, v.failures, v.successes_declined, v.successes_kept);
+  nlohmann::json j = {{"estimates", v.estimates},
+                      {"failures", v.failures},
+                      {"failures_valid", v.failures_valid},
+                      {"successes_kept", v.successes_kept},
+                      {"successes_declined", v.successes_declined},
+                      {"max_success_declined", max_declined},
+                      {"turns_deg", turns},
+                      {"turned_every", turned_every},
+                      {"data", base.data.root + " " + base.data.sequences},
+                      {"description", description}};
+  if (v.min_overlap > 0) j["min_overlap"] = v.min_overlap;
+  if (std::isfinite(v.max_slip_ratio)) j["max_slip_ratio"] = v.max_slip_ratio;
+  if (std::isfinite(v.max_turn_ratio)) j["max_turn_ratio"] = v.max_turn_ratio;
+  if (v.min_constraint > 0) j["min_constraint"] = v.min_constraint;
+  return j;
+}
+
+}  // namespace
+
 Command add_calibrate_command(CLI::App& app) {
   struct Args {
     EvalOptions o;
     std::string model, out_model;
     double max_success_declined = 0.05;
+    bool verification = false;
+    std::vector<double> turns = {30, 60, 90, 120, 150, 180};
+    int turned_every = 8;
+    double max_verified_declined = 0.02;
   };
   auto a = std::make_shared<Args>();
   a->o.data.sequences = "06-07";
@@ -29,7 +85,7 @@ Command add_calibrate_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "calibrate",
       "Choose the confidence below which HDMNet declines a registration (valid = false), on simulated validation "
-      "pairs, and write it into a copy of the checkpoint");
+      "pairs, and write it into a copy of the checkpoint (with --verification, the verification's thresholds too)");
   sub->add_option("--model", a->model, "Checkpoint to calibrate (default: the shipped model)");
   sub->add_option("--root", a->o.data.root, "KITTI-layout dataset of validation pairs (simulated: hdmnet simulate)")
       ->required();
@@ -49,6 +105,19 @@ Command add_calibrate_command(CLI::App& app) {
                   "declines as many failures as it can)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  sub->add_flag("--verification", a->verification,
+                "Calibrate the verification's thresholds for this model too (overlap, slip, turn, constraint), on "
+                "the same pairs and on every --turned-every-th of them with the source turned by each of --turns");
+  sub->add_option("--turns", a->turns, "Yaws (degrees) the source is turned by for --verification")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--turned-every", a->turned_every, "Every N-th pair is registered turned, for --verification")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub->add_option("--max-verified-declined", a->max_verified_declined,
+                  "Share of the good registrations the confidence keeps that the verification may decline")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   sub->add_option("--threads", a->o.threads, "LibTorch threads")->capture_default_str();
   sub->add_option("--seed", a->o.seed, "Sampling seed")->capture_default_str();
 
@@ -61,6 +130,7 @@ Command add_calibrate_command(CLI::App& app) {
             EvalOptions o = a->o;
             o.methods = {"hdmnet"};
             o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
+            if (a->verification) o.method_options["hdmnet.verify"] = "measure";            // measured, nothing declined
             o.preprocess.num_points = 16384;
             // --write-model is usually --model itself, so the model's fingerprint changes with every calibration:
             // the evaluation of the pairs starts afresh each time instead of refusing to resume.
@@ -92,11 +162,22 @@ Command add_calibrate_command(CLI::App& app) {
             const std::string png_path = (fs::path(o.out_dir) / "calibration.png").string();
             write_file_atomically(json_path, validity.dump(2) + "\n");
             write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
+            std::string verification_path;
+            if (a->verification) {
+              verification_path = (fs::path(o.out_dir) / "verification.json").string();
+              const nlohmann::json v = calibrate_verification_thresholds(o, records, c.min_confidence, a->turns,
+                                                                         a->turned_every, a->max_verified_declined);
+              model::write_checkpoint_with_metadata(a->out_model, a->out_model, model::kVerificationMetadataKey,
+                                                    v.dump());
+              write_file_atomically(verification_path, v.dump(2) + "\n");
+              std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());
+            }
             std::printf("%s\n", report.table_markdown.c_str());
             std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
             std::printf("accept_confidence = %.6g: the median confidence of the successes (the robust mode's bar)\n",
                         c.accept_confidence);
-            std::printf("wrote %s (model), %s, %s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str());
+            std::printf("wrote %s (model), %s, %s%s%s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str(),
+                        verification_path.empty() ? "" : ", ", verification_path.c_str());
             return 0;
           }};
 }

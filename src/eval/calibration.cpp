@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
@@ -51,6 +53,144 @@ ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& re
       c.successes_declined = below - fail_below;
     }
   }
+  return c;
+}
+
+namespace {
+
+// A set of record indices as bits, so that each combination of thresholds costs a few word operations.
+struct RowSet {
+  std::vector<uint64_t> words;
+  explicit RowSet(std::size_t n) : words((n + 63) / 64, 0) {}
+  void insert(std::size_t i) { words[i / 64] |= uint64_t{1} << (i % 64); }
+};
+
+std::size_t count_union_and(const RowSet& a, const RowSet& b, const RowSet& c, const RowSet& d, const RowSet& e,
+                            const RowSet& within, bool complement) {
+  // |(a u b u c u d u e) n within|, or |within \ (a u b u c u d u e)| with `complement`.
+  std::size_t n = 0;
+  for (std::size_t w = 0; w < within.words.size(); ++w) {
+    uint64_t u = a.words[w] | b.words[w] | c.words[w] | d.words[w] | e.words[w];
+    if (complement) u = ~u;
+    n += static_cast<std::size_t>(__builtin_popcountll(u & within.words[w]));
+  }
+  return n;
+}
+
+// Values of `good` at evenly spaced quantiles from `low` to `high` (`count` of them), distinct and ascending.
+std::vector<double> quantile_candidates(std::vector<double> good, double low, double high, int count) {
+  good.erase(std::remove_if(good.begin(), good.end(), [](double v) { return !std::isfinite(v); }), good.end());
+  std::sort(good.begin(), good.end());
+  std::vector<double> picks;
+  if (good.empty()) return picks;
+  for (int i = 0; i < count; ++i) {
+    const double q = low + (high - low) * i / (count - 1);
+    picks.push_back(
+        good[std::min(good.size() - 1, static_cast<std::size_t>(q * static_cast<double>(good.size() - 1)))]);
+  }
+  std::sort(picks.begin(), picks.end());
+  picks.erase(std::unique(picks.begin(), picks.end()), picks.end());
+  return picks;
+}
+
+}  // namespace
+
+VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
+                                               const SuccessCriteria& criteria, double min_confidence,
+                                               double max_success_declined) {
+  if (!(max_success_declined >= 0 && max_success_declined <= 1))
+    throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
+  std::vector<const PairRecord*> rows;
+  bool measured = false;
+  for (const auto& r : records) {
+    if (r.method != method || !r.has_estimate) continue;
+    rows.push_back(&r);
+    measured = measured || std::isfinite(r.overlap);
+  }
+  if (rows.empty()) throw Error("calibrate: no record of '" + method + "' with an estimate");
+  if (!measured)
+    throw Error("calibrate: the records of '" + method + "' hold no verification measurements (verify=measure)");
+  const auto success = [&](const PairRecord& r) {
+    return r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg;
+  };
+  // Each test as VerificationOptions applies it: whether the record fails it at threshold t (NaN never fails).
+  using Test = std::function<bool(const PairRecord&, double)>;
+  const Test fails_overlap = [](const PairRecord& r, double t) { return r.overlap < t; };
+  const Test fails_slip = [](const PairRecord& r, double t) { return r.slip_ratio >= t; };
+  const Test fails_turn = [](const PairRecord& r, double t) { return r.turn_ratio >= t; };
+  const Test fails_constraint = [](const PairRecord& r, double t) { return r.constraint < t; };
+
+  std::vector<double> overlaps, slips, turns, constraints;  // of the successes
+  for (const PairRecord* r : rows) {
+    if (!success(*r)) continue;
+    overlaps.push_back(r->overlap);
+    slips.push_back(r->slip_ratio);
+    turns.push_back(r->turn_ratio);
+    constraints.push_back(r->constraint);
+  }
+  const auto just_above = [](std::vector<double> v) {  // a max_ threshold declines values >= it: keep the pick
+    for (double& x : v) x = std::nextafter(x, std::numeric_limits<double>::infinity());
+    v.push_back(std::numeric_limits<double>::infinity());
+    return v;
+  };
+  const auto with_zero = [](std::vector<double> v) {
+    v.insert(v.begin(), 0.0);
+    return v;
+  };
+  const std::vector<double> o_values = with_zero(quantile_candidates(overlaps, 0.0, 0.05, 26));
+  const std::vector<double> s_values = just_above(quantile_candidates(slips, 0.95, 1.0, 26));
+  const std::vector<double> t_values = just_above(quantile_candidates(turns, 0.95, 1.0, 26));
+  const std::vector<double> c_values = with_zero(quantile_candidates(constraints, 0.0, 0.03, 7));
+
+  const std::size_t n = rows.size();
+  const auto set_of = [&](const std::function<bool(const PairRecord&)>& pred) {
+    RowSet s(n);
+    for (std::size_t i = 0; i < n; ++i)
+      if (pred(*rows[i])) s.insert(i);
+    return s;
+  };
+  const auto sets_of = [&](const Test& fails, const std::vector<double>& values) {
+    std::vector<RowSet> v;
+    for (double t : values) v.push_back(set_of([&](const PairRecord& r) { return fails(r, t); }));
+    return v;
+  };
+  const RowSet by_confidence = set_of([&](const PairRecord& r) { return r.confidence < min_confidence; });
+  const RowSet failures = set_of([&](const PairRecord& r) { return !success(r); });
+  const RowSet kept = set_of([&](const PairRecord& r) { return success(r) && !(r.confidence < min_confidence); });
+  const std::vector<RowSet> o_sets = sets_of(fails_overlap, o_values), s_sets = sets_of(fails_slip, s_values),
+                            t_sets = sets_of(fails_turn, t_values), c_sets = sets_of(fails_constraint, c_values);
+
+  VerificationCalibration c;
+  c.estimates = n;
+  for (std::size_t w = 0; w < failures.words.size(); ++w) {
+    c.failures += static_cast<std::size_t>(__builtin_popcountll(failures.words[w]));
+    c.successes_kept += static_cast<std::size_t>(__builtin_popcountll(kept.words[w]));
+  }
+  const auto allowed =
+      static_cast<std::size_t>(std::floor(max_success_declined * static_cast<double>(c.successes_kept)));
+  bool found = false;
+  std::pair<std::size_t, std::size_t> best;  // (failures left valid, successes declined)
+  for (std::size_t oi = 0; oi < o_sets.size(); ++oi)
+    for (std::size_t si = 0; si < s_sets.size(); ++si)
+      for (std::size_t ti = 0; ti < t_sets.size(); ++ti)
+        for (std::size_t ci = 0; ci < c_sets.size(); ++ci) {
+          const std::size_t lost =
+              count_union_and(by_confidence, o_sets[oi], s_sets[si], t_sets[ti], c_sets[ci], kept, false);
+          if (lost > allowed) continue;
+          const std::size_t missed =
+              count_union_and(by_confidence, o_sets[oi], s_sets[si], t_sets[ti], c_sets[ci], failures, true);
+          const std::pair<std::size_t, std::size_t> key{missed, lost};
+          if (found && !(key < best)) continue;
+          found = true;
+          best = key;
+          c.min_overlap = o_values[oi];
+          c.max_slip_ratio = s_values[si];
+          c.max_turn_ratio = t_values[ti];
+          c.min_constraint = c_values[ci];
+        }
+  // found: the neutral thresholds (0, inf, inf, 0) are candidates, and decline no success the confidence keeps.
+  c.failures_valid = best.first;
+  c.successes_declined = best.second;
   return c;
 }
 

@@ -11,6 +11,7 @@
 #include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/core/transform.h"
+#include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet {
 
@@ -192,11 +193,26 @@ void verify_result(RegistrationResult& r, const PointCloud& source, const PointC
   }
 }
 
+VerificationOptions VerificationOptions::for_model(const std::string& model_path) {
+  const auto t = model::model_metadata_numbers(model_path, model::kVerificationMetadataKey);
+  if (t.empty()) return calibrated();
+  const auto value = [&](const char* name, double none) {
+    const auto it = t.find(name);
+    return it == t.end() ? none : it->second;
+  };
+  VerificationOptions o;  // a threshold the model leaves out declines nothing
+  o.min_overlap = value("min_overlap", o.min_overlap);
+  o.max_slip_ratio = value("max_slip_ratio", o.max_slip_ratio);
+  o.max_turn_ratio = value("max_turn_ratio", o.max_turn_ratio);
+  o.min_constraint = value("min_constraint", o.min_constraint);
+  return o;
+}
+
 bool read_verification(MethodConfig& c, VerificationOptions& o) {
   const std::string mode = c.get_string("verify", "on");
   if (mode != "on" && mode != "measure" && mode != "off")
     throw Error("method option 'verify' must be on, measure or off, got '" + mode + "'");
-  o = mode == "on" ? VerificationOptions::calibrated() : VerificationOptions();
+  o = mode == "on" ? VerificationOptions::for_model(c.get_string("model", "")) : VerificationOptions();
   o.min_overlap = c.get_double("verify_min_overlap", o.min_overlap);
   o.min_constraint = c.get_double("verify_min_constraint", o.min_constraint);
   o.max_slip_ratio = c.get_double("verify_max_slip_ratio", o.max_slip_ratio);

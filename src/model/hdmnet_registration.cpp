@@ -71,6 +71,17 @@ std::string model_sensor_mounting(const std::string& path) {
   return read_checkpoint_info(path).metadata.value("sensor_mounting", std::string("kitti"));
 }
 
+std::map<std::string, double> model_metadata_numbers(const std::string& path, const std::string& key) {
+  std::map<std::string, double> numbers;
+  if (path.empty()) return numbers;
+  const nlohmann::json metadata = read_checkpoint_info(path).metadata;
+  const auto it = metadata.find(key);
+  if (it == metadata.end() || !it->is_object()) return numbers;
+  for (const auto& [name, value] : it->items())
+    if (value.is_number()) numbers[name] = value.get<double>();
+  return numbers;
+}
+
 std::string find_shipped_model(const std::vector<fs::path>& dirs, const std::string& file_name) {
   std::error_code ec;
   for (const auto& d : dirs) {

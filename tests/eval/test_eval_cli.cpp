@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/mini_kitti.h"
+#include "hdmnet/eval/records.h"
+#include "hdmnet/model/hdmnet_registration.h"
 #include "test_util.h"
 #include "untrained_checkpoint.h"
 
@@ -180,6 +182,38 @@ TEST(EvalCli, AnotherModelUnderTheSamePathIsNotResumed) {
   EXPECT_NE(other.exit_code, 0) << other.output;
   EXPECT_TRUE(contains(other.output, "model_fingerprint")) << other.output;
   EXPECT_TRUE(contains(other.output, "--overwrite")) << other.output;
+}
+
+TEST(EvalCli, CalibrateStoresTheVerificationsThresholdsWithTheModel) {
+  const std::string shipped = std::string(HDMNET_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
+  if (!fs::exists(shipped)) GTEST_SKIP() << "no shipped model at " << shipped;
+  test::TempDir out;
+  const std::string model = out.file("calibrated.pt"), dir = out.file("cal");
+  const CliRun r = run("calibrate --model " + shipped + " --root " + test::mini().root() +
+                       " --sequences 00 --gap 2 --threads 1 --verification --turns 90,180 --turned-every 2 --out " +
+                       dir + " --write-model " + model);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Recounted from the three evaluations it wrote: the 5 pairs, and pairs 0, 2 and 4 turned by 90 and by 180 deg.
+  std::size_t estimates = 0, failures = 0;
+  for (const std::string& d : {dir, dir + "/turned_90", dir + "/turned_180"})
+    for (const PairRecord& p : read_pairs_csv(d + "/pairs.csv").records) {
+      estimates += p.has_estimate;
+      failures += p.has_estimate && !(p.rte_m < 2 && p.rre_deg < 5);
+    }
+  EXPECT_EQ(estimates, 11u);
+  std::ifstream in(dir + "/verification.json");
+  const nlohmann::json v = nlohmann::json::parse(in);
+  EXPECT_EQ(v.at("estimates").get<std::size_t>(), estimates);
+  EXPECT_EQ(v.at("failures").get<std::size_t>(), failures);
+  EXPECT_GT(failures, 0u) << "the turned pairs fail the network alone";
+  // The model holds the same numbers, which the verification then takes as this model's thresholds.
+  const auto stored = model::model_metadata_numbers(model, model::kVerificationMetadataKey);
+  for (const auto& [name, value] : v.items())
+    if (value.is_number()) {
+      ASSERT_TRUE(stored.count(name)) << name;
+      EXPECT_DOUBLE_EQ(stored.at(name), value.get<double>()) << name;
+    }
+  EXPECT_TRUE(model::model_metadata_numbers(shipped, model::kVerificationMetadataKey).empty());
 }
 
 }  // namespace

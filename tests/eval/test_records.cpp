@@ -305,6 +305,63 @@ TEST(ValidityFlag, CalibrationDeclinesTheMostFailuresWithinTheBoundOnSuccesses) 
   EXPECT_THROW(calibrate_min_confidence(r, "other"), Error);
 }
 
+namespace {
+
+// A record of method "m" with an estimate, its errors (success within 2 m / 5 deg) and the verification's measures.
+PairRecord measured(double rte, double confidence, double overlap, double slip, double turn, double constraint) {
+  PairRecord r = scored("p", rte, confidence);
+  r.overlap = overlap;
+  r.slip_ratio = slip;
+  r.turn_ratio = turn;
+  r.constraint = constraint;
+  return r;
+}
+
+}  // namespace
+
+TEST(ValidityFlag, TheVerificationsThresholdsCatchTheFailuresTheSuccessesLeaveRoomFor) {
+  // 100 successes: overlap 0.60-0.99, slip ratio 0.50-0.99, turn ratio 0.30-0.79, constraint 0.10-0.20. Failures,
+  // by hand: A overlaps 0.20 (below every success), B slips at 1.5 (above every success's ratio), C turns at 0.95,
+  // D looks like a success on every test (no threshold can catch it), E is below the confidence threshold 0.01.
+  std::vector<PairRecord> r;
+  for (int i = 0; i < 100; ++i)
+    r.push_back(measured(0.1, 0.5, 0.60 + 0.0039 * i, 0.50 + 0.0049 * i, 0.30 + 0.0049 * i, 0.10 + 0.001 * i));
+  r.push_back(measured(4.0, 0.5, 0.20, 0.7, 0.5, 0.15));    // A
+  r.push_back(measured(4.0, 0.5, 0.80, 1.5, 0.5, 0.15));    // B
+  r.push_back(measured(90, 0.5, 0.80, 0.7, 0.95, 0.15));    // C
+  r.push_back(measured(4.0, 0.5, 0.80, 0.7, 0.5, 0.15));    // D
+  r.push_back(measured(4.0, 0.005, 0.80, 0.7, 0.5, 0.15));  // E
+  const VerificationCalibration c = calibrate_verification(r, "m", {}, 0.01);
+  EXPECT_EQ(c.estimates, 105u);
+  EXPECT_EQ(c.failures, 5u);
+  EXPECT_EQ(c.successes_kept, 100u);
+  EXPECT_EQ(c.failures_valid, 1u);  // D
+  EXPECT_EQ(c.successes_declined, 0u);
+  EXPECT_GT(c.min_overlap, 0.20);
+  EXPECT_LE(c.min_overlap, 0.60);
+  EXPECT_GT(c.max_slip_ratio, 0.50 + 0.0049 * 99);
+  EXPECT_LE(c.max_slip_ratio, 1.5);
+  EXPECT_GT(c.max_turn_ratio, 0.30 + 0.0049 * 99);
+  EXPECT_LE(c.max_turn_ratio, 0.95);
+
+  // A failure at overlap 0.605 among successes 0.6000, 0.6039, 0.6078, ...: the lowest candidate above it is the
+  // third success's overlap, which declines the two below it; a budget of 2% of 100 allows that, a budget of 0 not.
+  std::vector<PairRecord> close = r;
+  close[100].overlap = 0.605;
+  const VerificationCalibration loose = calibrate_verification(close, "m", {}, 0.01, 0.02);
+  EXPECT_EQ(loose.failures_valid, 1u);
+  EXPECT_EQ(loose.successes_declined, 2u);
+  EXPECT_DOUBLE_EQ(loose.min_overlap, 0.60 + 0.0039 * 2);
+  const VerificationCalibration strict = calibrate_verification(close, "m", {}, 0.01, 0.0);
+  EXPECT_EQ(strict.failures_valid, 2u);
+  EXPECT_EQ(strict.successes_declined, 0u);
+
+  // Unmeasured records, or none of the method: errors.
+  std::vector<PairRecord> plain = {scored("a", 0.1, 0.5), scored("b", 5.0, 0.5)};
+  EXPECT_THROW(calibrate_verification(plain, "m", {}, 0.0), Error);
+  EXPECT_THROW(calibrate_verification(r, "other", {}, 0.0), Error);
+}
+
 TEST(Registry, UnknownMethodsAndOptionsAreErrors) {
   const MethodRegistry r = default_method_registry();
   EXPECT_TRUE(r.has("icp_p2pl") && r.has("ransac") && r.has("fgr") && r.has("icp_p2p") && r.has("identity"));

@@ -5,11 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/core/transform.h"
 #include "hdmnet/methods/verification.h"
+#include "hdmnet/model/hdmnet_registration.h"
+#include "test_util.h"
 
 using namespace hdmnet;
 
@@ -138,4 +141,35 @@ TEST(Verification, BadInputIsAnError) {
   VerificationOptions o;
   o.inlier_distance_m = 0;
   EXPECT_THROW(verify_registration(corner(1), corner(2), Transform::Identity(), o), Error);
+}
+
+TEST(Verification, AModelsOwnThresholdsReplaceTheShippedOnesAndOneItLeavesOutDeclinesNothing) {
+  const std::string shipped = std::string(HDMNET_SOURCE_DIR) + "/models/hdmnet_kitti.pt";
+  if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "no shipped model at " << shipped;
+  const hdmnet::test::TempDir dir;
+  model::write_checkpoint_with_metadata(shipped, dir.file("own.pt"), model::kVerificationMetadataKey,
+                                        R"({"min_overlap": 0.31, "max_turn_ratio": 0.9, "estimates": 40})");
+  const VerificationOptions own = VerificationOptions::for_model(dir.file("own.pt"));
+  EXPECT_DOUBLE_EQ(own.min_overlap, 0.31);
+  EXPECT_DOUBLE_EQ(own.max_turn_ratio, 0.9);
+  EXPECT_TRUE(std::isinf(own.max_slip_ratio));
+  EXPECT_EQ(own.min_constraint, 0.0);
+  // Without thresholds of its own (the shipped model), and without a model: the shipped calibration.
+  const VerificationOptions shipped_o = VerificationOptions::for_model(shipped),
+                            none = VerificationOptions::for_model("");
+  const VerificationOptions calibrated = VerificationOptions::calibrated();
+  for (const VerificationOptions& o : {shipped_o, none}) {
+    EXPECT_EQ(o.min_overlap, calibrated.min_overlap);
+    EXPECT_EQ(o.max_slip_ratio, calibrated.max_slip_ratio);
+    EXPECT_EQ(o.max_turn_ratio, calibrated.max_turn_ratio);
+    EXPECT_EQ(o.min_constraint, calibrated.min_constraint);
+  }
+  // The method options: verify=on takes the config's model's thresholds; an explicit one wins.
+  MethodConfig c;
+  c.settings = {{"model", dir.file("own.pt")}, {"verify_max_turn_ratio", "0.7"}};
+  VerificationOptions read;
+  EXPECT_TRUE(read_verification(c, read));
+  EXPECT_DOUBLE_EQ(read.min_overlap, 0.31);
+  EXPECT_DOUBLE_EQ(read.max_turn_ratio, 0.7);
+  EXPECT_THROW(VerificationOptions::for_model(dir.file("missing.pt")), FileError);
 }

@@ -2,6 +2,7 @@
 // chosen on records of simulated validation pairs (`hdmnet calibrate`) and stored with the model.
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,33 @@ struct ConfidenceCalibration {
 ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria = {},
                                                double max_success_declined = 0.05);
+
+/// The verification's thresholds for a model (methods/verification.h: overlap, slip, turn and constraint tests),
+/// chosen on its records measured with verify=measure (`hdmnet calibrate --verification`) and stored with it: the
+/// overlap a scan pair reaches depends on the sensor's beams and the model's sampling, so thresholds chosen for one
+/// model decline the good results of another (a 32-beam model lost a quarter of its rural successes to the
+/// 64-beam thresholds). A test that declines nothing has its neutral value (0 or +inf).
+struct VerificationCalibration {
+  double min_overlap = 0;
+  double max_slip_ratio = std::numeric_limits<double>::infinity();
+  double max_turn_ratio = std::numeric_limits<double>::infinity();
+  double min_constraint = 0;
+  std::size_t estimates = 0;           ///< records of the method with an estimate
+  std::size_t failures = 0;            ///< of them, outside the success criteria
+  std::size_t failures_valid = 0;      ///< failures that the confidence threshold and the tests leave valid
+  std::size_t successes_kept = 0;      ///< successes that the confidence threshold keeps valid
+  std::size_t successes_declined = 0;  ///< of those, declined by the tests
+};
+
+/// Chooses the thresholds that leave the fewest failures valid while the tests decline at most
+/// `max_success_declined` of the successes the confidence keeps (confidence >= min_confidence); ties go to fewer
+/// successes declined. Candidates are the successes' own values near the ends of their ranges (the lowest 5% of
+/// overlaps, 3% of constraints, the highest 5% of slip and turn ratios), as scripts/calibrate_verification.py picks
+/// them. A record whose test was not measured (NaN) is not declined by it. Throws Error when no record of `method`
+/// holds an estimate, or when none holds the verification's measurements.
+VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
+                                               const SuccessCriteria& criteria, double min_confidence,
+                                               double max_success_declined = 0.02);
 
 /// calibration.png: failures and successes declined against the threshold, the chosen one marked.
 void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title);

@@ -14,12 +14,14 @@
 //   turn        the overlap with the source turned about its sensor's vertical axis by every turn_step_deg. Where
 //               a turned estimate fits as well, the yaw is ambiguous.
 // An estimate passes when overlap >= min_overlap, constraint >= min_constraint, slip_ratio < max_slip_ratio and
-// turn_ratio < max_turn_ratio; otherwise `reason` names the first test it fails. The defaults were calibrated on
-// simulated validation pairs (docs/guide/registering.md "The verification").
+// turn_ratio < max_turn_ratio; otherwise `reason` names the first test it fails. The thresholds were calibrated on
+// simulated validation pairs (docs/guide/registering.md "The verification"): those of calibrated() for the shipped
+// model, and a model's own where `hdmnet calibrate --verification` stored them with it (for_model).
 #pragma once
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "hdmnet/core/method_registry.h"
 #include "hdmnet/core/registration.h"
@@ -44,6 +46,10 @@ struct VerificationOptions {
   int num_threads = 1;  ///< threads of the neighbour searches
   /// The thresholds calibrated for the shipped model's input (voxel 0.3 m, 16384 points).
   static VerificationOptions calibrated();
+  /// The thresholds calibrated for the model at `model_path` (its metadata "verification", written by `hdmnet
+  /// calibrate --verification`); calibrated() for a model without them and for an empty path. Throws FileError
+  /// naming an unreadable checkpoint.
+  static VerificationOptions for_model(const std::string& model_path);
 };
 
 /// Measures `T_target_source` on the two clouds (as the method took them) and decides whether it passes.
@@ -56,7 +62,8 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
 void verify_result(RegistrationResult& result, const PointCloud& source, const PointCloud& target,
                    const VerificationOptions& options);
 
-/// The verification options of a method's config: verify = on (the calibrated thresholds), measure (measured,
+/// The verification options of a method's config: verify = on (the thresholds of the config's model:
+/// for_model(model)), measure (measured,
 /// nothing declined) or off; verify_min_overlap, verify_min_constraint, verify_max_slip_ratio and
 /// verify_max_turn_ratio override a threshold. Returns false for off.
 bool read_verification(MethodConfig& config, VerificationOptions& options);

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,14 @@ Transform sensor_mounting(const std::string& name);
 
 /// The checkpoint metadata key of the calibrated validity threshold: {"min_confidence": t, "pairs": n, ...}.
 inline constexpr const char* kValidityMetadataKey = "validity";
+
+/// The checkpoint metadata key of the verification's thresholds calibrated for the model (`hdmnet calibrate
+/// --verification`): {"min_overlap": .., "max_slip_ratio": .., "max_turn_ratio": .., "min_constraint": .., ...}; a
+/// threshold it leaves out declines nothing.
+inline constexpr const char* kVerificationMetadataKey = "verification";
+/// The numbers of a checkpoint's metadata object `key` (kVerificationMetadataKey), by name; empty when the
+/// checkpoint has none, and for an empty path. Throws FileError naming an unreadable file.
+std::map<std::string, double> model_metadata_numbers(const std::string& path, const std::string& key);
 
 /// The shipped model's file name, models/hdmnet_kitti.pt in a checkout and share/hdmnet/models/ when installed.
 inline constexpr const char* kShippedModelName = "hdmnet_kitti.pt";
