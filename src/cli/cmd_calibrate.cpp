@@ -78,6 +78,7 @@ Command add_calibrate_command(CLI::App& app) {
     std::vector<double> turns = {30, 60, 90, 120, 150, 180};
     int turned_every = 8;
     double max_verified_declined = 0.02;
+    int fine_passes = 0;
   };
   auto a = std::make_shared<Args>();
   a->o.data.sequences = "06-07";
@@ -118,68 +119,80 @@ Command add_calibrate_command(CLI::App& app) {
                   "Share of the good registrations the confidence keeps that the verification may decline")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  sub->add_option("--fine-passes", a->fine_passes,
+                  "Passes of the fine layers the model runs from now on, stored with it and calibrated with (0: keep "
+                  "the model's own)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   sub->add_option("--threads", a->o.threads, "LibTorch threads")->capture_default_str();
   sub->add_option("--seed", a->o.seed, "Sampling seed")->capture_default_str();
 
-  return {sub, [a] {
-            configure_libraries(a->o.threads);
-            const std::string model = resolve_model(a->model);
-            if (model.empty()) throw Error("calibrate: no model given and no shipped model found");
-            if (!model::checkpoint_is_trained(model))
-              throw Error("calibrate: " + model + " is not a trained model: its confidence means nothing");
-            EvalOptions o = a->o;
-            o.methods = {"hdmnet"};
-            o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
-            if (a->verification) o.method_options["hdmnet.verify"] = "measure";            // measured, nothing declined
-            o.preprocess.num_points = 16384;
-            // --write-model is usually --model itself, so the model's fingerprint changes with every calibration:
-            // the evaluation of the pairs starts afresh each time instead of refusing to resume.
-            o.overwrite = true;
-            o.title = "calibration, sequences " + o.data.sequences;
-            const EvalReport report = run_evaluation(o, default_method_registry());
-            const auto records = read_pairs_csv((fs::path(o.out_dir) / "pairs.csv").string()).records;
-            const ConfidenceCalibration c =
-                calibrate_min_confidence(records, "hdmnet", o.criteria, a->max_success_declined);
-            char description[256];
-            std::snprintf(description, sizeof description,
-                          "calibrated on %zu simulated validation pairs of %s, sequences %s: declines %zu of %zu "
-                          "failures and %zu of %zu successes",
-                          c.pairs, o.data.root.c_str(), o.data.sequences.c_str(), c.failures_declined, c.failures,
-                          c.successes_declined, c.pairs - c.failures);
-            const nlohmann::json validity = {
-                {"min_confidence", c.min_confidence},
-                {"accept_confidence", c.accept_confidence},  // the robust mode's bar (calibration.h)
-                {"pairs", c.pairs},
-                {"failures", c.failures},
-                {"failures_declined", c.failures_declined},
-                {"successes_declined", c.successes_declined},
-                {"criterion", "most failures declined, at most this share of successes declined"},
-                {"max_success_declined", a->max_success_declined},
-                {"data", o.data.root + " " + o.data.sequences},
-                {"description", description}};
-            model::write_checkpoint_with_metadata(model, a->out_model, model::kValidityMetadataKey, validity.dump());
-            const std::string json_path = (fs::path(o.out_dir) / "calibration.json").string();
-            const std::string png_path = (fs::path(o.out_dir) / "calibration.png").string();
-            write_file_atomically(json_path, validity.dump(2) + "\n");
-            write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
-            std::string verification_path;
-            if (a->verification) {
-              verification_path = (fs::path(o.out_dir) / "verification.json").string();
-              const nlohmann::json v = calibrate_verification_thresholds(o, records, c.min_confidence, a->turns,
-                                                                         a->turned_every, a->max_verified_declined);
-              model::write_checkpoint_with_metadata(a->out_model, a->out_model, model::kVerificationMetadataKey,
-                                                    v.dump());
-              write_file_atomically(verification_path, v.dump(2) + "\n");
-              std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());
-            }
-            std::printf("%s\n", report.table_markdown.c_str());
-            std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
-            std::printf("accept_confidence = %.6g: the median confidence of the successes (the robust mode's bar)\n",
-                        c.accept_confidence);
-            std::printf("wrote %s (model), %s, %s%s%s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str(),
-                        verification_path.empty() ? "" : ", ", verification_path.c_str());
-            return 0;
-          }};
+  return {
+      sub, [a] {
+        configure_libraries(a->o.threads);
+        const std::string model = resolve_model(a->model);
+        if (model.empty()) throw Error("calibrate: no model given and no shipped model found");
+        if (!model::checkpoint_is_trained(model))
+          throw Error("calibrate: " + model + " is not a trained model: its confidence means nothing");
+        EvalOptions o = a->o;
+        o.methods = {"hdmnet"};
+        o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
+        if (a->verification) o.method_options["hdmnet.verify"] = "measure";            // measured, nothing declined
+        if (a->fine_passes > 0) o.method_options["hdmnet.fine_passes"] = std::to_string(a->fine_passes);
+        o.preprocess.num_points = 16384;
+        // --write-model is usually --model itself, so the model's fingerprint changes with every calibration:
+        // the evaluation of the pairs starts afresh each time instead of refusing to resume.
+        o.overwrite = true;
+        o.title = "calibration, sequences " + o.data.sequences;
+        const EvalReport report = run_evaluation(o, default_method_registry());
+        const auto records = read_pairs_csv((fs::path(o.out_dir) / "pairs.csv").string()).records;
+        const ConfidenceCalibration c =
+            calibrate_min_confidence(records, "hdmnet", o.criteria, a->max_success_declined);
+        char description[256];
+        std::snprintf(description, sizeof description,
+                      "calibrated on %zu simulated validation pairs of %s, sequences %s: declines %zu of %zu "
+                      "failures and %zu of %zu successes",
+                      c.pairs, o.data.root.c_str(), o.data.sequences.c_str(), c.failures_declined, c.failures,
+                      c.successes_declined, c.pairs - c.failures);
+        const nlohmann::json validity = {
+            {"min_confidence", c.min_confidence},
+            {"accept_confidence", c.accept_confidence},  // the robust mode's bar (calibration.h)
+            {"pairs", c.pairs},
+            {"failures", c.failures},
+            {"failures_declined", c.failures_declined},
+            {"successes_declined", c.successes_declined},
+            {"criterion", "most failures declined, at most this share of successes declined"},
+            {"max_success_declined", a->max_success_declined},
+            {"data", o.data.root + " " + o.data.sequences},
+            {"description", description}};
+        std::string calibrated = model;
+        if (a->fine_passes > 0) {
+          model::write_checkpoint_with_metadata(model, a->out_model, model::kFinePassesMetadataKey,
+                                                std::to_string(a->fine_passes));
+          calibrated = a->out_model;
+        }
+        model::write_checkpoint_with_metadata(calibrated, a->out_model, model::kValidityMetadataKey, validity.dump());
+        const std::string json_path = (fs::path(o.out_dir) / "calibration.json").string();
+        const std::string png_path = (fs::path(o.out_dir) / "calibration.png").string();
+        write_file_atomically(json_path, validity.dump(2) + "\n");
+        write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
+        std::string verification_path;
+        if (a->verification) {
+          verification_path = (fs::path(o.out_dir) / "verification.json").string();
+          const nlohmann::json v = calibrate_verification_thresholds(o, records, c.min_confidence, a->turns,
+                                                                     a->turned_every, a->max_verified_declined);
+          model::write_checkpoint_with_metadata(a->out_model, a->out_model, model::kVerificationMetadataKey, v.dump());
+          write_file_atomically(verification_path, v.dump(2) + "\n");
+          std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());
+        }
+        std::printf("%s\n", report.table_markdown.c_str());
+        std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
+        std::printf("accept_confidence = %.6g: the median confidence of the successes (the robust mode's bar)\n",
+                    c.accept_confidence);
+        std::printf("wrote %s (model), %s, %s%s%s\n", a->out_model.c_str(), json_path.c_str(), png_path.c_str(),
+                    verification_path.empty() ? "" : ", ", verification_path.c_str());
+        return 0;
+      }};
 }
 
 }  // namespace hdmnet::cli

@@ -42,14 +42,15 @@ PyramidOutput HDMNetImpl::pyramid_features(const torch::Tensor& xyz) {
 }
 
 HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tensor& target,
-                                 const std::function<void(const char*)>& finished) {
+                                 const std::function<void(const char*)>& finished, int fine_passes) {
   auto [s, t] = features(source, target);
   if (finished) finished("pyramid");
-  return register_pyramids(std::move(s), std::move(t), finished);
+  return register_pyramids(std::move(s), std::move(t), finished, fine_passes);
 }
 
 HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput target,
-                                           const std::function<void(const char*)>& finished) {
+                                           const std::function<void(const char*)>& finished, int fine_passes) {
+  TORCH_CHECK(fine_passes >= 1, "HDMNet: fine_passes must be at least 1, got ", fine_passes);
   auto done = [&](const char* part) {
     if (finished) finished(part);
   };
@@ -64,6 +65,14 @@ HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput t
   done("fine2");
   out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
   done("fine1");
+  for (int pass = 1; pass < fine_passes; ++pass) {
+    // Layer 2 as trained sees the coarse layer's keypoints and confidences; only the estimate it starts from moves.
+    RegistrationStep start = out.steps[2];
+    start.R = out.steps[0].R;
+    start.t = out.steps[0].t;
+    out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), start);
+    out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
+  }
   return out;
 }
 

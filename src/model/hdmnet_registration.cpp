@@ -167,6 +167,9 @@ struct HDMNetRegistration::Impl {
 
 HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
+  if (options.fine_passes < 0)
+    throw Error("hdmnet: fine_passes must be at least 1 (or 0: the model's own), got " +
+                std::to_string(options.fine_passes));
   m.options = options;
   m.device = torch::Device(options.device);
   if (!options.model_path.empty()) {
@@ -179,6 +182,12 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.net->to(m.device);
   }
   m.net->eval();
+  if (m.options.fine_passes == 0) {
+    m.options.fine_passes = m.info.metadata.value(kFinePassesMetadataKey, 1);
+    if (m.options.fine_passes < 1)
+      throw FileError(options.model_path,
+                      "metadata fine_passes must be at least 1, got " + std::to_string(m.options.fine_passes));
+  }
   const std::string axes = m.info.metadata.value("sensor_axes", std::string("kitti"));
   m.T_network_scan = sensor_mounting(axes).inverse() * options.T_kitti_sensor;
   m.mounted = !m.T_network_scan.isApprox(Transform::Identity(), 1e-12);
@@ -227,6 +236,7 @@ std::string HDMNetRegistration::check_scan(const PointCloud& raw_scan) const {
 const std::string& HDMNetRegistration::sensor_name() const { return impl_->sensor_name; }
 
 double HDMNetRegistration::accept_confidence() const { return impl_->accept_confidence; }
+int HDMNetRegistration::fine_passes() const { return impl_->options.fine_passes; }
 const Transform& HDMNetRegistration::T_network_scan() const { return impl_->T_network_scan; }
 
 double HDMNetRegistration::min_confidence() const { return impl_->min_confidence; }
@@ -294,7 +304,7 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   check_size(target, "target");
   const auto t0 = SteadyClock::now();
   torch::InferenceMode guard;
-  const HDMNetOutput out = net->forward(input(source), input(target));
+  const HDMNetOutput out = net->forward(input(source), input(target), nullptr, options.fine_passes);
   RegistrationResult r = result_of(out, 0);
   r.timings.method_ms = r.timings.network_ms = ms_since(t0);
   if (details) {
@@ -344,7 +354,8 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
       target_b[l] = {t.keypoints.expand({B, -1, -1}), t.sigma.expand({B, -1}), t.descriptors.expand({B, -1, -1}),
                      t.features.expand({B, -1, -1})};
     }
-    const HDMNetOutput out = m.net->register_pyramids(m.net->pyramid_features(torch::cat(batch, 0)), target_b);
+    const HDMNetOutput out = m.net->register_pyramids(m.net->pyramid_features(torch::cat(batch, 0)), target_b, nullptr,
+                                                      m.options.fine_passes);
     for (int64_t b = 0; b < B; ++b) results.push_back(m.result_of(out, b));
   }
   // Each hypothesis is charged an equal share of the whole call (the target's pyramid included).

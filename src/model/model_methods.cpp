@@ -21,6 +21,7 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   // The scans' axes: kitti (x forward) or nuscenes (LIDAR_TOP, x right); `hdmnet eval --dataset nuscenes` sets it.
   // Unset: the axes of the scans the model was made for.
   o.T_kitti_sensor = sensor_mounting(c.get_string("sensor_mounting", model_sensor_mounting(o.model_path)));
+  o.fine_passes = c.get_int("fine_passes", 0);  // 0: the model's own (hdmnet calibrate --fine-passes)
   return o;
 }
 

@@ -382,3 +382,34 @@ TEST(HDMNet, DamagedCheckpointsFoundByTheFuzzerAreFileErrors) {
   }
   EXPECT_GE(n, 1);
 }
+
+TEST(HDMNet, FinePassesRerunLayersTwoAndOneFromTheirOwnEstimate) {
+  auto [src, tgt] = pair(2, 512, 5);
+  torch::manual_seed(12);
+  HDMNet n(tiny());
+  n->eval();
+  torch::InferenceMode g;
+  const HDMNetOutput once = n->forward(src, tgt), thrice = n->forward(src, tgt, nullptr, 3);
+  // The reference, composed by hand from the modules: the coarse step, then layers 2 and 1 three times, each time
+  // from the last layer-1 estimate with the coarse step's keypoints and confidences.
+  auto [s, t] = n->features(src, tgt);
+  auto child = [&](const std::string& name) { return n->named_children()[name]; };
+  const auto coarse = std::dynamic_pointer_cast<CoarseRegistrationImpl>(child("coarse"));
+  const auto fine2 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine2"));
+  const auto fine1 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine1"));
+  ASSERT_TRUE(coarse && fine2 && fine1);
+  const RegistrationStep c = coarse->forward(point_set(s[2]), point_set(t[2]));
+  RegistrationStep start = c, l1;
+  for (int pass = 0; pass < 3; ++pass) {
+    const RegistrationStep l2 = fine2->forward(point_set(s[1]), point_set(t[1]), start);
+    l1 = fine1->forward(point_set(s[0]), point_set(t[0]), l2);
+    start = c;
+    start.R = l1.R;
+    start.t = l1.t;
+  }
+  EXPECT_TRUE(torch::allclose(thrice.R(), l1.R, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(thrice.t(), l1.t, 1e-5, 1e-5));
+  EXPECT_TRUE(torch::equal(thrice.steps[2].R, once.steps[2].R));  // the coarse layer runs once
+  EXPECT_FALSE(torch::allclose(thrice.R(), once.R()));
+  EXPECT_THROW(n->forward(src, tgt, nullptr, 0), c10::Error);
+}

@@ -301,3 +301,36 @@ TEST(HDMNetRegistration, TheModelsSensorMountingIsTheDefaultAndItsShippedFileIsN
   EXPECT_EQ(shipped_model_name("nuscenes"), "hdmnet_hdl32e.pt");
   EXPECT_EQ(shipped_model_name("vlp16"), "hdmnet_vlp16.pt");
 }
+
+TEST(HDMNetRegistration, TheModelsFinePassesAreTheDefaultAndAGivenNumberWins) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(23);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("plain.pt"), net, {{"trained", true}});
+  write_checkpoint_with_metadata(dir.file("plain.pt"), dir.file("three.pt"), kFinePassesMetadataKey, "3");
+  write_checkpoint_with_metadata(dir.file("plain.pt"), dir.file("bad.pt"), kFinePassesMetadataKey, "-1");
+  const PointCloud source = scene(1), target = scene(2);
+  auto registered = [&](const std::string& model, int passes) {
+    HDMNetRegistrationOptions o{dir.file(model), "cpu", 4};
+    o.fine_passes = passes;
+    HDMNetRegistration reg(o);
+    return std::make_pair(reg.fine_passes(), hdmnet::register_scans(reg, source, target).T_target_source);
+  };
+  const auto [plain_passes, plain_T] = registered("plain.pt", 0);
+  const auto [own_passes, own_T] = registered("three.pt", 0);
+  const auto [given_passes, given_T] = registered("plain.pt", 3);
+  EXPECT_EQ(plain_passes, 1);
+  EXPECT_EQ(own_passes, 3);
+  EXPECT_EQ(given_passes, 3);
+  EXPECT_TRUE(own_T.isApprox(given_T, 1e-12));
+  EXPECT_FALSE(own_T.isApprox(plain_T, 1e-6));
+  EXPECT_EQ(registered("three.pt", 1).first, 1);
+  EXPECT_THROW(registered("bad.pt", 0), hdmnet::FileError);
+  EXPECT_THROW(registered("plain.pt", -2), hdmnet::Error);
+  // The method registry: the model's, unless the option is given.
+  MethodConfig c;
+  c.settings = {{"model", dir.file("three.pt")}};
+  EXPECT_EQ(HDMNetRegistration(registration_options(c)).fine_passes(), 3);
+  c.settings["fine_passes"] = "2";
+  EXPECT_EQ(HDMNetRegistration(registration_options(c)).fine_passes(), 2);
+}

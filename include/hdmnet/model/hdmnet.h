@@ -30,8 +30,10 @@ class HDMNetImpl : public torch::nn::Module {
   explicit HDMNetImpl(const HDMNetOptions& options);
   /// source, target [B, N, 3] float on the module's device -> every layer's T_target_source.
   /// `finished`, when given, is called after each part ("pyramid", "coarse", "fine2", "fine1"): a profiler's hook.
+  /// `fine_passes` > 1 runs the fine layers again from their own result (test-time iteration, untrained: each pass
+  /// starts layer 2 from the previous layer-1 estimate, with the coarse layer's confidences as its mask).
   HDMNetOutput forward(const torch::Tensor& source, const torch::Tensor& target,
-                       const std::function<void(const char* part)>& finished = nullptr);
+                       const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1);
   /// Only the feature pyramid of both clouds (training stages 1a and 1b).
   std::pair<PyramidOutput, PyramidOutput> features(const torch::Tensor& source, const torch::Tensor& target);
   /// The feature pyramid of clouds [B, N, 3], one by one (the network has no randomness: a cloud's pyramid does not
@@ -40,7 +42,7 @@ class HDMNetImpl : public torch::nn::Module {
   /// Registration from pyramids already computed (same batch size): forward() after features(). Lets one target's
   /// pyramid serve several source hypotheses (the robust mode).
   HDMNetOutput register_pyramids(PyramidOutput source, PyramidOutput target,
-                                 const std::function<void(const char* part)>& finished = nullptr);
+                                 const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1);
 
   const HDMNetOptions& options() const { return options_; }
   FeaturePyramid& pyramid() { return pyramid_; }

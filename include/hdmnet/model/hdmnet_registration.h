@@ -32,6 +32,11 @@ struct HDMNetRegistrationOptions {
   /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward); sensor_mounting(
   /// model_sensor_mounting(model_path)) for the scans of the sensor the model was made for.
   Transform T_kitti_sensor = Transform::Identity();
+  /// Passes of the fine layers (HDMNet::forward's fine_passes): 1 as trained; more rerun layers 2 and 1 from their
+  /// own estimate (docs/experiments.md "Test-time passes of the fine layers"). 0: the model's own (metadata
+  /// kFinePassesMetadataKey, chosen on its simulated validation pairs and stored by `hdmnet calibrate
+  /// --fine-passes`), 1 for a model without one.
+  int fine_passes = 0;
 };
 
 /// A named mounting for HDMNetRegistrationOptions::T_kitti_sensor: "kitti" (identity) or "nuscenes" (LIDAR_TOP: a
@@ -40,6 +45,9 @@ Transform sensor_mounting(const std::string& name);
 
 /// The checkpoint metadata key of the calibrated validity threshold: {"min_confidence": t, "pairs": n, ...}.
 inline constexpr const char* kValidityMetadataKey = "validity";
+
+/// The checkpoint metadata key of the model's number of fine passes (HDMNetRegistrationOptions::fine_passes).
+inline constexpr const char* kFinePassesMetadataKey = "fine_passes";
 
 /// The checkpoint metadata key of the verification's thresholds calibrated for the model (`hdmnet calibrate
 /// --verification`): {"min_overlap": .., "max_slip_ratio": .., "max_turn_ratio": .., "min_constraint": .., ...}; a
@@ -125,6 +133,8 @@ class HDMNetRegistration : public RegistrationMethod {
   /// simulated validation pairs ...", "given", "none calibrated").
   double min_confidence() const;
   const std::string& min_confidence_source() const;
+  /// The passes of the fine layers it runs (the option, or the model's own).
+  int fine_passes() const;
   /// The calibrated median confidence of good registrations (`hdmnet calibrate`: the robust mode accepts a result
   /// this confident without trying more hypotheses); NaN when the checkpoint has none.
   double accept_confidence() const;
