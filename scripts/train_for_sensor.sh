@@ -2,9 +2,10 @@
 # A model for your LiDAR, from its sensor profile alone (docs/guide/your_data.md): simulates training, validation and
 # test scans of SENSOR (a built-in profile name, or a profile file FILE.json), fine-tunes INIT (the shipped KITTI
 # model) on them for HOURS hours as two Gloo ranks on this machine, takes the checkpoint the run chose on its simulated
-# validation pairs (best.pt), calibrates its validity flag on those pairs (the confidence threshold and the
-# verification's thresholds, which depend on the sensor's density), and measures it and INIT on the simulated test
-# split. No real scans and no poses are needed: the simulator's ground truth is exact.
+# validation pairs (best.pt), chooses how many passes of its fine layers it runs, calibrates its validity flag on
+# those pairs (the confidence threshold, and the verification's thresholds, which depend on the sensor's density),
+# and measures it and INIT on the simulated test split. No real scans and no poses are needed: the simulator's
+# ground truth is exact.
 #
 # Data (in $DATA_ROOT/sensor_NAME/, NAME the profile's name; generated once):
 #   train/  seed 101, sequences 00-05 (mixed scenes) and 11-12 (rural), FRAMES scans each
@@ -18,6 +19,7 @@
 #   hdmnet_NAME.pt     the model: calibrated, its metadata naming the sensor and the mounting of the sensor's scans
 #   run/               the training run (train_log.jsonl, curves.png; last.pt continues it)
 #   recall_hours.png   validation recall and RTE against training hours
+#   fine_passes/pN/    the network alone with N passes of its fine layers on the validation pairs (the choice)
 #   calibration/       the flag's calibration on the validation pairs (calibration.json: the confidence;
 #                      verification.json: the verification's thresholds, from the pairs and turned copies of them)
 #   eval/, eval_init/  the model and INIT on the test split (summary.json, report.md)
@@ -25,7 +27,8 @@
 #
 # Usage: [HOURS=1.5] [INIT=models/hdmnet_kitti.pt] scripts/train_for_sensor.sh SENSOR OUT
 # Other variables: FRAMES (200), VAL_FRAMES (100), NUM_POINTS (default 16384 for 64 beams or more, else 8192),
-# LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation).
+# LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation), FINE_PASSES_TRIED
+# ("1 2 3": the numbers of passes of the fine layers compared on the validation pairs).
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 source scripts/lib/sensor_splits.sh
 [ $# -eq 2 ] || { sed -n '/^# Usage:/,/^# Other/p' "$0" >&2; exit 2; }
@@ -37,6 +40,7 @@ VAL_FRAMES=${VAL_FRAMES:-100}
 LR=${LR:-0.00025}
 PORT=${PORT:-29545}
 THREADS=${THREADS:-2}
+FINE_PASSES_TRIED=${FINE_PASSES_TRIED:-"1 2 3"}
 need "$INIT" INIT
 
 # sensor_field ROOT KEY: a field of the sensor record in ROOT/simulation.json.
@@ -83,15 +87,36 @@ scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
 }
 "$HDMNET" curves "$run" --out "$dest/recall_hours.png"
 
+# The passes of the fine layers, chosen on the validation pairs i -> i+10: the highest recall of the network alone,
+# ties to the lowest mean RRE (what more passes reduce: docs/experiments.md "Test-time passes of the fine layers").
+for p in $FINE_PASSES_TRIED; do
+  "$HDMNET" eval --dataset kitti --root "$data/val" --sequences 06-07,13 --gap 10 --methods hdmnet \
+    --model "$run/best.pt" --method-option hdmnet.fine_passes="$p" --method-option hdmnet.min_confidence=0 \
+    --method-option hdmnet.verify=off --method-option hdmnet.sensor_mounting="$axes" \
+    --out "$dest/fine_passes/p$p" --overwrite --threads "$THREADS" --no-progress --title "Simulated $name validation pairs, $p fine passes" > /dev/null
+done
+passes=$(python3 - "$dest/fine_passes" $FINE_PASSES_TRIED <<'PY'
+import json, sys
+folder, tried = sys.argv[1], sys.argv[2:]
+def key(p):
+    m = json.load(open(f"{folder}/p{p}/summary.json"))["methods"]["hdmnet"]
+    print(f"  {p} fine passes: recall {m['recall']:.1%}, RTE {m['rte_mean_m']:.3f} m, RRE {m['rre_mean_deg']:.3f} deg",
+          file=sys.stderr)
+    return (-m["recall"], m["rre_mean_deg"])
+print(min(tried, key=key))
+PY
+)
+echo "$HDMNET_SCRIPT: $passes fine passes (chosen on the validation pairs)"
+
 model=$dest/hdmnet_$name.pt
 "$HDMNET" calibrate --model "$run/best.pt" --root "$data/val" --sequences 06-07,13 --gap 10 --min-gap 1 --verification \
-  --out "$dest/calibration" --write-model "$model" --threads "$THREADS"
+  --fine-passes "$passes" --out "$dest/calibration" --write-model "$model" --threads "$THREADS"
 for m in "$model" "$INIT"; do
   dir=$dest/eval
   [ "$m" = "$INIT" ] && dir=$dest/eval_init
   "$HDMNET" eval --dataset kitti --root "$data/test" --sequences 08-10,14 --methods hdmnet,hdmnet_icp --model "$m" \
     --method-option hdmnet.sensor_mounting="$axes" --method-option hdmnet_icp.sensor_mounting="$axes" \
-    --out "$dir" --threads "$THREADS" --title "Simulated $name test split (seed 7), $(basename "$m")"
+    --out "$dir" --overwrite --threads "$THREADS" --title "Simulated $name test split (seed 7), $(basename "$m")"
 done
 python3 - "$dest" "$model" "$INIT" <<'PY'
 import json, sys

@@ -14,6 +14,7 @@
 #include "hdmnet/eval/calibration.h"
 #include "hdmnet/eval/evaluate.h"
 #include "hdmnet/methods/default_registry.h"
+#include "hdmnet/methods/verification.h"
 #include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet::cli {
@@ -24,11 +25,13 @@ namespace {
 
 // The verification's thresholds for the model of `base` (evaluated with verify=measure into base.out_dir, its
 // records `records`): the same pairs again, every `turned_every`-th with the source turned by each of `turns`, into
-// base.out_dir/turned_YAW, then calibrate_verification over all of them. Returns the metadata object (a threshold
-// that declines nothing is left out: JSON holds no infinity).
+// base.out_dir/turned_YAW, then calibrate_verification over all of them for the tests named in `tests`, the others
+// at the shipped thresholds (VerificationOptions::calibrated). Returns the metadata object (a threshold that declines
+// nothing is left out: JSON holds no infinity).
 nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::vector<PairRecord> records,
                                                  double min_confidence, const std::vector<double>& turns,
-                                                 int turned_every, double max_declined) {
+                                                 int turned_every, double max_declined,
+                                                 const std::vector<std::string>& tests) {
   for (double yaw : turns) {
     EvalOptions t = base;
     t.source_yaw_deg = yaw;
@@ -42,14 +45,23 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
     auto turned = read_pairs_csv((fs::path(t.out_dir) / "pairs.csv").string()).records;
     records.insert(records.end(), turned.begin(), turned.end());
   }
+  const VerificationOptions shipped = VerificationOptions::calibrated();
+  VerificationCalibration fixed;
+  fixed.min_overlap = shipped.min_overlap;
+  fixed.max_slip_ratio = shipped.max_slip_ratio;
+  fixed.max_turn_ratio = shipped.max_turn_ratio;
+  fixed.min_constraint = shipped.min_constraint;
   const VerificationCalibration v =
-      calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined);
-  char description[320];
+      calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined, tests, fixed);
+  std::string chosen;
+  for (const std::string& t : tests) chosen += (chosen.empty() ? "" : ", ") + t;
+  char description[400];
   std::snprintf(description, sizeof description,
-                "calibrated on %zu estimates of %s, sequences %s (every %d-th pair also turned by %zu yaws): %zu of "
-                "%zu failures left valid, %zu of the %zu successes the confidence keeps declined",
-                v.estimates, base.data.root.c_str(), base.data.sequences.c_str(), turned_every, turns.size(),
-                v.failures_valid, v.failures, v.successes_declined, v.successes_kept);
+                "%s calibrated on %zu estimates of %s, sequences %s (every %d-th pair also turned by %zu yaws), the "
+                "other tests at the shipped thresholds: %zu of %zu failures left valid, %zu of the %zu successes the "
+                "confidence keeps declined",
+                chosen.c_str(), v.estimates, base.data.root.c_str(), base.data.sequences.c_str(), turned_every,
+                turns.size(), v.failures_valid, v.failures, v.successes_declined, v.successes_kept);
   nlohmann::json j = {{"estimates", v.estimates},
                       {"failures", v.failures},
                       {"failures_valid", v.failures_valid},
@@ -58,6 +70,7 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
                       {"max_success_declined", max_declined},
                       {"turns_deg", turns},
                       {"turned_every", turned_every},
+                      {"calibrated_tests", tests},
                       {"data", base.data.root + " " + base.data.sequences},
                       {"description", description}};
   if (v.min_overlap > 0) j["min_overlap"] = v.min_overlap;
@@ -77,6 +90,7 @@ Command add_calibrate_command(CLI::App& app) {
     bool verification = false;
     std::vector<double> turns = {30, 60, 90, 120, 150, 180};
     int turned_every = 8;
+    std::vector<std::string> verification_tests = {"overlap"};
     double max_verified_declined = 0.02;
     int fine_passes = 0;
   };
@@ -111,6 +125,12 @@ Command add_calibrate_command(CLI::App& app) {
                 "the same pairs and on every --turned-every-th of them with the source turned by each of --turns");
   sub->add_option("--turns", a->turns, "Yaws (degrees) the source is turned by for --verification")
       ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--verification-tests", a->verification_tests,
+                  "The tests whose thresholds --verification chooses (overlap, slip, turn, constraint); the others "
+                  "keep the shipped thresholds")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"overlap", "slip", "turn", "constraint"}))
       ->capture_default_str();
   sub->add_option("--turned-every", a->turned_every, "Every N-th pair is registered turned, for --verification")
       ->check(CLI::PositiveNumber)
@@ -179,8 +199,8 @@ Command add_calibrate_command(CLI::App& app) {
         std::string verification_path;
         if (a->verification) {
           verification_path = (fs::path(o.out_dir) / "verification.json").string();
-          const nlohmann::json v = calibrate_verification_thresholds(o, records, c.min_confidence, a->turns,
-                                                                     a->turned_every, a->max_verified_declined);
+          const nlohmann::json v = calibrate_verification_thresholds(
+              o, records, c.min_confidence, a->turns, a->turned_every, a->max_verified_declined, a->verification_tests);
           model::write_checkpoint_with_metadata(a->out_model, a->out_model, model::kVerificationMetadataKey, v.dump());
           write_file_atomically(verification_path, v.dump(2) + "\n");
           std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());

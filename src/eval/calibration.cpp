@@ -97,9 +97,14 @@ std::vector<double> quantile_candidates(std::vector<double> good, double low, do
 
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria, double min_confidence,
-                                               double max_success_declined) {
+                                               double max_success_declined, const std::vector<std::string>& tests,
+                                               const VerificationCalibration& fixed) {
   if (!(max_success_declined >= 0 && max_success_declined <= 1))
     throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
+  const auto chosen = [&](const char* name) { return std::find(tests.begin(), tests.end(), name) != tests.end(); };
+  for (const std::string& t : tests)
+    if (t != "overlap" && t != "slip" && t != "turn" && t != "constraint")
+      throw Error("calibrate: unknown verification test '" + t + "' (known: overlap, slip, turn, constraint)");
   std::vector<const PairRecord*> rows;
   bool measured = false;
   for (const auto& r : records) {
@@ -137,10 +142,15 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
     v.insert(v.begin(), 0.0);
     return v;
   };
-  const std::vector<double> o_values = with_zero(quantile_candidates(overlaps, 0.0, 0.05, 26));
-  const std::vector<double> s_values = just_above(quantile_candidates(slips, 0.95, 1.0, 26));
-  const std::vector<double> t_values = just_above(quantile_candidates(turns, 0.95, 1.0, 26));
-  const std::vector<double> c_values = with_zero(quantile_candidates(constraints, 0.0, 0.03, 7));
+  // A test not chosen has one candidate: its fixed threshold.
+  const std::vector<double> o_values =
+      chosen("overlap") ? with_zero(quantile_candidates(overlaps, 0.0, 0.05, 26)) : std::vector{fixed.min_overlap};
+  const std::vector<double> s_values =
+      chosen("slip") ? just_above(quantile_candidates(slips, 0.95, 1.0, 26)) : std::vector{fixed.max_slip_ratio};
+  const std::vector<double> t_values =
+      chosen("turn") ? just_above(quantile_candidates(turns, 0.95, 1.0, 26)) : std::vector{fixed.max_turn_ratio};
+  const std::vector<double> c_values = chosen("constraint") ? with_zero(quantile_candidates(constraints, 0.0, 0.03, 7))
+                                                            : std::vector{fixed.min_constraint};
 
   const std::size_t n = rows.size();
   const auto set_of = [&](const std::function<bool(const PairRecord&)>& pred) {
@@ -188,7 +198,17 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
           c.max_turn_ratio = t_values[ti];
           c.min_constraint = c_values[ci];
         }
-  // found: the neutral thresholds (0, inf, inf, 0) are candidates, and decline no success the confidence keeps.
+  if (!found) {
+    // The fixed thresholds alone decline more than the budget: keep them, the chosen tests neutral (0 is the first
+    // overlap and constraint candidate, +inf the last slip and turn one), and say what that declines.
+    const std::size_t si = s_sets.size() - 1, ti = t_sets.size() - 1;
+    c.min_overlap = o_values.front();
+    c.max_slip_ratio = s_values[si];
+    c.max_turn_ratio = t_values[ti];
+    c.min_constraint = c_values.front();
+    best = {count_union_and(by_confidence, o_sets[0], s_sets[si], t_sets[ti], c_sets[0], failures, true),
+            count_union_and(by_confidence, o_sets[0], s_sets[si], t_sets[ti], c_sets[0], kept, false)};
+  }
   c.failures_valid = best.first;
   c.successes_declined = best.second;
   return c;

@@ -356,6 +356,16 @@ TEST(ValidityFlag, TheVerificationsThresholdsCatchTheFailuresTheSuccessesLeaveRo
   EXPECT_EQ(strict.failures_valid, 2u);
   EXPECT_EQ(strict.successes_declined, 0u);
 
+  // Only the overlap chosen, the slip test fixed at 1.0 (catches B), the turn test fixed at none (C stays valid).
+  VerificationCalibration fixed;
+  fixed.max_slip_ratio = 1.0;
+  const VerificationCalibration overlap_only = calibrate_verification(r, "m", {}, 0.01, 0.02, {"overlap"}, fixed);
+  EXPECT_EQ(overlap_only.failures_valid, 2u);  // C and D
+  EXPECT_DOUBLE_EQ(overlap_only.max_slip_ratio, 1.0);
+  EXPECT_TRUE(std::isinf(overlap_only.max_turn_ratio));
+  EXPECT_GT(overlap_only.min_overlap, 0.20);
+  EXPECT_THROW(calibrate_verification(r, "m", {}, 0.01, 0.02, {"overlap", "spin"}), Error);
+
   // Unmeasured records, or none of the method: errors.
   std::vector<PairRecord> plain = {scored("a", 0.1, 0.5), scored("b", 5.0, 0.5)};
   EXPECT_THROW(calibrate_verification(plain, "m", {}, 0.0), Error);

@@ -57,11 +57,16 @@ struct VerificationCalibration {
 /// `max_success_declined` of the successes the confidence keeps (confidence >= min_confidence); ties go to fewer
 /// successes declined. Candidates are the successes' own values near the ends of their ranges (the lowest 5% of
 /// overlaps, 3% of constraints, the highest 5% of slip and turn ratios), as scripts/calibrate_verification.py picks
-/// them. A record whose test was not measured (NaN) is not declined by it. Throws Error when no record of `method`
-/// holds an estimate, or when none holds the verification's measurements.
+/// them. A record whose test was not measured (NaN) is not declined by it. Only the tests named in `tests`
+/// ("overlap", "slip", "turn", "constraint") are chosen; the others keep their thresholds in `fixed`. Throws Error
+/// when no record of `method` holds an estimate, when none holds the verification's measurements, or for an unknown
+/// test name.
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria, double min_confidence,
-                                               double max_success_declined = 0.02);
+                                               double max_success_declined = 0.02,
+                                               const std::vector<std::string>& tests = {"overlap", "slip", "turn",
+                                                                                        "constraint"},
+                                               const VerificationCalibration& fixed = {});
 
 /// calibration.png: failures and successes declined against the threshold, the chosen one marked.
 void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title);
