@@ -23,11 +23,37 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The tests whose shipped threshold (`shipped`) alone declines more than `budget` of the model's successes that its
+// confidence keeps: the ones this model's scans measure differently (on 32-beam scans, the overlap and the slip ratio).
+std::vector<std::string> tests_beyond_budget(const std::vector<PairRecord>& records, const SuccessCriteria& criteria,
+                                             double min_confidence, const VerificationCalibration& shipped,
+                                             double budget) {
+  std::size_t kept = 0, overlap = 0, slip = 0, turn = 0, constraint = 0;
+  for (const PairRecord& r : records) {
+    if (r.method != "hdmnet" || !r.has_estimate || r.confidence < min_confidence) continue;
+    if (!(r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg)) continue;
+    ++kept;
+    overlap += r.overlap < shipped.min_overlap;
+    slip += r.slip_ratio >= shipped.max_slip_ratio;
+    turn += r.turn_ratio >= shipped.max_turn_ratio;
+    constraint += r.constraint < shipped.min_constraint;
+  }
+  std::vector<std::string> tests;
+  const auto add = [&](const char* name, std::size_t declined) {
+    if (static_cast<double>(declined) > budget * static_cast<double>(kept)) tests.emplace_back(name);
+  };
+  add("overlap", overlap);
+  add("slip", slip);
+  add("turn", turn);
+  add("constraint", constraint);
+  return tests;
+}
+
 // The verification's thresholds for the model of `base` (evaluated with verify=measure into base.out_dir, its
 // records `records`): the same pairs again, every `turned_every`-th with the source turned by each of `turns`, into
-// base.out_dir/turned_YAW, then calibrate_verification over all of them for the tests named in `tests`, the others
-// at the shipped thresholds (VerificationOptions::calibrated). Returns the metadata object (a threshold that declines
-// nothing is left out: JSON holds no infinity).
+// base.out_dir/turned_YAW, then calibrate_verification over all of them for the tests named in `tests` ("auto":
+// tests_beyond_budget), the others at the shipped thresholds (VerificationOptions::calibrated). Returns the metadata
+// object (a threshold that declines nothing is left out: JSON holds no infinity).
 nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::vector<PairRecord> records,
                                                  double min_confidence, const std::vector<double>& turns,
                                                  int turned_every, double max_declined,
@@ -51,10 +77,15 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
   fixed.max_slip_ratio = shipped.max_slip_ratio;
   fixed.max_turn_ratio = shipped.max_turn_ratio;
   fixed.min_constraint = shipped.min_constraint;
+  const std::vector<std::string> chosen_tests =
+      tests == std::vector<std::string>{"auto"}
+          ? tests_beyond_budget(records, base.criteria, min_confidence, fixed, max_declined)
+          : tests;
   const VerificationCalibration v =
-      calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined, tests, fixed);
+      calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined, chosen_tests, fixed);
   std::string chosen;
-  for (const std::string& t : tests) chosen += (chosen.empty() ? "" : ", ") + t;
+  for (const std::string& t : chosen_tests) chosen += (chosen.empty() ? "" : ", ") + t;
+  if (chosen.empty()) chosen = "no test";
   char description[400];
   std::snprintf(description, sizeof description,
                 "%s calibrated on %zu estimates of %s, sequences %s (every %d-th pair also turned by %zu yaws), the "
@@ -70,7 +101,7 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
                       {"max_success_declined", max_declined},
                       {"turns_deg", turns},
                       {"turned_every", turned_every},
-                      {"calibrated_tests", tests},
+                      {"calibrated_tests", chosen_tests},
                       {"data", base.data.root + " " + base.data.sequences},
                       {"description", description}};
   if (v.min_overlap > 0) j["min_overlap"] = v.min_overlap;
@@ -90,7 +121,7 @@ Command add_calibrate_command(CLI::App& app) {
     bool verification = false;
     std::vector<double> turns = {30, 60, 90, 120, 150, 180};
     int turned_every = 8;
-    std::vector<std::string> verification_tests = {"overlap"};
+    std::vector<std::string> verification_tests = {"auto"};
     double max_verified_declined = 0.02;
     int fine_passes = 0;
   };
@@ -127,10 +158,11 @@ Command add_calibrate_command(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   sub->add_option("--verification-tests", a->verification_tests,
-                  "The tests whose thresholds --verification chooses (overlap, slip, turn, constraint); the others "
-                  "keep the shipped thresholds")
+                  "The tests whose thresholds --verification chooses (overlap, slip, turn, constraint), the others "
+                  "keeping the shipped thresholds; auto: those whose shipped threshold alone declines more than "
+                  "--max-verified-declined of the successes")
       ->delimiter(',')
-      ->check(CLI::IsMember({"overlap", "slip", "turn", "constraint"}))
+      ->check(CLI::IsMember({"auto", "overlap", "slip", "turn", "constraint"}))
       ->capture_default_str();
   sub->add_option("--turned-every", a->turned_every, "Every N-th pair is registered turned, for --verification")
       ->check(CLI::PositiveNumber)
