@@ -7,13 +7,13 @@
 #           pair i -> i+10); real: kitti00_50 and kitti00
 #   hdl32e  models/hdmnet_hdl32e.pt on the HDL-32E validation split of scripts/train_for_sensor.sh (06-07 and the
 #           rural 13, pairs i -> i+10, in LIDAR_TOP axes); real: nuscenes_lidar_top
-# Writes OUT/MODEL/val/pN and OUT/MODEL/REAL_SET/pN (hdmnet eval folders).
+# Writes RESULTS/MODEL/val/pN and RESULTS/MODEL/REAL_SET/pN (hdmnet eval folders).
 #   MODELS="kitti hdl32e" PASSES="1 2 3 4" CHOSEN_kitti=3 CHOSEN_hdl32e=2 experiments/fine_passes/run.sh
 source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
-OUT=${OUT:-runs/fine_passes}
+RESULTS=${RESULTS:-runs/fine_passes}
 THREADS=${THREADS:-2}
 MODELS=${MODELS:-"kitti hdl32e"}
-PASSES=${PASSES:-"1 2 3 4"}
+PASSES=${PASSES-"1 2 3 4"}  # empty: none
 KITTI_MODEL=${KITTI_MODEL:-models/hdmnet_kitti.pt}
 HDL32E_MODEL=${HDL32E_MODEL:-models/hdmnet_hdl32e.pt}
 CHOSEN_kitti=${CHOSEN_kitti:-}
@@ -50,19 +50,19 @@ for name in $MODELS; do
     *) echo "$HDMNET_SCRIPT: unknown model '$name' (kitti, hdl32e)" >&2; exit 2 ;;
   esac
   need "$model" "${name^^}_MODEL"
-  for p in $PASSES; do network "$model" "$p" "$OUT/$name/val/p$p" "${val[@]}"; done
+  for p in $PASSES; do network "$model" "$p" "$RESULTS/$name/val/p$p" "${val[@]}"; done
   chosen_var=CHOSEN_$name
   chosen=${!chosen_var}
   [ -n "$chosen" ] || continue
   need "$SHARED_DATA/kitti00" SHARED_DATA
   for p in 1 "$chosen"; do
     if [ "$name" = kitti ]; then
-      network "$model" "$p" "$OUT/$name/kitti00_50/p$p" --dataset kitti --root "$SHARED_DATA/kitti00_50" \
+      network "$model" "$p" "$RESULTS/$name/kitti00_50/p$p" --dataset kitti --root "$SHARED_DATA/kitti00_50" \
         --pairs-dir "$SHARED_DATA/kitti00_50/pairs" --sequences 00
-      network "$model" "$p" "$OUT/$name/kitti00/p$p" --dataset kitti --root "$SHARED_DATA/kitti00" \
+      network "$model" "$p" "$RESULTS/$name/kitti00/p$p" --dataset kitti --root "$SHARED_DATA/kitti00" \
         --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" --sequences 00
     else
-      network "$model" "$p" "$OUT/$name/nuscenes_lidar_top/p$p" --dataset kitti \
+      network "$model" "$p" "$RESULTS/$name/nuscenes_lidar_top/p$p" --dataset kitti \
         --root "$SHARED_DATA/nuscenes_lidar_top" --pairs-dir "$SHARED_DATA/nuscenes_lidar_top/pairs" --sequences 91
     fi
   done
