@@ -189,7 +189,10 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
                       "metadata fine_passes must be at least 1, got " + std::to_string(m.options.fine_passes));
   }
   const std::string axes = m.info.metadata.value("sensor_axes", std::string("kitti"));
-  m.T_network_scan = sensor_mounting(axes).inverse() * options.T_kitti_sensor;
+  const Transform T_kitti_sensor =
+      options.T_kitti_sensor ? *options.T_kitti_sensor
+                             : sensor_mounting(m.info.metadata.value("sensor_mounting", std::string("kitti")));
+  m.T_network_scan = sensor_mounting(axes).inverse() * T_kitti_sensor;
   m.mounted = !m.T_network_scan.isApprox(Transform::Identity(), 1e-12);
   if (m.info.metadata.contains("sensor")) {
     const auto& sensor = m.info.metadata.at("sensor");

@@ -19,8 +19,9 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.
   o.min_confidence = c.get_double("min_confidence", std::numeric_limits<double>::quiet_NaN());
   // The scans' axes: kitti (x forward) or nuscenes (LIDAR_TOP, x right); `hdmnet eval --dataset nuscenes` sets it.
-  // Unset: the axes of the scans the model was made for.
-  o.T_kitti_sensor = sensor_mounting(c.get_string("sensor_mounting", model_sensor_mounting(o.model_path)));
+  // Unset: the axes of the scans the model was made for (read with its weights).
+  const std::string mounting = c.get_string("sensor_mounting", "");
+  if (!mounting.empty()) o.T_kitti_sensor = sensor_mounting(mounting);
   o.fine_passes = c.get_int("fine_passes", 0);  // 0: the model's own (hdmnet calibrate --fine-passes)
   return o;
 }

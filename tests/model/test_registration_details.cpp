@@ -293,9 +293,11 @@ TEST(HDMNetRegistration, TheModelsSensorMountingIsTheDefaultAndItsShippedFileIsN
   // The method registry's default mounting: the model's; a given one wins.
   MethodConfig c;
   c.settings = {{"model", dir.file("nus.pt")}};
-  EXPECT_TRUE(registration_options(c).T_kitti_sensor.isApprox(sensor_mounting("nuscenes")));
+  EXPECT_FALSE(registration_options(c).T_kitti_sensor.has_value());  // resolved with the weights
+  EXPECT_TRUE(HDMNetRegistration(registration_options(c)).T_network_scan().isApprox(sensor_mounting("nuscenes")));
   c.settings["sensor_mounting"] = "kitti";
-  EXPECT_TRUE(registration_options(c).T_kitti_sensor.isApprox(Transform::Identity()));
+  EXPECT_TRUE(registration_options(c).T_kitti_sensor->isApprox(Transform::Identity()));
+  EXPECT_TRUE(HDMNetRegistration(registration_options(c)).T_network_scan().isApprox(Transform::Identity()));
   EXPECT_EQ(shipped_model_name("kitti"), "hdmnet_kitti.pt");
   EXPECT_EQ(shipped_model_name("hdl64e"), "hdmnet_kitti.pt");
   EXPECT_EQ(shipped_model_name("nuscenes"), "hdmnet_hdl32e.pt");

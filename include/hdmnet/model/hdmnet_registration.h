@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,9 +30,9 @@ struct HDMNetRegistrationOptions {
   /// the sensor). With the checkpoint's own axes (metadata "sensor_axes", written by the trainer: kitti, or
   /// nuscenes for a model trained on nuScenes-layout data), the clouds are turned into the axes the network was
   /// trained in and the estimate turned back (T = M^-1 T' M), so the result is in the scans' own frames.
-  /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward); sensor_mounting(
-  /// model_sensor_mounting(model_path)) for the scans of the sensor the model was made for.
-  Transform T_kitti_sensor = Transform::Identity();
+  /// sensor_mounting("nuscenes") for nuScenes' LIDAR_TOP (x right, y forward). Unset: the mounting of the scans of
+  /// the sensor the model was made for (sensor_mounting(model_sensor_mounting(model_path)), read with the weights).
+  std::optional<Transform> T_kitti_sensor;
   /// Passes of the fine layers (HDMNet::forward's fine_passes): 1 as trained; more rerun layers 2 and 1 from their
   /// own estimate (docs/experiments.md "Test-time passes of the fine layers"). 0: the model's own (metadata
   /// kFinePassesMetadataKey, chosen on its simulated validation pairs and stored by `hdmnet calibrate
