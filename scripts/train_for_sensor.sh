@@ -96,13 +96,13 @@ for p in $FINE_PASSES_TRIED; do
     --out "$dest/fine_passes/p$p" --overwrite --threads "$THREADS" --no-progress --title "Simulated $name validation pairs, $p fine passes" > /dev/null
 done
 passes=$(python3 - "$dest/fine_passes" $FINE_PASSES_TRIED <<'PY'
-import json, sys
+import json, math, sys
 folder, tried = sys.argv[1], sys.argv[2:]
 def key(p):
     m = json.load(open(f"{folder}/p{p}/summary.json"))["methods"]["hdmnet"]
-    print(f"  {p} fine passes: recall {m['recall']:.1%}, RTE {m['rte_mean_m']:.3f} m, RRE {m['rre_mean_deg']:.3f} deg",
-          file=sys.stderr)
-    return (-m["recall"], m["rre_mean_deg"])
+    rte, rre = m["rte_mean_m"] or math.nan, m["rre_mean_deg"] or math.nan  # null: no pair registered
+    print(f"  {p} fine passes: recall {m['recall']:.1%}, RTE {rte:.3f} m, RRE {rre:.3f} deg", file=sys.stderr)
+    return (-m["recall"], m["rre_mean_deg"] or math.inf)
 print(min(tried, key=key))
 PY
 )

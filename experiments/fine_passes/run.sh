@@ -54,7 +54,8 @@ for name in $MODELS; do
   chosen_var=CHOSEN_$name
   chosen=${!chosen_var}
   [ -n "$chosen" ] || continue
-  need "$SHARED_DATA/kitti00" SHARED_DATA
+  if [ "$name" = kitti ]; then need "$SHARED_DATA/kitti00_50" SHARED_DATA; else
+    need "$SHARED_DATA/nuscenes_lidar_top" SHARED_DATA; fi
   for p in 1 "$chosen"; do
     if [ "$name" = kitti ]; then
       network "$model" "$p" "$RESULTS/$name/kitti00_50/p$p" --dataset kitti --root "$SHARED_DATA/kitti00_50" \

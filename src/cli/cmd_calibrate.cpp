@@ -1,6 +1,7 @@
 // hdmnet calibrate: the validity threshold of a model, chosen on simulated validation pairs and stored with it; with
 // --verification, the verification's thresholds too (methods/verification.h), measured on the same pairs and on a
 // share of them with the source turned.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -151,11 +152,14 @@ Command add_calibrate_command(CLI::App& app) {
                   "declines as many failures as it can)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
-  sub->add_flag("--verification", a->verification,
-                "Calibrate the verification's thresholds for this model too (overlap, slip, turn, constraint), on "
-                "the same pairs and on every --turned-every-th of them with the source turned by each of --turns");
+  CLI::Option* verification =
+      sub->add_flag("--verification", a->verification,
+                    "Calibrate the verification's thresholds for this model too (overlap, slip, turn, constraint), on "
+                    "the same pairs and on every --turned-every-th of them with the source turned by each of --turns");
   sub->add_option("--turns", a->turns, "Yaws (degrees) the source is turned by for --verification")
       ->delimiter(',')
+      ->check(CLI::Range(-360.0, 360.0))
+      ->needs(verification)
       ->capture_default_str();
   sub->add_option("--verification-tests", a->verification_tests,
                   "The tests whose thresholds --verification chooses (overlap, slip, turn, constraint), the others "
@@ -163,13 +167,16 @@ Command add_calibrate_command(CLI::App& app) {
                   "--max-verified-declined of the successes")
       ->delimiter(',')
       ->check(CLI::IsMember({"auto", "overlap", "slip", "turn", "constraint"}))
+      ->needs(verification)
       ->capture_default_str();
   sub->add_option("--turned-every", a->turned_every, "Every N-th pair is registered turned, for --verification")
       ->check(CLI::PositiveNumber)
+      ->needs(verification)
       ->capture_default_str();
   sub->add_option("--max-verified-declined", a->max_verified_declined,
                   "Share of the good registrations the confidence keeps that the verification may decline")
       ->check(CLI::Range(0.0, 1.0))
+      ->needs(verification)
       ->capture_default_str();
   sub->add_option("--fine-passes", a->fine_passes,
                   "Passes of the fine layers the model runs from now on, stored with it and calibrated with (0: keep "
@@ -181,6 +188,13 @@ Command add_calibrate_command(CLI::App& app) {
 
   return {
       sub, [a] {
+        const auto& tests = a->verification_tests;
+        if (tests.size() > 1 && std::find(tests.begin(), tests.end(), "auto") != tests.end())
+          throw Error("calibrate: --verification-tests auto stands alone (or name the tests)");
+        std::vector<double> yaws = a->turns;
+        std::sort(yaws.begin(), yaws.end());
+        if (std::adjacent_find(yaws.begin(), yaws.end()) != yaws.end())
+          throw Error("calibrate: --turns names a yaw twice");
         configure_libraries(a->o.threads);
         const std::string model = resolve_model(a->model);
         if (model.empty()) throw Error("calibrate: no model given and no shipped model found");
@@ -237,6 +251,11 @@ Command add_calibrate_command(CLI::App& app) {
           write_file_atomically(verification_path, v.dump(2) + "\n");
           std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());
         }
+        if (!a->verification && !model::model_metadata_numbers(a->out_model, model::kVerificationMetadataKey).empty())
+          std::fprintf(stderr,
+                       "calibrate: warning: %s keeps the verification thresholds it had, chosen with its earlier "
+                       "calibration; choose them again with --verification\n",
+                       a->out_model.c_str());
         std::printf("%s\n", report.table_markdown.c_str());
         std::printf("min_confidence = %.6g: %s\n", c.min_confidence, description);
         std::printf("accept_confidence = %.6g: the median confidence of the successes (the robust mode's bar)\n",

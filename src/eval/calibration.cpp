@@ -133,9 +133,13 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
     turns.push_back(r->turn_ratio);
     constraints.push_back(r->constraint);
   }
-  const auto just_above = [](std::vector<double> v) {  // a max_ threshold declines values >= it: keep the pick
+  // A max_ threshold declines values >= it: each pick's next value up keeps the pick. Loosest first (+inf), as 0
+  // is the first overlap and constraint candidate: among equally good choices the first found, the loosest, wins,
+  // so that a test which catches nothing declines nothing on new scans either.
+  const auto just_above = [](std::vector<double> v) {
     for (double& x : v) x = std::nextafter(x, std::numeric_limits<double>::infinity());
     v.push_back(std::numeric_limits<double>::infinity());
+    std::reverse(v.begin(), v.end());
     return v;
   };
   const auto with_zero = [](std::vector<double> v) {
@@ -199,9 +203,9 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
           c.min_constraint = c_values[ci];
         }
   if (!found) {
-    // The fixed thresholds alone decline more than the budget: keep them, the chosen tests neutral (0 is the first
-    // overlap and constraint candidate, +inf the last slip and turn one), and say what that declines.
-    const std::size_t si = s_sets.size() - 1, ti = t_sets.size() - 1;
+    // The fixed thresholds alone decline more than the budget: keep them, the chosen tests neutral (the first
+    // candidate of each: 0, or +inf), and say what that declines.
+    const std::size_t si = 0, ti = 0;
     c.min_overlap = o_values.front();
     c.max_slip_ratio = s_values[si];
     c.max_turn_ratio = t_values[ti];

@@ -356,6 +356,12 @@ TEST(ValidityFlag, TheVerificationsThresholdsCatchTheFailuresTheSuccessesLeaveRo
   EXPECT_EQ(strict.failures_valid, 2u);
   EXPECT_EQ(strict.successes_declined, 0u);
 
+  // Without B, nothing fails the slip test: it declines nothing (the loosest of the equally good thresholds).
+  std::vector<PairRecord> no_slip = r;
+  no_slip[101].slip_ratio = 0.7;
+  no_slip[101].overlap = 0.25;  // caught by the overlap test instead
+  EXPECT_TRUE(std::isinf(calibrate_verification(no_slip, "m", {}, 0.01).max_slip_ratio));
+
   // Only the overlap chosen, the slip test fixed at 1.0 (catches B), the turn test fixed at none (C stays valid).
   VerificationCalibration fixed;
   fixed.max_slip_ratio = 1.0;
