@@ -24,36 +24,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The tests whose shipped threshold (`shipped`) alone declines more than `budget` of the model's successes that its
-// confidence keeps: the ones this model's scans measure differently (on 32-beam scans, the overlap and the slip ratio).
-std::vector<std::string> tests_beyond_budget(const std::vector<PairRecord>& records, const SuccessCriteria& criteria,
-                                             double min_confidence, const VerificationCalibration& shipped,
-                                             double budget) {
-  std::size_t kept = 0, overlap = 0, slip = 0, turn = 0, constraint = 0;
-  for (const PairRecord& r : records) {
-    if (r.method != "hdmnet" || !r.has_estimate || r.confidence < min_confidence) continue;
-    if (!(r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg)) continue;
-    ++kept;
-    overlap += r.overlap < shipped.min_overlap;
-    slip += r.slip_ratio >= shipped.max_slip_ratio;
-    turn += r.turn_ratio >= shipped.max_turn_ratio;
-    constraint += r.constraint < shipped.min_constraint;
-  }
-  std::vector<std::string> tests;
-  const auto add = [&](const char* name, std::size_t declined) {
-    if (static_cast<double>(declined) > budget * static_cast<double>(kept)) tests.emplace_back(name);
-  };
-  add("overlap", overlap);
-  add("slip", slip);
-  add("turn", turn);
-  add("constraint", constraint);
-  return tests;
-}
-
 // The verification's thresholds for the model of `base` (evaluated with verify=measure into base.out_dir, its
 // records `records`): the same pairs again, every `turned_every`-th with the source turned by each of `turns`, into
 // base.out_dir/turned_YAW, then calibrate_verification over all of them for the tests named in `tests` ("auto":
-// tests_beyond_budget), the others at the shipped thresholds (VerificationOptions::calibrated). Returns the metadata
+// tests_misfitting), the others at the shipped thresholds (VerificationOptions::calibrated). Returns the metadata
 // object (a threshold that declines nothing is left out: JSON holds no infinity).
 nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::vector<PairRecord> records,
                                                  double min_confidence, const std::vector<double>& turns,
@@ -80,7 +54,7 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
   fixed.min_constraint = shipped.min_constraint;
   const std::vector<std::string> chosen_tests =
       tests == std::vector<std::string>{"auto"}
-          ? tests_beyond_budget(records, base.criteria, min_confidence, fixed, max_declined)
+          ? tests_misfitting(records, "hdmnet", base.criteria, min_confidence, fixed, max_declined)
           : tests;
   const VerificationCalibration v =
       calibrate_verification(records, "hdmnet", base.criteria, min_confidence, max_declined, chosen_tests, fixed);

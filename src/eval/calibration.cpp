@@ -4,12 +4,27 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <string>
 
 #include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/viz/plot.h"
 
 namespace hdmnet {
+
+namespace {
+
+// Each test as VerificationOptions applies it: whether record r fails it at threshold t (NaN never fails).
+bool fails_overlap(const PairRecord& r, double t) { return r.overlap < t; }
+bool fails_slip(const PairRecord& r, double t) { return r.slip_ratio >= t; }
+bool fails_turn(const PairRecord& r, double t) { return r.turn_ratio >= t; }
+bool fails_constraint(const PairRecord& r, double t) { return r.constraint < t; }
+
+bool meets(const SuccessCriteria& criteria, const PairRecord& r) {
+  return r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg;
+}
+
+}  // namespace
 
 ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria, double max_success_declined) {
@@ -18,8 +33,7 @@ ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& re
   std::vector<std::pair<double, bool>> scored;  // (confidence, success)
   for (const auto& r : records) {
     if (r.method != method || !r.has_estimate || !std::isfinite(r.confidence)) continue;
-    const bool success = r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg;
-    scored.emplace_back(r.confidence, success);
+    scored.emplace_back(r.confidence, meets(criteria, r));
   }
   if (scored.empty()) throw Error("calibrate: no record of '" + method + "' with an estimate and a confidence");
   std::sort(scored.begin(), scored.end());
@@ -95,6 +109,29 @@ std::vector<double> quantile_candidates(std::vector<double> good, double low, do
 
 }  // namespace
 
+std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
+                                          const SuccessCriteria& criteria, double min_confidence,
+                                          const VerificationCalibration& thresholds, double max_success_declined) {
+  std::size_t kept = 0, overlap = 0, slip = 0, turn = 0, constraint = 0;
+  for (const PairRecord& r : records) {
+    if (r.method != method || !r.has_estimate || r.confidence < min_confidence || !meets(criteria, r)) continue;
+    ++kept;
+    overlap += fails_overlap(r, thresholds.min_overlap);
+    slip += fails_slip(r, thresholds.max_slip_ratio);
+    turn += fails_turn(r, thresholds.max_turn_ratio);
+    constraint += fails_constraint(r, thresholds.min_constraint);
+  }
+  std::vector<std::string> tests;
+  const auto add = [&](const char* name, std::size_t declined) {
+    if (static_cast<double>(declined) > max_success_declined * static_cast<double>(kept)) tests.emplace_back(name);
+  };
+  add("overlap", overlap);
+  add("slip", slip);
+  add("turn", turn);
+  add("constraint", constraint);
+  return tests;
+}
+
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria, double min_confidence,
                                                double max_success_declined, const std::vector<std::string>& tests,
@@ -115,15 +152,8 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   if (rows.empty()) throw Error("calibrate: no record of '" + method + "' with an estimate");
   if (!measured)
     throw Error("calibrate: the records of '" + method + "' hold no verification measurements (verify=measure)");
-  const auto success = [&](const PairRecord& r) {
-    return r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg;
-  };
-  // Each test as VerificationOptions applies it: whether the record fails it at threshold t (NaN never fails).
-  using Test = std::function<bool(const PairRecord&, double)>;
-  const Test fails_overlap = [](const PairRecord& r, double t) { return r.overlap < t; };
-  const Test fails_slip = [](const PairRecord& r, double t) { return r.slip_ratio >= t; };
-  const Test fails_turn = [](const PairRecord& r, double t) { return r.turn_ratio >= t; };
-  const Test fails_constraint = [](const PairRecord& r, double t) { return r.constraint < t; };
+  const auto success = [&](const PairRecord& r) { return meets(criteria, r); };
+  using Test = bool (*)(const PairRecord&, double);
 
   std::vector<double> overlaps, slips, turns, constraints;  // of the successes
   for (const PairRecord* r : rows) {

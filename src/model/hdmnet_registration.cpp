@@ -66,9 +66,15 @@ std::string shipped_model_name(const std::string& sensor) {
   return "hdmnet_" + sensor + ".pt";
 }
 
+namespace {
+// The mounting of the scans a checkpoint was trained for: its metadata "sensor_mounting", kitti when absent.
+std::string mounting_in(const nlohmann::json& metadata) {
+  return metadata.value("sensor_mounting", std::string("kitti"));
+}
+}  // namespace
+
 std::string model_sensor_mounting(const std::string& path) {
-  if (path.empty()) return "kitti";
-  return read_checkpoint_info(path).metadata.value("sensor_mounting", std::string("kitti"));
+  return path.empty() ? "kitti" : mounting_in(read_checkpoint_info(path).metadata);
 }
 
 std::map<std::string, double> model_metadata_numbers(const std::string& path, const std::string& key) {
@@ -190,8 +196,7 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
   }
   const std::string axes = m.info.metadata.value("sensor_axes", std::string("kitti"));
   const Transform T_kitti_sensor =
-      options.T_kitti_sensor ? *options.T_kitti_sensor
-                             : sensor_mounting(m.info.metadata.value("sensor_mounting", std::string("kitti")));
+      options.T_kitti_sensor ? *options.T_kitti_sensor : sensor_mounting(mounting_in(m.info.metadata));
   m.T_network_scan = sensor_mounting(axes).inverse() * T_kitti_sensor;
   m.mounted = !m.T_network_scan.isApprox(Transform::Identity(), 1e-12);
   if (m.info.metadata.contains("sensor")) {

@@ -35,6 +35,13 @@ hdmnet::Transform listed_pair(const std::string& list, const std::string& source
   return hdmnet::Transform::Identity();
 }
 
+// `hdmnet register ARGS --json`: its JSON object, after checking that it exited 0.
+nlohmann::json register_json(const std::string& args) {
+  const CliRun r = run("register " + args + " --json");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return nlohmann::json::parse(r.output.substr(r.output.find('{')));
+}
+
 // `register --json`'s T_target_source.
 hdmnet::Transform transform_of(const nlohmann::json& j) {
   hdmnet::Transform T;
@@ -178,9 +185,7 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
   const std::string velo = root + "/sequences/00/velodyne/";
   const hdmnet::Transform T_gt = listed_pair(root + "/pairs_refined/00.txt", "000010", "000000");
   auto error_of = [&](const std::string& extra) {
-    const CliRun r = run("register " + velo + "000010.bin " + velo + "000000.bin --json" + extra);
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    const auto j = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+    const auto j = register_json(velo + "000010.bin " + velo + "000000.bin" + extra);
     EXPECT_TRUE(j["trained"].get<bool>());
     return hdmnet::evaluate_pair(transform_of(j), T_gt);
   };
@@ -203,9 +208,7 @@ TEST(Cli, SensorPicksTheModelForItAndAScanOfAnotherSensorIsSaidToBe) {
   const std::string velo = root + "/sequences/91/velodyne/";
   const hdmnet::Transform T_gt = listed_pair(root + "/pairs/91.txt", "000000", "000002");
   auto json_of = [&](const std::string& extra) {
-    const CliRun r = run("register " + velo + "000000.bin " + velo + "000002.bin --json" + extra);
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return nlohmann::json::parse(r.output.substr(r.output.find('{')));
+    return register_json(velo + "000000.bin " + velo + "000002.bin" + extra);
   };
   const auto j = json_of(" --sensor nuscenes");
   EXPECT_NE(j["model"].get<std::string>().find("hdmnet_hdl32e.pt"), std::string::npos);

@@ -372,6 +372,16 @@ TEST(ValidityFlag, TheVerificationsThresholdsCatchTheFailuresTheSuccessesLeaveRo
   EXPECT_GT(overlap_only.min_overlap, 0.20);
   EXPECT_THROW(calibrate_verification(r, "m", {}, 0.01, 0.02, {"overlap", "spin"}), Error);
 
+  // Which tests misfit: of the 100 kept successes, overlap < 0.65 declines 13 (0.6000 ... 0.6468) and turn >= 0.5
+  // declines 59 (from 0.30 + 0.0049 * 41); slip >= 2 and constraint < 0 decline none. E (below the confidence
+  // threshold) and the failures do not count.
+  VerificationCalibration misfit;
+  misfit.min_overlap = 0.65;
+  misfit.max_slip_ratio = 2;
+  misfit.max_turn_ratio = 0.5;
+  EXPECT_EQ(tests_misfitting(r, "m", {}, 0.01, misfit, 0.02), (std::vector<std::string>{"overlap", "turn"}));
+  EXPECT_EQ(tests_misfitting(r, "m", {}, 0.01, misfit, 0.6), std::vector<std::string>{});
+
   // Unmeasured records, or none of the method: errors.
   std::vector<PairRecord> plain = {scored("a", 0.1, 0.5), scored("b", 5.0, 0.5)};
   EXPECT_THROW(calibrate_verification(plain, "m", {}, 0.0), Error);

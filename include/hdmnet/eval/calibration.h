@@ -53,6 +53,14 @@ struct VerificationCalibration {
   std::size_t successes_declined = 0;  ///< of those, declined by the tests
 };
 
+/// The tests ("overlap", "slip", "turn", "constraint") whose threshold in `thresholds`, alone, declines more than
+/// `max_success_declined` of `method`'s successes that its confidence keeps (confidence >= min_confidence): the ones
+/// a model's scans measure differently from those the thresholds were chosen on (`hdmnet calibrate
+/// --verification-tests auto` recalibrates them; on 32-beam scans, the overlap and the slip ratio).
+std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
+                                          const SuccessCriteria& criteria, double min_confidence,
+                                          const VerificationCalibration& thresholds, double max_success_declined);
+
 /// Chooses the thresholds that leave the fewest failures valid while the tests decline at most
 /// `max_success_declined` of the successes the confidence keeps (confidence >= min_confidence); ties go to fewer
 /// successes declined. Candidates are the successes' own values near the ends of their ranges (the lowest 5% of
