@@ -231,41 +231,38 @@ def test_four_python_threads_sharing_a_registration_give_the_serial_results():
             assert got.message == expected.message, (t, j)
 
 
-def test_real_kitti_pair_with_the_shipped_model():
+def first_listed_pair(dataset, pairs_dir, sequence):
+    """The source and target scans and T_target_source of the first pair in a shared real set's pair list (skips the
+    test when the project's shared data is absent)."""
     shared = os.environ.get("HDMNET_SHARED_DIR", os.path.join(HERE, "..", "..", "..", "shared"))
-    root = os.path.join(shared, "data", "kitti00")
+    root = os.path.join(shared, "data", dataset)
     if not os.path.isdir(root):
         pytest.skip(f"{root} is absent (the project's shared data)")
-    if not hdmnet.shipped_model():
-        pytest.skip("no shipped model in this build")
-    line = open(os.path.join(root, "pairs_refined", "00.txt")).read().split("\n")[0].split()
+    line = open(os.path.join(root, pairs_dir, f"{sequence}.txt")).read().split("\n")[0].split()
     # A pair line: source frame, target frame, then the 3x4 row-major T_target_source (kitti00/README.md).
-    src, tgt = int(line[0]), int(line[1])
     T_gt = np.eye(4)
     T_gt[:3, :] = np.array([float(v) for v in line[2:14]]).reshape(3, 4)
-    velo = os.path.join(root, "sequences", "00", "velodyne")
-    r = hdmnet.register(hdmnet.read_point_cloud(os.path.join(velo, f"{src:06d}.bin")),
-                        hdmnet.read_point_cloud(os.path.join(velo, f"{tgt:06d}.bin")), refine="icp")
+    velo = os.path.join(root, "sequences", sequence, "velodyne")
+    src, tgt = (hdmnet.read_point_cloud(os.path.join(velo, f"{int(f):06d}.bin")) for f in line[:2])
+    return src, tgt, T_gt
+
+
+def test_real_kitti_pair_with_the_shipped_model():
+    src, tgt, T_gt = first_listed_pair("kitti00", "pairs_refined", "00")
+    if not hdmnet.shipped_model():
+        pytest.skip("no shipped model in this build")
+    r = hdmnet.register(src, tgt, refine="icp")
     rte, rre = errors(r.T_target_source, T_gt)
     assert r.valid and rte < 2.0 and rre < 5.0, (rte, rre)  # the benchmark's success criterion
     assert r.verification["passed"] == 1.0 and r.verification["overlap"] > 0.5, r.verification
 
 
 def test_the_model_for_a_sensor_registers_its_scans_in_their_own_axes_and_warns_about_others():
-    shared = os.environ.get("HDMNET_SHARED_DIR", os.path.join(HERE, "..", "..", "..", "shared"))
-    root = os.path.join(shared, "data", "nuscenes_lidar_top")
-    if not os.path.isdir(root):
-        pytest.skip(f"{root} is absent (the project's shared data)")
+    src, tgt, T_gt = first_listed_pair("nuscenes_lidar_top", "pairs", "91")
     model = hdmnet.shipped_model("nuscenes")
     if not model:
         pytest.skip("no shipped HDL-32E model in this build")
     assert model.endswith("hdmnet_hdl32e.pt") and hdmnet.shipped_model("vlp16") == ""
-    line = open(os.path.join(root, "pairs", "91.txt")).read().split("\n")[0].split()
-    T_gt = np.eye(4)
-    T_gt[:3, :] = np.array([float(v) for v in line[2:14]]).reshape(3, 4)
-    velo = os.path.join(root, "sequences", "91", "velodyne")
-    src = hdmnet.read_point_cloud(os.path.join(velo, f"{int(line[0]):06d}.bin"))
-    tgt = hdmnet.read_point_cloud(os.path.join(velo, f"{int(line[1]):06d}.bin"))
     r = hdmnet.register(src, tgt, model=model)  # no mounting given: the model's own (LIDAR_TOP, x right)
     rte, rre = errors(r.T_target_source, T_gt)
     assert rte < 2.0 and rre < 5.0 and r.warning == "", (rte, rre, r.warning)
