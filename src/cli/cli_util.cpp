@@ -2,8 +2,11 @@
 
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <vector>
 
@@ -61,6 +64,40 @@ std::string resolve_sensor_model(const std::string& sensor) {
   throw Error("--sensor " + sensor + ": no model for it is shipped (" + model::shipped_model_name(sensor) +
               "; shipped: " + (list.empty() ? "none" : list) +
               "); make one with scripts/train_for_sensor.sh and give it with --model");
+}
+
+std::string with_flags(const std::string& message, const CLI::App& command) {
+  // Fields whose flag is not --NAME.
+  static const std::map<std::string, std::string> kFlagOf = {
+      {"out_dir", "--out"},
+      {"model_path", "--model"},
+      {"init_checkpoint", "--init"},
+      {"val_data", "--val-sequences"},
+      {"double_matching", "--no-double-matching"},
+      {"sparse_to_denser", "--no-sparse-to-denser"},
+      {"feature_similarity", "--no-feature-similarity"},
+      {"mask", "--no-mask"},
+      {"hregnet_mode", "--hregnet"},
+  };
+  std::string out;
+  std::size_t pos = 0;
+  while (true) {
+    const std::size_t open = message.find('`', pos);
+    const std::size_t close = open == std::string::npos ? open : message.find('`', open + 1);
+    if (close == std::string::npos) break;
+    const std::string name = message.substr(open + 1, close - open - 1);
+    std::string flag;
+    if (const auto it = kFlagOf.find(name); it != kFlagOf.end()) {
+      flag = it->second;
+    } else if (!name.empty() && name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos) {
+      flag = "--" + name;
+      std::replace(flag.begin(), flag.end(), '_', '-');
+    }
+    const bool is_flag = !flag.empty() && command.get_option_no_throw(flag) != nullptr;
+    out += message.substr(pos, open - pos) + (is_flag ? flag : message.substr(open, close - open + 1));
+    pos = close + 1;
+  }
+  return out + message.substr(pos);
 }
 
 }  // namespace hdmnet::cli

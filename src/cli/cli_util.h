@@ -4,6 +4,10 @@
 #include <optional>
 #include <string>
 
+namespace CLI {
+class App;
+}
+
 namespace hdmnet::cli {
 
 /// The project's shared/ folder: $HDMNET_SHARED_DIR, else ../shared from the working directory, else the one
@@ -18,5 +22,11 @@ std::string resolve_model(const std::string& given);
 /// The shipped model for a sensor (`--sensor`: a profile name, or kitti / nuscenes), found as resolve_model finds
 /// the shipped one; Error naming the shipped models when there is none for it.
 std::string resolve_sensor_model(const std::string& sensor);
+
+/// A library message as a command-line user reads it. The library names the options of a call by their fields in
+/// backquotes (`out_dir`, `overwrite`); each one that `command` has as a flag becomes the flag (--out,
+/// --overwrite): --NAME with dashes for underscores, or the flag of the few fields named otherwise. Other
+/// backquoted text stays as it is.
+std::string with_flags(const std::string& message, const CLI::App& command);
 
 }  // namespace hdmnet::cli

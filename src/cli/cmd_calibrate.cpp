@@ -46,12 +46,7 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
     auto turned = read_pairs_csv((fs::path(t.out_dir) / "pairs.csv").string()).records;
     records.insert(records.end(), turned.begin(), turned.end());
   }
-  const VerificationOptions shipped = VerificationOptions::calibrated();
-  VerificationCalibration fixed;
-  fixed.min_overlap = shipped.min_overlap;
-  fixed.max_slip_ratio = shipped.max_slip_ratio;
-  fixed.max_turn_ratio = shipped.max_turn_ratio;
-  fixed.min_constraint = shipped.min_constraint;
+  const VerificationThresholds fixed = VerificationOptions::calibrated();
   const std::vector<std::string> chosen_tests =
       tests == std::vector<std::string>{"auto"}
           ? tests_misfitting(records, "hdmnet", base.criteria, min_confidence, fixed, max_declined)
@@ -79,10 +74,8 @@ nlohmann::json calibrate_verification_thresholds(const EvalOptions& base, std::v
                       {"calibrated_tests", chosen_tests},
                       {"data", base.data.root + " " + base.data.sequences},
                       {"description", description}};
-  if (v.min_overlap > 0) j["min_overlap"] = v.min_overlap;
-  if (std::isfinite(v.max_slip_ratio)) j["max_slip_ratio"] = v.max_slip_ratio;
-  if (std::isfinite(v.max_turn_ratio)) j["max_turn_ratio"] = v.max_turn_ratio;
-  if (v.min_constraint > 0) j["min_constraint"] = v.min_constraint;
+  for (const VerificationThreshold& th : kVerificationThresholds)
+    if (v.*th.value != VerificationThresholds{}.*th.value) j[th.name] = v.*th.value;
   return j;
 }
 

@@ -66,15 +66,17 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
-  try {
-    for (const auto& command : commands)
-      if (command.app->parsed()) return command.run();
-  } catch (const hdmnet::Error& e) {
-    std::cerr << "hdmnet: error: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "hdmnet: internal error: " << e.what() << "\n";
-    return 2;
+  for (const auto& command : commands) {
+    if (!command.app->parsed()) continue;
+    try {
+      return command.run();
+    } catch (const hdmnet::Error& e) {  // the library names options by their fields: show them as this command's flags
+      std::cerr << "hdmnet: error: " << hdmnet::cli::with_flags(e.what(), *command.app) << "\n";
+      return 1;
+    } catch (const std::exception& e) {
+      std::cerr << "hdmnet: internal error: " << e.what() << "\n";
+      return 2;
+    }
   }
   return 0;
 }

@@ -19,7 +19,7 @@ PairError evaluate_pair(const Transform& T_est, const Transform& T_gt, const Suc
   PairError e;
   e.rte_m = rte_m(T_est, T_gt);
   e.rre_deg = rre_deg(T_est, T_gt);
-  e.success = e.rte_m < criteria.max_rte_m && e.rre_deg < criteria.max_rre_deg;
+  e.success = criteria.met(e.rte_m, e.rre_deg);
   return e;
 }
 

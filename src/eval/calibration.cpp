@@ -20,9 +20,7 @@ bool fails_slip(const PairRecord& r, double t) { return r.slip_ratio >= t; }
 bool fails_turn(const PairRecord& r, double t) { return r.turn_ratio >= t; }
 bool fails_constraint(const PairRecord& r, double t) { return r.constraint < t; }
 
-bool meets(const SuccessCriteria& criteria, const PairRecord& r) {
-  return r.rte_m < criteria.max_rte_m && r.rre_deg < criteria.max_rre_deg;
-}
+bool meets(const SuccessCriteria& criteria, const PairRecord& r) { return criteria.met(r.rte_m, r.rre_deg); }
 
 }  // namespace
 
@@ -111,7 +109,7 @@ std::vector<double> quantile_candidates(std::vector<double> good, double low, do
 
 std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
                                           const SuccessCriteria& criteria, double min_confidence,
-                                          const VerificationCalibration& thresholds, double max_success_declined) {
+                                          const VerificationThresholds& thresholds, double max_success_declined) {
   std::size_t kept = 0, overlap = 0, slip = 0, turn = 0, constraint = 0;
   for (const PairRecord& r : records) {
     if (r.method != method || !r.has_estimate || r.confidence < min_confidence || !meets(criteria, r)) continue;
@@ -135,12 +133,13 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
                                                const SuccessCriteria& criteria, double min_confidence,
                                                double max_success_declined, const std::vector<std::string>& tests,
-                                               const VerificationCalibration& fixed) {
+                                               const VerificationThresholds& fixed) {
   if (!(max_success_declined >= 0 && max_success_declined <= 1))
     throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
   const auto chosen = [&](const char* name) { return std::find(tests.begin(), tests.end(), name) != tests.end(); };
   for (const std::string& t : tests)
-    if (t != "overlap" && t != "slip" && t != "turn" && t != "constraint")
+    if (std::none_of(kVerificationThresholds.begin(), kVerificationThresholds.end(),
+                     [&](const VerificationThreshold& th) { return t == th.test; }))
       throw Error("calibrate: unknown verification test '" + t + "' (known: overlap, slip, turn, constraint)");
   std::vector<const PairRecord*> rows;
   bool measured = false;

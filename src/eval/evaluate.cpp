@@ -40,11 +40,11 @@ int resolved_gap(const DatasetOptions& o) {  // the data library's default, not 
 using namespace eval_detail;  // the helpers the run shares (eval_internal.h)
 
 std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
-  if (o.root.empty()) throw Error("the dataset root (--root) is required");
-  if (!fs::is_directory(o.root)) throw FileError(o.root, "no such dataset folder (--root)");
+  if (o.root.empty()) throw Error("the dataset root (`root`) is required");
+  if (!fs::is_directory(o.root)) throw FileError(o.root, "no such dataset folder (`root`)");
   if (!o.pairs_dir.empty() && !fs::is_directory(o.pairs_dir))
-    throw FileError(o.pairs_dir, "no such pair-list folder (--pairs-dir)");
-  if (o.gap < 0) throw Error("--gap must be positive, got " + std::to_string(o.gap));
+    throw FileError(o.pairs_dir, "no such pair-list folder (`pairs_dir`)");
+  if (o.gap < 0) throw Error("`gap` must be positive, got " + std::to_string(o.gap));
   // The data library's readers (include/hdmnet/data/dataset.h) do the work; this names the source in messages.
   DatasetSpec spec;
   spec.format = parse_dataset_format(o.dataset);
@@ -76,7 +76,7 @@ std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
 std::pair<int, int> parse_shard(const std::string& text) {
   const auto slash = text.find('/');
   auto bad = [&] {
-    throw Error("--shard must be I/N with 0 <= I < N (0-based, e.g. 0/4 ... 3/4), got '" + text + "'");
+    throw Error("`shard` must be I/N with 0 <= I < N (0-based, e.g. 0/4 ... 3/4), got '" + text + "'");
   };
   if (slash == std::string::npos) bad();
   try {
@@ -249,7 +249,7 @@ const char* const kOutputs[] = {"pairs.csv",      "summary.json",   "table.md", 
 EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const std::string& out_dir,
                              bool allow_partial) {
   if (shard_dirs.empty()) throw Error("eval-merge: no shard folders given");
-  if (out_dir.empty()) throw Error("eval-merge: no output folder given (--out)");
+  if (out_dir.empty()) throw Error("eval-merge: no output folder given (`out_dir`)");
   const auto identity_keys = {"shard", "num_pairs_shard", "threads", "title", "out_dir", "hdmnet_version", "dataset"};
   json first;
   std::vector<std::string> methods;
@@ -294,7 +294,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
     if (kept != expected * methods.size() && !allow_partial)
       throw Error("eval-merge: shard " + std::to_string(index) + "/" + std::to_string(n) + " in " + dir +
                   " is incomplete (" + std::to_string(kept) + " of " + std::to_string(expected * methods.size()) +
-                  " records): resume it with the same command, or pass --allow-partial");
+                  " records): resume it with the same command, or pass `allow_partial`");
     pairs += expected;
   }
   if (static_cast<int>(indices.size()) != count && !allow_partial) {
@@ -302,7 +302,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
     for (int i = 0; i < count; ++i)
       if (!indices.count(i)) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
     throw Error("eval-merge: shards missing: " + missing + " of " + std::to_string(count) +
-                " (pass --allow-partial to merge what is there)");
+                " (pass `allow_partial` to merge what is there)");
   }
 
   fs::create_directories(out_dir);
@@ -338,7 +338,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
 EvalReport compare_evaluations(const std::vector<ComparedRun>& runs, const std::string& method,
                                const std::string& out_dir, const std::string& title) {
   if (runs.size() < 2) throw Error("eval-compare: give at least two run folders");
-  if (out_dir.empty()) throw Error("eval-compare: no output folder given (--out)");
+  if (out_dir.empty()) throw Error("eval-compare: no output folder given (`out_dir`)");
   // Runs compare only over the same pairs, judged by the same criteria: everything but the methods, their options
   // and the bookkeeping must agree.
   const auto bookkeeping = {"methods", "method_labels", "method_options", "threads",

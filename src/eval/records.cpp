@@ -256,7 +256,7 @@ PairsCsvAppender::PairsCsvAppender(const std::string& path) : path_(path) {
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     ::close(fd_);
     fd_ = -1;
-    throw FileError(path, "another hdmnet process is writing this file (it is locked); use another --out");
+    throw FileError(path, "another hdmnet process is writing this file (it is locked); use another `out_dir`");
   }
   try {
     PairsCsvContent content = read_pairs_csv(path);
@@ -342,7 +342,7 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
     for (const PairRecord* r : sorted) {
       if (r->method != s.method) continue;
       PairError e = to_pair_error(*r);
-      e.success = r->valid && e.rte_m < criteria.max_rte_m && e.rre_deg < criteria.max_rre_deg;
+      e.success = r->valid && criteria.met(e.rte_m, e.rre_deg);
       errors.push_back(e);
       if (const auto slash = r->id.find('/'); slash != std::string::npos && slash > 0) {
         auto& g = by_sequence[r->id.substr(0, slash)];
@@ -352,7 +352,7 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
       }
       (r->valid ? s.valid : s.failed)++;
       if (r->has_estimate && std::isfinite(r->rte_m) && std::isfinite(r->rre_deg)) {
-        const bool failure = !(r->rte_m < criteria.max_rte_m && r->rre_deg < criteria.max_rre_deg);
+        const bool failure = !criteria.met(r->rte_m, r->rre_deg);
         ++s.flag.estimates;
         s.flag.failures += failure;
         s.flag.declined += !r->valid;

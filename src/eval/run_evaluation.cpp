@@ -27,14 +27,14 @@ using eval_detail::json;
 namespace {
 
 void check_options(const EvalOptions& o) {
-  if (o.methods.empty()) throw Error("no methods given (--methods)");
-  if (o.out_dir.empty()) throw Error("no output folder given (--out)");
-  if (o.threads < 1) throw Error("--threads must be >= 1, got " + std::to_string(o.threads));
+  if (o.methods.empty()) throw Error("no methods given (`methods`)");
+  if (o.out_dir.empty()) throw Error("no output folder given (`out_dir`)");
+  if (o.threads < 1) throw Error("`threads` must be >= 1, got " + std::to_string(o.threads));
   if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
     throw Error("invalid shard " + std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count));
   std::set<std::string> seen;
   for (const auto& m : o.methods)
-    if (!seen.insert(m).second) throw Error("method '" + m + "' is listed twice in --methods");
+    if (!seen.insert(m).second) throw Error("method '" + m + "' is listed twice in `methods`");
 }
 
 // METHOD.KEY=VALUE by method. A key must name a selected method: "ransac.max_iterations=..." without ransac is a
@@ -47,7 +47,7 @@ std::map<std::string, std::map<std::string, std::string>> settings_by_method(con
       throw Error("method option '" + key + "' must be METHOD.KEY=VALUE (e.g. ransac.max_iterations=50000)");
     const std::string method = key.substr(0, dot);
     if (std::find(o.methods.begin(), o.methods.end(), method) == o.methods.end())
-      throw Error("method option '" + key + "' is for '" + method + "', which is not among --methods");
+      throw Error("method option '" + key + "' is for '" + method + "', which is not among `methods`");
     settings[method][key.substr(dot + 1)] = value;
   }
   return settings;
@@ -152,9 +152,9 @@ void prepare_out_dir(const EvalOptions& o, const json& options) {
                                              "method_options." + m + ".");
     if (!diff.empty())
       throw Error(o.out_dir + " holds a run with other options (" + diff +
-                  "): use another --out, or --overwrite to start afresh");
+                  "): use another `out_dir`, or `overwrite` to start afresh");
   } else if (fs::exists(out / "pairs.csv")) {
-    throw Error(o.out_dir + " has a pairs.csv but no options.json: use another --out, or --overwrite");
+    throw Error(o.out_dir + " has a pairs.csv but no options.json: use another `out_dir`, or `overwrite`");
   }
   write_file_atomically(options_path, options.dump(2) + "\n");
 }

@@ -196,15 +196,9 @@ void verify_result(RegistrationResult& r, const PointCloud& source, const PointC
 VerificationOptions VerificationOptions::for_model(const std::string& model_path) {
   const auto t = model::model_metadata_numbers(model_path, model::kVerificationMetadataKey);
   if (t.empty()) return calibrated();
-  const auto value = [&](const char* name, double none) {
-    const auto it = t.find(name);
-    return it == t.end() ? none : it->second;
-  };
   VerificationOptions o;  // a threshold the model leaves out declines nothing
-  o.min_overlap = value("min_overlap", o.min_overlap);
-  o.max_slip_ratio = value("max_slip_ratio", o.max_slip_ratio);
-  o.max_turn_ratio = value("max_turn_ratio", o.max_turn_ratio);
-  o.min_constraint = value("min_constraint", o.min_constraint);
+  for (const VerificationThreshold& th : kVerificationThresholds)
+    if (const auto it = t.find(th.name); it != t.end()) o.*th.value = it->second;
   return o;
 }
 
@@ -213,10 +207,8 @@ bool read_verification(MethodConfig& c, VerificationOptions& o) {
   if (mode != "on" && mode != "measure" && mode != "off")
     throw Error("method option 'verify' must be on, measure or off, got '" + mode + "'");
   o = mode == "on" ? VerificationOptions::for_model(c.get_string("model", "")) : VerificationOptions();
-  o.min_overlap = c.get_double("verify_min_overlap", o.min_overlap);
-  o.min_constraint = c.get_double("verify_min_constraint", o.min_constraint);
-  o.max_slip_ratio = c.get_double("verify_max_slip_ratio", o.max_slip_ratio);
-  o.max_turn_ratio = c.get_double("verify_max_turn_ratio", o.max_turn_ratio);
+  for (const VerificationThreshold& th : kVerificationThresholds)
+    o.*th.value = c.get_double(std::string("verify_") + th.name, o.*th.value);
   o.seed = c.seed;
   o.num_threads = c.num_threads;
   return mode != "off";

@@ -103,7 +103,7 @@ namespace {
 std::string describe_text(const std::string& path, bool trained) {
   if (!trained)
     return std::string("RANDOM WEIGHTS (") + (path.empty() ? "no trained model found" : path) +
-           "): estimates are meaningless until a trained model is given with --model";
+           "): its estimates are meaningless until it is given a trained model";
   return "trained model " + path;
 }
 }  // namespace

@@ -34,7 +34,7 @@ void make_dirs(const fs::path& p) {
 void remove_path(const fs::path& p) {
   std::error_code ec;
   fs::remove_all(p, ec);
-  if (ec) throw FileError(p.string(), "cannot remove (for --overwrite): " + ec.message());
+  if (ec) throw FileError(p.string(), "cannot remove (for `overwrite`): " + ec.message());
 }
 
 // The per-sequence entries of an earlier run's simulation.json in a KITTI-layout folder that this run adds sequences
@@ -166,13 +166,13 @@ namespace {
 SensorModel checked_sensor(const SimulateOptions& o) {
   if (o.out_dir.empty()) throw Error("simulate: no output folder");
   if (o.sequences.empty()) throw Error("simulate: no sequences");
-  if (o.frames < 1) throw Error("simulate: --frames must be at least 1, got " + std::to_string(o.frames));
+  if (o.frames < 1) throw Error("simulate: `frames` must be at least 1, got " + std::to_string(o.frames));
   for (int s : o.sequences)
     if (s < 0 || s > 9999) throw Error("simulate: sequence number " + std::to_string(s) + " out of range 0-9999");
   SensorModel sensor = sensor_by_name(o.sensor);
   sensor.validate();
   if (o.layout == DatasetLayout::kNuscenes && sensor.num_beams() != 32)
-    throw Error("simulate: the nuScenes layout is written with the 32-beam sensor (--sensor hdl32e), not " + o.sensor);
+    throw Error("simulate: the nuScenes layout is written with the 32-beam sensor (`sensor` hdl32e), not " + o.sensor);
   if (o.layout == DatasetLayout::kNuscenes && o.nuscenes_version.rfind("v1.0-", 0) != 0)
     throw Error("simulate: the nuScenes version must start with v1.0- (got '" + o.nuscenes_version + "')");
   (void)sequence_scene_type(o.scene, 0);  // validates the scene name
@@ -188,7 +188,7 @@ std::map<int, nlohmann::json> clear_out_dir(const SimulateOptions& o, const fs::
     if (!o.overwrite)
       throw Error(o.out_dir +
                   " already holds a dataset (sequences/, poses/, samples/ or v1.0-*); choose another "
-                  "folder or pass --overwrite to replace the sequences this run writes");
+                  "folder or pass `overwrite` to replace the sequences this run writes");
     if (o.layout == DatasetLayout::kKitti) {
       kept_entries = earlier_sequence_entries(root / meta_name);
       for (int s : o.sequences) kept_entries.erase(s);

@@ -36,7 +36,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   s.is_root = !s.dist || s.dist->rank() == 0;
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
   if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
-    throw Error("train: --descriptor-loss must be matching or nce, got '" + s.o.descriptor_loss + "'");
+    throw Error("train: `descriptor_loss` must be matching or nce, got '" + s.o.descriptor_loss + "'");
   // Fresh weights (a new model, the layers --init lacks) are drawn from LibTorch's generator seeded with the run's
   // seed, while the trainer is built; no step draws from it (the loader and the augmentations have their own).
   const model::ScopedTorchSeed torch_seed(s.o.seed);
@@ -46,14 +46,14 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     throw Error("train: unknown device '" + s.o.device + "' (expected cpu, cuda or cuda:N)");
   }
   if (s.device.is_cuda() && !torch::cuda::is_available())
-    throw Error("train: --device " + s.o.device + " but this LibTorch sees no CUDA device");
+    throw Error("train: `device` " + s.o.device + " but this LibTorch sees no CUDA device");
 
   const std::string last = (fs::path(s.o.out_dir) / "last.pt").string();
-  if (s.o.resume && !fs::exists(last)) throw FileError(last, "--resume: no checkpoint to resume from");
+  if (s.o.resume && !fs::exists(last)) throw FileError(last, "`resume`: no checkpoint to resume from");
   if (!s.o.resume && s.is_root && !s.o.out_dir.empty() && fs::exists(last))
-    throw FileError(last, "the output folder already holds a run: pass --resume to continue it, or another --out");
+    throw FileError(last, "the output folder already holds a run: pass `resume` to continue it, or another `out_dir`");
   if (!s.o.resume && !s.o.init_checkpoint.empty() && s.o.stage == Stage::kDetector)
-    throw Error("train: stage detector starts from scratch; --init is for the descriptor and full stages");
+    throw Error("train: stage detector starts from scratch; `init_checkpoint` is for the descriptor and full stages");
 
   // Weights: from the run being resumed, from the previous stage, or fresh.
   torch::serialize::InputArchive optimizer_state;
@@ -87,7 +87,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   if (!s.o.sensor_mounting.empty()) lo.T_network_sensor = model::sensor_mounting(s.o.sensor_mounting);
   s.make_validation_loaders(lo);
   s.training_sensor = s.o.sensor.is_null() ? simulated_sensor(s.o.train_data) : s.o.sensor;
-  if (s.o.choose_best_afresh && !s.o.resume) throw Error("train: --choose-best-afresh needs --resume");
+  if (s.o.choose_best_afresh && !s.o.resume) throw Error("train: `choose_best_afresh` needs `resume`");
   if (s.o.resume) s.compare_selection(std::move(resumed_selection));
   lo.prefetch = static_cast<std::size_t>(std::max(4, 2 * s.o.batch_size));
   lo.shuffle = true;
@@ -99,7 +99,7 @@ Trainer::~Trainer() = default;
 
 StepProfile Trainer::benchmark(int warmup, int steps, const std::string& trace_path, int trace_steps) {
   State& s = *s_;
-  if (steps <= 0) throw Error("train: --benchmark needs a positive number of steps");
+  if (steps <= 0) throw Error("train: `benchmark` needs a positive number of steps");
   s.set_modes();
   s.set_lr(s.lr_for_epoch(s.epoch));
   const std::size_t per_epoch = s.train_loader->samples_per_epoch();
@@ -112,7 +112,7 @@ StepProfile Trainer::benchmark(int warmup, int steps, const std::string& trace_p
       s.train_loader->start_epoch(++s.epoch);
       samples = s.next_samples(per_epoch);
     }
-    if (samples.empty()) throw Error("train: --benchmark: the training set has no pairs");
+    if (samples.empty()) throw Error("train: `benchmark`: the training set has no pairs");
     if (c) c->mark("load");
     s.train_step(samples, c);
     s.position += samples.size();
@@ -138,13 +138,13 @@ StepProfile Trainer::benchmark(int warmup, int steps, const std::string& trace_p
 
 std::vector<nlohmann::json> Trainer::validate_only() {
   State& s = *s_;
-  if (!s.val_loader) throw Error("train: --validate-only needs validation pairs (--val-sequences)");
+  if (!s.val_loader) throw Error("train: `validate_only` needs validation pairs (`val_data`)");
   return s.validations(0).records;
 }
 
 bool Trainer::run() {
   State& s = *s_;
-  if (s.o.out_dir.empty()) throw Error("train: --out is required");
+  if (s.o.out_dir.empty()) throw Error("train: `out_dir` is required");
   if (s.is_root) s.open_run();
   const auto t_start = SteadyClock::now();
   const std::size_t per_epoch = s.o.max_steps_per_epoch > 0

@@ -112,10 +112,10 @@ void Trainer::State::resume_from(const std::string& last, torch::serialize::Inpu
   });
   const std::string conflict = o.architecture.first_conflict(net->options());
   if (!conflict.empty())
-    throw FileError(last, "--resume: the run was trained with " + conflict + " otherwise; drop the switch");
+    throw FileError(last, "`resume`: the run was trained with `" + conflict + "` otherwise; drop the switch");
   // Resuming with another mounting would train on differently turned scans without a word.
   if (resumed_mounting && *resumed_mounting != o.sensor_mounting)
-    throw FileError(last, "--resume: the run was trained with --sensor-mounting '" + *resumed_mounting +
+    throw FileError(last, "`resume`: the run was trained with `sensor_mounting` '" + *resumed_mounting +
                               "', this command gives '" + o.sensor_mounting + "'");
 }
 
@@ -140,7 +140,7 @@ void Trainer::State::init_weights() {
     model::HDMNetOptions m = net->options();
     if (o.num_points > 0) m.num_points = o.num_points;
     if (!o.keypoints.empty()) {
-      if (o.keypoints.size() != 3) throw Error("train: --keypoints takes three numbers (layers 1, 2, 3)");
+      if (o.keypoints.size() != 3) throw Error("train: `keypoints` takes three numbers (layers 1, 2, 3)");
       for (std::size_t l = 0; l < 3; ++l) m.layers[l].num_keypoints = o.keypoints[l];
     }
     net = model::with_sampling(net, m);  // validates m

@@ -183,8 +183,8 @@ void Trainer::State::make_optimizer(const std::string& last, torch::serialize::I
       optimizer->load(optimizer_state);  // read on the CPU: Adam's moments follow the parameters to the device
     } catch (const c10::Error&) {
       throw FileError(last,
-                      "--resume: its optimizer state does not fit the parameters this command trains (resume "
-                      "with the run's own options, OUT/options.json: --stage, --train-detector, ...)");
+                      "`resume`: its optimizer state does not fit the parameters this command trains (resume "
+                      "with the run's own options, OUT/options.json: `stage`, `train_detector`, ...)");
     }
     for (auto& [key, state] : optimizer->state()) {
       auto& adam = static_cast<torch::optim::AdamParamState&>(*state);

@@ -143,9 +143,9 @@ void Trainer::State::make_validation_loaders(const LoaderOptions& lo) {
       shorter.min_gap = o.val_min_gap < shorter.gap ? o.val_min_gap : 0;
       shorter.gap_share = 0;
       if (!shorter.pair_lists.empty())
-        throw Error("train: --val-min-gap needs validation pairs from the poses or tables; pair lists fix their pairs");
+        throw Error("train: `val_min_gap` needs validation pairs from the poses or tables; pair lists fix their pairs");
       if (shorter.gap < 1 || o.val_min_gap > shorter.gap)
-        throw Error("train: --val-min-gap " + std::to_string(o.val_min_gap) + " must be below the spacing " +
+        throw Error("train: `val_min_gap` " + std::to_string(o.val_min_gap) + " must be below the spacing " +
                     std::to_string(spacing_of(o.val_data)));
       const std::vector<ScanPair> short_pairs = validation_pairs(shorter);
       if (!short_pairs.empty()) val_short_loader = std::make_unique<PairLoader>(short_pairs, vo);

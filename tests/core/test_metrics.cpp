@@ -33,6 +33,15 @@ TEST(Metrics, SuccessThresholdsAreStrict) {
   EXPECT_FALSE(evaluate_pair(make(5.001, 0, 0, 0), gt).success);
 }
 
+TEST(Metrics, SuccessRuleOnErrorsAlone) {
+  const SuccessCriteria c{1.0, 2.0};
+  EXPECT_TRUE(c.met(0.99, 1.99));
+  EXPECT_FALSE(c.met(1.0, 0.0));  // strict on both
+  EXPECT_FALSE(c.met(0.0, 2.0));
+  EXPECT_FALSE(c.met(std::nan(""), 0.0));  // no error measured: no success
+  EXPECT_FALSE(c.met(0.0, std::nan("")));
+}
+
 TEST(Metrics, SummaryOverSuccessfulPairsWithPopulationStd) {
   // Successful RTEs 0.1, 0.2, 0.3, 0.6: mean 0.3; population variance (0.04+0.01+0+0.09)/4 = 0.035.
   // RREs 1, 2, 3, 2: mean 2; population variance (1+0+1+0)/4 = 0.5. One failure does not enter the statistics.

@@ -181,7 +181,9 @@ TEST(EvalCli, AnotherModelUnderTheSamePathIsNotResumed) {
   const CliRun other = run(args);
   EXPECT_NE(other.exit_code, 0) << other.output;
   EXPECT_TRUE(contains(other.output, "model_fingerprint")) << other.output;
-  EXPECT_TRUE(contains(other.output, "--overwrite")) << other.output;
+  // The library names the options by their fields (`out_dir`, `overwrite`); the command line shows its flags.
+  EXPECT_TRUE(contains(other.output, "use another --out, or --overwrite")) << other.output;
+  EXPECT_FALSE(contains(other.output, "`")) << other.output;
 }
 
 TEST(EvalCli, CalibrateStoresTheVerificationsThresholdsWithTheModel) {

@@ -304,7 +304,7 @@ TEST(Evaluate, BadInputIsAClearError) {
   EXPECT_NE(message(o).find("icp_p2pl.iterations"), std::string::npos) << message(o);
   o = base_options(out.path().string());
   o.method_options["ransac.max_iterations"] = "3";  // ransac is not selected
-  EXPECT_NE(message(o).find("not among --methods"), std::string::npos) << message(o);
+  EXPECT_NE(message(o).find("not among `methods`"), std::string::npos) << message(o);
   o = base_options(out.path().string());
   o.data.root = out.file("nowhere");
   EXPECT_NE(message(o).find("no such dataset folder"), std::string::npos) << message(o);

@@ -217,7 +217,7 @@ TEST(Simulate, RefusesAnExistingDatasetUnlessOverwrite) {
     simulate_dataset(o);
     FAIL() << "expected a refusal";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--overwrite"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("`overwrite`"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(o.out_dir), std::string::npos) << e.what();
   }
   o.overwrite = true;

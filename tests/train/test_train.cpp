@@ -268,7 +268,7 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
     train::Trainer t(o);
     ADD_FAILURE() << "--val-min-gap 4 at spacing 4 was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--val-min-gap 4 must be below the spacing 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("`val_min_gap` 4 must be below the spacing 4"), std::string::npos) << e.what();
   }
 }
 

@@ -12,6 +12,9 @@ namespace hdmnet {
 struct SuccessCriteria {
   double max_rte_m = 2.0;
   double max_rre_deg = 5.0;
+  /// The one success rule of every count (recall, the flag's failures, the calibrations): both errors strictly below.
+  /// NaN errors fail.
+  bool met(double rte_m, double rre_deg) const { return rte_m < max_rte_m && rre_deg < max_rre_deg; }
 };
 
 /// Relative translation error |t_est - t_gt| in metres.

@@ -2,11 +2,11 @@
 // chosen on records of simulated validation pairs (`hdmnet calibrate`) and stored with the model.
 #pragma once
 
-#include <limits>
 #include <string>
 #include <vector>
 
 #include "hdmnet/core/metrics.h"
+#include "hdmnet/core/verification_thresholds.h"
 #include "hdmnet/eval/records.h"
 
 namespace hdmnet {
@@ -40,12 +40,8 @@ ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& re
 /// chosen on its records measured with verify=measure (`hdmnet calibrate --verification`) and stored with it: the
 /// overlap a scan pair reaches depends on the sensor's beams and the model's sampling, so thresholds chosen for one
 /// model decline the good results of another (a 32-beam model lost a quarter of its rural successes to the
-/// 64-beam thresholds). A test that declines nothing has its neutral value (0 or +inf).
-struct VerificationCalibration {
-  double min_overlap = 0;
-  double max_slip_ratio = std::numeric_limits<double>::infinity();
-  double max_turn_ratio = std::numeric_limits<double>::infinity();
-  double min_constraint = 0;
+/// 64-beam thresholds). A test that declines nothing has its neutral value (0 or +inf), as VerificationThresholds{}.
+struct VerificationCalibration : VerificationThresholds {
   std::size_t estimates = 0;           ///< records of the method with an estimate
   std::size_t failures = 0;            ///< of them, outside the success criteria
   std::size_t failures_valid = 0;      ///< failures that the confidence threshold and the tests leave valid
@@ -59,7 +55,7 @@ struct VerificationCalibration {
 /// --verification-tests auto` recalibrates them; on 32-beam scans, the overlap and the slip ratio).
 std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
                                           const SuccessCriteria& criteria, double min_confidence,
-                                          const VerificationCalibration& thresholds, double max_success_declined);
+                                          const VerificationThresholds& thresholds, double max_success_declined);
 
 /// Chooses the thresholds that leave the fewest failures valid while the tests decline at most
 /// `max_success_declined` of the successes the confidence keeps (confidence >= min_confidence); ties go to fewer
@@ -74,7 +70,7 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
                                                double max_success_declined = 0.02,
                                                const std::vector<std::string>& tests = {"overlap", "slip", "turn",
                                                                                         "constraint"},
-                                               const VerificationCalibration& fixed = {});
+                                               const VerificationThresholds& fixed = {});
 
 /// calibration.png: failures and successes declined against the threshold, the chosen one marked.
 void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title);

@@ -25,10 +25,12 @@
 
 #include "hdmnet/core/method_registry.h"
 #include "hdmnet/core/registration.h"
+#include "hdmnet/core/verification_thresholds.h"
 
 namespace hdmnet {
 
-struct VerificationOptions {
+/// The measurement's settings; the thresholds (the base) default to declining nothing.
+struct VerificationOptions : VerificationThresholds {
   std::size_t source_points = 2048;  ///< source points the tests use (a fixed random subset)
   double inlier_distance_m = 0.6;    ///< a source point is an inlier with a target point this near
   int normal_neighbors = 10;         ///< target normals from this many nearest target points
@@ -38,12 +40,8 @@ struct VerificationOptions {
   double slip_range_m = 12;
   double slip_step_m = 0.5;
   double turn_step_deg = 30;  ///< turns tried about the source sensor's vertical axis; 0 = none
-  double min_overlap = 0.0;
-  double min_constraint = 0.0;
-  double max_slip_ratio = std::numeric_limits<double>::infinity();
-  double max_turn_ratio = std::numeric_limits<double>::infinity();
-  uint64_t seed = 0;    ///< of the source subset
-  int num_threads = 1;  ///< threads of the neighbour searches
+  uint64_t seed = 0;          ///< of the source subset
+  int num_threads = 1;        ///< threads of the neighbour searches
   /// The thresholds calibrated for the shipped model's input (voxel 0.3 m, 16384 points).
   static VerificationOptions calibrated();
   /// The thresholds calibrated for the model at `model_path` (its metadata "verification", written by `hdmnet
