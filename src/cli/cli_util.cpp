@@ -70,7 +70,6 @@ std::string with_flags(const std::string& message, const CLI::App& command) {
   // Fields whose flag is not --NAME.
   static const std::map<std::string, std::string> kFlagOf = {
       {"out_dir", "--out"},
-      {"model_path", "--model"},
       {"init_checkpoint", "--init"},
       {"val_data", "--val-sequences"},
       {"double_matching", "--no-double-matching"},
