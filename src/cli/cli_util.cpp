@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <regex>
 #include <set>
 #include <vector>
 
@@ -78,23 +79,18 @@ std::string with_flags(const std::string& message, const CLI::App& command) {
       {"mask", "--no-mask"},
       {"hregnet_mode", "--hregnet"},
   };
+  // A field name between backquotes (other backquoted text, such as a command, has spaces or capitals).
+  static const std::regex kField("`([a-z][a-z0-9_]*)`");
   std::string out;
   std::size_t pos = 0;
-  while (true) {
-    const std::size_t open = message.find('`', pos);
-    const std::size_t close = open == std::string::npos ? open : message.find('`', open + 1);
-    if (close == std::string::npos) break;
-    const std::string name = message.substr(open + 1, close - open - 1);
-    std::string flag;
-    if (const auto it = kFlagOf.find(name); it != kFlagOf.end()) {
-      flag = it->second;
-    } else if (!name.empty() && name.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_") == std::string::npos) {
-      flag = "--" + name;
-      std::replace(flag.begin(), flag.end(), '_', '-');
-    }
-    const bool is_flag = !flag.empty() && command.get_option_no_throw(flag) != nullptr;
-    out += message.substr(pos, open - pos) + (is_flag ? flag : message.substr(open, close - open + 1));
-    pos = close + 1;
+  for (auto m = std::sregex_iterator(message.begin(), message.end(), kField); m != std::sregex_iterator(); ++m) {
+    const std::string name = (*m)[1];
+    std::string flag = "--" + name;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    if (const auto it = kFlagOf.find(name); it != kFlagOf.end()) flag = it->second;
+    const auto at = static_cast<std::size_t>(m->position());
+    out += message.substr(pos, at - pos) + (command.get_option_no_throw(flag) ? flag : m->str());
+    pos = at + m->str().size();
   }
   return out + message.substr(pos);
 }
