@@ -33,6 +33,7 @@ RESULTS=${RESULTS:-runs/release}
 VAL=${VAL:-$DATA_ROOT/sim_train}
 GATE_ONLY=${GATE_ONLY:-0}
 THREADS=${THREADS:-2}
+export OVERWRITE=1  # every result below is measured afresh: the result folders hold the previous model's
 need "$candidate"
 need "$shipped"
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
@@ -43,9 +44,9 @@ need "$shipped"
 for who in candidate shipped; do
   m=$candidate
   [ "$who" = shipped ] && m=$shipped
-  "$HDMNET" eval --dataset kitti --root "$VAL" --sequences 06-07,14 --gap 10 --min-gap 1 --shard 0/4 --methods hdmnet \
-    --model "$m" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off --threads "$THREADS" \
-    --out "$RESULTS/gate_$who" --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")" \
+  "$HDMNET" eval --overwrite --dataset kitti --root "$VAL" --sequences 06-07,14 --gap 10 --min-gap 1 --shard 0/4 \
+    --methods hdmnet --model "$m" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
+    --threads "$THREADS" --out "$RESULTS/gate_$who" --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")" \
     > /dev/null
 done
 passed=0

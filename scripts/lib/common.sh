@@ -8,6 +8,8 @@
 #   DATA_ROOT        where the simulated training and test data live or are generated (default ../data)
 #   SHARED_DATA      the real validation scans: KITTI 00 frames 0-10 (kitti00/) and 0-50 (kitti00_50/), nuScenes
 #                    LIDAR_TOP scans and the HRegNet pair lists (default ../shared/data)
+#   OVERWRITE        1: the scripts' evaluations start afresh (`hdmnet eval --overwrite`, in EVAL_AFRESH) instead of
+#                    resuming; needed when the model under a result folder changed (scripts/release_model.sh sets it)
 #   OMP_WAIT_POLICY  PASSIVE (exported): spinning OpenMP threads cost a machine dearly when other processes share its
 #                    cores, e.g. HDMNet's forward pass took 13x longer beside a training run (docs/reference/benchmarks.md)
 set -euo pipefail
@@ -18,6 +20,8 @@ HDMNET=${HDMNET:-build/bin/hdmnet}
 DATA_ROOT=${DATA_ROOT:-../data}
 SHARED_DATA=${SHARED_DATA:-../shared/data}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
+EVAL_AFRESH=()
+[ "${OVERWRITE:-0}" = 1 ] && EVAL_AFRESH=(--overwrite)
 
 # need PATH [VARIABLE]: stop with a message naming PATH when it does not exist; with VARIABLE, also name the variable
 # to set (e.g. `need "$SHARED_DATA/kitti00" SHARED_DATA`).
