@@ -274,8 +274,26 @@ def runs_of(spec):
     return out
 
 
+_fingerprints = {}
+
+
+def models_file(model_path):
+    """`model_path` as models/NAME when it is a file of the tree's models/ folder, else None."""
+    path = os.path.normpath(model_path if os.path.isabs(model_path) else os.path.join(ROOT, model_path))
+    if os.path.dirname(path) != os.path.join(ROOT, "models") or not os.path.isfile(path):
+        return None
+    return "models/" + os.path.basename(path)
+
+
+def current_fingerprint(rel_path):
+    if rel_path not in _fingerprints:
+        _fingerprints[rel_path] = fnv1a64(os.path.join(ROOT, rel_path))
+    return _fingerprints[rel_path]
+
+
 def check_model(spec, where, shipped):
-    """A table of the shipped model must come from runs made with the shipped model's bytes."""
+    """A table of the shipped model must come from runs made with the shipped model's bytes, and a table that names
+    a file of models/ from runs made with the bytes that file has now (a model released since makes them stale)."""
     model = spec.get("model")
     if model is None:
         raise DocError(f"{where}: the block names no model (\"model\": \"shipped\", a checkpoint path, or \"none\")")
@@ -287,6 +305,10 @@ def check_model(spec, where, shipped):
             if model == "shipped" and opts["model_fingerprint"] != shipped["fingerprint"]:
                 raise DocError(f"{where}: says the shipped model, but {run} ran {name} with {opts.get('model')} "
                                f"({opts['model_fingerprint']}, the shipped model is {shipped['fingerprint']})")
+            named = models_file(opts.get("model", ""))
+            if named and named in model and opts["model_fingerprint"] != current_fingerprint(named):
+                raise DocError(f"{where}: {run} ran {name} with an earlier {named} ({opts['model_fingerprint']}; "
+                               f"the file is now {current_fingerprint(named)}): measure it again")
     return model
 
 

@@ -148,3 +148,22 @@ def test_the_words_check_finds_how_the_project_was_made(tree):
         assert f"README.md:1: '{found}' speaks of how the project is made" in r.stderr
     assert f"src/a.cpp:2: '{out}' speaks of how the project is made" in r.stderr
     assert "src/a.cpp:1:" not in r.stderr
+
+
+def test_a_table_naming_a_model_file_is_stale_once_the_file_changes(tree):
+    root, _ = tree
+    old = write_checkpoint(os.path.join(root, "models", "other.pt"), 1)
+    write_run(root, "c", method(10, 10, (0.1, 0.0), (0.2, 0.0), 100.0, 0, 0, 0), old)
+    with open(os.path.join(root, "runs", "c", "options.json"), "w") as f:
+        json.dump({"method_options": {"hdmnet": {"model": "models/other.pt", "model_fingerprint": old}}}, f)
+    with open(os.path.join(root, "runs", "MANIFEST"), "a") as f:
+        f.write("runs/c/summary.json\nruns/c/options.json\n")
+    block = ('<!-- generated {"table": "runs", "method": "hdmnet", "rows": [["C", "runs/c"]], "columns": ["recall"], '
+             '"model": "models/other.pt"} -->\n<!-- end generated -->\n')
+    readme(root, "# x\n" + block)
+    assert run(root).returncode == 0
+    assert run(root, "--check").returncode == 0
+    write_checkpoint(os.path.join(root, "models", "other.pt"), 2)  # released again: other bytes
+    r = run(root, "--check")
+    assert r.returncode != 0
+    assert "runs/c ran hdmnet with an earlier models/other.pt" in r.stderr and "measure it again" in r.stderr
