@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # The validity flag (docs/guide/registering.md): calibrates a model's confidence threshold (by default the shipped
 # model's) on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and the rural 14; the long run
-# trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (0: 10 alone; 1 gives about 7,000 pairs,
-# 720 at 10 frames), stores it in the model, then scores the flag (precision and recall for failures) on data the
+# trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (default 0: the 720 pairs at 10 frames
+# alone; 1 gives about 7,300), stores it in the model, then scores the flag (precision and recall for failures) on data the
 # threshold never saw: the simulated test split (seed 7, 08-10) and, when SHARED_DATA holds them, the real KITTI
 # pairs (kitti00 pairs_refined, kitti00_50 pairs).
+# Why 10 frames alone: the confidence falls with the spacing, so a threshold calibrated on every spacing spends its
+# budget of declined successes (5%) where the confidence is lowest. For step 10000 with 3 fine passes it declined
+# 4.8% of the successes over every spacing, but 62 of the 474 (13%) of 06-07 at 10 frames, 26% on the highway 06.
+# Calibrated at the widest spacing, the threshold declines fewer at the shorter ones.
 # Writes OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
 # Usage: [MODEL=M.pt] [OUT=runs/validity] scripts/calibrate_validity.sh   (MODEL is rewritten with its threshold)
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
@@ -14,7 +18,7 @@ SIM=${SIM:-$DATA_ROOT/sim0810}
 OUT=${OUT:-runs/validity}
 THREADS=${THREADS:-2}
 VAL_SEQUENCES=${VAL_SEQUENCES:-06-07,14}
-MIN_GAP=${MIN_GAP:-1}
+MIN_GAP=${MIN_GAP:-0}
 
 need "$MODEL" MODEL
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
