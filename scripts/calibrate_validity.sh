@@ -2,9 +2,9 @@
 # The validity flag (docs/guide/registering.md): calibrates a model's confidence threshold (by default the shipped
 # model's) on its simulated validation pairs (seed 101, sequences VAL_SEQUENCES: 06-07 and the rural 14; the long run
 # trains on 00-05 and 11-13), at every spacing from MIN_GAP to 10 frames (default 0: the 720 pairs at 10 frames
-# alone; 1 gives about 7,300), stores it in the model, then scores the flag (precision and recall for failures) on data the
-# threshold never saw: the simulated test split (seed 7, 08-10) and, when SHARED_DATA holds them, the real KITTI
-# pairs (kitti00 pairs_refined, kitti00_50 pairs).
+# alone; 1 gives about 7,300), stores it in the model, then scores the threshold alone (verify=off) for failures
+# (precision and recall) on data it never saw: the simulated test split (seed 7, 08-10) and, when SHARED_DATA holds
+# them, the real KITTI pairs (kitti00 pairs_refined, kitti00_50 pairs).
 # Why 10 frames alone: the confidence falls with the spacing, so a threshold calibrated on every spacing spends its
 # budget of declined successes (5%) where the confidence is lowest. For step 10000 with 3 fine passes it declined
 # 4.8% of the successes over every spacing, but 62 of the 474 (13%) of 06-07 at 10 frames, 26% on the highway 06.
@@ -29,14 +29,14 @@ gaps=()
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
 "$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "${OUT}/calibration" \
   --write-model "$MODEL" --threads "$THREADS"
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" \
+"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off \
   --out "${OUT}/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"
 if [ -d "$SHARED_DATA/kitti00" ]; then
   "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SHARED_DATA/kitti00" --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" \
-    --sequences 00 --methods hdmnet --model "$MODEL" --out "${OUT}/kitti00" --threads "$THREADS" \
+    --sequences 00 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off --out "${OUT}/kitti00" --threads "$THREADS" \
     --title "Real KITTI 00 (pairs_refined)"
   "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SHARED_DATA/kitti00_50" --pairs-dir "$SHARED_DATA/kitti00_50/pairs" \
-    --sequences 00 --methods hdmnet --model "$MODEL" --out "${OUT}/kitti00_50" --threads "$THREADS" \
+    --sequences 00 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off --out "${OUT}/kitti00_50" --threads "$THREADS" \
     --title "Real KITTI 00, frames 0-50"
 fi
 for d in "${OUT}"/sim0810 "${OUT}"/kitti00 "${OUT}"/kitti00_50; do

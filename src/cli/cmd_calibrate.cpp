@@ -169,8 +169,11 @@ Command add_calibrate_command(CLI::App& app) {
           throw Error("calibrate: " + model + " is not a trained model: its confidence means nothing");
         EvalOptions o = a->o;
         o.methods = {"hdmnet"};
-        o.method_options = {{"hdmnet.model", model}, {"hdmnet.min_confidence", "0"}};  // decline nothing yet
-        if (a->verification) o.method_options["hdmnet.verify"] = "measure";            // measured, nothing declined
+        // Decline nothing yet: the network alone, its verification measured (declining nothing) only when it is to be
+        // calibrated too.
+        o.method_options = {{"hdmnet.model", model},
+                            {"hdmnet.min_confidence", "0"},
+                            {"hdmnet.verify", a->verification ? "measure" : "off"}};
         if (a->fine_passes > 0) o.method_options["hdmnet.fine_passes"] = std::to_string(a->fine_passes);
         o.preprocess.num_points = 16384;
         // --write-model is usually --model itself, so the model's fingerprint changes with every calibration:
