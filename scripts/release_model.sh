@@ -13,18 +13,21 @@
 #      until the script ends (restore it with `mv models/hdmnet_kitti.previous.pt models/hdmnet_kitti.pt`).
 #   3. Its validity threshold is calibrated (scripts/calibrate_validity.sh), and the verification's thresholds are
 #      measured for it (experiments/verification/run.sh, stages measure and calibrate). They are code
-#      (include/hdmnet/methods/verification.h): when they change, the script stops (exit code 4) for them to be
-#      written there and built, and is run again.
+#      (src/methods/verification.cpp, VerificationOptions::calibrated): when they change, the script stops (exit
+#      code 4) for them to be written there and built; `FROM=4 scripts/release_model.sh CANDIDATE.pt` then runs
+#      steps 4 and 5 (the candidate is the shipped model by then, so the gate is not run again).
 #   4. Every result the docs cite as the shipped model's is measured again: scripts/evaluate_model.sh (runs/eval),
 #      experiments/verification/run.sh (runs/verification), experiments/robust_mode/run.sh (runs/robust),
 #      experiments/mounting/run.sh (runs/mounting), the real nuScenes scans (runs/eval/nuscenes_lidar_top) and the
-#      simulated nuScenes split (runs/paper_tables/nuscenes_sim). About 2 to 2.5 hours on 2 cores, most of it the
-#      verification's turned scans and RANSAC.
+#      simulated nuScenes split (runs/paper_tables/nuscenes_sim), and the tables that name the model's file: its rows
+#      of scripts/cross_sensor.sh (runs/cross_sensor), experiments/fine_passes/run.sh (runs/fine_passes/kitti) and the
+#      KITTI model on the HDL-32E test split (runs/hdl32e/eval_init). About an hour on 2 cores, most of it the
+#      verification's turned scans and RANSAC; steps 1-3 take about 25 minutes.
 #   5. scripts/update_docs.py --hdmnet rewrites the docs' tables, the model's id and the pictures from the new
 #      results; `scripts/update_docs.py --check` must then pass.
 # The comparison of step 1 is in RESULTS/gate.md (default runs/release).
 #
-# Usage: [RESULTS=runs/release] [GATE_ONLY=1] scripts/release_model.sh CANDIDATE.pt
+# Usage: [RESULTS=runs/release] [GATE_ONLY=1] [FROM=4] scripts/release_model.sh CANDIDATE.pt
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 [ $# -eq 1 ] || { sed -n '/^# Usage:/p' "$0" >&2; exit 2; }
 candidate=$1
@@ -32,6 +35,7 @@ shipped=models/hdmnet_kitti.pt
 RESULTS=${RESULTS:-runs/release}
 VAL=${VAL:-$DATA_ROOT/sim_train}
 GATE_ONLY=${GATE_ONLY:-0}
+FROM=${FROM:-1}
 THREADS=${THREADS:-2}
 export OVERWRITE=1  # every result below is measured afresh: the result folders hold the previous model's
 need "$candidate"
@@ -40,6 +44,7 @@ need "$shipped"
 [ -f "$VAL/poses/14.txt" ] ||
   "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
 
+if [ "$FROM" -le 3 ]; then  # steps 1-3; FROM=4 goes on after an exit 4
 # 1. The gate.
 for who in candidate shipped; do
   m=$candidate
@@ -97,9 +102,12 @@ before=$(sed -n 2p "$thresholds")
 STAGES="measure calibrate" experiments/verification/run.sh
 if [ "$(sed -n 2p "$thresholds")" != "$before" ]; then
   echo "$HDMNET_SCRIPT: the verification's thresholds changed (runs/verification/calibration/thresholds.md):" \
-    "write them into include/hdmnet/methods/verification.h, rebuild, and run the rest of this script" >&2
+    "write them into src/methods/verification.cpp (VerificationOptions::calibrated), rebuild, and run" \
+    "FROM=4 $HDMNET_SCRIPT $candidate" >&2
   exit 4
 fi
+fi  # steps 1-3
+export HDMNET_MODEL=$shipped MODEL=$shipped
 
 # 4. Every result the docs cite as the shipped model's.
 scripts/evaluate_model.sh
@@ -119,9 +127,17 @@ fi
 "$HDMNET" eval --dataset nuscenes --root "$DATA_ROOT/sim_nus32" --nuscenes-version v1.0-sim \
   --methods hdmnet,hdmnet_icp,icp_p2p,icp_p2pl,fgr,ransac --threads "$THREADS" --overwrite \
   --out runs/paper_tables/nuscenes_sim
+scripts/cross_sensor.sh "$shipped"
+passes=$(python3 -c "import sys; sys.path.insert(0, 'scripts'); import update_docs as u
+print(u.checkpoint_metadata(sys.argv[1]).get('fine_passes', 1))" "$shipped")
+MODELS=kitti CHOSEN_kitti=$passes experiments/fine_passes/run.sh
+"$HDMNET" eval --dataset kitti --root "$DATA_ROOT/sensor_hdl32e/test" --sequences 08-10,14 \
+  --methods hdmnet,hdmnet_icp --model "$shipped" --method-option hdmnet.sensor_mounting=nuscenes \
+  --method-option hdmnet_icp.sensor_mounting=nuscenes --out runs/hdl32e/eval_init --overwrite --threads "$THREADS" \
+  --title "Simulated hdl32e test split (seed 7), $(basename "$shipped")"
 
 # 5. The docs.
 python3 scripts/update_docs.py --hdmnet "$HDMNET"
 python3 scripts/update_docs.py --check
-rm models/hdmnet_kitti.previous.pt
+rm -f models/hdmnet_kitti.previous.pt
 echo "$HDMNET_SCRIPT: $candidate is the shipped model; review and commit models/, runs/ and docs/"
