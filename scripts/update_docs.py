@@ -76,7 +76,7 @@ def checkpoint_metadata(path):
 
 def shipped_model():
     path = os.path.join(ROOT, SHIPPED_MODEL)
-    fingerprint = fnv1a64(path)
+    fingerprint = current_fingerprint(SHIPPED_MODEL)
     meta = checkpoint_metadata(path)
     return {"path": SHIPPED_MODEL, "fingerprint": fingerprint, "step": meta.get("step"),
             "id": "step %s, %s" % (meta.get("step"), fingerprint.rsplit(":", 1)[0])}

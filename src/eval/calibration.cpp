@@ -1,6 +1,7 @@
 #include "hdmnet/eval/calibration.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -19,6 +20,10 @@ bool fails_overlap(const PairRecord& r, double t) { return r.overlap < t; }
 bool fails_slip(const PairRecord& r, double t) { return r.slip_ratio >= t; }
 bool fails_turn(const PairRecord& r, double t) { return r.turn_ratio >= t; }
 bool fails_constraint(const PairRecord& r, double t) { return r.constraint < t; }
+
+using Test = bool (*)(const PairRecord&, double);
+// The predicates in the order of kVerificationThresholds (overlap, slip, turn, constraint).
+constexpr std::array<Test, 4> kFails = {fails_overlap, fails_slip, fails_turn, fails_constraint};
 
 bool meets(const SuccessCriteria& criteria, const PairRecord& r) { return criteria.met(r.rte_m, r.rre_deg); }
 
@@ -110,23 +115,18 @@ std::vector<double> quantile_candidates(std::vector<double> good, double low, do
 std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
                                           const SuccessCriteria& criteria, double min_confidence,
                                           const VerificationThresholds& thresholds, double max_success_declined) {
-  std::size_t kept = 0, overlap = 0, slip = 0, turn = 0, constraint = 0;
+  std::size_t kept = 0;
+  std::array<std::size_t, kVerificationThresholds.size()> declined{};
   for (const PairRecord& r : records) {
     if (r.method != method || !r.has_estimate || r.confidence < min_confidence || !meets(criteria, r)) continue;
     ++kept;
-    overlap += fails_overlap(r, thresholds.min_overlap);
-    slip += fails_slip(r, thresholds.max_slip_ratio);
-    turn += fails_turn(r, thresholds.max_turn_ratio);
-    constraint += fails_constraint(r, thresholds.min_constraint);
+    for (std::size_t i = 0; i < declined.size(); ++i)
+      declined[i] += kFails[i](r, thresholds.*kVerificationThresholds[i].value);
   }
   std::vector<std::string> tests;
-  const auto add = [&](const char* name, std::size_t declined) {
-    if (static_cast<double>(declined) > max_success_declined * static_cast<double>(kept)) tests.emplace_back(name);
-  };
-  add("overlap", overlap);
-  add("slip", slip);
-  add("turn", turn);
-  add("constraint", constraint);
+  for (std::size_t i = 0; i < declined.size(); ++i)
+    if (static_cast<double>(declined[i]) > max_success_declined * static_cast<double>(kept))
+      tests.emplace_back(kVerificationThresholds[i].test);
   return tests;
 }
 
@@ -152,7 +152,6 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   if (!measured)
     throw Error("calibrate: the records of '" + method + "' hold no verification measurements (verify=measure)");
   const auto success = [&](const PairRecord& r) { return meets(criteria, r); };
-  using Test = bool (*)(const PairRecord&, double);
 
   std::vector<double> overlaps, slips, turns, constraints;  // of the successes
   for (const PairRecord* r : rows) {
