@@ -98,6 +98,9 @@ set(HDMNET_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The project'
 configure_file(include/hdmnet/version.h.in ${PROJECT_BINARY_DIR}/generated/hdmnet/version.h @ONLY)
 
 add_subdirectory(src/core)
+add_subdirectory(src/geometry)
+add_subdirectory(src/io)
+add_subdirectory(src/registration)
 if(HDMNET_BUILD_FUZZERS)
   find_package(Torch REQUIRED)
   add_subdirectory(src/model)
@@ -144,7 +147,7 @@ if(HDMNET_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
-# The LibTorch boundary: core and the evaluator must not link LibTorch (nor the model that does), so that I/O,
+# The LibTorch boundary: core, geometry, io, the method API and the evaluator must not link LibTorch (nor the model that does), so that I/O,
 # metrics and tables build and link without it. Checked over each target's whole link closure at configure time.
 function(hdmnet_collect_links target out)
   set(seen ${${out}})
@@ -166,14 +169,14 @@ function(hdmnet_collect_links target out)
   endforeach()
   set(${out} ${seen} PARENT_SCOPE)
 endfunction()
-foreach(t hdmnet_core hdmnet_data hdmnet_eval)
+foreach(t hdmnet_core hdmnet_geometry hdmnet_io hdmnet_registration hdmnet_data hdmnet_eval)
   if(TARGET ${t})
     set(_closure "")
     hdmnet_collect_links(${t} _closure)
     foreach(lib ${_closure})
       if(lib MATCHES "(^|[/:])(torch|torch_cpu|c10|hdmnet_model|hdmnet_train|hdmnet_methods)($|[.:])" OR
          lib MATCHES "libtorch|libc10")
-        message(FATAL_ERROR "${t} links ${lib}: core, data and eval must stay free of LibTorch")
+        message(FATAL_ERROR "${t} links ${lib}: core, geometry, io, registration, data and eval must stay free of LibTorch")
       endif()
     endforeach()
   endif()

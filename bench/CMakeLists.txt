@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_core bench_core.cpp)
-target_link_libraries(bench_core PRIVATE hdmnet_core benchmark::benchmark)
+target_link_libraries(bench_core PRIVATE hdmnet_io benchmark::benchmark)
 target_compile_options(bench_core PRIVATE ${HDMNET_WARNINGS})
 target_compile_definitions(bench_core PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
 
@@ -16,7 +16,7 @@ target_link_libraries(bench_sim PRIVATE hdmnet_sim benchmark::benchmark)
 target_compile_options(bench_sim PRIVATE ${HDMNET_WARNINGS})
 
 add_executable(bench_classical bench_classical.cpp)
-target_link_libraries(bench_classical PRIVATE hdmnet_classical benchmark::benchmark)
+target_link_libraries(bench_classical PRIVATE hdmnet_classical hdmnet_io benchmark::benchmark)
 target_compile_options(bench_classical PRIVATE ${HDMNET_WARNINGS})
 target_compile_definitions(bench_classical PRIVATE HDMNET_BENCH_SHARED_DIR="${HDMNET_SHARED_DIR}")
 

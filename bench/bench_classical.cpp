@@ -10,8 +10,8 @@
 #include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/methods.h"
 #include "hdmnet/classical/registry.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 
 using namespace hdmnet;
 
@@ -29,11 +29,11 @@ const Pair& pair() {
     Pair out;
     const std::string velo = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/";
     if (!std::filesystem::exists(velo + "000010.bin")) return out;
-    PreprocessOptions po;
+    geometry::PreprocessOptions po;
     po.seed = 1;
-    out.source = preprocess(read_point_cloud(velo + "000010.bin"), po);
+    out.source = preprocess(io::read_point_cloud(velo + "000010.bin"), po);
     po.seed = 2;
-    out.target = preprocess(read_point_cloud(velo + "000000.bin"), po);
+    out.target = preprocess(io::read_point_cloud(velo + "000000.bin"), po);
     out.ok = true;
     return out;
   }();

@@ -4,11 +4,11 @@
 
 #include <filesystem>
 
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kabsch.h"
-#include "hdmnet/core/knn.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/geometry/kabsch.h"
+#include "hdmnet/geometry/knn.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 
 using namespace hdmnet;
 
@@ -16,7 +16,7 @@ namespace {
 const PointCloud& scan() {
   static const PointCloud cloud = [] {
     const std::string real = std::string(HDMNET_BENCH_SHARED_DIR) + "/data/kitti00/sequences/00/velodyne/000000.bin";
-    if (std::filesystem::exists(real)) return read_point_cloud(real);
+    if (std::filesystem::exists(real)) return io::read_point_cloud(real);
     Rng rng(1);
     PointCloud c;
     for (int i = 0; i < 124668; ++i) c.xyz.emplace_back(rng.uniform(-80, 80), rng.uniform(-80, 80), rng.uniform(-2, 3));
@@ -32,7 +32,7 @@ static void BM_ReadKittiBin(benchmark::State& state) {
     state.SkipWithError("../shared absent");
     return;
   }
-  for (auto _ : state) benchmark::DoNotOptimize(read_point_cloud(real));
+  for (auto _ : state) benchmark::DoNotOptimize(io::read_point_cloud(real));
 }
 BENCHMARK(BM_ReadKittiBin)->Unit(benchmark::kMillisecond);
 
@@ -42,7 +42,7 @@ static void BM_Voxel03(benchmark::State& state) {
 BENCHMARK(BM_Voxel03)->Unit(benchmark::kMillisecond);
 
 static void BM_Preprocess16384(benchmark::State& state) {
-  PreprocessOptions o;
+  geometry::PreprocessOptions o;
   for (auto _ : state) benchmark::DoNotOptimize(preprocess(scan(), o));
 }
 BENCHMARK(BM_Preprocess16384)->Unit(benchmark::kMillisecond);
@@ -50,7 +50,7 @@ BENCHMARK(BM_Preprocess16384)->Unit(benchmark::kMillisecond);
 static void BM_KdTreeBuild(benchmark::State& state) {
   const PointCloud c = random_sample(scan(), 16384, 0);
   for (auto _ : state) {
-    KdTree tree(c.xyz);
+    geometry::KdTree tree(c.xyz);
     benchmark::DoNotOptimize(tree.size());
   }
 }
@@ -59,7 +59,7 @@ BENCHMARK(BM_KdTreeBuild)->Unit(benchmark::kMillisecond);
 // Layer-1 grouping of the network: 1024 queries x k = 64 in a 16384-point cloud.
 static void BM_Knn1024x64(benchmark::State& state) {
   const PointCloud c = random_sample(scan(), 16384, 0);
-  const KdTree tree(c.xyz);
+  const geometry::KdTree tree(c.xyz);
   const PointCloud q = random_sample(c, 1024, 1);
   std::vector<uint32_t> idx;
   std::vector<float> d;
@@ -76,7 +76,7 @@ static void BM_Kabsch256(benchmark::State& state) {
     y.push_back(x.back() + Eigen::Vector3d(1, 0, 0));
     w.push_back(rng.uniform01());
   }
-  for (auto _ : state) benchmark::DoNotOptimize(weighted_kabsch(x, y, w));
+  for (auto _ : state) benchmark::DoNotOptimize(geometry::weighted_kabsch(x, y, w));
 }
 BENCHMARK(BM_Kabsch256)->Unit(benchmark::kMicrosecond);
 

@@ -12,9 +12,9 @@
 #include <map>
 #include <thread>
 
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet.h"
 #include "hdmnet/model/ops/kabsch.h"
@@ -36,10 +36,10 @@ torch::Tensor cloud_tensor(const std::string& path, uint64_t seed, int64_t n = 1
     torch::manual_seed(seed);
     return torch::randn({1, n, 3}) * torch::tensor({30.f, 30.f, 2.f});
   }
-  PreprocessOptions p;
+  geometry::PreprocessOptions p;
   p.num_points = static_cast<std::size_t>(n);
   p.seed = sampling_seed;
-  PointCloud c = preprocess(read_point_cloud(path), p);
+  PointCloud c = preprocess(io::read_point_cloud(path), p);
   return torch::from_blob(c.xyz.data(), {1, n, 3}, torch::kFloat).clone();
 }
 
@@ -186,10 +186,10 @@ static void BM_EndToEnd_Paper(benchmark::State& state) {
   HDMNet net(HDMNetOptions::paper());
   net->eval();
   for (auto _ : state) {
-    PreprocessOptions p;
-    PointCloud s = preprocess(read_point_cloud(kScan), p);
+    geometry::PreprocessOptions p;
+    PointCloud s = preprocess(io::read_point_cloud(kScan), p);
     p.seed = 1;
-    PointCloud t = preprocess(read_point_cloud(kScan2), p);
+    PointCloud t = preprocess(io::read_point_cloud(kScan2), p);
     torch::InferenceMode guard;
     const auto S = torch::from_blob(s.xyz.data(), {1, 16384, 3}, torch::kFloat);
     const auto T = torch::from_blob(t.xyz.data(), {1, 16384, 3}, torch::kFloat);

@@ -17,11 +17,11 @@
 #include <vector>
 
 #include "hdmnet/classical/registry.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
 
@@ -138,17 +138,18 @@ int main(int argc, char** argv) {
   std::vector<double> net_ms, net_rte;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     const ScanPair& p = pairs[i];
-    PreprocessOptions po = net.preprocessing();
+    geometry::PreprocessOptions po = net.preprocessing();
     po.seed = eval_pair_seed(p.id, 0);
-    const PreparedPair in = prepare_pair(read_point_cloud(p.source_path), read_point_cloud(p.target_path), po);
+    const geometry::PreparedPair in =
+        prepare_pair(io::read_point_cloud(p.source_path), io::read_point_cloud(p.target_path), po);
     const RegistrationResult r0 = net.register_pair(in.source, in.target);
     net_ms.push_back(r0.timings.method_ms);
-    net_rte.push_back(evaluate_pair(r0.T_target_source, p.T_target_source).rte_m);
+    net_rte.push_back(geometry::evaluate_pair(r0.T_target_source, p.T_target_source).rte_m);
     for (Variant& v : variants) {
       const auto t0 = SteadyClock::now();
       const RegistrationResult r = refine_registration(in.source, in.target, r0.T_target_source, v.refinement, po.seed);
       v.ms.push_back(ms_since(t0));
-      const PairError e = evaluate_pair(r.T_target_source, p.T_target_source);
+      const geometry::PairError e = geometry::evaluate_pair(r.T_target_source, p.T_target_source);
       if (!r.valid || !e.success) {
         ++v.failures;
         continue;

@@ -1,11 +1,11 @@
-# The CMake package: `find_package(hdmnet)` gives hdmnet::core, hdmnet::methods, hdmnet::model, ... (the same
+# The CMake package: `find_package(hdmnet)` gives hdmnet::geometry, hdmnet::io, hdmnet::registration, hdmnet::methods, hdmnet::model, ... (the same
 # names as the ALIAS targets of a build that add_subdirectory()s this project). Installs the libraries, their
 # headers, the `hdmnet` tool and the shipped models (share/hdmnet/models/).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 # Library targets of this build (the training-only build has no classical, eval or sim).
-set(_hdmnet_libraries core data model methods)
+set(_hdmnet_libraries core geometry io registration data model methods)
 foreach(_lib classical eval viz train)
   if(TARGET hdmnet_${_lib})
     list(APPEND _hdmnet_libraries ${_lib})

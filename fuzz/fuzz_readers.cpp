@@ -12,9 +12,9 @@
 #include <string>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/transform_io.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
+#include "hdmnet/io/transform_io.h"
 #if HDMNET_FUZZ_CHECKPOINT || HDMNET_FUZZ_CHECKPOINT_PICKLE
 #include <zip.h>
 
@@ -85,22 +85,22 @@ void read_it(const std::string& path) {
   using namespace hdmnet;
 #if HDMNET_FUZZ_POINT_CLOUD
   // Both policies for non-finite points: the error path and the dropping path.
-  ReadOptions keep;
+  io::ReadOptions keep;
   try {
-    (void)read_point_cloud(path, keep);
+    (void)io::read_point_cloud(path, keep);
   } catch (const Error&) {
   }
-  ReadOptions drop;
-  drop.non_finite = NonFinitePolicy::kDrop;
-  (void)read_point_cloud(path, drop);
+  io::ReadOptions drop;
+  drop.non_finite = io::NonFinitePolicy::kDrop;
+  (void)io::read_point_cloud(path, drop);
 #elif HDMNET_FUZZ_PAIR_LIST
-  (void)read_pair_list(path);
+  (void)io::read_pair_list(path);
 #elif HDMNET_FUZZ_POSES
-  (void)read_kitti_poses(path);
+  (void)io::read_kitti_poses(path);
 #elif HDMNET_FUZZ_CALIB
-  (void)read_kitti_calib(path);
+  (void)io::read_kitti_calib(path);
 #elif HDMNET_FUZZ_TRANSFORM
-  (void)read_transform_file(path);
+  (void)io::read_transform_file(path);
 #elif HDMNET_FUZZ_CHECKPOINT
   (void)model::read_checkpoint_info(path);
   (void)model::load_checkpoint(path, torch::kCPU);

@@ -14,11 +14,11 @@
 #include <thread>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/registration.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/registration/registration.h"
 #include "hdmnet/version.h"
 
 namespace py = pybind11;
@@ -60,7 +60,7 @@ hdmnet::PointCloud to_cloud(const FloatArray& a, const char* what) {
     cloud.xyz[i] = Eigen::Vector3f(p[c * i], p[c * i + 1], p[c * i + 2]);
     if (c == 4) cloud.intensity[i] = p[c * i + 3];
   }
-  const std::size_t bad = hdmnet::count_non_finite(cloud);
+  const std::size_t bad = hdmnet::geometry::count_non_finite(cloud);
   if (bad) throw py::value_error(std::string(what) + " has " + std::to_string(bad) + " non-finite points");
   if (n == 0) throw py::value_error(std::string(what) + " has no points");
   return cloud;
@@ -175,7 +175,7 @@ PYBIND11_MODULE(hdmnet, m) {
         hdmnet::PointCloud c;
         {
           py::gil_scoped_release release;
-          c = hdmnet::read_point_cloud(path);
+          c = hdmnet::io::read_point_cloud(path);
         }
         return to_array(c);
       },

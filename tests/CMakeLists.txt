@@ -15,19 +15,23 @@ function(hdmnet_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-hdmnet_add_test(test_core
+hdmnet_add_test(test_geometry
   SOURCES
-    core/test_point_cloud.cpp
-    core/test_io.cpp
-    core/test_kitti.cpp
-    core/test_transform_io.cpp
-    core/test_preprocess.cpp
-    core/test_knn.cpp
-    core/test_kabsch.cpp
-    core/test_metrics.cpp
-    core/test_real_kitti.cpp
-    core/test_fuzz_regressions.cpp
-  LIBS hdmnet_core liblzf::liblzf)
+    geometry/test_point_cloud.cpp
+    geometry/test_preprocess.cpp
+    geometry/test_knn.cpp
+    geometry/test_kabsch.cpp
+    geometry/test_metrics.cpp
+  LIBS hdmnet_geometry)
+hdmnet_add_test(test_io
+  SOURCES
+    io/test_io.cpp
+    io/test_kitti.cpp
+    io/test_transform_io.cpp
+    io/test_real_kitti.cpp
+    io/test_fuzz_regressions.cpp
+  LIBS hdmnet_io liblzf::liblzf)
+hdmnet_add_test(test_registration SOURCES registration/test_layer_diagnostics.cpp LIBS hdmnet_registration)
 
 hdmnet_add_test(test_data SOURCES data/test_kitti_dataset.cpp LIBS hdmnet_data)
 hdmnet_add_test(test_datasets

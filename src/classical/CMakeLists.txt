@@ -20,6 +20,6 @@ add_library(hdmnet_classical
   methods.cpp
   method_registry.cpp
 )
-target_link_libraries(hdmnet_classical PUBLIC hdmnet_core PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
+target_link_libraries(hdmnet_classical PUBLIC hdmnet_registration PRIVATE Open3D::Open3D OpenMP::OpenMP_CXX)
 target_include_directories(hdmnet_classical SYSTEM PRIVATE ${NANOFLANN_INCLUDE_DIR})
 target_compile_options(hdmnet_classical PRIVATE ${HDMNET_WARNINGS})

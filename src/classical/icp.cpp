@@ -60,7 +60,7 @@ RegistrationResult run_icp(const open3d::geometry::PointCloud& source, const ope
   }
   Transform T;
   T.matrix() = r.transformation_;
-  out.T_target_source = orthonormalized(T);
+  out.T_target_source = geometry::orthonormalized(T);
   out.valid = true;
   char msg[96];
   std::snprintf(msg, sizeof msg, "inlier rmse %.3f m", r.inlier_rmse_);

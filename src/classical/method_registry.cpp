@@ -76,11 +76,11 @@ RansacMethodOptions read_ransac(MethodConfig& c) {
 // cannot rescue a wrong one.
 class RefinedMethod : public RegistrationMethod {
  public:
-  RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, PreprocessOptions preprocess,
+  RefinedMethod(std::string name, std::unique_ptr<RegistrationMethod> base, geometry::PreprocessOptions preprocess,
                 RefinementOptions refinement)
       : name_(std::move(name)), base_(std::move(base)), preprocess_(preprocess), refinement_(std::move(refinement)) {
     if (refinement_.distances_m.empty()) throw Error(name_ + ": the refinement needs at least one distance");
-    const PreprocessOptions b = base_->preprocessing();
+    const geometry::PreprocessOptions b = base_->preprocessing();
     if (b.voxel_size_m != preprocess_.voxel_size_m)
       throw Error(name_ + ": the base method voxelises at " + std::to_string(b.voxel_size_m) +
                   " m, the refinement at " + std::to_string(preprocess_.voxel_size_m) + " m; they must agree");
@@ -88,16 +88,16 @@ class RefinedMethod : public RegistrationMethod {
   std::string name() const override { return name_; }
   std::string variant() const override { return base_->variant(); }
   std::string check_scan(const PointCloud& raw_scan) const override { return base_->check_scan(raw_scan); }
-  PreprocessOptions preprocessing() const override { return preprocess_; }
+  geometry::PreprocessOptions preprocessing() const override { return preprocess_; }
 
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = SteadyClock::now();
-    const PreprocessOptions b = base_->preprocessing();
+    const geometry::PreprocessOptions b = base_->preprocessing();
     RegistrationResult coarse;
     if (b.num_points > 0 && (source.size() != b.num_points || target.size() != b.num_points)) {
-      PreprocessOptions sample_only = b;
+      geometry::PreprocessOptions sample_only = b;
       sample_only.voxel_size_m = 0;  // the input is voxelised already
-      const PreparedPair sub = prepare_pair(source, target, sample_only);
+      const geometry::PreparedPair sub = prepare_pair(source, target, sample_only);
       coarse = base_->register_pair(sub.source, sub.target);
     } else
       coarse = base_->register_pair(source, target);
@@ -118,7 +118,7 @@ class RefinedMethod : public RegistrationMethod {
  private:
   std::string name_;
   std::unique_ptr<RegistrationMethod> base_;
-  PreprocessOptions preprocess_;
+  geometry::PreprocessOptions preprocess_;
   RefinementOptions refinement_;
 };
 
@@ -148,7 +148,7 @@ RefinementOptions::Kind parse_refinement_kind(const std::string& name) {
 
 std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
                                                         std::unique_ptr<RegistrationMethod> base,
-                                                        const PreprocessOptions& preprocess,
+                                                        const geometry::PreprocessOptions& preprocess,
                                                         const RefinementOptions& refinement) {
   if (!base) throw Error(name + ": no base method");
   return std::make_unique<RefinedMethod>(name, std::move(base), preprocess, refinement);

@@ -31,14 +31,14 @@ void check_common(const ClassicalCommonOptions& c) {
 Transform checked_transform(const Eigen::Matrix4d& M) {
   Transform T;
   T.matrix() = M;
-  return orthonormalized(T);
+  return geometry::orthonormalized(T);
 }
 
 class IdentityMethod final : public RegistrationMethod {
  public:
   explicit IdentityMethod(const ClassicalCommonOptions& c) : common_(c) { check_common(c); }
   std::string name() const override { return "identity"; }
-  PreprocessOptions preprocessing() const override { return common_.preprocess; }
+  geometry::PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     if (source.empty() || target.empty()) throw Error("identity: empty input cloud");
@@ -63,7 +63,7 @@ class IcpMethod final : public RegistrationMethod {
     options_.icp.num_threads = c.num_threads;
   }
   std::string name() const override { return plane_ ? "icp_p2pl" : "icp_p2p"; }
-  PreprocessOptions preprocessing() const override { return common_.preprocess; }
+  geometry::PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     // From the identity, as in the paper's Table 1.
     return plane_ ? icp_point_to_plane(source, target, Transform::Identity(), options_.icp)
@@ -109,7 +109,7 @@ class FgrMethod final : public RegistrationMethod {
     check_fgr(o);
   }
   std::string name() const override { return "fgr"; }
-  PreprocessOptions preprocessing() const override { return common_.preprocess; }
+  geometry::PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     const ScopedOpenMPThreads threads(common_.num_threads);
@@ -169,7 +169,7 @@ class RansacMethod final : public RegistrationMethod {
     options_.features.num_threads = options_.matching.num_threads = 0;  // ScopedOpenMPThreads below decides
   }
   std::string name() const override { return "ransac"; }
-  PreprocessOptions preprocessing() const override { return common_.preprocess; }
+  geometry::PreprocessOptions preprocessing() const override { return common_.preprocess; }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = Clock::now();
     const ScopedOpenMPThreads threads(common_.num_threads);

@@ -9,7 +9,7 @@
 #include <open3d/pipelines/registration/Feature.h>
 
 #include "hdmnet/classical/features.h"
-#include "hdmnet/core/point_cloud.h"
+#include "hdmnet/geometry/point_cloud.h"
 
 namespace hdmnet::classical_detail {
 

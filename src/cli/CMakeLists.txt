@@ -6,7 +6,7 @@ if(NOT HDMNET_TRAIN_ONLY)
        figures.cpp)
 endif()
 add_library(hdmnet_cli_commands STATIC ${HDMNET_CLI_SOURCES})
-target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_core hdmnet_data hdmnet_model hdmnet_methods hdmnet_train CLI11::CLI11
+target_link_libraries(hdmnet_cli_commands PUBLIC hdmnet_io hdmnet_registration hdmnet_data hdmnet_model hdmnet_methods hdmnet_train CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 if(HDMNET_TRAIN_ONLY)
   target_compile_definitions(hdmnet_cli_commands PUBLIC HDMNET_TRAIN_ONLY=1)

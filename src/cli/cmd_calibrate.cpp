@@ -10,10 +10,10 @@
 
 #include "cli_util.h"
 #include "commands.h"
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/eval/calibration.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/io/atomic_file.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/methods/verification.h"
 #include "hdmnet/model/hdmnet_registration.h"
@@ -210,7 +210,7 @@ Command add_calibrate_command(CLI::App& app) {
         model::write_checkpoint_with_metadata(calibrated, a->out_model, model::kValidityMetadataKey, validity.dump());
         const std::string json_path = (fs::path(o.out_dir) / "calibration.json").string();
         const std::string png_path = (fs::path(o.out_dir) / "calibration.png").string();
-        write_file_atomically(json_path, validity.dump(2) + "\n");
+        io::write_file_atomically(json_path, validity.dump(2) + "\n");
         write_calibration_png(png_path, c, "HDMNet confidence on " + std::to_string(c.pairs) + " validation pairs");
         std::string verification_path;
         if (a->verification) {
@@ -218,7 +218,7 @@ Command add_calibrate_command(CLI::App& app) {
           const nlohmann::json v = calibrate_verification_thresholds(
               o, records, c.min_confidence, a->turns, a->turned_every, a->max_verified_declined, a->verification_tests);
           model::write_checkpoint_with_metadata(a->out_model, a->out_model, model::kVerificationMetadataKey, v.dump());
-          write_file_atomically(verification_path, v.dump(2) + "\n");
+          io::write_file_atomically(verification_path, v.dump(2) + "\n");
           std::printf("verification: %s\n", v.at("description").get<std::string>().c_str());
         }
         if (!a->verification && !model::model_metadata_numbers(a->out_model, model::kVerificationMetadataKey).empty())

@@ -4,22 +4,22 @@
 
 #include "commands.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 
 namespace hdmnet::cli {
 
 namespace {
-PcdEncoding parse_pcd_encoding(const std::string& s) {
-  if (s == "ascii") return PcdEncoding::kAscii;
-  if (s == "binary") return PcdEncoding::kBinary;
-  if (s == "binary_compressed") return PcdEncoding::kBinaryCompressed;
+io::PcdEncoding parse_pcd_encoding(const std::string& s) {
+  if (s == "ascii") return io::PcdEncoding::kAscii;
+  if (s == "binary") return io::PcdEncoding::kBinary;
+  if (s == "binary_compressed") return io::PcdEncoding::kBinaryCompressed;
   throw Error("unknown PCD encoding '" + s + "' (expected ascii, binary or binary_compressed)");
 }
-PlyEncoding parse_ply_encoding(const std::string& s) {
-  if (s == "ascii") return PlyEncoding::kAscii;
-  if (s == "binary" || s == "binary_little_endian") return PlyEncoding::kBinaryLittleEndian;
-  if (s == "binary_big_endian") return PlyEncoding::kBinaryBigEndian;
+io::PlyEncoding parse_ply_encoding(const std::string& s) {
+  if (s == "ascii") return io::PlyEncoding::kAscii;
+  if (s == "binary" || s == "binary_little_endian") return io::PlyEncoding::kBinaryLittleEndian;
+  if (s == "binary_big_endian") return io::PlyEncoding::kBinaryBigEndian;
   throw Error("unknown PLY encoding '" + s + "' (expected ascii, binary_little_endian or binary_big_endian)");
 }
 }  // namespace
@@ -53,27 +53,27 @@ Command add_convert_command(CLI::App& app) {
       ->capture_default_str();
 
   return {sub, [a] {
-            ReadOptions ro;
-            ro.format = parse_cloud_format(a->in_format);
-            ro.non_finite = a->drop_non_finite ? NonFinitePolicy::kDrop : NonFinitePolicy::kError;
-            WriteOptions wo;
-            wo.format = parse_cloud_format(a->out_format);
+            io::ReadOptions ro;
+            ro.format = io::parse_cloud_format(a->in_format);
+            ro.non_finite = a->drop_non_finite ? io::NonFinitePolicy::kDrop : io::NonFinitePolicy::kError;
+            io::WriteOptions wo;
+            wo.format = io::parse_cloud_format(a->out_format);
             wo.pcd_encoding = parse_pcd_encoding(a->pcd_encoding);
             wo.ply_encoding = parse_ply_encoding(a->ply_encoding);
-            PreprocessOptions po;
+            geometry::PreprocessOptions po;
             po.voxel_size_m = a->voxel_m;
-            po.voxel_mode = parse_voxel_mode(a->voxel_mode);
+            po.voxel_mode = geometry::parse_voxel_mode(a->voxel_mode);
             po.num_points = a->sample;
             po.seed = a->seed;
 
-            const PointCloud in = read_point_cloud(a->in, ro);
+            const PointCloud in = io::read_point_cloud(a->in, ro);
             PointCloud out;
             try {
               out = preprocess(in, po);
             } catch (const Error& e) {
               throw FileError(a->in, e.what());
             }
-            write_point_cloud(a->out, out, wo);
+            io::write_point_cloud(a->out, out, wo);
             std::printf("%s: %zu points -> %s: %zu points\n", a->in.c_str(), in.size(), a->out.c_str(), out.size());
             return 0;
           }};

@@ -13,15 +13,15 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "figures.h"
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/timing.h"
-#include "hdmnet/core/transform_io.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/atomic_file.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
+#include "hdmnet/io/transform_io.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
@@ -95,9 +95,9 @@ DemoPair simulated_pair(const DemoArgs& a) {
 
 DemoPair user_pair(const DemoArgs& a) {
   DemoPair p;
-  if (!a.gt.empty()) p.T_gt = read_transform_file(a.gt);
-  p.source = read_point_cloud(a.source);
-  p.target = read_point_cloud(a.target);
+  if (!a.gt.empty()) p.T_gt = io::read_transform_file(a.gt);
+  p.source = io::read_point_cloud(a.source);
+  p.target = io::read_point_cloud(a.target);
   p.what = a.source + " -> " + a.target + (p.T_gt ? " (ground truth " + a.gt + ")" : " (no ground truth)");
   return p;
 }
@@ -115,7 +115,7 @@ DemoPair real_pair(const DemoArgs& a) {
   }
   const std::vector<ScanPair> pairs = pairs_dir.empty() ? kitti_pairs_from_poses(root, {a.sequence}, 10)
                                                         : kitti_pairs_from_lists(root, pairs_dir, {a.sequence});
-  if (pairs.empty()) throw Error("--real: no pairs in sequence " + sequence_name(a.sequence) + " of " + root);
+  if (pairs.empty()) throw Error("--real: no pairs in sequence " + io::sequence_name(a.sequence) + " of " + root);
   // Default: the pair farthest apart (the benchmark's pairs are ~10 m apart; ICP from the identity fails there).
   int k = a.pair;
   if (k < 0) {
@@ -126,12 +126,12 @@ DemoPair real_pair(const DemoArgs& a) {
         k = static_cast<int>(i);
   }
   if (k >= static_cast<int>(pairs.size()))
-    throw Error("--pair " + std::to_string(k) + ": sequence " + sequence_name(a.sequence) + " has " +
+    throw Error("--pair " + std::to_string(k) + ": sequence " + io::sequence_name(a.sequence) + " has " +
                 std::to_string(pairs.size()) + " pairs (0-" + std::to_string(pairs.size() - 1) + ")");
   const ScanPair& sp = pairs[static_cast<std::size_t>(k)];
   DemoPair p;
-  p.source = read_point_cloud(sp.source_path);
-  p.target = read_point_cloud(sp.target_path);
+  p.source = io::read_point_cloud(sp.source_path);
+  p.target = io::read_point_cloud(sp.target_path);
   p.T_gt = sp.T_target_source;
   p.what = "real KITTI pair " + sp.id + " (" + root + ", " + (pairs_dir.empty() ? "poses" : pairs_dir) + ")";
   return p;
@@ -154,7 +154,7 @@ std::string table_text(const std::vector<Row>& rows, const std::optional<Transfo
   out += "|-------------------------------|----------|-----------|---------|-----------|\n";
   for (const Row& r : rows) {
     if (r.valid && T_gt) {
-      const PairError e = evaluate_pair(r.T, *T_gt);
+      const geometry::PairError e = geometry::evaluate_pair(r.T, *T_gt);
       std::snprintf(buf, sizeof buf, "| %-29s | %8.3f | %9.3f | %7s | %9.0f |", r.label.c_str(), e.rte_m, e.rre_deg,
                     e.success ? "yes" : "no", r.time_ms);
     } else {
@@ -274,9 +274,9 @@ std::string save_simulated_pair(const DemoArgs& a, const DemoPair& pair, std::ve
   PointCloud sc = pair.source, tc = pair.target;
   sc.ring.clear();  // KITTI .bin: x y z reflectance
   tc.ring.clear();
-  write_point_cloud(s, sc);
-  write_point_cloud(t, tc);
-  write_transform_file(g, *pair.T_gt, "T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]");
+  io::write_point_cloud(s, sc);
+  io::write_point_cloud(t, tc);
+  io::write_transform_file(g, *pair.T_gt, "T_target_source of source.bin -> target.bin, 3x4 row-major [R | t]");
   files.insert(files.end(), {s, t, g});
   return "hdmnet visualize " + s + " " + t + " --gt " + g + " --out DIR";
 }
@@ -323,8 +323,8 @@ int run_demo(const DemoArgs& a) {
   const std::string again = !a.real && a.source.empty() ? save_simulated_pair(a, pair, pictures) : "";
   const std::string table = table_text(rows, pair.T_gt);
   const std::string table_path = (fs::path(a.out) / "table.md").string();
-  write_file_atomically(table_path, "hdmnet demo: " + pair.what + "\n\n" + table +
-                                        "\nsuccess: RTE < 2 m and RRE < 5 deg; time: preprocessing + method\n");
+  io::write_file_atomically(table_path, "hdmnet demo: " + pair.what + "\n\n" + table +
+                                            "\nsuccess: RTE < 2 m and RRE < 5 deg; time: preprocessing + method\n");
   step("  pictures (%.1f s)\n\n", seconds_since(t0));
 
   std::printf("%s", table.c_str());

@@ -151,7 +151,7 @@ EvalOptions eval_options(const EvalArgs& a) {
     throw Error(
         "--model is for the methods hdmnet, hdmnet_icp, hdmnet_icp_fast and hdmnet_robust; none is among "
         "--methods");
-  o.preprocess.voxel_mode = parse_voxel_mode(a.voxel_mode);
+  o.preprocess.voxel_mode = geometry::parse_voxel_mode(a.voxel_mode);
   o.preprocess.num_points = a.num_points ? a.num_points : (o.data.dataset == "nuscenes" ? 8192 : 16384);
   o.progress = !a.no_progress;
   return o;

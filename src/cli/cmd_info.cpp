@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
-#include "hdmnet/core/io.h"
+#include "hdmnet/io/io.h"
 
 namespace hdmnet::cli {
 
@@ -21,40 +21,41 @@ Command add_info_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--json", args->json, "Print one JSON object instead of text");
 
-  return {sub, [args] {
-            ReadOptions options;
-            options.format = parse_cloud_format(args->format);
-            options.non_finite = NonFinitePolicy::kKeep;  // count them rather than fail
-            options.allow_empty = true;
-            const CloudFormat format =
-                options.format == CloudFormat::kAuto ? format_from_path(args->path) : options.format;
-            const PointCloud cloud = read_point_cloud(args->path, options);
-            const std::size_t non_finite = count_non_finite(cloud);
-            const Bounds b = compute_bounds(cloud);
-            const bool has_bounds = cloud.size() > non_finite;
-            if (args->json) {
-              nlohmann::json j = {
-                  {"file", args->path},       {"format", cloud_format_name(format)},    {"points", cloud.size()},
-                  {"non_finite", non_finite}, {"has_intensity", cloud.has_intensity()}, {"has_ring", cloud.has_ring()}};
-              if (has_bounds) {
-                j["bounds_min_m"] = {b.min.x(), b.min.y(), b.min.z()};
-                j["bounds_max_m"] = {b.max.x(), b.max.y(), b.max.z()};
-              }
-              std::cout << j.dump(2) << "\n";
-              return 0;
-            }
-            std::printf("file:        %s\n", args->path.c_str());
-            std::printf("format:      %s\n", cloud_format_name(format));
-            std::printf("points:      %zu\n", cloud.size());
-            std::printf("non-finite:  %zu\n", non_finite);
-            std::printf("attributes:  xyz%s%s\n", cloud.has_intensity() ? " intensity" : "",
-                        cloud.has_ring() ? " ring" : "");
-            if (has_bounds) {
-              std::printf("bounds min:  %.3f %.3f %.3f m\n", b.min.x(), b.min.y(), b.min.z());
-              std::printf("bounds max:  %.3f %.3f %.3f m\n", b.max.x(), b.max.y(), b.max.z());
-            }
-            return 0;
-          }};
+  return {
+      sub, [args] {
+        io::ReadOptions options;
+        options.format = io::parse_cloud_format(args->format);
+        options.non_finite = io::NonFinitePolicy::kKeep;  // count them rather than fail
+        options.allow_empty = true;
+        const io::CloudFormat format =
+            options.format == io::CloudFormat::kAuto ? io::format_from_path(args->path) : options.format;
+        const PointCloud cloud = io::read_point_cloud(args->path, options);
+        const std::size_t non_finite = count_non_finite(cloud);
+        const geometry::Bounds b = compute_bounds(cloud);
+        const bool has_bounds = cloud.size() > non_finite;
+        if (args->json) {
+          nlohmann::json j = {
+              {"file", args->path},       {"format", io::cloud_format_name(format)}, {"points", cloud.size()},
+              {"non_finite", non_finite}, {"has_intensity", cloud.has_intensity()},  {"has_ring", cloud.has_ring()}};
+          if (has_bounds) {
+            j["bounds_min_m"] = {b.min.x(), b.min.y(), b.min.z()};
+            j["bounds_max_m"] = {b.max.x(), b.max.y(), b.max.z()};
+          }
+          std::cout << j.dump(2) << "\n";
+          return 0;
+        }
+        std::printf("file:        %s\n", args->path.c_str());
+        std::printf("format:      %s\n", io::cloud_format_name(format));
+        std::printf("points:      %zu\n", cloud.size());
+        std::printf("non-finite:  %zu\n", non_finite);
+        std::printf("attributes:  xyz%s%s\n", cloud.has_intensity() ? " intensity" : "",
+                    cloud.has_ring() ? " ring" : "");
+        if (has_bounds) {
+          std::printf("bounds min:  %.3f %.3f %.3f m\n", b.min.x(), b.min.y(), b.min.z());
+          std::printf("bounds max:  %.3f %.3f %.3f m\n", b.max.x(), b.max.y(), b.max.z());
+        }
+        return 0;
+      }};
 }
 
 }  // namespace hdmnet::cli

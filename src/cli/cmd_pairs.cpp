@@ -10,11 +10,11 @@
 #include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/registry.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 
 namespace hdmnet::cli {
 
@@ -25,7 +25,7 @@ namespace {
 // The benchmark's refinement input (../shared/data/kitti00/README.md): ground (z < -1.3 m) and the points
 // within 3 m removed, then 0.2 m voxels.
 PointCloud refinement_cloud(const std::string& path) {
-  const PointCloud raw = read_point_cloud(path, {CloudFormat::kAuto, NonFinitePolicy::kDrop, false});
+  const PointCloud raw = io::read_point_cloud(path, {io::CloudFormat::kAuto, io::NonFinitePolicy::kDrop, false});
   PointCloud kept;
   kept.reserve(raw.size(), false, false);
   for (const auto& p : raw.xyz)
@@ -64,16 +64,16 @@ Command add_pairs_command(CLI::App& app) {
             std::error_code ec;
             fs::create_directories(a->out, ec);
             if (ec) throw FileError(a->out, "cannot create folder: " + ec.message());
-            for (int seq : parse_sequence_list(a->sequences)) {
+            for (int seq : io::parse_sequence_list(a->sequences)) {
               const auto pairs = kitti_pairs_from_poses(a->root, {seq}, a->gap);
-              std::vector<PairEntry> entries(pairs.size());
+              std::vector<io::PairEntry> entries(pairs.size());
               for (std::size_t k = 0; k < pairs.size(); ++k)
                 entries[k] = {fs::path(pairs[k].source_path).stem().string(),
                               fs::path(pairs[k].target_path).stem().string(), pairs[k].T_target_source};
               std::size_t refined = 0;
               double sum_dt = 0.0, max_dt = 0.0;
               if (a->refine && !pairs.empty()) {
-                ProgressBar bar("refine " + sequence_name(seq), pairs.size());
+                ProgressBar bar("refine " + io::sequence_name(seq), pairs.size());
                 std::atomic<std::size_t> next{0}, done{0};
                 std::mutex mutex;
                 std::exception_ptr error;
@@ -111,8 +111,8 @@ Command add_pairs_command(CLI::App& app) {
                 bar.finish();
                 if (error) std::rethrow_exception(error);
               }
-              const std::string list = (fs::path(a->out) / (sequence_name(seq) + ".txt")).string();
-              write_pair_list(list, entries);
+              const std::string list = (fs::path(a->out) / (io::sequence_name(seq) + ".txt")).string();
+              io::write_pair_list(list, entries);
               std::printf("%s: %zu pairs (gap %d)", list.c_str(), entries.size(), a->gap);
               if (a->refine)
                 std::printf(", %zu refined by ICP (translation changed by %.3f m on average, at most %.3f m)", refined,

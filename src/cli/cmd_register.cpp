@@ -7,12 +7,12 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/registration.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
+#include "hdmnet/registration/registration.h"
 
 namespace hdmnet::cli {
 
@@ -146,8 +146,8 @@ Command add_register_command(CLI::App& app) {
         const std::unique_ptr<RegistrationMethod> method = registry.create(method_name, config);
         const double load_ms = ms_since(t0);
         const auto t1 = SteadyClock::now();
-        const PointCloud source = read_point_cloud(a->source);
-        const PointCloud target = read_point_cloud(a->target);
+        const PointCloud source = io::read_point_cloud(a->source);
+        const PointCloud target = io::read_point_cloud(a->target);
         const double read_ms = ms_since(t1);
         RegistrationResult r;
         try {
@@ -164,7 +164,7 @@ Command add_register_command(CLI::App& app) {
         report.trained = model::checkpoint_is_trained(model_path);
         report.model_text = model::describe_model(model_path, report.trained);
         report.model_id = model::model_id(model_path);
-        if (!a->out.empty()) write_point_cloud(a->out, transformed(source, r.T_target_source));
+        if (!a->out.empty()) io::write_point_cloud(a->out, transformed(source, r.T_target_source));
         if (a->json)
           print_json(report);
         else

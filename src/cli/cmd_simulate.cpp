@@ -8,11 +8,11 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/sim/bev.h"
 #include "hdmnet/sim/realism.h"
 #include "hdmnet/sim/simulate.h"
@@ -57,17 +57,18 @@ int compare(const SimArgs& a) {
   ro.ground_z_max_m = -(sensor.T_ego_sensor.translation().z() - 0.33);
   auto stats_of = [&](const std::vector<std::string>& paths) {
     std::vector<sim::ScanStats> v;
-    for (const auto& p : paths) v.push_back(sim::compute_scan_stats(read_point_cloud(p), sensor.elevations_deg, ro));
+    for (const auto& p : paths)
+      v.push_back(sim::compute_scan_stats(io::read_point_cloud(p), sensor.elevations_deg, ro));
     return v;
   };
-  const auto sim_paths = pick_scans(a.out, parse_sequence_list(a.sequences), a.compare_frames);
-  const auto real_paths = pick_scans(a.compare_real, parse_sequence_list(a.real_sequences), a.compare_frames);
+  const auto sim_paths = pick_scans(a.out, io::parse_sequence_list(a.sequences), a.compare_frames);
+  const auto real_paths = pick_scans(a.compare_real, io::parse_sequence_list(a.real_sequences), a.compare_frames);
   const sim::ScanStats s = sim::mean_stats(stats_of(sim_paths)), r = sim::mean_stats(stats_of(real_paths));
   std::printf("Realism: %zu simulated scans of %s (sequences %s) vs %zu real scans of %s (sequences %s)\n\n%s",
               sim_paths.size(), a.out.c_str(), a.sequences.c_str(), real_paths.size(), a.compare_real.c_str(),
               a.real_sequences.c_str(), sim::format_realism_report(s, "simulated", r, "real", ro).c_str());
   if (!a.bev_png.empty()) {
-    const PointCloud sc = read_point_cloud(sim_paths.front()), rc = read_point_cloud(real_paths.front());
+    const PointCloud sc = io::read_point_cloud(sim_paths.front()), rc = io::read_point_cloud(real_paths.front());
     sim::write_bev_png(a.bev_png, {{"simulated " + fs::path(sim_paths.front()).filename().string(), &sc},
                                    {"real " + fs::path(real_paths.front()).filename().string(), &rc}});
     std::printf("\nbird's-eye view: %s\n", a.bev_png.c_str());
@@ -131,7 +132,7 @@ Command add_simulate_command(CLI::App& app) {
             if (!a->compare_only) {
               sim::SimulateOptions o;
               o.out_dir = a->out;
-              o.sequences = parse_sequence_list(a->sequences);
+              o.sequences = io::parse_sequence_list(a->sequences);
               o.frames = a->frames;
               o.seed = a->seed;
               o.sensor = a->sensor;
@@ -156,8 +157,8 @@ Command add_simulate_command(CLI::App& app) {
               const double dt = seconds_since(t0);
               for (const auto& s : summary.sequences)
                 std::printf("sequence %s: %-11s %4d scans, %7.1f m driven, %6.0f points/scan, %zu triangles\n",
-                            sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans, s.path_length_m,
-                            s.mean_points, s.triangles);
+                            io::sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans,
+                            s.path_length_m, s.mean_points, s.triangles);
               std::printf("wrote %zu scans (%s layout) to %s in %.1f s (%.3f s/scan)\n", summary.scans,
                           a->layout.c_str(), a->out.c_str(), dt,
                           dt / static_cast<double>(std::max<std::size_t>(1, summary.scans)));

@@ -8,7 +8,7 @@
 
 #include "commands.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/runtime.h"
 #ifndef HDMNET_TRAIN_ONLY
@@ -231,7 +231,7 @@ train::TrainOptions train_options(const TrainArgs& a) {
     DatasetSpec d;
     d.format = parse_dataset_format(a.dataset);
     d.root = root;
-    if (d.format == DatasetFormat::kKitti) d.sequences = parse_sequence_list(sequences);
+    if (d.format == DatasetFormat::kKitti) d.sequences = io::parse_sequence_list(sequences);
     d.pair_lists = a.pairs_dir;
     d.nuscenes_version = a.nuscenes_version;
     d.gap = a.gap;

@@ -5,8 +5,8 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "figures.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/transform_io.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/transform_io.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/runtime.h"
@@ -44,9 +44,9 @@ Command add_visualize_command(CLI::App& app) {
   return {sub, [a] {
             // Every input is checked before the (slower) network runs.
             std::optional<Transform> T_gt;
-            if (!a->gt.empty()) T_gt = read_transform_file(a->gt);
-            const PointCloud source = read_point_cloud(a->source);
-            const PointCloud target = read_point_cloud(a->target);
+            if (!a->gt.empty()) T_gt = io::read_transform_file(a->gt);
+            const PointCloud source = io::read_point_cloud(a->source);
+            const PointCloud target = io::read_point_cloud(a->target);
             make_output_dir(a->out);
             configure_libraries(a->threads);
             const std::string model_path = resolve_model(a->model);

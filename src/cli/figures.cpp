@@ -4,8 +4,8 @@
 #include <filesystem>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/preprocess.h"
 #include "hdmnet/viz/registration_figures.h"
 
 namespace hdmnet::cli {
@@ -55,7 +55,7 @@ void write_alignment_figure(const std::string& path, const PointCloud& source_di
 }
 
 std::string error_text(const Transform& T_estimate, const Transform& T_gt) {
-  const PairError e = evaluate_pair(T_estimate, T_gt);
+  const geometry::PairError e = geometry::evaluate_pair(T_estimate, T_gt);
   char buf[96];
   std::snprintf(buf, sizeof buf, "RTE %.3f m, RRE %.3f deg", e.rte_m, e.rre_deg);
   return buf;

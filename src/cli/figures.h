@@ -5,9 +5,9 @@
 #include <optional>
 #include <string>
 
-#include "hdmnet/core/point_cloud.h"
-#include "hdmnet/core/registration_details.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/point_cloud.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/registration/registration_details.h"
 
 namespace hdmnet::cli {
 

@@ -4,5 +4,5 @@ add_library(hdmnet_data
   nuscenes_dataset.cpp
   dataset.cpp
 )
-target_link_libraries(hdmnet_data PUBLIC hdmnet_core nlohmann_json::nlohmann_json)
+target_link_libraries(hdmnet_data PUBLIC hdmnet_io nlohmann_json::nlohmann_json)
 target_compile_options(hdmnet_data PRIVATE ${HDMNET_WARNINGS})

@@ -6,10 +6,10 @@
 #include <fstream>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
-#include "hdmnet/core/transform.h"
 #include "hdmnet/data/nuscenes_dataset.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet {
 
@@ -165,7 +165,7 @@ std::shared_ptr<const PointCloud> PairLoader::voxelized(const std::string& path)
     std::lock_guard<std::mutex> lock(cache_mutex_);
     if (auto it = cache_.find(path); it != cache_.end()) return it->second;
   }
-  PointCloud cloud = read_point_cloud(path, options_.read);
+  PointCloud cloud = io::read_point_cloud(path, options_.read);
   if (options_.preprocess.voxel_size_m > 0) {
     try {
       cloud = voxel_downsample(cloud, options_.preprocess.voxel_size_m, options_.preprocess.voxel_mode);

@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
+#include "hdmnet/io/kitti.h"
 
 namespace hdmnet {
 
@@ -19,7 +19,7 @@ std::vector<int> kitti_split(const std::string& split) {
 }
 
 std::string KittiSequence::scan_path(int frame) const {
-  return (fs::path(velodyne_dir) / (frame_name(frame) + ".bin")).string();
+  return (fs::path(velodyne_dir) / (io::frame_name(frame) + ".bin")).string();
 }
 
 Transform KittiSequence::T_velo0_velo(int frame) const {
@@ -27,14 +27,14 @@ Transform KittiSequence::T_velo0_velo(int frame) const {
 }
 
 KittiSequence load_kitti_sequence(const std::string& root, int sequence) {
-  const fs::path seq_dir = fs::path(root) / "sequences" / sequence_name(sequence);
-  const std::string poses_path = (fs::path(root) / "poses" / (sequence_name(sequence) + ".txt")).string();
+  const fs::path seq_dir = fs::path(root) / "sequences" / io::sequence_name(sequence);
+  const std::string poses_path = (fs::path(root) / "poses" / (io::sequence_name(sequence) + ".txt")).string();
   if (!fs::is_directory(seq_dir)) throw FileError(seq_dir.string(), "no such sequence folder");
   KittiSequence s;
   s.sequence = sequence;
   s.velodyne_dir = (seq_dir / "velodyne").string();
-  s.T_world_cam0 = read_kitti_poses(poses_path);
-  s.T_cam0_velo = read_kitti_calib((seq_dir / "calib.txt").string()).T_cam0_velo;
+  s.T_world_cam0 = io::read_kitti_poses(poses_path);
+  s.T_cam0_velo = io::read_kitti_calib((seq_dir / "calib.txt").string()).T_cam0_velo;
   // The frame numbers present in velodyne/: a gap (or surplus scans) means scans and poses do not match.
   std::vector<bool> present(s.num_frames(), false);
   int surplus = -1;
@@ -57,8 +57,8 @@ KittiSequence load_kitti_sequence(const std::string& root, int sequence) {
     while (later < present.size() && !present[later]) ++later;
     std::string why = "missing scan: " + poses_path + " has " + std::to_string(s.num_frames()) + " poses";
     if (later < present.size())
-      why += "; the frame numbers have a gap (" + frame_name(static_cast<int>(f)) + ".bin missing, " +
-             frame_name(static_cast<int>(later)) + ".bin present)";
+      why += "; the frame numbers have a gap (" + io::frame_name(static_cast<int>(f)) + ".bin missing, " +
+             io::frame_name(static_cast<int>(later)) + ".bin present)";
     throw FileError(s.scan_path(static_cast<int>(f)), why);
   }
   if (surplus >= 0)
@@ -75,9 +75,10 @@ std::vector<ScanPair> kitti_pairs_from_poses(const std::string& root, const std:
     const KittiSequence s = load_kitti_sequence(root, seq);
     for (int i = 0; i + gap < static_cast<int>(s.num_frames()); ++i) {
       const int j = i + gap;
-      pairs.push_back({sequence_name(seq) + "/" + frame_name(i) + "-" + frame_name(j), s.scan_path(i), s.scan_path(j),
-                       kitti_relative_pose(s.T_world_cam0[static_cast<std::size_t>(i)],
-                                           s.T_world_cam0[static_cast<std::size_t>(j)], s.T_cam0_velo)});
+      pairs.push_back({io::sequence_name(seq) + "/" + io::frame_name(i) + "-" + io::frame_name(j), s.scan_path(i),
+                       s.scan_path(j),
+                       io::kitti_relative_pose(s.T_world_cam0[static_cast<std::size_t>(i)],
+                                               s.T_world_cam0[static_cast<std::size_t>(j)], s.T_cam0_velo)});
     }
   }
   return pairs;
@@ -100,14 +101,14 @@ std::vector<ScanPair> kitti_pairs_from_lists(const std::string& root, const std:
                                              const std::vector<int>& sequences) {
   std::vector<ScanPair> pairs;
   for (int seq : sequences) {
-    const std::string list = (fs::path(pairs_dir) / (sequence_name(seq) + ".txt")).string();
-    const fs::path velo = fs::path(root) / "sequences" / sequence_name(seq) / "velodyne";
-    const auto entries = read_pair_list(list);
+    const std::string list = (fs::path(pairs_dir) / (io::sequence_name(seq) + ".txt")).string();
+    const fs::path velo = fs::path(root) / "sequences" / io::sequence_name(seq) / "velodyne";
+    const auto entries = io::read_pair_list(list);
     const auto lines = pair_list_lines(list);
     for (std::size_t k = 0; k < entries.size(); ++k) {
       const auto& e = entries[k];
       const int line = k < lines.size() ? lines[k] : static_cast<int>(k + 1);
-      ScanPair p{sequence_name(seq) + "/" + e.source + "-" + e.target, (velo / (e.source + ".bin")).string(),
+      ScanPair p{io::sequence_name(seq) + "/" + e.source + "-" + e.target, (velo / (e.source + ".bin")).string(),
                  (velo / (e.target + ".bin")).string(), e.T_target_source};
       for (const auto* path : {&p.source_path, &p.target_path})
         if (!fs::exists(*path)) throw FileError(list, "names a frame whose scan is missing: " + *path, line);

@@ -9,7 +9,7 @@
 #include <unordered_set>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
+#include "hdmnet/io/kitti.h"
 
 namespace hdmnet {
 
@@ -224,7 +224,7 @@ std::vector<ScanPair> nuscenes_pairs(const NuscenesDataset& ds, int gap, bool ch
 }
 
 std::vector<ScanPair> nuscenes_pairs_from_list(const std::string& root, const std::string& list_path) {
-  const auto entries = read_pair_list(list_path);
+  const auto entries = io::read_pair_list(list_path);
   const auto lines = pair_list_lines(list_path);
   const std::string stem = fs::path(list_path).stem().string();
   std::vector<ScanPair> pairs;

@@ -7,8 +7,8 @@
 #include <functional>
 #include <string>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/io/atomic_file.h"
 #include "hdmnet/viz/plot.h"
 
 namespace hdmnet {
@@ -25,12 +25,12 @@ using Test = bool (*)(const PairRecord&, double);
 // The predicates in the order of kVerificationThresholds (overlap, slip, turn, constraint).
 constexpr std::array<Test, 4> kFails = {fails_overlap, fails_slip, fails_turn, fails_constraint};
 
-bool meets(const SuccessCriteria& criteria, const PairRecord& r) { return criteria.met(r.rte_m, r.rre_deg); }
+bool meets(const geometry::SuccessCriteria& criteria, const PairRecord& r) { return criteria.met(r.rte_m, r.rre_deg); }
 
 }  // namespace
 
 ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
-                                               const SuccessCriteria& criteria, double max_success_declined) {
+                                               const geometry::SuccessCriteria& criteria, double max_success_declined) {
   if (!(max_success_declined >= 0 && max_success_declined <= 1))
     throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
   std::vector<std::pair<double, bool>> scored;  // (confidence, success)
@@ -113,7 +113,7 @@ std::vector<double> quantile_candidates(std::vector<double> good, double low, do
 }  // namespace
 
 std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
-                                          const SuccessCriteria& criteria, double min_confidence,
+                                          const geometry::SuccessCriteria& criteria, double min_confidence,
                                           const VerificationThresholds& thresholds, double max_success_declined) {
   std::size_t kept = 0;
   std::array<std::size_t, kVerificationThresholds.size()> declined{};
@@ -131,7 +131,7 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
 }
 
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
-                                               const SuccessCriteria& criteria, double min_confidence,
+                                               const geometry::SuccessCriteria& criteria, double min_confidence,
                                                double max_success_declined, const std::vector<std::string>& tests,
                                                const VerificationThresholds& fixed) {
   if (!(max_success_declined >= 0 && max_success_declined <= 1))
@@ -270,7 +270,7 @@ void write_calibration_png(const std::string& path, const ConfidenceCalibration&
     p.series.push_back(chosen);
   }
   p.legend = viz::LegendPosition::kTopLeft;
-  write_file_atomically(path, viz::render_png(p));
+  io::write_file_atomically(path, viz::render_png(p));
 }
 
 }  // namespace hdmnet

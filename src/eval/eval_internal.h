@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/geometry/preprocess.h"
 
 namespace hdmnet::eval_detail {
 
@@ -20,7 +20,7 @@ extern const char* const kOutputs[7];
 
 /// The pair spacing a dataset's options resolve to (the data library's default when not given).
 int resolved_gap(const DatasetOptions& o);
-const char* voxel_mode_name(VoxelMode m);
+const char* voxel_mode_name(geometry::VoxelMode m);
 
 /// summary.json, table.md (also returned in `table`) and the recall plots.
 void write_reports(const std::string& out_dir, const std::vector<MethodSummary>& summaries, const json& options,

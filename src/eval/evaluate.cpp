@@ -11,14 +11,14 @@
 #include <set>
 
 #include "eval_internal.h"
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/timing.h"
-#include "hdmnet/core/transform.h"
 #include "hdmnet/data/dataset.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/io/atomic_file.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/version.h"
 
 namespace hdmnet {
@@ -56,7 +56,7 @@ std::vector<ScanPair> load_eval_pairs(const DatasetOptions& o) {
       (o.min_gap > 0 ? std::to_string(o.min_gap) + "-" : std::string()) + std::to_string(spec.gap);
   std::string where;
   if (spec.format == DatasetFormat::kKitti) {
-    spec.sequences = parse_sequence_list(o.sequences);
+    spec.sequences = io::parse_sequence_list(o.sequences);
     spec.pair_lists = o.pairs_dir;
     where = o.pairs_dir.empty() ? o.root + " (poses, gap " + spacings + ", sequences " + o.sequences + ")"
                                 : o.pairs_dir + " (sequences " + o.sequences + ")";
@@ -102,7 +102,9 @@ uint64_t eval_pair_seed(const std::string& id, uint64_t seed) {
 
 namespace eval_detail {
 
-const char* voxel_mode_name(VoxelMode m) { return m == VoxelMode::kCentroid ? "centroid" : "first"; }
+const char* voxel_mode_name(geometry::VoxelMode m) {
+  return m == geometry::VoxelMode::kCentroid ? "centroid" : "first";
+}
 
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
@@ -177,10 +179,10 @@ std::string title_for(const json& options, std::size_t pairs) {
 void write_reports(const std::string& out_dir, const std::vector<MethodSummary>& summaries, const json& options,
                    std::size_t pairs, bool complete, const RecallCurveOptions& curves, const RecallPlotOptions& plots,
                    std::string& table) {
-  write_file_atomically((fs::path(out_dir) / "summary.json").string(),
-                        summary_json(summaries, options, pairs, complete, curves).dump(2) + "\n");
+  io::write_file_atomically((fs::path(out_dir) / "summary.json").string(),
+                            summary_json(summaries, options, pairs, complete, curves).dump(2) + "\n");
   table = format_table_markdown(summaries, caption_for(options, pairs));
-  write_file_atomically((fs::path(out_dir) / "table.md").string(), table);
+  io::write_file_atomically((fs::path(out_dir) / "table.md").string(), table);
   write_recall_plots(out_dir, summaries, curves, title_for(options, pairs), plots);
 }
 
@@ -223,8 +225,8 @@ std::vector<std::string> labels_of(const json& options, const std::vector<std::s
   return labels;
 }
 
-SuccessCriteria criteria_of(const json& o) {
-  SuccessCriteria c;
+geometry::SuccessCriteria criteria_of(const json& o) {
+  geometry::SuccessCriteria c;
   c.max_rte_m = o.at("success_criteria").at("max_rte_m").get<double>();
   c.max_rre_deg = o.at("success_criteria").at("max_rre_deg").get<double>();
   return c;
@@ -311,7 +313,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
   merged["num_pairs_shard"] = pairs;
   merged["out_dir"] = fs::absolute(out_dir).lexically_normal().string();
   merged["merged_from"] = shard_dirs;
-  write_file_atomically((fs::path(out_dir) / "options.json").string(), merged.dump(2) + "\n");
+  io::write_file_atomically((fs::path(out_dir) / "options.json").string(), merged.dump(2) + "\n");
 
   // pairs.csv of the merge: every record, ordered by pair id then method, written at once.
   std::vector<const PairRecord*> sorted;
@@ -322,7 +324,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
   });
   std::string csv = pairs_csv_header();
   for (const PairRecord* r : sorted) csv += format_pairs_csv_row(*r);
-  write_file_atomically((fs::path(out_dir) / "pairs.csv").string(), csv);
+  io::write_file_atomically((fs::path(out_dir) / "pairs.csv").string(), csv);
 
   EvalReport report;
   report.pairs = pairs;
@@ -391,7 +393,7 @@ EvalReport compare_evaluations(const std::vector<ComparedRun>& runs, const std::
   options["compared_from"] = from;
   if (!title.empty()) options["title"] = title;
   options["out_dir"] = fs::absolute(out_dir).lexically_normal().string();
-  write_file_atomically((fs::path(out_dir) / "options.json").string(), options.dump(2) + "\n");
+  io::write_file_atomically((fs::path(out_dir) / "options.json").string(), options.dump(2) + "\n");
 
   EvalReport report;
   report.pairs = first_ids.size();

@@ -32,8 +32,8 @@ double MethodSummary::ValidityFlag::recall() const {
   return failures ? static_cast<double>(declined_failures) / static_cast<double>(failures) : NAN;
 }
 
-PairError to_pair_error(const PairRecord& r) {
-  PairError e;
+geometry::PairError to_pair_error(const PairRecord& r) {
+  geometry::PairError e;
   if (!r.valid || !std::isfinite(r.rte_m) || !std::isfinite(r.rre_deg)) {
     e.rte_m = e.rre_deg = std::numeric_limits<double>::infinity();
     e.success = false;
@@ -177,7 +177,7 @@ PairRecord parse_row(const std::string& line, const std::string& path, int line_
       v = parse_num(tok, path, line_no, "T_target_source");
     }
     if (in >> tok) throw FileError(path, "column T_target_source: more than 12 numbers", line_no);
-    r.T_target_source = transform_from_3x4(m);
+    r.T_target_source = geometry::transform_from_3x4(m);
     r.has_estimate = true;
   }
   r.error = f[11];
@@ -202,7 +202,7 @@ std::string pairs_csv_header(PairsCsvLayout layout) {
 std::string format_pairs_csv_row(const PairRecord& r, PairsCsvLayout layout) {
   std::string t;
   if (r.has_estimate) {
-    const auto m = transform_to_3x4(r.T_target_source);
+    const auto m = geometry::transform_to_3x4(r.T_target_source);
     for (std::size_t i = 0; i < m.size(); ++i) t += (i ? " " : "") + num(m[i]);
   }
   std::string row = csv_field(r.id) + "," + csv_field(r.method) + "," + num(r.rte_m) + "," + num(r.rre_deg) + "," +
@@ -323,7 +323,8 @@ std::vector<double> RecallCurveOptions::rre_thresholds_deg() const {
 
 std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& records,
                                              const std::vector<std::string>& methods,
-                                             const std::vector<std::string>& labels, const SuccessCriteria& criteria,
+                                             const std::vector<std::string>& labels,
+                                             const geometry::SuccessCriteria& criteria,
                                              const RecallCurveOptions& curves) {
   if (curves.steps < 1) throw Error("recall curves need at least one step");
   std::vector<const PairRecord*> sorted;
@@ -336,12 +337,12 @@ std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& reco
     MethodSummary s;
     s.method = methods[m];
     s.label = m < labels.size() && !labels[m].empty() ? labels[m] : methods[m];
-    std::vector<PairError> errors;
+    std::vector<geometry::PairError> errors;
     std::vector<double> e2e, only;
     std::map<std::string, MethodSummary::SequenceRecall> by_sequence;
     for (const PairRecord* r : sorted) {
       if (r->method != s.method) continue;
-      PairError e = to_pair_error(*r);
+      geometry::PairError e = to_pair_error(*r);
       e.success = r->valid && criteria.met(e.rte_m, e.rre_deg);
       errors.push_back(e);
       if (const auto slash = r->id.find('/'); slash != std::string::npos && slash > 0) {

@@ -11,12 +11,12 @@
 #include <set>
 
 #include "eval_internal.h"
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/io/atomic_file.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/version.h"
 
 namespace hdmnet {
@@ -156,7 +156,7 @@ void prepare_out_dir(const EvalOptions& o, const json& options) {
   } else if (fs::exists(out / "pairs.csv")) {
     throw Error(o.out_dir + " has a pairs.csv but no options.json: use another `out_dir`, or `overwrite`");
   }
-  write_file_atomically(options_path, options.dump(2) + "\n");
+  io::write_file_atomically(options_path, options.dump(2) + "\n");
 }
 
 // The records so far: read back from pairs.csv on resume, then appended to as pairs run.
@@ -186,7 +186,7 @@ EvalRecords resumed_records(const EvalOptions& o, const EvalPlan& plan, const Pa
   return out;
 }
 
-bool same_preprocessing(const PreprocessOptions& a, const PreprocessOptions& b) {
+bool same_preprocessing(const geometry::PreprocessOptions& a, const geometry::PreprocessOptions& b) {
   return a.voxel_size_m == b.voxel_size_m && a.voxel_mode == b.voxel_mode && a.num_points == b.num_points;
 }
 
@@ -218,13 +218,13 @@ struct PairScans {
 };
 
 PairScans read_pair_scans(const EvalOptions& o, const ScanPair& p) {
-  ReadOptions ro;
-  ro.non_finite = o.drop_non_finite ? NonFinitePolicy::kDrop : NonFinitePolicy::kError;
+  io::ReadOptions ro;
+  ro.non_finite = o.drop_non_finite ? io::NonFinitePolicy::kDrop : io::NonFinitePolicy::kError;
   PairScans s;
   const auto t_read = SteadyClock::now();
   try {
-    s.source = read_point_cloud(p.source_path, ro);
-    s.target = read_point_cloud(p.target_path, ro);
+    s.source = io::read_point_cloud(p.source_path, ro);
+    s.target = io::read_point_cloud(p.target_path, ro);
   } catch (const std::exception& e) {
     s.error = std::string("reading the scans: ") + e.what();
   }
@@ -232,7 +232,7 @@ PairScans read_pair_scans(const EvalOptions& o, const ScanPair& p) {
   s.T_gt = p.T_target_source;
   if (o.source_yaw_deg != 0 && s.error.empty()) {
     Transform Rz = Transform::Identity();
-    Rz.linear() = rotation_from_ypr(o.source_yaw_deg * M_PI / 180.0, 0, 0);
+    Rz.linear() = geometry::rotation_from_ypr(o.source_yaw_deg * M_PI / 180.0, 0, 0);
     s.source = transformed(s.source, Rz);
     s.T_gt = p.T_target_source * Rz.inverse();
   }
@@ -241,20 +241,20 @@ PairScans read_pair_scans(const EvalOptions& o, const ScanPair& p) {
 
 // A pair's scans prepared for one preprocessing (shared by the methods that ask for it; each is charged its time).
 struct Prepared {
-  PreprocessOptions options;
+  geometry::PreprocessOptions options;
   PointCloud source, target;
   double ms = 0;
   std::string error;
 };
 
-Prepared prepare_for(const PairScans& scans, const PreprocessOptions& po, uint64_t seed) {
+Prepared prepare_for(const PairScans& scans, const geometry::PreprocessOptions& po, uint64_t seed) {
   Prepared x;
   x.options = po;
   const auto t0 = SteadyClock::now();
   try {
-    PreprocessOptions s = po;
+    geometry::PreprocessOptions s = po;
     s.seed = seed;  // the pair's own seeds, so that its samples do not depend on the order of pairs
-    PreparedPair prepared_pair = prepare_pair(scans.source, scans.target, s);
+    geometry::PreparedPair prepared_pair = prepare_pair(scans.source, scans.target, s);
     x.source = std::move(prepared_pair.source);
     x.target = std::move(prepared_pair.target);
   } catch (const std::exception& e) {
@@ -266,7 +266,7 @@ Prepared prepare_for(const PairScans& scans, const PreprocessOptions& po, uint64
 
 // One method's record of a pair: its estimate scored against the truth, or why there is none.
 PairRecord register_and_score(RegistrationMethod& method, const std::string& name, const std::string& id,
-                              const Prepared& in, const Transform& T_gt, const SuccessCriteria& criteria) {
+                              const Prepared& in, const Transform& T_gt, const geometry::SuccessCriteria& criteria) {
   PairRecord r;
   r.id = id;
   r.method = name;
@@ -284,7 +284,7 @@ PairRecord register_and_score(RegistrationMethod& method, const std::string& nam
     if (res.valid || res.declined) {
       // A declined estimate keeps its errors, so that the validity flag itself can be scored; it counts as a
       // failure all the same (to_pair_error).
-      const PairError e = evaluate_pair(res.T_target_source, T_gt, criteria);
+      const geometry::PairError e = geometry::evaluate_pair(res.T_target_source, T_gt, criteria);
       r.rte_m = e.rte_m;
       r.rre_deg = e.rre_deg;
       r.success = res.valid && e.success;
@@ -327,7 +327,7 @@ void run_pair(const EvalOptions& o, EvalPlan& plan, const ScanPair& p, const std
   std::vector<Prepared> prepared;
   const uint64_t seed = eval_pair_seed(p.id, o.seed);
   for (std::size_t m : needed) {
-    const PreprocessOptions po = plan.methods[m]->preprocessing();
+    const geometry::PreprocessOptions po = plan.methods[m]->preprocessing();
     auto it = std::find_if(prepared.begin(), prepared.end(),
                            [&](const Prepared& x) { return same_preprocessing(x.options, po); });
     if (it == prepared.end()) {

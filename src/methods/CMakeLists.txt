@@ -3,7 +3,7 @@
 # robust_registration.cpp: the robust mode (hdmnet_robust), HDMNet with the classical RANSAC as its fallback.
 # verification.cpp: the check after every HDMNet estimate (the valid flag's geometry).
 add_library(hdmnet_methods default_registry.cpp robust_registration.cpp verification.cpp)
-target_link_libraries(hdmnet_methods PUBLIC hdmnet_core hdmnet_model)
+target_link_libraries(hdmnet_methods PUBLIC hdmnet_registration hdmnet_model)
 if(TARGET hdmnet_classical)
   target_link_libraries(hdmnet_methods PRIVATE hdmnet_classical)
   target_compile_definitions(hdmnet_methods PRIVATE HDMNET_WITH_CLASSICAL=1)

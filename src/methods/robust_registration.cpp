@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/metrics.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/core/timing.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/transform.h"
 #include "hdmnet/model/methods.h"
 
 namespace hdmnet {
@@ -32,7 +32,7 @@ uint64_t size_seed(const PointCloud& source, const PointCloud& target) {
 // cloud's centroid moved it by metres and doubled the error on real pairs).
 Transform yaw_about_sensor(double yaw_deg) {
   Transform H = Transform::Identity();
-  H.linear() = rotation_from_ypr(yaw_deg * M_PI / 180.0, 0, 0);
+  H.linear() = geometry::rotation_from_ypr(yaw_deg * M_PI / 180.0, 0, 0);
   return H;
 }
 
@@ -98,8 +98,8 @@ Agreement agreement_of(const Search& s, const RobustRegistrationOptions& o) {
   double spread_m = 0, spread_deg = 0;
   const Transform& best = s.results[s.best].T_target_source;
   for (std::size_t i = 0; i < s.results.size(); ++i) {
-    const double dm = rte_m(s.results[i].T_target_source, best);
-    const double dd = rre_deg(s.results[i].T_target_source, best);
+    const double dm = geometry::rte_m(s.results[i].T_target_source, best);
+    const double dd = geometry::rre_deg(s.results[i].T_target_source, best);
     spread_m = std::max(spread_m, dm);
     spread_deg = std::max(spread_deg, dd);
     if (i != s.best && dm <= o.agree_rte_m && dd <= o.agree_rre_deg) ++agreeing;
@@ -147,8 +147,8 @@ RobustRegistration::RobustRegistration(std::unique_ptr<model::HDMNetRegistration
   if (options_.batch_size < 1) throw Error("hdmnet_robust: batch_size must be at least 1");
 }
 
-PreprocessOptions RobustRegistration::preprocessing() const {
-  PreprocessOptions p = network_->preprocessing();
+geometry::PreprocessOptions RobustRegistration::preprocessing() const {
+  geometry::PreprocessOptions p = network_->preprocessing();
   p.num_points = 0;  // voxelised only: register_pair draws the samplings
   return p;
 }

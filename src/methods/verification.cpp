@@ -7,10 +7,10 @@
 #include <unordered_map>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/knn.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/timing.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/knn.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/geometry/transform.h"
 #include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet {
@@ -46,7 +46,7 @@ class OverlapProbe {
 
   /// The target's surface normal at point j: the least-variance direction of its nearest neighbours.
   Eigen::Vector3d normal_at(uint32_t j) const {
-    const Neighbors nb = tree_.knn(target_[j], static_cast<std::size_t>(options_.normal_neighbors));
+    const geometry::Neighbors nb = tree_.knn(target_[j], static_cast<std::size_t>(options_.normal_neighbors));
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (uint32_t k : nb.indices) mean += target_[k].cast<double>();
     mean /= static_cast<double>(nb.indices.size());
@@ -60,7 +60,7 @@ class OverlapProbe {
 
  private:
   const std::vector<Eigen::Vector3f>& target_;
-  KdTree tree_;
+  geometry::KdTree tree_;
   std::vector<Eigen::Vector3f> source_, moved_;
   const VerificationOptions& options_;
   float d2_;
@@ -99,7 +99,7 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
   Verification v;
   v.measured = true;
   std::vector<Eigen::Vector3f> subset;
-  for (std::size_t i : random_sample_indices(source.size(), std::min(o.source_points, source.size()), o.seed))
+  for (std::size_t i : geometry::random_sample_indices(source.size(), std::min(o.source_points, source.size()), o.seed))
     subset.push_back(source.xyz[i]);
   OverlapProbe probe(target, std::move(subset), o);
 
@@ -152,7 +152,7 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
   if (o.turn_step_deg > 0)
     for (double deg = o.turn_step_deg; deg < 360 - 1e-9; deg += o.turn_step_deg) {
       Transform R = Transform::Identity();
-      R.linear() = rotation_from_ypr(deg * M_PI / 180.0, 0, 0);  // about the source sensor's z axis
+      R.linear() = geometry::rotation_from_ypr(deg * M_PI / 180.0, 0, 0);  // about the source sensor's z axis
       turns.emplace_back(deg > 180 ? deg - 360 : deg, T * R);
     }
   best_of(shifts, v.slip_ratio, v.slip_m);
@@ -225,7 +225,7 @@ class VerifiedMethod : public RegistrationMethod {
   std::string name() const override { return method_->name(); }
   std::string variant() const override { return method_->variant(); }
   std::string check_scan(const PointCloud& raw_scan) const override { return method_->check_scan(raw_scan); }
-  PreprocessOptions preprocessing() const override { return method_->preprocessing(); }
+  geometry::PreprocessOptions preprocessing() const override { return method_->preprocessing(); }
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override {
     const auto t0 = SteadyClock::now();
     RegistrationResult r = method_->register_pair(source, target);

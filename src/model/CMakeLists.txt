@@ -30,7 +30,7 @@ add_library(hdmnet_model
 )
 # OpenMP: at::parallel_for is a header template; without -fopenmp in our own files it silently runs serially.
 find_package(OpenMP REQUIRED)
-target_link_libraries(hdmnet_model PUBLIC hdmnet_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+target_link_libraries(hdmnet_model PUBLIC hdmnet_io hdmnet_registration ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 target_compile_options(hdmnet_model PRIVATE ${HDMNET_WARNINGS})
 # libzip reads a checkpoint whole before LibTorch does (src/model/pickle_check.h). The train-only build may lack it
 # (a GPU machine without Debian's packages): it then checks the pickles through LibTorch's own zip reader.

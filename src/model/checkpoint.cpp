@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <sstream>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/io/atomic_file.h"
 #include "pickle_check.h"
 
 namespace hdmnet::model {
@@ -24,7 +24,7 @@ void save_checkpoint(const std::string& path, HDMNet& model, const nlohmann::jso
   // leaves the previous checkpoint in place.
   std::ostringstream bytes;
   archive.save_to(bytes);
-  AtomicFile file(path);
+  io::AtomicFile file(path);
   const std::string& b = bytes.str();
   file.stream().write(b.data(), static_cast<std::streamsize>(b.size()));
   file.commit();

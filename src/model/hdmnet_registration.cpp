@@ -5,11 +5,11 @@
 #include <cmath>
 #include <cstdio>
 
-#include "hdmnet/core/beam_spacing.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/file_fingerprint.h"
 #include "hdmnet/core/timing.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/beam_spacing.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/io/file_fingerprint.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/runtime.h"
 
@@ -54,7 +54,7 @@ Transform sensor_mounting(const std::string& name) {
   if (name == "kitti") return M;
   if (name == "nuscenes") {
     // LIDAR_TOP's forward is its +y: the network's x = sensor y, y = -sensor x.
-    M.linear() = rotation_from_ypr(-M_PI / 2, 0, 0);
+    M.linear() = geometry::rotation_from_ypr(-M_PI / 2, 0, 0);
     return M;
   }
   throw Error("unknown sensor mounting '" + name + "' (known: kitti, nuscenes)");
@@ -115,7 +115,7 @@ std::string model_id(const std::string& path) {
   if (path.empty()) return "random weights";
   const CheckpointInfo info = read_checkpoint_info(path);
   // file_fingerprint is "fnv1a64:<hash>:<size>"; the id keeps the hash.
-  const std::string fingerprint = file_fingerprint(path);
+  const std::string fingerprint = io::file_fingerprint(path);
   const std::string hash = fingerprint.substr(0, fingerprint.rfind(':'));
   if (!info.trained()) return "untrained, " + hash;
   const auto step = info.metadata.find("step");
@@ -203,7 +203,7 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     const auto& sensor = m.info.metadata.at("sensor");
     m.sensor_name = sensor.value("name", std::string("unnamed"));
     if (sensor.contains("elevations_deg"))
-      m.sensor_spacing_deg = beam_spacing_deg(sensor.at("elevations_deg").get<std::vector<double>>());
+      m.sensor_spacing_deg = geometry::beam_spacing_deg(sensor.at("elevations_deg").get<std::vector<double>>());
   } else if (m.info.metadata.value("trained", false) && !m.info.metadata.contains("sensor_mounting")) {
     // Checkpoints from before the trainer recorded its sensor (and its mounting) were trained on simulated HDL-64E
     // scans (beams 1/3 and 0.52 deg apart in its upper and lower block: the hdl64e profile's median gap is 0.5 deg).
@@ -228,7 +228,7 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
 std::string HDMNetRegistration::check_scan(const PointCloud& raw_scan) const {
   const Impl& m = *impl_;
   if (std::isnan(m.sensor_spacing_deg)) return {};
-  const double seen = beam_spacing_deg(raw_scan);
+  const double seen = geometry::beam_spacing_deg(raw_scan);
   if (std::isnan(seen)) return {};
   constexpr double kAlike = 1.5;  // a 64-beam sensor against a 32-beam one differs by 2.7 (0.5 against 1.33 deg)
   const double ratio = seen / m.sensor_spacing_deg;
@@ -261,8 +261,8 @@ std::string HDMNetRegistration::variant() const { return impl_->net->options().v
 
 std::string HDMNetRegistration::describe() const { return describe_text(impl_->options.model_path, trained()); }
 
-PreprocessOptions HDMNetRegistration::preprocessing() const {
-  PreprocessOptions p;
+geometry::PreprocessOptions HDMNetRegistration::preprocessing() const {
+  geometry::PreprocessOptions p;
   p.voxel_size_m = impl_->info.options.voxel_size_m;
   p.num_points = static_cast<std::size_t>(impl_->info.options.num_points);
   p.seed = impl_->options.seed;
@@ -375,7 +375,7 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
 RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target) {
   const auto t0 = SteadyClock::now();
   RegistrationDetails d;
-  PreparedPair in = prepare_pair(source, target, preprocessing());
+  geometry::PreparedPair in = prepare_pair(source, target, preprocessing());
   d.source = std::move(in.source);
   d.target = std::move(in.target);
   const double prep_ms = ms_since(t0);

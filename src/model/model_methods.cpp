@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <limits>
 
-#include "hdmnet/core/file_fingerprint.h"
+#include "hdmnet/io/file_fingerprint.h"
 #include "hdmnet/model/hdmnet_registration.h"
 
 namespace hdmnet {
@@ -13,7 +13,7 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   HDMNetRegistrationOptions o;
   o.model_path = c.get_string("model", "");  // `hdmnet eval --model PATH` sets hdmnet.model
   // The path alone would let `eval` resume another model's records after the file was replaced (or recalibrated).
-  if (!o.model_path.empty()) c.record_derived("model_fingerprint", file_fingerprint(o.model_path));
+  if (!o.model_path.empty()) c.record_derived("model_fingerprint", io::file_fingerprint(o.model_path));
   o.device = c.get_string("device", "cpu");
   o.seed = c.seed;
   // NaN = the checkpoint's calibrated threshold (hdmnet calibrate); 0 = never decline.

@@ -36,5 +36,5 @@ add_library(hdmnet_sim
   nuscenes_writer.cpp
   simulate.cpp
 )
-target_link_libraries(hdmnet_sim PUBLIC hdmnet_core hdmnet_data PRIVATE embree nlohmann_json::nlohmann_json PkgConfig::CAIRO)
+target_link_libraries(hdmnet_sim PUBLIC hdmnet_io hdmnet_data PRIVATE embree nlohmann_json::nlohmann_json PkgConfig::CAIRO)
 target_compile_options(hdmnet_sim PRIVATE ${HDMNET_WARNINGS})

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <memory>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/io/atomic_file.h"
 
 namespace hdmnet::sim {
 
@@ -74,7 +74,7 @@ void write_bev_png(const std::string& path, const std::vector<std::pair<std::str
     }
   }
   cairo_surface_flush(surface.get());
-  AtomicFile file(path);
+  io::AtomicFile file(path);
   if (cairo_surface_write_to_png_stream(surface.get(), write_to_stream, &file.stream()) != CAIRO_STATUS_SUCCESS)
     throw FileError(path, "cannot encode the PNG");
   file.commit();

@@ -4,9 +4,9 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/io/atomic_file.h"
 
 namespace hdmnet::sim::detail {
 
@@ -35,7 +35,7 @@ json translation_json(const Transform& T) {
 }
 
 void write_table(const fs::path& dir, const std::string& name, const json& rows) {
-  write_file_atomically((dir / (name + ".json")).string(), rows.dump(1, '\t') + "\n");
+  io::write_file_atomically((dir / (name + ".json")).string(), rows.dump(1, '\t') + "\n");
 }
 
 }  // namespace

@@ -6,8 +6,8 @@
 #include <limits>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/knn.h"
-#include "hdmnet/core/preprocess.h"
+#include "hdmnet/geometry/knn.h"
+#include "hdmnet/geometry/preprocess.h"
 
 namespace hdmnet::sim {
 
@@ -117,10 +117,10 @@ ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>&
     for (float v : cloud.intensity) sum += v;
     s.intensity_mean = sum / static_cast<double>(cloud.size());
   }
-  const PointCloud vox = voxel_downsample(cloud, o.voxel_size_m, VoxelMode::kFirstPoint);
+  const PointCloud vox = voxel_downsample(cloud, o.voxel_size_m, geometry::VoxelMode::kFirstPoint);
   s.voxels = vox.size();
   if (vox.size() >= 2) {
-    KdTree tree(vox.xyz);
+    geometry::KdTree tree(vox.xyz);
     std::vector<uint32_t> idx;
     std::vector<float> d2;
     tree.knn_batch(vox.xyz, 2, idx, d2, 1);

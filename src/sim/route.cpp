@@ -173,7 +173,7 @@ Transform vehicle_pose(const Route& route, const VehicleMotion& m, double s, dou
       std::abs(lateral) > m.crown_half_width_m ? (lateral < 0 ? m.cross_slope : -m.cross_slope) : 0.0;
   const double roll = m.roll_per_lateral_accel_rad * v * v * rp.curvature_1pm + std::atan(side_slope);
   Transform T = Transform::Identity();
-  T.linear() = rotation_from_ypr(yaw, pitch, roll);
+  T.linear() = geometry::rotation_from_ypr(yaw, pitch, roll);
   T.translation() =
       Eigen::Vector3d(xy.x(), xy.y(), rp.z_m + road_surface_offset(m.cross_slope, m.crown_half_width_m, lateral));
   return T;

@@ -11,9 +11,9 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
+#include "hdmnet/io/atomic_file.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/version.h"
 #include "nuscenes_writer.h"
 
@@ -49,7 +49,7 @@ std::map<int, nlohmann::json> earlier_sequence_entries(const fs::path& meta_path
     old = nlohmann::json::parse(in);
     for (auto e : old.at("sequences")) {
       const int sequence = e.at("sequence").get<int>();
-      if (!fs::exists(meta_path.parent_path() / "poses" / (sequence_name(sequence) + ".txt"))) continue;  // removed
+      if (!fs::exists(meta_path.parent_path() / "poses" / (io::sequence_name(sequence) + ".txt"))) continue;  // removed
       if (!e.contains("seed")) e["seed"] = old.at("seed");
       if (!e.contains("scene_option")) e["scene_option"] = old.at("scene");
       if (!e.contains("frames")) e["frames"] = old.at("frames");
@@ -99,9 +99,9 @@ SceneType sequence_scene_type(const std::string& scene, uint64_t seq_seed) {
   return SceneType::kRural;
 }
 
-KittiCalib default_kitti_calib() {
+io::KittiCalib default_kitti_calib() {
   // sequences/00/calib.txt of KITTI odometry (Geiger et al., CVPR 2012): camera projections and Tr.
-  KittiCalib c;
+  io::KittiCalib c;
   c.entries["P0"] = {
       7.188560000000e+02, 0, 6.071928000000e+02, 0, 0, 7.188560000000e+02, 1.852157000000e+02, 0, 0, 0, 1, 0};
   c.entries["P1"] = {7.188560000000e+02,
@@ -145,7 +145,7 @@ KittiCalib default_kitti_calib() {
                                      -9.999413164504e-01, -5.403984729748e-02, 9.999738645903e-01,
                                      4.859485810390e-04,  -7.206933692422e-03, -2.921968648686e-01};
   // The published Tr is orthonormal to ~1e-9; project so that Tr^-1 is exact.
-  c.T_cam0_velo = orthonormalized(transform_from_3x4(tr));
+  c.T_cam0_velo = geometry::orthonormalized(geometry::transform_from_3x4(tr));
   c.entries["Tr"] = std::vector<double>(tr.begin(), tr.end());
   return c;
 }
@@ -193,8 +193,8 @@ std::map<int, nlohmann::json> clear_out_dir(const SimulateOptions& o, const fs::
       kept_entries = earlier_sequence_entries(root / meta_name);
       for (int s : o.sequences) kept_entries.erase(s);
       for (int s : o.sequences) {
-        remove_path(root / "sequences" / sequence_name(s));
-        remove_path(root / "poses" / (sequence_name(s) + ".txt"));
+        remove_path(root / "sequences" / io::sequence_name(s));
+        remove_path(root / "poses" / (io::sequence_name(s) + ".txt"));
       }
     } else {
       remove_path(root / o.nuscenes_version);
@@ -211,10 +211,10 @@ std::vector<std::vector<SweepPlan>> plan_sweeps(const SimulateOptions& o, const 
   for (int seq : o.sequences) {
     std::vector<SweepPlan> plan;
     if (o.layout == DatasetLayout::kKitti) {
-      const fs::path velo = root / "sequences" / sequence_name(seq) / "velodyne";
+      const fs::path velo = root / "sequences" / io::sequence_name(seq) / "velodyne";
       make_dirs(velo);
       for (int f = 0; f < o.frames; ++f)
-        plan.push_back({0.1 + 0.1 * f, (velo / (frame_name(f) + ".bin")).string(), "", true});
+        plan.push_back({0.1 + 0.1 * f, (velo / (io::frame_name(f) + ".bin")).string(), "", true});
     } else {
       make_dirs(root / "samples" / "LIDAR_TOP");
       if (o.nuscenes_sweeps) make_dirs(root / "sweeps" / "LIDAR_TOP");
@@ -264,7 +264,7 @@ std::vector<double> scan_sequence(const SimulateOptions& o, const SensorModel& s
           for (auto& v : r.cloud.intensity) v *= 255.0f;
           for (auto& b : r.cloud.ring) b = static_cast<uint16_t>(sensor.num_beams() - 1 - b);
         }
-        write_point_cloud(sp.path, r.cloud);
+        io::write_point_cloud(sp.path, r.cloud);
         one_done();
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
@@ -284,7 +284,7 @@ std::vector<double> scan_sequence(const SimulateOptions& o, const SensorModel& s
 
 // KITTI layout: the sequence's poses, calib.txt and times.txt.
 void write_kitti_sequence(const fs::path& root, int seq, const World& world, const SensorModel& sensor,
-                          const std::vector<SweepPlan>& plan, const KittiCalib& calib) {
+                          const std::vector<SweepPlan>& plan, const io::KittiCalib& calib) {
   // Poses in the cam0 convention of KITTI: P_i = Tr T_velo0_velo(i) Tr^-1, so that the reader's
   // T_velo(i) = Tr^-1 P_i Tr gives back the simulator's exact sensor poses (at each sweep's middle).
   const Transform T_w_velo0 = sensor_pose(world, sensor, plan.front().t_ref_s);
@@ -298,9 +298,9 @@ void write_kitti_sequence(const fs::path& root, int seq, const World& world, con
     times += buf;
   }
   make_dirs(root / "poses");
-  write_kitti_poses((root / "poses" / (sequence_name(seq) + ".txt")).string(), poses);
-  write_kitti_calib((root / "sequences" / sequence_name(seq) / "calib.txt").string(), calib);
-  write_file_atomically((root / "sequences" / sequence_name(seq) / "times.txt").string(), times);
+  io::write_kitti_poses((root / "poses" / (io::sequence_name(seq) + ".txt")).string(), poses);
+  io::write_kitti_calib((root / "sequences" / io::sequence_name(seq) / "calib.txt").string(), calib);
+  io::write_file_atomically((root / "sequences" / io::sequence_name(seq) / "times.txt").string(), times);
 }
 
 // nuScenes layout: the sequence as a scene of the tables.
@@ -357,7 +357,7 @@ void write_description(const SimulateOptions& o, const SensorModel& sensor, cons
                             {"scene_option", o.scene},
                             {"frames", o.frames}};
   for (auto& [sequence, entry] : entries) meta["sequences"].push_back(std::move(entry));
-  write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
+  io::write_file_atomically((root / meta_name).string(), meta.dump(2) + "\n");
 }
 
 }  // namespace
@@ -371,7 +371,7 @@ SimulateSummary simulate_dataset(const SimulateOptions& o,
       o.layout == DatasetLayout::kKitti ? "simulation.json" : "simulation_" + o.nuscenes_version + ".json";
   std::map<int, nlohmann::json> kept_entries = clear_out_dir(o, root, meta_name);
   make_dirs(root);
-  const KittiCalib calib = o.calib_path.empty() ? default_kitti_calib() : read_kitti_calib(o.calib_path);
+  const io::KittiCalib calib = o.calib_path.empty() ? default_kitti_calib() : io::read_kitti_calib(o.calib_path);
   const double sweep = sensor.sweep_duration_s();
   const std::vector<std::vector<SweepPlan>> plans = plan_sweeps(o, root, sweep);
   std::size_t total = 0, done = 0;

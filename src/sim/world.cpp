@@ -38,8 +38,8 @@ Transform agent_pose(const Agent& a, const Route& route, double t, double s_ego)
   const RoutePoint rp = route.at(agent_arc_length(a, t, s_ego));
   const Eigen::Vector2d xy = rp.offset(a.lateral_m);
   Transform T = Transform::Identity();
-  T.linear() =
-      rotation_from_ypr(rp.heading_rad + (a.direction < 0 ? M_PI : 0.0), -std::atan(a.direction * rp.grade), 0.0);
+  T.linear() = geometry::rotation_from_ypr(rp.heading_rad + (a.direction < 0 ? M_PI : 0.0),
+                                           -std::atan(a.direction * rp.grade), 0.0);
   T.translation() = Eigen::Vector3d(xy.x(), xy.y(), rp.z_m + a.height_m);
   return T;
 }

@@ -12,8 +12,8 @@
 #include <unordered_set>
 #include <vector>
 
-#include "hdmnet/core/knn.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/geometry/knn.h"
 #include "hdmnet/sim/world.h"
 
 namespace hdmnet::sim::world_detail {
@@ -288,7 +288,7 @@ class WorldBuilder {
   int ego_lane_ = 0;
   std::vector<Station> stations_;
   std::vector<Eigen::Vector3f> station_xyz_;
-  std::unique_ptr<KdTree> kd_;
+  std::unique_ptr<geometry::KdTree> kd_;
   std::vector<TerrainWave> waves_;
   std::vector<Mouth> mouths_;
   std::vector<Stub> stubs_;

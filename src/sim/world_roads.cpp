@@ -147,7 +147,7 @@ void WorldBuilder::build_station_index() {
   station_xyz_.reserve(stations_.size());
   for (const auto& s : stations_)
     station_xyz_.emplace_back(static_cast<float>(s.xy.x()), static_cast<float>(s.xy.y()), 0.0f);
-  kd_ = std::make_unique<KdTree>(station_xyz_);
+  kd_ = std::make_unique<geometry::KdTree>(station_xyz_);
   for (int k = 0; k < 3; ++k) {
     const double a = rng_.uniform(0, 2 * M_PI);
     const double wl = (k == 0 ? 300.0 : k == 1 ? 120.0 : 45.0) * rng_.uniform(0.7, 1.3);

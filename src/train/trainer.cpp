@@ -10,12 +10,12 @@
 #include <optional>
 #include <set>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/metrics.h"
 #include "hdmnet/core/progress.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/core/timing.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/io/atomic_file.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/losses.h"

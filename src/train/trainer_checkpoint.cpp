@@ -153,7 +153,7 @@ void Trainer::State::open_run() {
   // logs the resuming command's options instead, which leave those empty.
   const std::string options_path = (fs::path(o.out_dir) / "options.json").string();
   const bool keep_options = o.resume && fs::exists(options_path);
-  if (!keep_options) write_file_atomically(options_path, o.to_json().dump(2) + "\n");
+  if (!keep_options) io::write_file_atomically(options_path, o.to_json().dump(2) + "\n");
   const std::string log_path = (fs::path(o.out_dir) / "train_log.jsonl").string();
   cut_partial_last_line(log_path);  // an interrupted write's remains: the next line starts on a line of its own
   log.open(log_path, std::ios::app);

@@ -23,9 +23,9 @@ void augment(PairSample& s, const TrainOptions& o, int epoch) {
   Rng rng(pair_seed(o.seed ^ 0xA5A5A5A5ull, epoch, s.pair_index, 2));
   const double d2r = M_PI / 180.0;
   Transform A = Transform::Identity();
-  A.linear() = rotation_from_ypr(rng.uniform(-o.augment_yaw_deg, o.augment_yaw_deg) * d2r,
-                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r,
-                                 rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r);
+  A.linear() = geometry::rotation_from_ypr(rng.uniform(-o.augment_yaw_deg, o.augment_yaw_deg) * d2r,
+                                           rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r,
+                                           rng.uniform(-o.augment_tilt_deg, o.augment_tilt_deg) * d2r);
   s.source = transformed(s.source, A);
   s.T_target_source = s.T_target_source * A.inverse();
 }

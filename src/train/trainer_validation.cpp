@@ -53,7 +53,7 @@ EpochValidation Trainer::State::validate(PairLoader* loader) {
       const Transform T_gt = to_transform(b.R[0], b.t[0]);
       // Each layer's own estimate (layer 3 = coarse: where the error is made; layer 1 = the result).
       for (std::size_t l = 0; l < 3; ++l) {
-        const PairError e = evaluate_pair(to_transform(out.steps[l].R[0], out.steps[l].t[0]), T_gt);
+        const geometry::PairError e = geometry::evaluate_pair(to_transform(out.steps[l].R[0], out.steps[l].t[0]), T_gt);
         if (e.success) layer_succ[l] += 1, layer_rte[l] += e.rte_m, layer_rre[l] += e.rre_deg;
       }
     }

@@ -15,5 +15,5 @@ else()
 endif()
 
 add_library(hdmnet_viz plot.cpp registration_figures.cpp)
-target_link_libraries(hdmnet_viz PUBLIC hdmnet_core PRIVATE PkgConfig::CAIRO)
+target_link_libraries(hdmnet_viz PUBLIC hdmnet_io hdmnet_registration PRIVATE PkgConfig::CAIRO)
 target_compile_options(hdmnet_viz PRIVATE ${HDMNET_WARNINGS})

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <memory>
 
-#include "hdmnet/core/atomic_file.h"
 #include "hdmnet/core/error.h"
+#include "hdmnet/io/atomic_file.h"
 
 namespace hdmnet::viz {
 
@@ -402,11 +402,11 @@ std::string render_png_grid(const std::vector<Plot>& plots, int columns, const I
 }
 
 void write_png(const std::string& path, const Plot& plot, const ImageOptions& o) {
-  write_file_atomically(path, render_png(plot, o));
+  io::write_file_atomically(path, render_png(plot, o));
 }
 
 void write_png_grid(const std::string& path, const std::vector<Plot>& plots, int columns, const ImageOptions& o) {
-  write_file_atomically(path, render_png_grid(plots, columns, o));
+  io::write_file_atomically(path, render_png_grid(plots, columns, o));
 }
 
 void write_svg(const std::string& path, const Plot& plot, const ImageOptions& o) {
@@ -420,7 +420,7 @@ void write_svg(const std::string& path, const Plot& plot, const ImageOptions& o)
     check_status(cr.get(), "drawing");
     cairo_surface_finish(surface.get());  // flushes the SVG into `bytes`
   }
-  write_file_atomically(path, bytes);
+  io::write_file_atomically(path, bytes);
 }
 
 }  // namespace hdmnet::viz

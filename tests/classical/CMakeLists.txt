@@ -1,1 +1,1 @@
-hdmnet_add_test(test_classical SOURCES test_classical.cpp LIBS hdmnet_classical)
+hdmnet_add_test(test_classical SOURCES test_classical.cpp LIBS hdmnet_classical hdmnet_io)

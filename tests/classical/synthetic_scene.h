@@ -5,10 +5,10 @@
 
 #include <cmath>
 
-#include "hdmnet/core/point_cloud.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/point_cloud.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet::test {
 
@@ -80,7 +80,7 @@ struct SyntheticPair {
 inline SyntheticPair synthetic_pair(const Transform& T_target_source, uint64_t seed = 1) {
   SyntheticPair p;
   p.T_target_source = T_target_source;
-  PreprocessOptions po;
+  geometry::PreprocessOptions po;
   po.seed = seed;
   p.target = preprocess(structured_scene(seed), po);
   po.seed = seed + 1;
@@ -90,7 +90,7 @@ inline SyntheticPair synthetic_pair(const Transform& T_target_source, uint64_t s
 
 inline Transform make_transform(double yaw_deg, double pitch_deg, double roll_deg, double x, double y, double z) {
   Transform T = Transform::Identity();
-  T.linear() = rotation_from_ypr(yaw_deg * M_PI / 180, pitch_deg * M_PI / 180, roll_deg * M_PI / 180);
+  T.linear() = geometry::rotation_from_ypr(yaw_deg * M_PI / 180, pitch_deg * M_PI / 180, roll_deg * M_PI / 180);
   T.translation() = Eigen::Vector3d(x, y, z);
   return T;
 }

@@ -11,10 +11,10 @@
 #include "hdmnet/classical/icp.h"
 #include "hdmnet/classical/methods.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/metrics.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 namespace hdmnet {
@@ -52,7 +52,7 @@ TEST_P(MethodRecovers, KnownTransformOfStructuredScene) {
   EXPECT_EQ(method->name(), c.name);
   const RegistrationResult r = method->register_pair(pair.source, pair.target);
   ASSERT_TRUE(r.valid) << r.message;
-  const PairError e = evaluate_pair(r.T_target_source, pair.T_target_source);
+  const geometry::PairError e = geometry::evaluate_pair(r.T_target_source, pair.T_target_source);
   EXPECT_LT(e.rte_m, c.max_rte_m) << c.name;
   EXPECT_LT(e.rre_deg, c.max_rre_deg) << c.name;
   EXPECT_GE(r.timings.method_ms, 0.0);
@@ -80,7 +80,7 @@ TEST(Icp, FromIdentityFailsOnLargeOffset) {
   const auto pair = synthetic_pair(make_transform(40, 0, 0, 6.0, -3.0, 0.0));
   for (const char* name : {"icp_p2p", "icp_p2pl"}) {
     const RegistrationResult r = make(name)->register_pair(pair.source, pair.target);
-    const PairError e = evaluate_pair(r.T_target_source, pair.T_target_source);
+    const geometry::PairError e = geometry::evaluate_pair(r.T_target_source, pair.T_target_source);
     EXPECT_FALSE(e.success && e.rte_m < 0.3) << name << " should not recover a 40 deg offset from the identity";
   }
 }
@@ -94,8 +94,8 @@ TEST(Icp, MultiscaleRecordsStagesAndConverges) {
   ASSERT_TRUE(r.valid) << r.message;
   EXPECT_EQ(r.stage_times_ms.size(), 3u);
   EXPECT_TRUE(r.stage_times_ms.count("icp_1.00m") && r.stage_times_ms.count("icp_0.30m"));
-  EXPECT_LT(rte_m(r.T_target_source, pair.T_target_source), 0.05);
-  EXPECT_LT(rre_deg(r.T_target_source, pair.T_target_source), 0.2);
+  EXPECT_LT(geometry::rte_m(r.T_target_source, pair.T_target_source), 0.05);
+  EXPECT_LT(geometry::rre_deg(r.T_target_source, pair.T_target_source), 0.2);
 }
 
 TEST(Icp, GeneralizedRecoversASmallOffset) {
@@ -105,8 +105,8 @@ TEST(Icp, GeneralizedRecoversASmallOffset) {
   o.num_threads = 2;
   const RegistrationResult r = icp_generalized(pair.source, pair.target, Transform::Identity(), o);
   ASSERT_TRUE(r.valid) << r.message;
-  EXPECT_LT(rte_m(r.T_target_source, pair.T_target_source), 0.05);
-  EXPECT_LT(rre_deg(r.T_target_source, pair.T_target_source), 0.2);
+  EXPECT_LT(geometry::rte_m(r.T_target_source, pair.T_target_source), 0.05);
+  EXPECT_LT(geometry::rre_deg(r.T_target_source, pair.T_target_source), 0.2);
   EXPECT_GT(r.confidence, 0.5);
 }
 
@@ -224,9 +224,9 @@ std::vector<RealPair> real_pairs(const std::string& shared) {
   const fs::path root = fs::path(shared) / "data" / "kitti00";
   const fs::path velo = root / "sequences" / "00" / "velodyne";
   std::vector<RealPair> out;
-  for (const auto& p : read_pair_list((root / "pairs_refined" / "00.txt").string()))
-    out.push_back({p.source + "-" + p.target, read_point_cloud((velo / (p.source + ".bin")).string()),
-                   read_point_cloud((velo / (p.target + ".bin")).string()), p.T_target_source});
+  for (const auto& p : io::read_pair_list((root / "pairs_refined" / "00.txt").string()))
+    out.push_back({p.source + "-" + p.target, io::read_point_cloud((velo / (p.source + ".bin")).string()),
+                   io::read_point_cloud((velo / (p.target + ".bin")).string()), p.T_target_source});
   return out;
 }
 
@@ -248,7 +248,7 @@ TEST(RealKitti, PointToPlaneReproducesRefinedGroundTruth) {
     const PointCloud t = voxel_downsample(without_ground_and_ego(p.target), 0.2);
     const RegistrationResult r = icp_point_to_plane_multiscale(s, t, p.T_gt, {1.0, 0.5, 0.3}, o);
     ASSERT_TRUE(r.valid) << p.name << ": " << r.message;
-    const PairError e = evaluate_pair(r.T_target_source, p.T_gt);
+    const geometry::PairError e = geometry::evaluate_pair(r.T_target_source, p.T_gt);
     EXPECT_LT(e.rte_m, 0.02) << p.name;
     EXPECT_LT(e.rre_deg, 0.05) << p.name;
   }
@@ -265,7 +265,7 @@ TEST(RealKitti, PointToPlaneFromGroundTruthStaysOnEvalInput) {
     const PointCloud t = voxel_downsample(p.target, 0.3);
     const RegistrationResult r = icp_point_to_plane_multiscale(s, t, p.T_gt, {1.0, 0.5, 0.3}, o);
     ASSERT_TRUE(r.valid) << p.name << ": " << r.message;
-    const PairError e = evaluate_pair(r.T_target_source, p.T_gt);
+    const geometry::PairError e = geometry::evaluate_pair(r.T_target_source, p.T_gt);
     EXPECT_LT(e.rte_m, 0.05) << p.name;
     EXPECT_LT(e.rre_deg, 0.15) << p.name;
     EXPECT_GT(r.confidence, 0.5) << p.name;

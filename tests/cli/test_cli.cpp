@@ -9,9 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/metrics.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/version.h"
 #include "test_util.h"
 #include "untrained_checkpoint.h"
@@ -29,7 +29,7 @@ CliRun run(const std::string& args) { return hdmnet::test::run_command(HDMNET_CL
 
 // The ground truth of pair source -> target in an HRegNet pair list (a failed expectation when it is not listed).
 hdmnet::Transform listed_pair(const std::string& list, const std::string& source, const std::string& target) {
-  for (const auto& p : hdmnet::read_pair_list(list))
+  for (const auto& p : hdmnet::io::read_pair_list(list))
     if (p.source == source && p.target == target) return p.T_target_source;
   ADD_FAILURE() << list << " does not list " << source << " -> " << target;
   return hdmnet::Transform::Identity();
@@ -115,7 +115,7 @@ TEST(Cli, ConvertVoxelisesSamplesAndWritesEveryFormat) {
     const std::string out = dir.file(std::string("out.") + ext);
     const CliRun r = run("convert " + dir.file("in.bin") + " " + out + " --voxel 2 --sample 64 --seed 3");
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    EXPECT_EQ(read_point_cloud(out).size(), 64u) << ext;  // 100 voxels of 2 m, sampled to 64
+    EXPECT_EQ(io::read_point_cloud(out).size(), 64u) << ext;  // 100 voxels of 2 m, sampled to 64
   }
 }
 
@@ -166,7 +166,7 @@ TEST(Cli, RegisterPrintsTheTransformAsJsonAndSaysWhenWeightsAreRandom) {
   EXPECT_TRUE(contains(j["model"].get<std::string>(), "RANDOM WEIGHTS"));
   EXPECT_EQ(j["model_id"].get<std::string>().rfind("untrained, fnv1a64:", 0), 0u) << j["model_id"];
   for (const char* k : {"read", "preprocess", "network", "end_to_end"}) EXPECT_TRUE(j["timings_ms"].contains(k)) << k;
-  EXPECT_EQ(read_point_cloud(dir.file("aligned.ply")).size(), 18000u);
+  EXPECT_EQ(io::read_point_cloud(dir.file("aligned.ply")).size(), 18000u);
   const CliRun text = run("register " + dir.file("a.bin") + " " + dir.file("b.bin") + model);
   EXPECT_TRUE(contains(text.output, "warning: RANDOM WEIGHTS")) << text.output;
   EXPECT_TRUE(contains(text.output, "T_target_source =")) << text.output;
@@ -187,12 +187,12 @@ TEST(Cli, ShippedModelRegistersTheFarthestRealPair) {
   auto error_of = [&](const std::string& extra) {
     const auto j = register_json(velo + "000010.bin " + velo + "000000.bin" + extra);
     EXPECT_TRUE(j["trained"].get<bool>());
-    return hdmnet::evaluate_pair(transform_of(j), T_gt);
+    return hdmnet::geometry::evaluate_pair(transform_of(j), T_gt);
   };
-  const hdmnet::PairError net = error_of("");
+  const hdmnet::geometry::PairError net = error_of("");
   EXPECT_TRUE(net.success) << "RTE " << net.rte_m << " m, RRE " << net.rre_deg << " deg";
   // Refined by ICP: within the ground truth's own accuracy (a few centimetres, a tenth of a degree).
-  const hdmnet::PairError refined = error_of(" --refine icp");
+  const hdmnet::geometry::PairError refined = error_of(" --refine icp");
   EXPECT_LT(refined.rte_m, 0.1);
   EXPECT_LT(refined.rre_deg, 0.2);
 }
@@ -213,7 +213,7 @@ TEST(Cli, SensorPicksTheModelForItAndAScanOfAnotherSensorIsSaidToBe) {
   const auto j = json_of(" --sensor nuscenes");
   EXPECT_NE(j["model"].get<std::string>().find("hdmnet_hdl32e.pt"), std::string::npos);
   EXPECT_EQ(j["warning"], "");
-  const hdmnet::PairError e = hdmnet::evaluate_pair(transform_of(j), T_gt);
+  const hdmnet::geometry::PairError e = hdmnet::geometry::evaluate_pair(transform_of(j), T_gt);
   EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg";
   const auto kitti = json_of(" --sensor-mounting nuscenes");
   EXPECT_NE(kitti["warning"].get<std::string>().find("(hdl64e)"), std::string::npos) << kitti.dump();

@@ -3,9 +3,9 @@
 #include <filesystem>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/metrics.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -24,8 +24,8 @@ TEST(KittiDataset, PairsFromRealPosesMatchTheOfficialList) {
   ASSERT_EQ(from_poses.size(), 1u);  // frames 0..10: only (0, 10)
   EXPECT_EQ(from_poses[0].id, "00/000000-000010");
   // Hand computation from the real files: T = Tr^-1 P_10^-1 P_0 Tr.
-  const auto poses = read_kitti_poses(root + "/poses/00.txt");
-  const Transform Tr = read_kitti_calib(root + "/sequences/00/calib.txt").T_cam0_velo;
+  const auto poses = io::read_kitti_poses(root + "/poses/00.txt");
+  const Transform Tr = io::read_kitti_calib(root + "/sequences/00/calib.txt").T_cam0_velo;
   const Transform expected = Tr.inverse() * poses[10].inverse() * poses[0] * Tr;
   EXPECT_LT((from_poses[0].T_target_source.matrix() - expected.matrix()).cwiseAbs().maxCoeff(), 1e-12);
   // Moving forward ~8.6 m by the official poses (kitti00/README.md): frame 0 lies behind frame 10.

@@ -8,9 +8,9 @@
 #include <sstream>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -49,7 +49,7 @@ void make_sequence(const fs::path& root, int frames) {
   write(root / "poses/00.txt", poses);
   write(root / "sequences/00/calib.txt", "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nTr: 0 -1 0 0 0 0 -1 0 1 0 0 -0.3\n");
   for (int f = 0; f < frames; ++f)
-    write(root / "sequences/00/velodyne" / (frame_name(f) + ".bin"), std::string(32, '\0'));
+    write(root / "sequences/00/velodyne" / (io::frame_name(f) + ".bin"), std::string(32, '\0'));
 }
 
 template <typename F>
@@ -77,12 +77,12 @@ TEST(KittiInput, ReaderGroundTruthMatchesHandComputedTransformsOfTheRealData) {
     }
   }
   // And the shipped list of official ground truth (computed the same way, 9 decimals).
-  const auto official = read_pair_list(root + "/pairs_official/00.txt");
+  const auto official = io::read_pair_list(root + "/pairs_official/00.txt");
   const KittiSequence seq = load_kitti_sequence(root, 0);
   ASSERT_EQ(official.size(), 10u);
   for (const auto& e : official) {
     const int s = std::stoi(e.source), t = std::stoi(e.target);
-    const Transform T = kitti_relative_pose(seq.T_world_cam0[s], seq.T_world_cam0[t], seq.T_cam0_velo);
+    const Transform T = io::kitti_relative_pose(seq.T_world_cam0[s], seq.T_world_cam0[t], seq.T_cam0_velo);
     // The list has 9 decimals and the poses 7 significant digits.
     EXPECT_LT((T.matrix() - e.T_target_source.matrix()).cwiseAbs().maxCoeff(), 5e-6) << e.source << " -> " << e.target;
   }

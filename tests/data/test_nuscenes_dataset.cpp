@@ -7,9 +7,9 @@
 #include <nlohmann/json.hpp>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/data/dataset.h"
 #include "hdmnet/data/nuscenes_dataset.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -190,7 +190,7 @@ TEST(NuscenesDataset, BadTablesAreClearErrors) {
 TEST(NuscenesDataset, ReadsThePublicHRegNetListFormat) {
   HDMNET_REQUIRE_SHARED(shared);
   const std::string list = shared + "/data/hregnet_lists/nuscenes/test.txt";
-  const auto entries = read_pair_list(list);
+  const auto entries = io::read_pair_list(list);
   ASSERT_EQ(entries.size(), 5708u);
   for (const auto& e : entries) ASSERT_EQ(e.source.rfind("samples/LIDAR_TOP/", 0), 0u) << e.source;
 

@@ -7,10 +7,10 @@
 #include <set>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/data/dataset.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -31,14 +31,14 @@ std::vector<ScanPair> make_dataset(const fs::path& root, int frames) {
       c.xyz.emplace_back(rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-2, 3));
       c.intensity.push_back(static_cast<float>(rng.uniform01()));
     }
-    write_point_cloud((root / "sequences/00/velodyne" / (frame_name(f) + ".bin")).string(), c);
+    io::write_point_cloud((root / "sequences/00/velodyne" / (io::frame_name(f) + ".bin")).string(), c);
     Transform T = Transform::Identity();
     T.translation() = Eigen::Vector3d(0, 0, f * 0.8);
     poses.push_back(T);
   }
-  write_kitti_poses((root / "poses/00.txt").string(), poses);
-  KittiCalib calib;
-  write_kitti_calib((root / "sequences/00/calib.txt").string(), calib);
+  io::write_kitti_poses((root / "poses/00.txt").string(), poses);
+  io::KittiCalib calib;
+  io::write_kitti_calib((root / "sequences/00/calib.txt").string(), calib);
   DatasetSpec spec;
   spec.root = root.string();
   spec.sequences = {0};
@@ -130,7 +130,7 @@ TEST(PairLoader, ACloudNoRegistrationCanUseIsRefusedNamingItsFile) {
   const auto pairs = make_dataset(dir.path(), 3);
   PointCloud line;
   for (int i = 0; i < 500; ++i) line.xyz.emplace_back(0.1f * static_cast<float>(i), 0.0f, 0.0f);
-  write_point_cloud(pairs.front().source_path, line);
+  io::write_point_cloud(pairs.front().source_path, line);
   LoaderOptions o;
   o.preprocess.num_points = 64;
   o.num_threads = 1;
@@ -229,11 +229,11 @@ TEST(PairLoader, VoxelCacheGivesExactlyTheUncachedSamples) {
     for (std::size_t k = 0; k < got.size(); ++k) {
       const ScanPair& p = pairs[got[k].pair_index];
       // The reference: the file read and preprocessed from scratch with the pair's seed.
-      PreprocessOptions po = o.preprocess;
+      geometry::PreprocessOptions po = o.preprocess;
       po.seed = pair_seed(o.seed, epoch, got[k].pair_index, 0);
-      EXPECT_TRUE(same_points(got[k].source, preprocess(read_point_cloud(p.source_path), po))) << epoch << " " << k;
+      EXPECT_TRUE(same_points(got[k].source, preprocess(io::read_point_cloud(p.source_path), po))) << epoch << " " << k;
       po.seed = pair_seed(o.seed, epoch, got[k].pair_index, 1);
-      EXPECT_TRUE(same_points(got[k].target, preprocess(read_point_cloud(p.target_path), po))) << epoch << " " << k;
+      EXPECT_TRUE(same_points(got[k].target, preprocess(io::read_point_cloud(p.target_path), po))) << epoch << " " << k;
       EXPECT_TRUE(same_points(got_partly[k].source, got[k].source));
     }
   }

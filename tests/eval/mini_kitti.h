@@ -4,8 +4,8 @@
 #include <filesystem>
 
 #include "classical/synthetic_scene.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 namespace hdmnet::test {
@@ -20,16 +20,17 @@ struct MiniKitti {
     const fs::path seq = dir.path() / "sequences" / "00";
     fs::create_directories(seq / "velodyne");
     fs::create_directories(dir.path() / "poses");
-    KittiCalib calib;
+    io::KittiCalib calib;
     calib.entries["Tr"] = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
     calib.T_cam0_velo = Transform::Identity();
-    write_kitti_calib((seq / "calib.txt").string(), calib);
+    io::write_kitti_calib((seq / "calib.txt").string(), calib);
     for (int i = 0; i < 7; ++i) {
       poses.push_back(make_transform(2.0 * i, 0, 0, 1.5 * i, 0.2 * i, 0));
       const PointCloud world = structured_scene(50 + static_cast<uint64_t>(i));
-      write_point_cloud((seq / "velodyne" / (frame_name(i) + ".bin")).string(), transformed(world, poses[i].inverse()));
+      io::write_point_cloud((seq / "velodyne" / (io::frame_name(i) + ".bin")).string(),
+                            transformed(world, poses[i].inverse()));
     }
-    write_kitti_poses((dir.path() / "poses" / "00.txt").string(), poses);
+    io::write_kitti_poses((dir.path() / "poses" / "00.txt").string(), poses);
   }
   std::string root() const { return dir.path().string(); }
 };

@@ -10,9 +10,9 @@
 #include "eval/mini_kitti.h"
 #include "hdmnet/classical/methods.h"
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/methods/default_registry.h"
 #include "test_util.h"
 
@@ -129,9 +129,10 @@ TEST(Evaluate, SourceYawTurnsTheSourceAndItsGroundTruth) {
   Transform Rz = Transform::Identity();
   Rz.linear() = Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   for (std::size_t i = 0; i < records.size(); ++i) {
-    EXPECT_EQ(records[i].id, "00/" + frame_name(static_cast<int>(i)) + "-" + frame_name(static_cast<int>(i) + 2));
+    EXPECT_EQ(records[i].id,
+              "00/" + io::frame_name(static_cast<int>(i)) + "-" + io::frame_name(static_cast<int>(i) + 2));
     const Transform truth = mini().poses[i + 2].inverse() * mini().poses[i] * Rz.inverse();
-    const PairError e = evaluate_pair(Transform::Identity(), truth);
+    const geometry::PairError e = geometry::evaluate_pair(Transform::Identity(), truth);
     EXPECT_NEAR(records[i].rre_deg, e.rre_deg, 1e-6) << records[i].id;
     EXPECT_NEAR(records[i].rte_m, e.rte_m, 1e-6) << records[i].id;
     EXPECT_GT(records[i].rre_deg, 20) << "the turn shows in the identity's rotation error";
@@ -185,9 +186,9 @@ struct Probe {
 };
 class ProbeMethod final : public RegistrationMethod {
  public:
-  ProbeMethod(Probe& p, PreprocessOptions po) : probe_(p), po_(po) {}
+  ProbeMethod(Probe& p, geometry::PreprocessOptions po) : probe_(p), po_(po) {}
   std::string name() const override { return "probe"; }
-  PreprocessOptions preprocessing() const override { return po_; }
+  geometry::PreprocessOptions preprocessing() const override { return po_; }
   RegistrationResult register_pair(const PointCloud&, const PointCloud&) override {
     const int call = probe_.calls++;
     if (call == probe_.throw_on_call) throw Error("probe: planned failure");
@@ -199,7 +200,7 @@ class ProbeMethod final : public RegistrationMethod {
 
  private:
   Probe& probe_;
-  PreprocessOptions po_;
+  geometry::PreprocessOptions po_;
 };
 MethodRegistry probe_registry(Probe& p) {
   MethodRegistry r = default_method_registry();
@@ -330,7 +331,7 @@ TEST(Evaluate, KittiPairListsAndNuScenesLists) {
   // KITTI lists (frame numbers) and a nuScenes-style list (paths relative to the root, .pcd.bin scans).
   test::TempDir lists, nus, out1, out2;
   const Transform T = mini().poses[3].inverse() * mini().poses[1];  // T_3_1: frame 1 into frame 3
-  write_pair_list(lists.file("00.txt"), {{"000001", "000003", T}});
+  io::write_pair_list(lists.file("00.txt"), {{"000001", "000003", T}});
   EvalOptions o = base_options(out1.path().string());
   o.data.pairs_dir = lists.path().string();
   const EvalReport k = run_evaluation(o, default_method_registry());
@@ -340,10 +341,12 @@ TEST(Evaluate, KittiPairListsAndNuScenesLists) {
 
   fs::create_directories(nus.path() / "samples" / "LIDAR_TOP");
   for (int f : {1, 3}) {
-    const PointCloud c = read_point_cloud(mini().root() + "/sequences/00/velodyne/" + frame_name(f) + ".bin");
-    write_point_cloud((nus.path() / "samples" / "LIDAR_TOP" / ("scan" + std::to_string(f) + ".pcd.bin")).string(), c);
+    const PointCloud c = io::read_point_cloud(mini().root() + "/sequences/00/velodyne/" + io::frame_name(f) + ".bin");
+    io::write_point_cloud((nus.path() / "samples" / "LIDAR_TOP" / ("scan" + std::to_string(f) + ".pcd.bin")).string(),
+                          c);
   }
-  write_pair_list(lists.file("val.txt"), {{"samples/LIDAR_TOP/scan1.pcd.bin", "samples/LIDAR_TOP/scan3.pcd.bin", T}});
+  io::write_pair_list(lists.file("val.txt"),
+                      {{"samples/LIDAR_TOP/scan1.pcd.bin", "samples/LIDAR_TOP/scan3.pcd.bin", T}});
   EvalOptions n = base_options(out2.path().string());
   n.data.dataset = "nuscenes";
   n.data.root = nus.path().string();

@@ -43,7 +43,7 @@ TEST(Aggregation, MatchesHandComputation) {
                                rec("p1", "b", 0.1, 6, true, 100, 90)};
   RecallCurveOptions curves;
   curves.steps = 4;  // RTE thresholds 0, 0.5, 1, 1.5, 2; RRE 0, 1.25, 2.5, 3.75, 5
-  const auto s = summarize_records(r, {"a", "b", "c"}, {"Method A"}, SuccessCriteria{}, curves);
+  const auto s = summarize_records(r, {"a", "b", "c"}, {"Method A"}, geometry::SuccessCriteria{}, curves);
   ASSERT_EQ(s.size(), 3u);
   const MethodSummary& a = s[0];
   EXPECT_EQ(a.label, "Method A");
@@ -88,7 +88,7 @@ TEST(Aggregation, OrderOfRecordsDoesNotChangeAnyBit) {
 
 TEST(Aggregation, CriteriaAreApplied) {
   const std::vector<PairRecord> r = {rec("p1", "a", 0.5, 1, true), rec("p2", "a", 1.5, 1, true)};
-  SuccessCriteria strict;
+  geometry::SuccessCriteria strict;
   strict.max_rte_m = 1.0;
   EXPECT_DOUBLE_EQ(summarize_records(r, {"a"}, {}, strict)[0].errors.recall, 0.5);
   EXPECT_DOUBLE_EQ(summarize_records(r, {"a"})[0].errors.recall, 1.0);

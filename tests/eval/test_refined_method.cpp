@@ -6,7 +6,7 @@
 
 #include "classical/synthetic_scene.h"
 #include "hdmnet/classical/registry.h"
-#include "hdmnet/core/metrics.h"
+#include "hdmnet/geometry/metrics.h"
 
 namespace hdmnet {
 namespace {
@@ -17,8 +17,8 @@ class FixedEstimate : public RegistrationMethod {
   FixedEstimate(Transform T, bool valid, std::size_t num_points, std::size_t* seen)
       : T_(T), valid_(valid), num_points_(num_points), seen_(seen) {}
   std::string name() const override { return "fixed"; }
-  PreprocessOptions preprocessing() const override {
-    PreprocessOptions p;
+  geometry::PreprocessOptions preprocessing() const override {
+    geometry::PreprocessOptions p;
     p.num_points = num_points_;
     return p;
   }
@@ -42,9 +42,9 @@ struct Fixture {
   Transform T_gt = Transform::Identity();
   PointCloud source, target;
   Fixture() {
-    T_gt.linear() = rotation_from_ypr(0.05, 0.0, 0.0);
+    T_gt.linear() = geometry::rotation_from_ypr(0.05, 0.0, 0.0);
     T_gt.translation() = Eigen::Vector3d(2.0, -0.5, 0.05);
-    PreprocessOptions p;
+    geometry::PreprocessOptions p;
     p.num_points = 8000;
     target = preprocess(test::structured_scene(1), p);
     source = preprocess(transformed(test::structured_scene(2), T_gt.inverse()), p);
@@ -62,7 +62,7 @@ TEST(RefinedMethod, IcpTakesAnEstimateInItsBasinToTheTruth) {
   Fixture f;
   Transform start = f.T_gt;  // off by 0.5 m and 1.5 deg
   start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
-  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  start.linear() = geometry::rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
   std::size_t seen = 0;
   MethodConfig c;
   c.preprocess.num_points = 8000;
@@ -71,7 +71,8 @@ TEST(RefinedMethod, IcpTakesAnEstimateInItsBasinToTheTruth) {
   const RegistrationResult r = m->register_pair(f.source, f.target);
   ASSERT_TRUE(r.valid) << r.message;
   EXPECT_EQ(seen, 2000u);  // the base got a subsample of the size it asked for
-  const PairError before = evaluate_pair(start, f.T_gt), after = evaluate_pair(r.T_target_source, f.T_gt);
+  const geometry::PairError before = geometry::evaluate_pair(start, f.T_gt),
+                            after = geometry::evaluate_pair(r.T_target_source, f.T_gt);
   EXPECT_GT(before.rte_m, 0.4);
   EXPECT_LT(after.rte_m, 0.1);
   EXPECT_LT(after.rre_deg, 0.3);
@@ -83,7 +84,7 @@ TEST(RefinedMethod, GicpOnSubsamplesAlsoReachesTheTruth) {
   Fixture f;
   Transform start = f.T_gt;
   start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
-  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  start.linear() = geometry::rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
   for (const char* kind : {"gicp", "p2pl"}) {
     std::size_t seen = 0;
     MethodConfig c;
@@ -93,7 +94,7 @@ TEST(RefinedMethod, GicpOnSubsamplesAlsoReachesTheTruth) {
     auto m = registry_with(start, true, &seen).create("fixed_icp", c);
     const RegistrationResult r = m->register_pair(f.source, f.target);
     ASSERT_TRUE(r.valid) << kind << ": " << r.message;
-    const PairError after = evaluate_pair(r.T_target_source, f.T_gt);
+    const geometry::PairError after = geometry::evaluate_pair(r.T_target_source, f.T_gt);
     EXPECT_LT(after.rte_m, 0.1) << kind;
     EXPECT_LT(after.rre_deg, 0.3) << kind;
     EXPECT_LE(r.inliers, 2000u) << kind << ": ICP ran on the 2000-point subsample";
@@ -110,7 +111,7 @@ TEST(RefinedMethod, TheFastPresetRefinesOnItsSubsamplesAndOptionsOverrideIt) {
   Fixture f;
   Transform start = f.T_gt;
   start.translation() += Eigen::Vector3d(0.4, 0.3, 0.0);
-  start.linear() = rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
+  start.linear() = geometry::rotation_from_ypr(0.05 + 1.5 * M_PI / 180, 0.0, 0.0);
   std::size_t seen = 0;
   MethodRegistry reg;
   reg.add("fixed", "Fixed", [&](MethodConfig&) { return std::make_unique<FixedEstimate>(start, true, 2000, &seen); });
@@ -119,7 +120,7 @@ TEST(RefinedMethod, TheFastPresetRefinesOnItsSubsamplesAndOptionsOverrideIt) {
   c.preprocess.num_points = 8000;
   const RegistrationResult r = reg.create("fixed_icp_fast", c)->register_pair(f.source, f.target);
   ASSERT_TRUE(r.valid) << r.message;
-  const PairError after = evaluate_pair(r.T_target_source, f.T_gt);
+  const geometry::PairError after = geometry::evaluate_pair(r.T_target_source, f.T_gt);
   EXPECT_LT(after.rte_m, 0.1);
   EXPECT_LT(after.rre_deg, 0.3);
   EXPECT_LE(r.inliers, 2048u) << "ICP ran on the preset's 2048-point source subsample";

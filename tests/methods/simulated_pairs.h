@@ -3,8 +3,8 @@
 
 #include <vector>
 
-#include "hdmnet/core/io.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/sim/simulate.h"
 #include "test_util.h"
 
@@ -31,7 +31,7 @@ inline std::vector<SimulatedPair> simulated_urban_pairs(int frames, const std::v
   const std::vector<ScanPair> pairs = load_eval_pairs(d);
   std::vector<SimulatedPair> out;
   for (std::size_t i : indices)
-    out.push_back({read_point_cloud(pairs.at(i).source_path), read_point_cloud(pairs.at(i).target_path),
+    out.push_back({io::read_point_cloud(pairs.at(i).source_path), io::read_point_cloud(pairs.at(i).target_path),
                    pairs.at(i).T_target_source});
   return out;
 }

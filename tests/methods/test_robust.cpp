@@ -8,10 +8,10 @@
 #include <limits>
 
 #include "hdmnet/classical/methods.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/eval/evaluate.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/methods/robust_registration.h"
 #include "hdmnet/methods/verification.h"
 #include "hdmnet/sim/simulate.h"
@@ -45,8 +45,8 @@ std::unique_ptr<model::HDMNetRegistration> network(double min_confidence = std::
   return std::make_unique<model::HDMNetRegistration>(o);
 }
 
-PairError error_of(const RegistrationResult& r, const Transform& truth) {
-  return evaluate_pair(r.T_target_source, truth);
+geometry::PairError error_of(const RegistrationResult& r, const Transform& truth) {
+  return geometry::evaluate_pair(r.T_target_source, truth);
 }
 
 }  // namespace
@@ -60,7 +60,7 @@ class Robust : public ::testing::Test {
 
 TEST_F(Robust, BatchedHypothesesEqualSinglePasses) {
   auto net = network();
-  const PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, net->preprocessing());
+  const geometry::PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, net->preprocessing());
   const PointCloud turned = transformed(in.source, yaw(45));
   const std::vector<RegistrationResult> batch = net->register_sources({in.source, turned}, in.target, 2);
   ASSERT_EQ(batch.size(), 2u);
@@ -79,9 +79,9 @@ TEST_F(Robust, RecoversASourceTurnedByALargeYaw) {
     // The source turned about its sensor: the ground truth becomes T * Rz^-1.
     const PointCloud source = transformed(sim_pair().source, yaw(deg));
     const Transform truth = sim_pair().T_target_source * yaw(deg).inverse();
-    const PreparedPair in = prepare_pair(source, sim_pair().target, robust.preprocessing());
+    const geometry::PreparedPair in = prepare_pair(source, sim_pair().target, robust.preprocessing());
     const RegistrationResult r = robust.register_pair(in.source, in.target);
-    const PairError e = error_of(r, truth);
+    const geometry::PairError e = error_of(r, truth);
     EXPECT_TRUE(r.valid) << deg << " deg: " << r.message;
     EXPECT_TRUE(e.success) << deg << " deg: RTE " << e.rte_m << " m, RRE " << e.rre_deg << " deg; " << r.message;
     EXPECT_NE(r.message.find("yaw"), std::string::npos) << deg << " deg: a yaw hypothesis is kept: " << r.message;
@@ -94,7 +94,7 @@ TEST_F(Robust, TheAcceptBarAndTheSamplingsAgreementDecideWhetherYawHypothesesRun
   RobustRegistrationOptions never;
   never.accept_confidence = 0;  // any valid sampling is kept
   RobustRegistration quick(network(), nullptr, never);
-  const PreparedPair in = prepare_pair(p.source, p.target, quick.preprocessing());
+  const geometry::PreparedPair in = prepare_pair(p.source, p.target, quick.preprocessing());
   const RegistrationResult a = quick.register_pair(in.source, in.target);
   ASSERT_TRUE(a.valid) << a.message;
   EXPECT_FALSE(a.stage_times_ms.count("yaw_hypotheses"));
@@ -124,12 +124,12 @@ TEST_F(Robust, WithNothingConfidentRansacTakesOverAndSaysSo) {
   const SimPair& p = sim_pair();
   // A threshold no estimate reaches: every hypothesis is declined.
   RobustRegistration with_fallback(network(1.0), make_ransac_method());
-  const PreparedPair in = prepare_pair(p.source, p.target, with_fallback.preprocessing());
+  const geometry::PreparedPair in = prepare_pair(p.source, p.target, with_fallback.preprocessing());
   const RegistrationResult r = with_fallback.register_pair(in.source, in.target);
   EXPECT_NE(r.message.find("ransac fallback"), std::string::npos) << r.message;
   EXPECT_GT(r.timings.fallback_ms, 0.0);
   EXPECT_TRUE(r.valid) << r.message;
-  const PairError e = error_of(r, p.T_target_source);
+  const geometry::PairError e = error_of(r, p.T_target_source);
   EXPECT_TRUE(e.success) << "RTE " << e.rte_m << " RRE " << e.rre_deg;
 
   RobustRegistration alone(network(1.0), nullptr);
@@ -145,7 +145,7 @@ TEST_F(Robust, NuScenesMountingGivesTheKittiAxesResultInTheScansAxes) {
   const Transform M = model::sensor_mounting("nuscenes");
   EXPECT_TRUE((M * Eigen::Vector3d(0, 1, 0)).isApprox(Eigen::Vector3d(1, 0, 0), 1e-12)) << "LIDAR_TOP's y is forward";
   auto kitti = network();
-  const PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, kitti->preprocessing());
+  const geometry::PreparedPair in = prepare_pair(sim_pair().source, sim_pair().target, kitti->preprocessing());
   const RegistrationResult a = kitti->register_pair(in.source, in.target);
   model::HDMNetRegistrationOptions o;
   o.model_path = kModel;
@@ -194,14 +194,14 @@ void expect_same_in_both_axes(const PointCloud& source_kitti, const PointCloud& 
   const Transform M = model::sensor_mounting("nuscenes");
   RobustRegistration kitti = robust_for("kitti", min_confidence, accept);
   RobustRegistration nus = robust_for("nuscenes", min_confidence, accept);
-  const PreparedPair a_in = prepare_pair(source_kitti, target_kitti, kitti.preprocessing());
-  const PreparedPair b_in =
+  const geometry::PreparedPair a_in = prepare_pair(source_kitti, target_kitti, kitti.preprocessing());
+  const geometry::PreparedPair b_in =
       prepare_pair(transformed(source_kitti, M.inverse()), transformed(target_kitti, M.inverse()), nus.preprocessing());
   const RegistrationResult a = kitti.register_pair(a_in.source, a_in.target);
   const RegistrationResult b = nus.register_pair(b_in.source, b_in.target);
   const Transform b_in_kitti = M * b.T_target_source * M.inverse();
-  EXPECT_LT(rte_m(b_in_kitti, a.T_target_source), 0.01) << what;
-  EXPECT_LT(rre_deg(b_in_kitti, a.T_target_source), 0.05) << what;
+  EXPECT_LT(geometry::rte_m(b_in_kitti, a.T_target_source), 0.01) << what;
+  EXPECT_LT(geometry::rre_deg(b_in_kitti, a.T_target_source), 0.05) << what;
   EXPECT_EQ(a.valid, b.valid) << what << ": " << a.message << " | " << b.message;
   EXPECT_EQ(a.message.substr(0, 40), b.message.substr(0, 40)) << what;
   EXPECT_NEAR(a.verification.overlap, b.verification.overlap, 0.01) << what;
@@ -224,8 +224,8 @@ TEST_F(Robust, ARealNuScenesPairGivesTheSameAnswerInItsOwnAndInKittiAxes) {
   if (!fs::exists(dir / "000002.bin")) GTEST_SKIP() << "no real nuScenes scans at " << dir;
   // The files are in LIDAR_TOP's axes: into KITTI's, p_kitti = M p_nus.
   const Transform M = model::sensor_mounting("nuscenes");
-  const PointCloud s = transformed(read_point_cloud((dir / "000002.bin").string()), M);
-  const PointCloud t = transformed(read_point_cloud((dir / "000000.bin").string()), M);
+  const PointCloud s = transformed(io::read_point_cloud((dir / "000002.bin").string()), M);
+  const PointCloud t = transformed(io::read_point_cloud((dir / "000000.bin").string()), M);
   const double kNaN = std::numeric_limits<double>::quiet_NaN();
   expect_same_in_both_axes(s, t, kNaN, kNaN, "real nuScenes 2 -> 0");
   expect_same_in_both_axes(s, t, 1.0, kNaN, "real nuScenes 2 -> 0, the fallback");

@@ -11,9 +11,9 @@
 #include <thread>
 #include <vector>
 
-#include "hdmnet/core/registration.h"
 #include "hdmnet/methods/default_registry.h"
 #include "hdmnet/model/runtime.h"
+#include "hdmnet/registration/registration.h"
 #include "simulated_pairs.h"
 
 using namespace hdmnet;

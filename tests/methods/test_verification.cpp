@@ -9,7 +9,7 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/transform.h"
 #include "hdmnet/methods/verification.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "test_util.h"
@@ -110,7 +110,7 @@ TEST(Verification, AWrongEstimateOverlapsLessAndAFailingValidResultIsDeclined) {
   EXPECT_TRUE(right.reason.empty()) << right.reason;
   // The corner turned by 180 deg about z overlaps only along the one axis the two share.
   Transform half = Transform::Identity();
-  half.linear() = rotation_from_ypr(M_PI, 0, 0);
+  half.linear() = geometry::rotation_from_ypr(M_PI, 0, 0);
   const Verification wrong = verify_registration(source, target, half, o);
   EXPECT_LT(wrong.overlap, 0.5);
   EXPECT_NE(wrong.reason.find("overlap"), std::string::npos) << wrong.reason;

@@ -7,7 +7,7 @@
 
 #include <functional>
 
-#include "hdmnet/core/point_cloud.h"
+#include "hdmnet/geometry/point_cloud.h"
 #include "hdmnet/model/options.h"
 #include "tiny_model.h"
 

@@ -2,9 +2,9 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/geometry/transform.h"
 #include "hdmnet/model/hdmnet.h"
 #include "hdmnet/model/losses.h"
 #include "model_test_util.h"
@@ -46,9 +46,9 @@ TEST(HDMNet, OverfitsOnePairTenfold) {
 
   const PointCloud scene = street(1);
   Transform T = Transform::Identity();
-  T.linear() = rotation_from_ypr(8.0 * M_PI / 180.0, 0, 0);
+  T.linear() = geometry::rotation_from_ypr(8.0 * M_PI / 180.0, 0, 0);
   T.translation() = Eigen::Vector3d(2.0, 0.5, 0.0);
-  PreprocessOptions p;
+  geometry::PreprocessOptions p;
   p.num_points = 1024;
   p.seed = 1;
   const PointCloud src = preprocess(scene, p);

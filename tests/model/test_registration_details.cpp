@@ -8,8 +8,8 @@
 #include <filesystem>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/geometry/preprocess.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "hdmnet/model/methods.h"
@@ -59,7 +59,7 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   EXPECT_DOUBLE_EQ(r.timings.end_to_end_ms, r.timings.preprocess_ms + r.timings.method_ms);
 
   // The inputs are register_scans' preprocessing: source seed, target seed + 1.
-  PreprocessOptions p = reg.preprocessing();
+  geometry::PreprocessOptions p = reg.preprocessing();
   const PointCloud src_in = preprocess(source, p);
   p.seed += 1;
   const PointCloud tgt_in = preprocess(target, p);
@@ -103,7 +103,7 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   // In the scans' coordinates: every keypoint and correspondence lies within its cloud's bounds (keypoints are
   // weighted means of neighbours, correspondences weighted means of target keypoints).
   auto inside = [](const Eigen::Vector3f& q, const PointCloud& c) {
-    const Bounds b = compute_bounds(c);
+    const geometry::Bounds b = compute_bounds(c);
     return (q.array() >= b.min.array() - 1e-3f).all() && (q.array() <= b.max.array() + 1e-3f).all();
   };
   for (int l = 0; l < 3; ++l) {

@@ -10,12 +10,12 @@
 #include <nlohmann/json.hpp>
 
 #include "hdmnet/core/error.h"
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/kitti.h"
-#include "hdmnet/core/knn.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/data/kitti_dataset.h"
 #include "hdmnet/data/nuscenes_dataset.h"
+#include "hdmnet/geometry/knn.h"
+#include "hdmnet/io/io.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/sim/simulate.h"
 #include "hdmnet/sim/world.h"
 #include "test_util.h"
@@ -56,11 +56,11 @@ SimulateOptions small(const std::string& out) {
 
 // Median point-to-plane distance of the source points, moved by T, to the target (planes from 8 neighbours).
 double median_point_to_plane(const PointCloud& source, const PointCloud& target, const Transform& T) {
-  KdTree tree(target.xyz);
+  geometry::KdTree tree(target.xyz);
   std::vector<double> d;
   for (std::size_t i = 0; i < source.size(); i += 7) {
     const Eigen::Vector3f p = (T * source.xyz[i].cast<double>()).cast<float>();
-    const Neighbors nb = tree.knn(p, 8);
+    const geometry::Neighbors nb = tree.knn(p, 8);
     if (nb.sq_distances_m2.back() > 1.0f) continue;
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (uint32_t j : nb.indices) mean += target.xyz[j].cast<double>();
@@ -194,7 +194,7 @@ TEST(Simulate, KittiReaderGivesTheExactPosesAndPairsAlignStaticGeometry) {
   ASSERT_EQ(pairs.size(), 2u);
   EXPECT_EQ(pairs[0].id, "05/000000-000010");
   for (const auto& p : pairs) {
-    const PointCloud src = read_point_cloud(p.source_path), dst = read_point_cloud(p.target_path);
+    const PointCloud src = io::read_point_cloud(p.source_path), dst = io::read_point_cloud(p.target_path);
     EXPECT_FALSE(src.has_ring());
     const double good = median_point_to_plane(src, dst, p.T_target_source);
     Transform off = p.T_target_source;
@@ -344,7 +344,7 @@ TEST(Simulate, NuscenesLayoutRoundTripsThroughTheReader) {
       EXPECT_EQ(f.filename.rfind("samples/LIDAR_TOP/", 0), 0u) << f.filename;
       const double t = 0.1 + 0.5 * static_cast<double>(k);
       EXPECT_LT((f.T_global_lidar().matrix() - sensor_pose(w, sensor, t).matrix()).cwiseAbs().maxCoeff(), 1e-6);
-      const PointCloud c = read_point_cloud(f.path);
+      const PointCloud c = io::read_point_cloud(f.path);
       ASSERT_TRUE(c.has_ring());
       EXPECT_GT(c.size(), 15000u);
       EXPECT_LE(*std::max_element(c.ring.begin(), c.ring.end()), 31);

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "hdmnet/core/kitti.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/io/kitti.h"
 #include "test_util.h"
 
 using namespace hdmnet;
@@ -41,11 +41,11 @@ TEST(SimulateCli, WritesAKittiDatasetAndRefusesToOverwriteIt) {
   // Lists (i, i + 1) from the poses, one file per sequence, HRegNet's format.
   const CliRun p = run("pairs --root " + out + " --sequences 00,02 --gap 1 --out " + dir.file("pairs"));
   ASSERT_EQ(p.exit_code, 0) << p.output;
-  const auto list = read_pair_list(dir.file("pairs/02.txt"));
+  const auto list = io::read_pair_list(dir.file("pairs/02.txt"));
   ASSERT_EQ(list.size(), 2u);
   EXPECT_EQ(list[0].source, "000000");
   EXPECT_EQ(list[0].target, "000001");
-  EXPECT_EQ(read_pair_list(dir.file("pairs/00.txt")).size(), 1u);
+  EXPECT_EQ(io::read_pair_list(dir.file("pairs/00.txt")).size(), 1u);
   EXPECT_NE(run("pairs --root " + dir.file("nothing") + " --sequences 00 --out " + dir.file("p2")).exit_code, 0);
 }
 

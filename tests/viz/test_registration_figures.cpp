@@ -82,7 +82,7 @@ TEST(RegistrationFigures, TopAndBottomByConfidence) {
 
 TEST(RegistrationFigures, InliersUnderOneMetreAgainstTheGivenTransform) {
   Transform T = Transform::Identity();
-  T.linear() = rotation_from_ypr(M_PI / 2, 0, 0);  // (x, y) -> (-y, x)
+  T.linear() = geometry::rotation_from_ypr(M_PI / 2, 0, 0);  // (x, y) -> (-y, x)
   T.translation() = Eigen::Vector3d(1, 0, 0);
   // T * (1, 0, 0) = (1, 1, 0) by hand.
   const std::vector<KeypointMatch> m = {

@@ -5,9 +5,9 @@
 
 #include <vector>
 
-#include "hdmnet/core/point_cloud.h"
-#include "hdmnet/core/registration.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/point_cloud.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/registration/registration.h"
 
 namespace hdmnet {
 

@@ -7,7 +7,7 @@
 
 #include "hdmnet/classical/features.h"
 #include "hdmnet/classical/icp.h"
-#include "hdmnet/core/registration.h"
+#include "hdmnet/registration/registration.h"
 
 namespace hdmnet {
 
@@ -47,8 +47,9 @@ struct RansacMethodOptions {
 
 /// Options shared by all classical methods: how the harness prepares their input, and their thread count.
 struct ClassicalCommonOptions {
-  PreprocessOptions preprocess;  ///< voxel 0.3 m, 16384 points: the network's input, so the comparison is fair
-  int num_threads = 0;           ///< OpenMP threads inside Open3D; 0 leaves OpenMP's setting alone
+  geometry::PreprocessOptions
+      preprocess;       ///< voxel 0.3 m, 16384 points: the network's input, so the comparison is fair
+  int num_threads = 0;  ///< OpenMP threads inside Open3D; 0 leaves OpenMP's setting alone
 };
 
 std::unique_ptr<RegistrationMethod> make_identity_method(const ClassicalCommonOptions& common = {});

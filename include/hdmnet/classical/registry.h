@@ -1,5 +1,5 @@
-// The classical methods in a method registry (include/hdmnet/core/method_registry.h), and the ICP refinement that
-// turns any registered method into a refined one (hdmnet_icp = hdmnet then ICP).
+// The classical methods in a method registry (include/hdmnet/registration/method_registry.h), and the ICP refinement
+// that turns any registered method into a refined one (hdmnet_icp = hdmnet then ICP).
 #pragma once
 
 #include <memory>
@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "hdmnet/classical/icp.h"
-#include "hdmnet/core/method_registry.h"
+#include "hdmnet/registration/method_registry.h"
 
 namespace hdmnet {
 
@@ -54,7 +54,7 @@ RegistrationResult refine_registration(const PointCloud& source, const PointClou
 /// voxelises at another size than `preprocess`, or on bad options.
 std::unique_ptr<RegistrationMethod> make_refined_method(const std::string& name,
                                                         std::unique_ptr<RegistrationMethod> base,
-                                                        const PreprocessOptions& preprocess,
+                                                        const geometry::PreprocessOptions& preprocess,
                                                         const RefinementOptions& refinement);
 
 /// Adds `name`: make_refined_method around the registered method `base`, with the dataset's preprocessing

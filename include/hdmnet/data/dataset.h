@@ -16,11 +16,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/point_cloud.h"
-#include "hdmnet/core/preprocess.h"
-#include "hdmnet/core/transform.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/geometry/point_cloud.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/io/io.h"
 
 namespace hdmnet {
 
@@ -66,8 +66,8 @@ double longest_spacing_share(const DatasetSpec& spec);
 std::vector<ScanPair> with_reversed_pairs(const std::vector<ScanPair>& pairs);
 
 struct LoaderOptions {
-  PreprocessOptions preprocess;  ///< its seed is replaced per pair and epoch (see pair_seed)
-  ReadOptions read = {CloudFormat::kAuto, NonFinitePolicy::kDrop, false};
+  geometry::PreprocessOptions preprocess;  ///< its seed is replaced per pair and epoch (see pair_seed)
+  io::ReadOptions read = {io::CloudFormat::kAuto, io::NonFinitePolicy::kDrop, false};
   int num_threads = 2;       ///< loading threads
   std::size_t prefetch = 8;  ///< at most this many samples loaded ahead of the consumer (memory bound)
   bool shuffle = false;      ///< a fresh permutation per epoch, from (seed, epoch)

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet {
 

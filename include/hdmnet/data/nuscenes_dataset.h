@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/transform.h"
 #include "hdmnet/data/kitti_dataset.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet {
 

@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/verification_thresholds.h"
 #include "hdmnet/eval/records.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/registration/verification_thresholds.h"
 
 namespace hdmnet {
 
@@ -33,7 +33,7 @@ struct ConfidenceCalibration {
 /// maximising Youden's J instead declined a fifth of the good pairs of a test split: docs/experiments.md "The validity
 /// flag's calibration").
 ConfidenceCalibration calibrate_min_confidence(const std::vector<PairRecord>& records, const std::string& method,
-                                               const SuccessCriteria& criteria = {},
+                                               const geometry::SuccessCriteria& criteria = {},
                                                double max_success_declined = 0.05);
 
 /// The verification's thresholds for a model (methods/verification.h: overlap, slip, turn and constraint tests),
@@ -54,7 +54,7 @@ struct VerificationCalibration : VerificationThresholds {
 /// a model's scans measure differently from those the thresholds were chosen on (`hdmnet calibrate
 /// --verification-tests auto` recalibrates them; on 32-beam scans, the overlap and the slip ratio).
 std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records, const std::string& method,
-                                          const SuccessCriteria& criteria, double min_confidence,
+                                          const geometry::SuccessCriteria& criteria, double min_confidence,
                                           const VerificationThresholds& thresholds, double max_success_declined);
 
 /// Chooses the thresholds that leave the fewest failures valid while the tests decline at most
@@ -66,7 +66,7 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
 /// when no record of `method` holds an estimate, when none holds the verification's measurements, or for an unknown
 /// test name.
 VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
-                                               const SuccessCriteria& criteria, double min_confidence,
+                                               const geometry::SuccessCriteria& criteria, double min_confidence,
                                                double max_success_declined = 0.02,
                                                const std::vector<std::string>& tests = {"overlap", "slip", "turn",
                                                                                         "constraint"},

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/method_registry.h"
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/preprocess.h"
 #include "hdmnet/data/kitti_dataset.h"
 #include "hdmnet/eval/records.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/preprocess.h"
+#include "hdmnet/registration/method_registry.h"
 
 namespace hdmnet {
 
@@ -48,13 +48,13 @@ struct EvalOptions {
   int threads = 1;        ///< threads inside each method (Open3D / OpenMP); pairs run one after another
   int shard_index = 0;    ///< this process evaluates pairs k with k % shard_count == shard_index
   int shard_count = 1;
-  PreprocessOptions preprocess;  ///< voxel 0.3 m; num_points 16384 (KITTI) / 8192 (nuScenes)
+  geometry::PreprocessOptions preprocess;  ///< voxel 0.3 m; num_points 16384 (KITTI) / 8192 (nuScenes)
   uint64_t seed = 0;             ///< sampling seed (mixed with each pair's id, so pairs do not depend on order)
   bool drop_non_finite = false;  ///< drop NaN / inf points of the scans instead of failing the pair
   /// Turn every source scan by this yaw (degrees, about its sensor's z axis) before registration, the ground truth
   /// adjusted: how far a method depends on the relative yaw (the robust mode's test). 0 = as recorded.
   double source_yaw_deg = 0;
-  SuccessCriteria criteria;
+  geometry::SuccessCriteria criteria;
   RecallCurveOptions curves;
   RecallPlotOptions plots;
   /// What the table caption and plot titles call the data (default "KITTI 08-10" / "nuScenes test"); presentation

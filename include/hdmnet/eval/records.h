@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/metrics.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/metrics.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet {
 
@@ -40,7 +40,7 @@ struct PairRecord {
 };
 
 /// The metric part of a record: an invalid record counts as an infinite error (so it fails every threshold).
-PairError to_pair_error(const PairRecord& r);
+geometry::PairError to_pair_error(const PairRecord& r);
 
 /// pairs.csv: a header line, then one line per record. Columns:
 /// id,method,rte_m,rre_deg,success,valid,confidence,inliers,time_end_to_end_ms,time_method_ms,T_target_source,error,
@@ -103,10 +103,10 @@ struct RecallCurveOptions {
 /// One method's row of Table 1 and its curves.
 struct MethodSummary {
   std::string method;
-  std::string label;       ///< display name ("ICP (point-to-plane)")
-  ErrorSummary errors;     ///< pairs, successes, recall; RTE / RRE mean and population std over successful pairs
-  std::size_t valid = 0;   ///< records with an estimate
-  std::size_t failed = 0;  ///< records without one (method declined, exception, unreadable scan, ...)
+  std::string label;              ///< display name ("ICP (point-to-plane)")
+  geometry::ErrorSummary errors;  ///< pairs, successes, recall; RTE / RRE mean and population std over successful pairs
+  std::size_t valid = 0;          ///< records with an estimate
+  std::size_t failed = 0;         ///< records without one (method declined, exception, unreadable scan, ...)
   TimeStats end_to_end, method_only;
   /// The validity flag scored against the truth, over records with an estimate (valid or declined): `failures` of
   /// them miss the success criteria, the method declined `declined`, of which `declined_failures` were failures.
@@ -132,7 +132,7 @@ struct MethodSummary {
 std::vector<MethodSummary> summarize_records(const std::vector<PairRecord>& records,
                                              const std::vector<std::string>& methods,
                                              const std::vector<std::string>& labels = {},
-                                             const SuccessCriteria& criteria = {},
+                                             const geometry::SuccessCriteria& criteria = {},
                                              const RecallCurveOptions& curves = {});
 
 /// The Markdown table laid out like the paper's Table 1: method, RTE (m) mean ± std, RRE (deg) mean ± std, recall,

@@ -6,7 +6,7 @@
 #include <map>
 #include <string>
 
-#include "hdmnet/core/method_registry.h"
+#include "hdmnet/registration/method_registry.h"
 
 namespace hdmnet {
 

@@ -27,9 +27,9 @@
 #include <optional>
 #include <string>
 
-#include "hdmnet/core/method_registry.h"
 #include "hdmnet/methods/verification.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/registration/method_registry.h"
 
 namespace hdmnet {
 
@@ -60,7 +60,7 @@ class RobustRegistration : public RegistrationMethod {
   std::string variant() const override { return network_->variant(); }
   std::string check_scan(const PointCloud& raw_scan) const override { return network_->check_scan(raw_scan); }
   /// The network's voxel size without sampling: the method draws its own samplings of the voxelised clouds.
-  PreprocessOptions preprocessing() const override;
+  geometry::PreprocessOptions preprocessing() const override;
   /// Voxelised clouds (prepare_pair with preprocessing()). timings: network (samplings and yaw hypotheses),
   /// fallback, verification; stage_times_ms: "samplings", "yaw_hypotheses" (when they ran) and the fallback's
   /// stages; `message` names the hypothesis kept, or the fallback and why.

@@ -23,9 +23,9 @@
 #include <memory>
 #include <string>
 
-#include "hdmnet/core/method_registry.h"
-#include "hdmnet/core/registration.h"
-#include "hdmnet/core/verification_thresholds.h"
+#include "hdmnet/registration/method_registry.h"
+#include "hdmnet/registration/registration.h"
+#include "hdmnet/registration/verification_thresholds.h"
 
 namespace hdmnet {
 

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/registration.h"
-#include "hdmnet/core/registration_details.h"
+#include "hdmnet/registration/registration.h"
+#include "hdmnet/registration/registration_details.h"
 
 namespace hdmnet::model {
 
@@ -103,7 +103,7 @@ class HDMNetRegistration : public RegistrationMethod {
   /// The checkpoint's architecture where it is not HDMNet's: "HRegNet coarse layer", or its ablations ("w/o DM,
   /// w/o mask", Table 2's names).
   std::string variant() const override;
-  PreprocessOptions preprocessing() const override;
+  geometry::PreprocessOptions preprocessing() const override;
   /// Clouds already voxelised and sampled to preprocessing().num_points (prepare_pair with preprocessing()).
   RegistrationResult register_pair(const PointCloud& source, const PointCloud& target) override;
   /// A warning when the raw scan's beams (beam_spacing_deg) are more than 1.5 times closer or farther apart than

@@ -1,8 +1,8 @@
-// HDMNet in a method registry (include/hdmnet/core/method_registry.h). Light header: no torch.
+// HDMNet in a method registry (include/hdmnet/registration/method_registry.h). Light header: no torch.
 #pragma once
 
-#include "hdmnet/core/method_registry.h"
 #include "hdmnet/model/hdmnet_registration.h"
+#include "hdmnet/registration/method_registry.h"
 
 namespace hdmnet {
 

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "hdmnet/core/random.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet::sim {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/point_cloud.h"
+#include "hdmnet/geometry/point_cloud.h"
 
 namespace hdmnet::sim {
 

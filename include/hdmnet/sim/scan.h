@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "hdmnet/core/point_cloud.h"
+#include "hdmnet/geometry/point_cloud.h"
 #include "hdmnet/sim/raycaster.h"
 #include "hdmnet/sim/sensor.h"
 #include "hdmnet/sim/world.h"

@@ -9,7 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/transform.h"
 
 namespace hdmnet::sim {
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/kitti.h"
+#include "hdmnet/io/kitti.h"
 #include "hdmnet/sim/scan.h"
 #include "hdmnet/sim/sensor.h"
 #include "hdmnet/sim/world.h"
@@ -59,7 +59,7 @@ uint64_t frame_seed(uint64_t sequence_seed, int frame);
 SceneType sequence_scene_type(const std::string& scene, uint64_t sequence_seed);
 
 /// The calibration the KITTI layout writes by default (KITTI odometry sequence 00: P0..P3 and Tr).
-KittiCalib default_kitti_calib();
+io::KittiCalib default_kitti_calib();
 
 /// True when `dir` already holds a dataset of either layout (sequences/, poses/, samples/ or a v1.0-* folder).
 bool holds_dataset(const std::string& dir);

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "hdmnet/core/point_cloud.h"
-#include "hdmnet/core/registration_details.h"
-#include "hdmnet/core/transform.h"
+#include "hdmnet/geometry/point_cloud.h"
+#include "hdmnet/geometry/transform.h"
+#include "hdmnet/registration/registration_details.h"
 #include "hdmnet/viz/plot.h"
 
 namespace hdmnet::viz {

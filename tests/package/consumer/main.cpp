@@ -3,9 +3,9 @@
 #include <map>
 #include <string>
 
-#include "hdmnet/core/io.h"
-#include "hdmnet/core/registration.h"
+#include "hdmnet/io/io.h"
 #include "hdmnet/methods/default_registry.h"
+#include "hdmnet/registration/registration.h"
 
 int main(int argc, char** argv) {
   if (argc != 4) return std::fprintf(stderr, "usage: consumer METHOD SRC TGT\n"), 2;
@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
   hdmnet::MethodConfig config = hdmnet::front_end_config(0, 1, settings);
   const auto method = hdmnet::default_method_registry().create(argv[1], config);
   const hdmnet::RegistrationResult r =
-      hdmnet::register_scans(*method, hdmnet::read_point_cloud(argv[2]), hdmnet::read_point_cloud(argv[3]));
+      hdmnet::register_scans(*method, hdmnet::io::read_point_cloud(argv[2]), hdmnet::io::read_point_cloud(argv[3]));
   const Eigen::Matrix4d M = r.T_target_source.matrix();
   for (int i = 0; i < 4; ++i) std::printf("%.9f %.9f %.9f %.9f\n", M(i, 0), M(i, 1), M(i, 2), M(i, 3));
   if (!r.valid) std::fprintf(stderr, "not valid: %s\n", r.message.c_str());  // declined: T is still the estimate

@@ -4,7 +4,7 @@
 
 #include <vector>
 
-#include "hdmnet/core/knn.h"
+#include "hdmnet/geometry/knn.h"
 #include "hdmnet/model/ops/knn.h"
 
 namespace hdmnet::model::ops::cpu {
@@ -17,7 +17,7 @@ std::pair<torch::Tensor, torch::Tensor> knn_kdtree(const torch::Tensor& query, c
     // Eigen::Vector3f is 12 packed bytes: the [N, 3] tensor is already an array of them.
     const auto* rp = reinterpret_cast<const Eigen::Vector3f*>(ref[b].data_ptr<float>());
     const std::vector<Eigen::Vector3f> points(rp, rp + N);
-    const KdTree tree(points);
+    const geometry::KdTree tree(points);
     const auto* qp = reinterpret_cast<const Eigen::Vector3f*>(query[b].data_ptr<float>());
     float* D = dist[b].data_ptr<float>();
     int64_t* I = idx[b].data_ptr<int64_t>();
