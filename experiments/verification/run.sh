@@ -5,16 +5,20 @@
 #              32-beam 06-07 (seed 103, simulated here), and every 8th pair of 06-07 and 14 turned by 30 to 180 deg
 #   calibrate  scripts/calibrate_verification.py on them: the thresholds (VerificationOptions::calibrated)
 #   real       the flag as shipped (verify=on) in every mode (hdmnet, hdmnet_icp, hdmnet_icp_fast, hdmnet_robust) on
-#              the real sets of SHARED_DATA, with the source turned by every 30 deg (nuScenes in its own axes)
+#              the real sets of SHARED_DATA, with the source turned by every 30 deg, each with its sensor's model (the
+#              KITTI model on KITTI, the HDL-32E model on nuScenes in its own axes: what --sensor nuscenes picks),
+#              and the nuScenes scans with the KITTI model too (another sensor's model, in the nuScenes mounting)
 #   test       the same on the simulated test split (sequences 08-10, seed 7), unturned
 #   table      the flag's precision and recall for failures per set, mode and yaw: OUT/flag.md
 #   STAGES="measure calibrate" experiments/verification/run.sh      (default: every stage)
 source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
 MODEL=${MODEL:-models/hdmnet_kitti.pt}
+HDL32E_MODEL=${HDL32E_MODEL:-models/hdmnet_hdl32e.pt}
 OUT=${OUT:-runs/verification}
 THREADS=${THREADS:-2}
 STAGES=${STAGES:-"measure calibrate real test table"}
 YAWS=${YAWS:-"0 30 60 90 120 150 180 210 240 270 300 330"}
+SETS=${SETS:-"kitti00 kitti00_50 nuscenes_lidar_top nuscenes_lidar_top_kitti_model"}  # of the real stage
 TRAIN_DATA=${TRAIN_DATA:-$DATA_ROOT/sim_train}
 VAL32=${VAL32:-$DATA_ROOT/sim_val32}
 TEST_DATA=${TEST_DATA:-$DATA_ROOT/sim0810}
@@ -42,22 +46,24 @@ fi
 
 # real SET YAW: every mode on one real set with the source turned by YAW degrees.
 real() {
-  local set=$1 yaw=$2 args=()
+  local set=$1 yaw=$2 model=$MODEL args=()
+  local nus=(--root "$SHARED_DATA/nuscenes_lidar_top" --pairs-dir "$SHARED_DATA/nuscenes_lidar_top/pairs" --sequences 91)
   case $set in
     kitti00) args=(--root "$SHARED_DATA/kitti00" --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" --sequences 00) ;;
     kitti00_50) args=(--root "$SHARED_DATA/kitti00_50" --pairs-dir "$SHARED_DATA/kitti00_50/pairs" --sequences 00) ;;
-    nuscenes_lidar_top)
-      args=(--root "$SHARED_DATA/nuscenes_lidar_top" --pairs-dir "$SHARED_DATA/nuscenes_lidar_top/pairs"
-            --sequences 91 --num-points 8192)
+    nuscenes_lidar_top) model=$HDL32E_MODEL args=("${nus[@]}") ;;  # its metadata holds the nuScenes mounting
+    nuscenes_lidar_top_kitti_model)
+      args=("${nus[@]}" --num-points 8192)
       for m in ${modes//,/ }; do args+=(--method-option "$m.sensor_mounting=nuscenes"); done ;;
   esac
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" "${args[@]}" --methods "$modes" --model "$MODEL" --source-yaw-deg "$yaw" --threads "$THREADS" \
-    --no-progress --out "${OUT}/real/$set/yaw$yaw" --title "$set, source turned by $yaw deg"
+  "$HDMNET" eval "${EVAL_AFRESH[@]}" "${args[@]}" --methods "$modes" --model "$model" --source-yaw-deg "$yaw" \
+    --threads "$THREADS" --no-progress --out "${OUT}/real/$set/yaw$yaw" --title "$set, source turned by $yaw deg"
 }
 if stage real; then
   need "$SHARED_DATA/kitti00" SHARED_DATA
+  need "$HDL32E_MODEL" HDL32E_MODEL
   for yaw in $YAWS; do
-    for set in kitti00 kitti00_50 nuscenes_lidar_top; do real "$set" "$yaw"; done
+    for set in $SETS; do real "$set" "$yaw"; done
   done
 fi
 if stage test; then
@@ -68,9 +74,13 @@ if stage test; then
 fi
 if stage table; then
   {
-    echo "**Real scans**"
+    echo "**Real scans, each with its sensor's model** (KITTI: the KITTI model; nuScenes: the HDL-32E model)"
     echo
-    python3 scripts/calibrate_verification.py --as-recorded --by-yaw "${OUT}"/real/*/yaw*/
+    python3 scripts/calibrate_verification.py --as-recorded --by-yaw "${OUT}"/real/{kitti00,kitti00_50,nuscenes_lidar_top}/yaw*/
+    echo
+    echo "**Real nuScenes scans with the KITTI model** (another sensor's model, in the nuScenes mounting)"
+    echo
+    python3 scripts/calibrate_verification.py --as-recorded --by-yaw "${OUT}"/real/nuscenes_lidar_top_kitti_model/yaw*/
     echo
     echo "**Simulated test split** (sequences 08-10, seed 7, unturned)"
     echo
