@@ -29,13 +29,13 @@ gaps=()
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
 "$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "${OUT}/calibration" \
   --write-model "$MODEL" --threads "$THREADS"
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off \
+hdmnet_eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off \
   --out "${OUT}/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"
 if [ -d "$SHARED_DATA/kitti00" ]; then
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SHARED_DATA/kitti00" --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" \
+  hdmnet_eval --dataset kitti --root "$SHARED_DATA/kitti00" --pairs-dir "$SHARED_DATA/kitti00/pairs_refined" \
     --sequences 00 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off --out "${OUT}/kitti00" --threads "$THREADS" \
     --title "Real KITTI 00 (pairs_refined)"
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SHARED_DATA/kitti00_50" --pairs-dir "$SHARED_DATA/kitti00_50/pairs" \
+  hdmnet_eval --dataset kitti --root "$SHARED_DATA/kitti00_50" --pairs-dir "$SHARED_DATA/kitti00_50/pairs" \
     --sequences 00 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off --out "${OUT}/kitti00_50" --threads "$THREADS" \
     --title "Real KITTI 00, frames 0-50"
 fi

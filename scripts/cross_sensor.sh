@@ -38,7 +38,7 @@ for m in "$@"; do
     dir=$RESULTS/$(basename "$m" .pt)/$name
     pair_args=()
     [ "$pairs" != - ] && pair_args=(--pairs-dir "$pairs")
-    "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$root" --sequences "$sequences" \
+    hdmnet_eval --dataset kitti --root "$root" --sequences "$sequences" \
       ${pair_args[@]+"${pair_args[@]}"} \
       --methods hdmnet --model "$m" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
       --method-option hdmnet.sensor_mounting="$axes" --threads "$THREADS" --no-progress --out "$dir" \

@@ -18,14 +18,14 @@ all=hdmnet,hdmnet_icp,identity,icp_p2p,icp_p2pl,fgr,ransac
 need "$MODEL" MODEL
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
 if [ -d "$KITTI" ]; then
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$KITTI" --pairs-dir "$KITTI/pairs_refined" --sequences 00 --methods "$all" \
+  hdmnet_eval --dataset kitti --root "$KITTI" --pairs-dir "$KITTI/pairs_refined" --sequences 00 --methods "$all" \
     --model "$MODEL" --out "${OUT}/kitti00" --threads 2 --title "Real KITTI 00 (pairs_refined)"
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "${KITTI}_50" --pairs-dir "${KITTI}_50/pairs" --sequences 00 --methods "$all" \
+  hdmnet_eval --dataset kitti --root "${KITTI}_50" --pairs-dir "${KITTI}_50/pairs" --sequences 00 --methods "$all" \
     --model "$MODEL" --out "${OUT}/kitti00_50" --threads 2 --title "Real KITTI 00, frames 0-50 (i -> i+10)"
 else
   echo "$HDMNET_SCRIPT: $KITTI not found (set SHARED_DATA or KITTI): skipping the real pairs"
 fi
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet,hdmnet_icp,identity --model "$MODEL" \
+hdmnet_eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet,hdmnet_icp,identity --model "$MODEL" \
   --out "${OUT}/sim0810" --threads 2 --title "Simulated 08-10, seed 7 (510 pairs)"
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$SIM" --sequences 08-10 --methods "$all" --model "$MODEL" --shard 0/8 \
+hdmnet_eval --dataset kitti --root "$SIM" --sequences 08-10 --methods "$all" --model "$MODEL" --shard 0/8 \
   --out "${OUT}/sim0810_shard0of8" --threads 2 --title "Simulated 08-10, every 8th pair"

@@ -131,10 +131,7 @@ scripts/cross_sensor.sh "$shipped"
 passes=$(python3 -c "import sys; sys.path.insert(0, 'scripts'); import update_docs as u
 print(u.checkpoint_metadata(sys.argv[1]).get('fine_passes', 1))" "$shipped")
 MODELS=kitti CHOSEN_kitti=$passes experiments/fine_passes/run.sh
-"$HDMNET" eval --dataset kitti --root "$DATA_ROOT/sensor_hdl32e/test" --sequences 08-10,14 \
-  --methods hdmnet,hdmnet_icp --model "$shipped" --method-option hdmnet.sensor_mounting=nuscenes \
-  --method-option hdmnet_icp.sensor_mounting=nuscenes --out runs/hdl32e/eval_init --overwrite --threads "$THREADS" \
-  --title "Simulated hdl32e test split (seed 7), $(basename "$shipped")"
+eval_sensor_test "$shipped" "$DATA_ROOT/sensor_hdl32e/test" nuscenes hdl32e runs/hdl32e/eval_init
 
 # 5. The docs.
 python3 scripts/update_docs.py --hdmnet "$HDMNET"

@@ -114,9 +114,7 @@ model=$dest/hdmnet_$name.pt
 for m in "$model" "$INIT"; do
   dir=$dest/eval
   [ "$m" = "$INIT" ] && dir=$dest/eval_init
-  "$HDMNET" eval --dataset kitti --root "$data/test" --sequences 08-10,14 --methods hdmnet,hdmnet_icp --model "$m" \
-    --method-option hdmnet.sensor_mounting="$axes" --method-option hdmnet_icp.sensor_mounting="$axes" \
-    --out "$dir" --overwrite --threads "$THREADS" --title "Simulated $name test split (seed 7), $(basename "$m")"
+  eval_sensor_test "$m" "$data/test" "$axes" "$name" "$dir"
 done
 python3 - "$dest" "$model" "$INIT" <<'PY'
 import json, sys

@@ -23,7 +23,7 @@ CHOSEN_hdl32e=${CHOSEN_hdl32e:-}
 network() {
   local model=$1 passes=$2 dir=$3
   shift 3
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" "$@" --methods hdmnet --model "$model" --method-option hdmnet.fine_passes="$passes" \
+  hdmnet_eval "$@" --methods hdmnet --model "$model" --method-option hdmnet.fine_passes="$passes" \
     --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off --threads "$THREADS" --no-progress \
     --out "$dir" --title "$(basename "$model"), $passes fine passes" > /dev/null
   python3 - "$dir" "$passes" <<'PY'

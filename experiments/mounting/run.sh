@@ -12,10 +12,10 @@ K32=${K32:-$DATA_ROOT/sim_k32}
 [ -d "$NUS/v1.0-sim" ] || "$HDMNET" simulate --out "$NUS" --layout nuscenes --sequences 08-10 --frames 40 --seed 7
 [ -f "$K32/poses/10.txt" ] || "$HDMNET" simulate --out "$K32" --layout kitti --sensor hdl32e --sequences 08-10 \
   --frames 200 --seed 7
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset nuscenes --root "$NUS" --nuscenes-version v1.0-sim --methods hdmnet,hdmnet_robust \
+hdmnet_eval --dataset nuscenes --root "$NUS" --nuscenes-version v1.0-sim --methods hdmnet,hdmnet_robust \
   --out "${OUT}/nuscenes_layout" --threads 2 --title "Simulated HDL-32E, nuScenes layout (LIDAR_TOP axes)"
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset nuscenes --root "$NUS" --nuscenes-version v1.0-sim --methods hdmnet \
+hdmnet_eval --dataset nuscenes --root "$NUS" --nuscenes-version v1.0-sim --methods hdmnet \
   --method-option hdmnet.sensor_mounting=kitti --out "${OUT}/nuscenes_layout_as_kitti" --threads 2 \
   --title "Simulated HDL-32E, nuScenes layout, mounting ignored"
-"$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "$K32" --sequences 08-10 --num-points 8192 --shard 0/5 --methods hdmnet \
+hdmnet_eval --dataset kitti --root "$K32" --sequences 08-10 --num-points 8192 --shard 0/5 --methods hdmnet \
   --out "${OUT}/kitti_layout" --threads 2 --title "Simulated HDL-32E, KITTI layout, every 5th pair"

@@ -18,7 +18,7 @@ need "$SHARED_DATA/kitti00_50" SHARED_DATA
 declare -A root=([kitti00]="$SHARED_DATA/kitti00" [kitti00_50]="$SHARED_DATA/kitti00_50")
 declare -A pairs=([kitti00]="$SHARED_DATA/kitti00/pairs_refined" [kitti00_50]="$SHARED_DATA/kitti00_50/pairs")
 for set in kitti00 kitti00_50; do
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
+  hdmnet_eval --dataset kitti --root "${root[$set]}" --pairs-dir "${pairs[$set]}" --sequences 00 \
     --methods hdmnet,hdmnet_robust,ransac --model "$MODEL" --out "${OUT}/$set" --threads "$THREADS" \
     --title "Real KITTI 00 ($set)"
 done

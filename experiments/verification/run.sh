@@ -32,11 +32,11 @@ if stage measure; then
   need "$TRAIN_DATA/poses/14.txt" TRAIN_DATA  # experiments/long_run/run.sh simulates it
   [ -f "$VAL32/poses/07.txt" ] ||
     "$HDMNET" simulate --out "$VAL32" --sequences 06-07 --frames 120 --seed 103 --sensor hdl32e --threads 2
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --root "$TRAIN_DATA" --sequences 06-07 --gap 10 "${measured[@]}" --out "${OUT}/calibration/val0607"
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --root "$TRAIN_DATA" --sequences 14 --gap 10 "${measured[@]}" --out "${OUT}/calibration/rural14"
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --root "$VAL32" --sequences 06-07 --gap 10 "${measured[@]}" --out "${OUT}/calibration/beams32"
+  hdmnet_eval --root "$TRAIN_DATA" --sequences 06-07 --gap 10 "${measured[@]}" --out "${OUT}/calibration/val0607"
+  hdmnet_eval --root "$TRAIN_DATA" --sequences 14 --gap 10 "${measured[@]}" --out "${OUT}/calibration/rural14"
+  hdmnet_eval --root "$VAL32" --sequences 06-07 --gap 10 "${measured[@]}" --out "${OUT}/calibration/beams32"
   for yaw in 30 60 90 120 150 180; do
-    "$HDMNET" eval "${EVAL_AFRESH[@]}" --root "$TRAIN_DATA" --sequences 06-07,14 --gap 10 --shard 0/8 --source-yaw-deg "$yaw" \
+    hdmnet_eval --root "$TRAIN_DATA" --sequences 06-07,14 --gap 10 --shard 0/8 --source-yaw-deg "$yaw" \
       "${measured[@]}" --out "${OUT}/calibration/yaw$yaw"
   done
 fi
@@ -56,7 +56,7 @@ real() {
       args=("${nus[@]}" --num-points 8192)
       for m in ${modes//,/ }; do args+=(--method-option "$m.sensor_mounting=nuscenes"); done ;;
   esac
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" "${args[@]}" --methods "$modes" --model "$model" --source-yaw-deg "$yaw" \
+  hdmnet_eval "${args[@]}" --methods "$modes" --model "$model" --source-yaw-deg "$yaw" \
     --threads "$THREADS" --no-progress --out "${OUT}/real/$set/yaw$yaw" --title "$set, source turned by $yaw deg"
 }
 if stage real; then
@@ -69,7 +69,7 @@ fi
 if stage test; then
   [ -f "$TEST_DATA/poses/10.txt" ] ||
     "$HDMNET" simulate --out "$TEST_DATA" --sequences 08-10 --frames 180 --seed 7 --threads 2
-  "$HDMNET" eval "${EVAL_AFRESH[@]}" --root "$TEST_DATA" --sequences 08-10 --methods "$modes" --model "$MODEL" --threads "$THREADS" \
+  hdmnet_eval --root "$TEST_DATA" --sequences 08-10 --methods "$modes" --model "$MODEL" --threads "$THREADS" \
     --no-progress --out "${OUT}/test/sim0810"
 fi
 if stage table; then

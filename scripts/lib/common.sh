@@ -8,7 +8,7 @@
 #   DATA_ROOT        where the simulated training and test data live or are generated (default ../data)
 #   SHARED_DATA      the real validation scans: KITTI 00 frames 0-10 (kitti00/) and 0-50 (kitti00_50/), nuScenes
 #                    LIDAR_TOP scans and the HRegNet pair lists (default ../shared/data)
-#   OVERWRITE        1: the scripts' evaluations start afresh (`hdmnet eval --overwrite`, in EVAL_AFRESH) instead of
+#   OVERWRITE        1: the scripts' evaluations (hdmnet_eval) start afresh (`hdmnet eval --overwrite`) instead of
 #                    resuming; needed when the model under a result folder changed (scripts/release_model.sh sets it)
 #   OMP_WAIT_POLICY  PASSIVE (exported): spinning OpenMP threads cost a machine dearly when other processes share its
 #                    cores, e.g. HDMNet's forward pass took 13x longer beside a training run (docs/reference/benchmarks.md)
@@ -20,8 +20,21 @@ HDMNET=${HDMNET:-build/bin/hdmnet}
 DATA_ROOT=${DATA_ROOT:-../data}
 SHARED_DATA=${SHARED_DATA:-../shared/data}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
-EVAL_AFRESH=()
-[ "${OVERWRITE:-0}" = 1 ] && EVAL_AFRESH=(--overwrite)
+
+# hdmnet_eval ARGS...: `hdmnet eval ARGS`, afresh when OVERWRITE=1, else resuming what its --out folder holds.
+hdmnet_eval() {
+  if [ "${OVERWRITE:-0}" = 1 ]; then "$HDMNET" eval --overwrite "$@"; else "$HDMNET" eval "$@"; fi
+}
+
+# eval_sensor_test MODEL DATA AXES NAME OUT_DIR: the network alone and + ICP, afresh, on the simulated test split
+# that scripts/train_for_sensor.sh made for sensor NAME in DATA (sequences 08-10 and the rural 14), in the sensor's
+# axes AXES (kitti or nuscenes), on THREADS threads (default 2).
+eval_sensor_test() {
+  local model=$1 data=$2 axes=$3 name=$4 dir=$5
+  "$HDMNET" eval --dataset kitti --root "$data" --sequences 08-10,14 --methods hdmnet,hdmnet_icp --model "$model" \
+    --method-option hdmnet.sensor_mounting="$axes" --method-option hdmnet_icp.sensor_mounting="$axes" \
+    --out "$dir" --overwrite --threads "${THREADS:-2}" --title "Simulated $name test split (seed 7), $(basename "$model")"
+}
 
 # need PATH [VARIABLE]: stop with a message naming PATH when it does not exist; with VARIABLE, also name the variable
 # to set (e.g. `need "$SHARED_DATA/kitti00" SHARED_DATA`).
