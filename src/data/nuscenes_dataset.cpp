@@ -92,17 +92,8 @@ Transform pose_of(const json& rec, std::size_t index, const std::string& path) {
   return T;
 }
 
-}  // namespace
-
-NuscenesDataset load_nuscenes(const std::string& root, const std::string& version, const std::string& channel) {
-  const fs::path dir = fs::path(root) / version;
-  if (!fs::is_directory(dir))
-    throw FileError(dir.string(), "no such folder (expected the nuScenes tables of " + version + ")");
-  NuscenesDataset ds;
-  ds.root = root;
-  ds.version = version;
-
-  // sensor -> the channel's sensor tokens; calibrated_sensor -> their calibrations.
+// The calibrations of the channel's sensors (sensor, then calibrated_sensor), by calibrated_sensor token.
+std::unordered_map<std::string, Transform> channel_calibrations(const fs::path& dir, const std::string& channel) {
   std::unordered_set<std::string> sensors;
   read_table(dir, "sensor", [&](const json& rec, std::size_t i, const std::string& path) {
     if (str(rec, "channel", i, path) == channel) sensors.insert(str(rec, "token", i, path));
@@ -115,14 +106,19 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
       calibrations[str(rec, "token", i, path)] = pose_of(rec, i, path);
     return false;
   });
+  return calibrations;
+}
 
-  // sample_data: the channel's key frames, by sample.
-  struct Row {
-    std::string token, ego_pose, calibrated, filename;
-    int64_t timestamp = 0;
-  };
-  std::unordered_map<std::string, Row> key_by_sample;
-  const std::string sd_path = (dir / "sample_data.json").string();
+// A key frame's sample_data record.
+struct KeyFrameRow {
+  std::string token, ego_pose, calibrated, filename;
+  int64_t timestamp = 0;
+};
+
+// sample_data: the channel's key frames (those of a sensor in `calibrations`), by sample token; one per sample.
+std::unordered_map<std::string, KeyFrameRow> key_frames_by_sample(
+    const fs::path& dir, const std::unordered_map<std::string, Transform>& calibrations, const std::string& channel) {
+  std::unordered_map<std::string, KeyFrameRow> key_by_sample;
   read_table(dir, "sample_data", [&](const json& rec, std::size_t i, const std::string& path) {
     const std::string cs = str(rec, "calibrated_sensor_token", i, path);
     if (!calibrations.count(cs)) return false;
@@ -133,14 +129,20 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
     const json& ts = field(rec, "timestamp", i, path);
     if (!ts.is_number_integer())
       throw FileError(path, "record " + std::to_string(i) + ": 'timestamp' must be an integer (microseconds)");
-    Row row{str(rec, "token", i, path), str(rec, "ego_pose_token", i, path), cs, str(rec, "filename", i, path),
-            ts.get<int64_t>()};
+    KeyFrameRow row{str(rec, "token", i, path), str(rec, "ego_pose_token", i, path), cs, str(rec, "filename", i, path),
+                    ts.get<int64_t>()};
     const std::string sample = str(rec, "sample_token", i, path);
     if (!key_by_sample.emplace(sample, row).second)
       throw FileError(path,
                       "record " + std::to_string(i) + ": a second " + channel + " key frame for sample " + sample);
     return false;
   });
+  return key_by_sample;
+}
+
+// ego_pose: the poses the key frames name, by token.
+std::unordered_map<std::string, Transform> key_frame_poses(
+    const fs::path& dir, const std::unordered_map<std::string, KeyFrameRow>& key_by_sample) {
   std::unordered_set<std::string> wanted_poses;
   for (const auto& [s, row] : key_by_sample) wanted_poses.insert(row.ego_pose);
   std::unordered_map<std::string, Transform> ego_poses;
@@ -149,18 +151,80 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
     if (wanted_poses.count(token)) ego_poses[token] = pose_of(rec, i, path);
     return false;
   });
+  return ego_poses;
+}
 
-  // sample: the chains.
-  struct SampleRow {
-    std::string next, scene;
-  };
+// A sample's link in its scene's chain.
+struct SampleRow {
+  std::string next, scene;
+};
+
+// What the scenes' key frames are made of, read from the tables of one version.
+struct Tables {
+  fs::path dir;
+  std::string root, channel;
+  std::unordered_map<std::string, Transform> calibrations, ego_poses;
+  std::unordered_map<std::string, KeyFrameRow> key_by_sample;
   std::unordered_map<std::string, SampleRow> samples;
-  const std::string sample_path = (dir / "sample.json").string();
+};
+
+// The key frames of the scene `name` (token `token`), following its sample chain from the sample `s`.
+std::vector<NuscenesLidarFrame> scene_key_frames(const Tables& t, const std::string& token, const std::string& name,
+                                                 std::string s) {
+  const std::string sample_path = (t.dir / "sample.json").string();
+  const std::string sd_path = (t.dir / "sample_data.json").string();
+  std::vector<NuscenesLidarFrame> frames;
+  std::set<std::string> seen;
+  while (!s.empty()) {
+    if (!seen.insert(s).second) throw FileError(sample_path, "the sample chain of scene " + name + " loops at " + s);
+    const auto it = t.samples.find(s);
+    if (it == t.samples.end())
+      throw FileError(sample_path, "scene " + name + " names sample " + s + ", which is not in the table");
+    if (it->second.scene != token)
+      throw FileError(sample_path, "sample " + s + " is in the chain of scene " + name + " but belongs to scene " +
+                                       it->second.scene);
+    const auto kf = t.key_by_sample.find(s);
+    if (kf == t.key_by_sample.end())
+      throw FileError(sd_path, "sample " + s + " of scene " + name + " has no " + t.channel + " key frame");
+    const auto ep = t.ego_poses.find(kf->second.ego_pose);
+    if (ep == t.ego_poses.end())
+      throw FileError((t.dir / "ego_pose.json").string(),
+                      "ego pose " + kf->second.ego_pose + " of sample_data " + kf->second.token + " is missing");
+    NuscenesLidarFrame f;
+    f.sample_data_token = kf->second.token;
+    f.sample_token = s;
+    f.filename = kf->second.filename;
+    f.path = (fs::path(t.root) / f.filename).string();
+    f.timestamp_us = kf->second.timestamp;
+    f.T_global_ego = ep->second;
+    f.T_ego_lidar = t.calibrations.at(kf->second.calibrated);
+    frames.push_back(std::move(f));
+    s = it->second.next;
+  }
+  return frames;
+}
+
+}  // namespace
+
+NuscenesDataset load_nuscenes(const std::string& root, const std::string& version, const std::string& channel) {
+  const fs::path dir = fs::path(root) / version;
+  if (!fs::is_directory(dir))
+    throw FileError(dir.string(), "no such folder (expected the nuScenes tables of " + version + ")");
+  Tables t;
+  t.dir = dir;
+  t.root = root;
+  t.channel = channel;
+  t.calibrations = channel_calibrations(dir, channel);
+  t.key_by_sample = key_frames_by_sample(dir, t.calibrations, channel);
+  t.ego_poses = key_frame_poses(dir, t.key_by_sample);
   read_table(dir, "sample", [&](const json& rec, std::size_t i, const std::string& path) {
-    samples[str(rec, "token", i, path)] = {str(rec, "next", i, path), str(rec, "scene_token", i, path)};
+    t.samples[str(rec, "token", i, path)] = {str(rec, "next", i, path), str(rec, "scene_token", i, path)};
     return false;
   });
 
+  NuscenesDataset ds;
+  ds.root = root;
+  ds.version = version;
   const std::string scene_path = (dir / "scene.json").string();
   const json scenes = read_table(dir, "scene", [](const json&, std::size_t, const std::string&) { return true; });
   for (std::size_t i = 0; i < scenes.size(); ++i) {
@@ -168,35 +232,7 @@ NuscenesDataset load_nuscenes(const std::string& root, const std::string& versio
     NuscenesScene sc;
     sc.token = str(rec, "token", i, scene_path);
     sc.name = str(rec, "name", i, scene_path);
-    std::string s = str(rec, "first_sample_token", i, scene_path);
-    std::set<std::string> seen;
-    while (!s.empty()) {
-      if (!seen.insert(s).second)
-        throw FileError(sample_path, "the sample chain of scene " + sc.name + " loops at " + s);
-      const auto it = samples.find(s);
-      if (it == samples.end())
-        throw FileError(sample_path, "scene " + sc.name + " names sample " + s + ", which is not in the table");
-      if (it->second.scene != sc.token)
-        throw FileError(sample_path, "sample " + s + " is in the chain of scene " + sc.name + " but belongs to scene " +
-                                         it->second.scene);
-      const auto kf = key_by_sample.find(s);
-      if (kf == key_by_sample.end())
-        throw FileError(sd_path, "sample " + s + " of scene " + sc.name + " has no " + channel + " key frame");
-      const auto ep = ego_poses.find(kf->second.ego_pose);
-      if (ep == ego_poses.end())
-        throw FileError((dir / "ego_pose.json").string(),
-                        "ego pose " + kf->second.ego_pose + " of sample_data " + kf->second.token + " is missing");
-      NuscenesLidarFrame f;
-      f.sample_data_token = kf->second.token;
-      f.sample_token = s;
-      f.filename = kf->second.filename;
-      f.path = (fs::path(root) / f.filename).string();
-      f.timestamp_us = kf->second.timestamp;
-      f.T_global_ego = ep->second;
-      f.T_ego_lidar = calibrations.at(kf->second.calibrated);
-      sc.key_frames.push_back(std::move(f));
-      s = it->second.next;
-    }
+    sc.key_frames = scene_key_frames(t, sc.token, sc.name, str(rec, "first_sample_token", i, scene_path));
     ds.scenes.push_back(std::move(sc));
   }
   return ds;

@@ -204,24 +204,11 @@ void set_font(cairo_t* cr, const ImageOptions& o) {
   cairo_set_font_size(cr, o.font_size_px);
 }
 
-// Draws `plot` into the rectangle (0, 0, w, h) of `cr`.
-void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOptions& o) {
-  check_plot(plot);
-  const double fs = o.font_size_px;
-  set_font(cr, o);
-
-  set_color(cr, o.background);
-  cairo_rectangle(cr, 0, 0, w, h);
-  cairo_fill(cr);
-
-  const Layout layout = compute_layout(cr, plot, w, h, o);
-  const double left = layout.left, top = layout.top, pw = layout.pw, ph = layout.ph;
-  const Scale sx = layout.sx, sy = layout.sy;
-  const double xlo = sx.lo, xhi = sx.hi, ylo = sy.lo, yhi = sy.hi;
-  const auto xticks = make_ticks(plot.x, xlo, xhi, std::max(2, static_cast<int>(pw / 90)));
-  const auto yticks = make_ticks(plot.y, ylo, yhi, std::max(2, static_cast<int>(ph / 60)));
-
-  // Grid.
+// The grid lines at the ticks (when the plot has a grid), in light grey.
+void draw_grid(cairo_t* cr, const Plot& plot, const Layout& l, const std::vector<Tick>& xticks,
+               const std::vector<Tick>& yticks) {
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
+  const Scale sx = l.sx, sy = l.sy;
   cairo_set_line_width(cr, 1.0);
   if (plot.grid) {
     cairo_set_source_rgba(cr, 0.85, 0.85, 0.85, 1);
@@ -237,8 +224,12 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
     }
     cairo_stroke(cr);
   }
+}
 
-  // Series, clipped to the plot area.
+// Every series, clipped to the plot area: lines (broken at values off the axes) or points.
+void draw_series(cairo_t* cr, const Plot& plot, const Layout& l) {
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
+  const Scale sx = l.sx, sy = l.sy;
   cairo_save(cr);
   cairo_rectangle(cr, left, top, pw, ph);
   cairo_clip(cr);
@@ -274,8 +265,12 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
     cairo_set_dash(cr, nullptr, 0, 0);
   }
   cairo_restore(cr);
+}
 
-  // Frame, ticks and their labels.
+// The frame of the plot area, its ticks and their labels.
+void draw_frame(cairo_t* cr, const Layout& l, const std::vector<Tick>& xticks, const std::vector<Tick>& yticks) {
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
+  const Scale sx = l.sx, sy = l.sy;
   cairo_set_source_rgba(cr, 0, 0, 0, 1);
   cairo_set_line_width(cr, 1.0);
   cairo_rectangle(cr, std::round(left) + 0.5, std::round(top) + 0.5, std::round(pw), std::round(ph));
@@ -294,8 +289,11 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
     cairo_stroke(cr);
     draw_text(cr, t.label, left - 7, y, 1, 0.5);
   }
+}
 
-  // Axis labels and title.
+// The axis labels and the title.
+void draw_labels(cairo_t* cr, const Plot& plot, const Layout& l, double h, double fs) {
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
   if (!plot.x.label.empty()) draw_text(cr, plot.x.label, left + pw / 2, h - 8, 0.5, 1);
   if (!plot.y.label.empty()) {
     cairo_save(cr);
@@ -310,8 +308,11 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
     draw_text(cr, plot.title, left + pw / 2, fs * 0.6, 0.5, 0);
     cairo_restore(cr);
   }
+}
 
-  // Legend.
+// The legend box of the labelled series, in the corner the plot asks for.
+void draw_legend(cairo_t* cr, const Plot& plot, const Layout& l, double fs) {
+  const double left = l.left, top = l.top, pw = l.pw, ph = l.ph;
   std::vector<std::size_t> listed;
   for (std::size_t i = 0; i < plot.series.size(); ++i)
     if (!plot.series[i].label.empty()) listed.push_back(i);
@@ -350,6 +351,26 @@ void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOpt
       draw_text(cr, s.label, bx + pad + sample + 6, cy, 0, 0.5);
     }
   }
+}
+
+// Draws `plot` into the rectangle (0, 0, w, h) of `cr`.
+void draw_plot(cairo_t* cr, const Plot& plot, double w, double h, const ImageOptions& o) {
+  check_plot(plot);
+  const double fs = o.font_size_px;
+  set_font(cr, o);
+
+  set_color(cr, o.background);
+  cairo_rectangle(cr, 0, 0, w, h);
+  cairo_fill(cr);
+
+  const Layout layout = compute_layout(cr, plot, w, h, o);
+  const auto xticks = make_ticks(plot.x, layout.sx.lo, layout.sx.hi, std::max(2, static_cast<int>(layout.pw / 90)));
+  const auto yticks = make_ticks(plot.y, layout.sy.lo, layout.sy.hi, std::max(2, static_cast<int>(layout.ph / 60)));
+  draw_grid(cr, plot, layout, xticks, yticks);
+  draw_series(cr, plot, layout);
+  draw_frame(cr, layout, xticks, yticks);
+  draw_labels(cr, plot, layout, h, fs);
+  draw_legend(cr, plot, layout, fs);
 }
 
 void check_status(cairo_t* cr, const char* what) {
