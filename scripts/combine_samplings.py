@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Combine a method's estimates of the same pairs made on different random samplings (hdmnet eval --seed S).
 
-    scripts/combine_samplings.py DATA_ROOT RESULTS_DIR [RESULTS_DIR ...]
+    scripts/combine_samplings.py PAIRS_DIR RESULTS_DIR [RESULTS_DIR ...]
 
-DATA_ROOT is the KITTI-layout dataset the results were made on (its poses and calib give each pair's ground
-truth, as hdmnet eval computes it); each RESULTS_DIR holds one evaluation's pairs.csv, of one method. Prints a
+PAIRS_DIR holds the pairs' ground truth as `hdmnet pairs --out PAIRS_DIR` writes it from the dataset the results were
+made on (NN.txt per sequence); each RESULTS_DIR holds one evaluation's pairs.csv, of one method. Prints a
 markdown table: each sampling alone, then the first 2..K samplings combined by
 - the mean (quaternions sign-aligned, averaged and normalised; translations averaged),
 - the confidence-weighted mean,
@@ -13,7 +13,9 @@ markdown table: each sampling alone, then the first 2..K samplings combined by
 with the recall (RTE < 2 m and RRE < 5 deg) and the RTE / RRE over the pairs each registers. Pure Python: no numpy.
 """
 import csv
+import glob
 import math
+import os
 import sys
 
 
@@ -79,27 +81,17 @@ def consensus(transforms):
     return mean(near)
 
 
-class GroundTruth:
-    """T_target_source of a pair SEQ/SRC-DST from the dataset's poses and calib (kitti_relative_pose)."""
-
-    def __init__(self, root):
-        self.root, self.poses, self.calib = root, {}, {}
-
-    def load(self, seq):
-        if seq in self.poses:
-            return
-        with open(f"{self.root}/sequences/{seq}/calib.txt") as f:
-            self.calib[seq] = next(matrix_3x4(" ".join(l.split()[1:])) for l in f if l.startswith("Tr"))
-        with open(f"{self.root}/poses/{seq}.txt") as f:
-            self.poses[seq] = [matrix_3x4(l) for l in f if l.strip()]
-
-    def __call__(self, pair_id):
-        seq, frames = pair_id.split("/")
-        src, dst = (int(x) for x in frames.split("-"))
-        self.load(seq)
-        Tr = self.calib[seq]
-        velo = [compose(compose(inverse(Tr), self.poses[seq][i]), Tr) for i in (src, dst)]
-        return compose(inverse(velo[1]), velo[0])
+def read_ground_truth(pairs_dir):
+    """T_target_source of every pair SEQ/SRC-DST of the HRegNet-format lists PAIRS_DIR/SEQ.txt."""
+    truth = {}
+    for path in sorted(glob.glob(f"{pairs_dir}/*.txt")):
+        seq = os.path.splitext(os.path.basename(path))[0]
+        with open(path) as f:
+            for line in f:
+                fields = line.split()
+                if fields:
+                    truth[f"{seq}/{fields[0]}-{fields[1]}"] = matrix_3x4(" ".join(fields[2:14]))
+    return truth
 
 
 def read_estimates(folder):
@@ -114,16 +106,15 @@ def read_estimates(folder):
 def main():
     if len(sys.argv) < 3:
         sys.exit(__doc__)
-    gt = GroundTruth(sys.argv[1])
+    truth = read_ground_truth(sys.argv[1])
     runs = [read_estimates(d) for d in sys.argv[2:]]
-    ids = sorted(set.intersection(*(set(r) for r in runs)))
+    ids = sorted(set.intersection(set(truth), *(set(r) for r in runs)))
     if not ids:
-        sys.exit("no pair is in every folder")
-    truth = {p: gt(p) for p in ids}
+        sys.exit(f"no pair is in every folder and in {sys.argv[1]}")
     for p in ids[:20]:  # the ground truth must give the errors the evaluation recorded
         rte, rre = errors(runs[0][p][0], truth[p])
         if abs(rte - runs[0][p][2]) > 1e-3 or abs(rre - runs[0][p][3]) > 1e-2:
-            sys.exit(f"{p}: the poses of {sys.argv[1]} do not give the errors {sys.argv[2]} recorded; wrong DATA_ROOT?")
+            sys.exit(f"{p}: the ground truth of {sys.argv[1]} does not give the errors {sys.argv[2]} recorded")
 
     print(f"{len(ids)} pairs in all {len(runs)} folders; success: RTE < 2 m and RRE < 5 deg; RTE / RRE over the "
           "pairs each registers")

@@ -20,4 +20,5 @@ for s in $SEEDS; do
     --seed "$s" --threads "$THREADS" --no-progress --out "$RESULTS/seed$s" --title "sampling seed $s" > /dev/null
   dirs+=("$RESULTS/seed$s")
 done
-python3 scripts/combine_samplings.py "$DATA" "${dirs[@]}" | tee "$RESULTS/combined.md"
+"$HDMNET" pairs --root "$DATA" --sequences 06-07,14 --gap 10 --out "$RESULTS/pairs" > /dev/null  # the ground truth
+python3 scripts/combine_samplings.py "$RESULTS/pairs" "${dirs[@]}" | tee "$RESULTS/combined.md"

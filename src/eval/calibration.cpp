@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <string_view>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/io/atomic_file.h"
@@ -22,8 +23,20 @@ bool fails_turn(const PairRecord& r, double t) { return r.turn_ratio >= t; }
 bool fails_constraint(const PairRecord& r, double t) { return r.constraint < t; }
 
 using Test = bool (*)(const PairRecord&, double);
-// The predicates in the order of kVerificationThresholds (overlap, slip, turn, constraint).
-constexpr std::array<Test, 4> kFails = {fails_overlap, fails_slip, fails_turn, fails_constraint};
+// Each test's predicate, by the test's name; in the order of kVerificationThresholds, which the assertion proves.
+struct NamedTest {
+  std::string_view test;
+  Test fails;
+};
+constexpr std::array<NamedTest, 4> kFails = {
+    {{"overlap", fails_overlap}, {"slip", fails_slip}, {"turn", fails_turn}, {"constraint", fails_constraint}}};
+constexpr bool same_order() {
+  if (kFails.size() != kVerificationThresholds.size()) return false;
+  for (std::size_t i = 0; i < kFails.size(); ++i)
+    if (kFails[i].test != kVerificationThresholds[i].test) return false;
+  return true;
+}
+static_assert(same_order(), "kFails must list the tests in the order of kVerificationThresholds");
 
 bool meets(const geometry::SuccessCriteria& criteria, const PairRecord& r) { return criteria.met(r.rte_m, r.rre_deg); }
 
@@ -121,7 +134,7 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
     if (r.method != method || !r.has_estimate || r.confidence < min_confidence || !meets(criteria, r)) continue;
     ++kept;
     for (std::size_t i = 0; i < declined.size(); ++i)
-      declined[i] += kFails[i](r, thresholds.*kVerificationThresholds[i].value);
+      declined[i] += kFails[i].fails(r, thresholds.*kVerificationThresholds[i].value);
   }
   std::vector<std::string> tests;
   for (std::size_t i = 0; i < declined.size(); ++i)
