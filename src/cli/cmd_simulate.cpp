@@ -30,6 +30,7 @@ struct SimArgs {
   uint64_t seed = 7;
   bool overwrite = false, no_distortion = false, no_agents = false, nuscenes_sweeps = false;
   double range_noise_m = 0.02, density = 1.0;
+  sim::CalibrationErrorSigmas calibration_error;
   // Realism comparison.
   std::string compare_real, real_sequences = "00", bev_png;
   bool compare_only = false;
@@ -107,6 +108,19 @@ Command add_simulate_command(CLI::App& app) {
   sub->add_option("--range-noise", a->range_noise_m, "Range noise standard deviation in metres")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-elevation-error", a->calibration_error.elevation_deg,
+                  "Standard deviation (degrees) of each beam's elevation error: the unit's calibration error, one "
+                  "draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-azimuth-error", a->calibration_error.azimuth_deg,
+                  "Standard deviation (degrees) of each beam's azimuth error, one draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-range-error", a->calibration_error.range_m,
+                  "Standard deviation (metres) of each beam's range offset, one draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--density", a->density, "Scale of the number of roadside objects and agents")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
@@ -143,6 +157,7 @@ Command add_simulate_command(CLI::App& app) {
               o.effects.motion_distortion = !a->no_distortion;
               o.effects.moving_agents = !a->no_agents;
               o.effects.range_noise_m = a->range_noise_m;
+              o.calibration_error = a->calibration_error;
               o.world.density_scale = a->density;
               o.calib_path = a->calib;
               o.nuscenes_version = a->nuscenes_version;

@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
+
+#include <Eigen/Eigenvalues>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/geometry/knn.h"
@@ -85,6 +88,70 @@ std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std
   return beam;
 }
 
+namespace {
+
+enum class Surface { kWall, kGround };
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// Plane fits on patches of one surface kind (see SurfaceNoise). Walls: normal within 10 deg of horizontal, centre
+// 5-20 m away; road: normal within 10 deg of vertical, below the ground height, 4-12 m away. A patch counts when
+// at least 3 rings hold at least 4 of its points each (two parallel rings always fit a plane exactly) and its
+// residuals stay under 0.1 m RMS (edges, corners and foliage are not surfaces).
+SurfaceNoise surface_noise(const PointCloud& cloud, const std::vector<int>& beam, const geometry::KdTree& tree,
+                           const RealismOptions& o, Surface kind) {
+  std::vector<double> noise, offset;
+  for (std::size_t c = 0; c < cloud.size(); c += std::max<std::size_t>(1, o.patch_stride)) {
+    const Eigen::Vector3f& q = cloud.xyz[c];
+    const double d = std::hypot(q.x(), q.y());
+    if (kind == Surface::kWall ? (d < 5.0 || d > 20.0) : (d < 4.0 || d > 12.0 || q.z() >= o.ground_z_max_m)) continue;
+    const geometry::Neighbors nb = tree.radius(q, static_cast<float>(o.patch_radius_m));
+    if (nb.indices.size() < 12) continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (uint32_t i : nb.indices) mean += cloud.xyz[i].cast<double>();
+    mean /= static_cast<double>(nb.indices.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (uint32_t i : nb.indices) {
+      const Eigen::Vector3d r = cloud.xyz[i].cast<double>() - mean;
+      cov += r * r.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    const Eigen::Vector3d n = eig.eigenvectors().col(0);
+    const double cos10 = std::cos(10.0 * M_PI / 180.0);
+    if (kind == Surface::kWall ? std::abs(n.z()) > std::sin(10.0 * M_PI / 180.0) : std::abs(n.z()) < cos10) continue;
+    std::map<int, std::vector<double>> by_ring;
+    double sq = 0.0;
+    for (uint32_t i : nb.indices) {
+      const double r = n.dot(cloud.xyz[i].cast<double>() - mean);
+      by_ring[beam[i]].push_back(r);
+      sq += r * r;
+    }
+    if (std::sqrt(sq / static_cast<double>(nb.indices.size())) > 0.1) continue;
+    double spread = 0.0, offsets = 0.0;
+    std::size_t spread_n = 0, rings = 0;
+    for (const auto& [ring, res] : by_ring) {
+      if (res.size() < 4) continue;
+      double m = 0.0;
+      for (double r : res) m += r;
+      m /= static_cast<double>(res.size());
+      for (double r : res) spread += (r - m) * (r - m);
+      spread_n += res.size() - 1;
+      offsets += m * m;
+      ++rings;
+    }
+    if (rings < 3) continue;
+    noise.push_back(std::sqrt(spread / static_cast<double>(spread_n)));
+    offset.push_back(std::sqrt(offsets / static_cast<double>(rings)));
+  }
+  return {noise.size(), median_of(noise), median_of(offset)};
+}
+
+}  // namespace
+
 ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>& elevations_deg,
                              const RealismOptions& o) {
   if (o.range_edges_m.size() < 2) throw Error("compute_scan_stats: need at least two range bin edges");
@@ -110,8 +177,14 @@ ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>&
   std::sort(ranges.begin(), ranges.end());
   s.min_range_m = ranges.front();
   s.median_range_m = ranges[ranges.size() / 2];
-  for (int b : recover_beams(cloud, o.num_beams, elevations_deg))
+  const std::vector<int> beam = recover_beams(cloud, o.num_beams, elevations_deg);
+  for (int b : beam)
     if (b >= 0 && b < o.num_beams) s.points_per_beam[static_cast<std::size_t>(b)] += 1.0;
+  {
+    const geometry::KdTree full(cloud.xyz);
+    s.wall = surface_noise(cloud, beam, full, o, Surface::kWall);
+    s.ground = surface_noise(cloud, beam, full, o, Surface::kGround);
+  }
   if (cloud.has_intensity()) {
     double sum = 0;
     for (float v : cloud.intensity) sum += v;
@@ -145,6 +218,7 @@ ScanStats mean_stats(const std::vector<ScanStats>& scans) {
   m.range_share.assign(m.range_share.size(), 0.0);
   m.points_per_beam.assign(m.points_per_beam.size(), 0.0);
   m.ground_share = m.nn_mean_m = m.nn_median_m = m.intensity_mean = m.min_range_m = m.median_range_m = 0.0;
+  m.wall = m.ground = SurfaceNoise{};
   for (const auto& s : scans) {
     points += static_cast<double>(s.points);
     voxels += static_cast<double>(s.voxels);
@@ -156,7 +230,14 @@ ScanStats mean_stats(const std::vector<ScanStats>& scans) {
     m.intensity_mean += s.intensity_mean / n;
     m.min_range_m += s.min_range_m / n;
     m.median_range_m += s.median_range_m / n;
+    for (auto [mine, theirs] : {std::pair{&m.wall, &s.wall}, std::pair{&m.ground, &s.ground}}) {
+      mine->patches += theirs->patches;  // a total here; a mean per scan below
+      mine->ring_noise_m += theirs->ring_noise_m / n;
+      mine->ring_offset_m += theirs->ring_offset_m / n;
+    }
   }
+  for (SurfaceNoise* sn : {&m.wall, &m.ground})
+    sn->patches = static_cast<std::size_t>(std::lround(static_cast<double>(sn->patches) / n));
   m.points = static_cast<std::size_t>(std::lround(points / n));
   m.voxels = static_cast<std::size_t>(std::lround(voxels / n));
   return m;
@@ -189,6 +270,14 @@ std::string format_realism_report(const ScanStats& a, const std::string& an, con
     std::snprintf(buf, sizeof buf, "range %g-%g m", o.range_edges_m[k], o.range_edges_m[k + 1]);
     row(buf, num(100 * a.range_share[k], "%.1f%%"), num(100 * b.range_share[k], "%.1f%%"));
   }
+  auto mm = [&](double v) { return num(1000.0 * v, "%.1f"); };
+  row("walls 5-20 m: noise along a ring (mm)", mm(a.wall.ring_noise_m), mm(b.wall.ring_noise_m));
+  row("walls 5-20 m: offset between rings (mm)", mm(a.wall.ring_offset_m), mm(b.wall.ring_offset_m));
+  row("road 4-12 m: noise along a ring (mm)", mm(a.ground.ring_noise_m), mm(b.ground.ring_noise_m));
+  row("road 4-12 m: offset between rings (mm)", mm(a.ground.ring_offset_m), mm(b.ground.ring_offset_m));
+  row("surface patches per scan (walls / road)",
+      num(static_cast<double>(a.wall.patches), "%.0f") + " / " + num(static_cast<double>(a.ground.patches), "%.0f"),
+      num(static_cast<double>(b.wall.patches), "%.0f") + " / " + num(static_cast<double>(b.ground.patches), "%.0f"));
   // Points per beam in groups of 8 beams (highest first), as the mean per beam of each group.
   const std::size_t nb = a.points_per_beam.size();
   for (std::size_t g = 0; g < nb; g += 8) {

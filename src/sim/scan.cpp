@@ -105,7 +105,9 @@ std::vector<Return> apply_effects(const std::vector<Ray>& rays, const std::vecto
       continue;
     }
     Return& ret = returns[ray_slot[k]];
-    ret.range = static_cast<float>(r + fx.range_noise_m * noise);
+    const std::size_t beam = ray_slot[k] / static_cast<uint32_t>(sensor.azimuth_columns);
+    const double bias = fx.beam_range_error_m.empty() ? 0.0 : fx.beam_range_error_m[beam];
+    ret.range = static_cast<float>(r + bias + fx.range_noise_m * noise);
     // Reported intensity: compressed in reflectivity and mildly weakened at oblique incidence (KITTI's dark
     // asphalt still reads ~0.2-0.25); retro-reflectors near saturation.
     const double base =
@@ -148,12 +150,30 @@ void write_cloud(const std::vector<Return>& returns, const std::vector<Eigen::Ve
 
 }  // namespace
 
+void draw_calibration_error(ScanEffects& fx, int num_beams, const CalibrationErrorSigmas& sigmas, uint64_t seed) {
+  if (!(sigmas.elevation_deg >= 0.0 && sigmas.azimuth_deg >= 0.0 && sigmas.range_m >= 0.0 && num_beams > 0))
+    throw Error("draw_calibration_error: the deviations must be >= 0 and the sensor have beams");
+  Rng rng(seed);
+  auto draw = [&](std::vector<double>& v, double sigma) {
+    v.clear();
+    if (sigma > 0.0)
+      for (int b = 0; b < num_beams; ++b) v.push_back(sigma * rng.normal());
+  };
+  draw(fx.beam_elevation_error_deg, sigmas.elevation_deg);
+  draw(fx.beam_azimuth_error_deg, sigmas.azimuth_deg);
+  draw(fx.beam_range_error_m, sigmas.range_m);
+}
+
 ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor, const ScanEffects& fx,
                          double t_ref, uint64_t seed) {
   sensor.validate();
   if (!(fx.range_noise_m >= 0.0 && fx.random_dropout >= 0.0 && fx.random_dropout <= 1.0 && fx.detection_range_m > 0.0 &&
         fx.detection_softness > 0.0))
     throw Error("simulate_scan: invalid effect parameters");
+  for (const auto* v : {&fx.beam_elevation_error_deg, &fx.beam_azimuth_error_deg, &fx.beam_range_error_m})
+    if (!v->empty() && static_cast<int>(v->size()) != sensor.num_beams())
+      throw Error("simulate_scan: the calibration error has " + std::to_string(v->size()) + " beams, the sensor " +
+                  std::to_string(sensor.num_beams()));
   Rng rng(seed);
   const int B = sensor.num_beams(), C = sensor.azimuth_columns;
   const double T = sensor.sweep_duration_s();
@@ -179,10 +199,16 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
 
   const std::unique_ptr<DynamicScene> dynamic = moving_agents(world, caster, sensor, fx, t_ref, out.T_world_sensor);
 
-  std::vector<double> sin_el(B), cos_el(B);
+  // The rays leave at the true elevations (the table's plus the unit's error); the points are computed at the
+  // table's, as the sensor believes them.
+  std::vector<double> sin_el(B), cos_el(B), sin_fired(B), cos_fired(B);
   for (int b = 0; b < B; ++b) {
-    sin_el[b] = std::sin(sensor.elevations_deg[b] * M_PI / 180.0);
-    cos_el[b] = std::cos(sensor.elevations_deg[b] * M_PI / 180.0);
+    const double el = sensor.elevations_deg[b] * M_PI / 180.0;
+    const double err = fx.beam_elevation_error_deg.empty() ? 0.0 : fx.beam_elevation_error_deg[b] * M_PI / 180.0;
+    sin_el[b] = std::sin(el);
+    cos_el[b] = std::cos(el);
+    sin_fired[b] = std::sin(el + err);
+    cos_fired[b] = std::cos(el + err);
   }
   const Eigen::Matrix3d R_es = sensor.T_ego_sensor.linear();
   const Eigen::Vector3d t_es = sensor.T_ego_sensor.translation();
@@ -201,10 +227,11 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
     const Eigen::Vector3d t = pose[c].translation();
     for (int b = 0; b < B; ++b) {
       const double az = az0 + jitter * rng.normal();
-      const Eigen::Vector3d d(cos_el[b] * std::cos(az), cos_el[b] * std::sin(az), sin_el[b]);
+      const double az_fired = fx.beam_azimuth_error_deg.empty() ? az : az + fx.beam_azimuth_error_deg[b] * M_PI / 180.0;
+      const Eigen::Vector3d d(cos_fired[b] * std::cos(az_fired), cos_fired[b] * std::sin(az_fired), sin_fired[b]);
       const Eigen::Vector3d o(0.0, 0.0, sensor.beam_height_offsets_m[b]);
       const std::size_t slot = static_cast<std::size_t>(b) * C + c;
-      dir_local[slot] = d.cast<float>();
+      dir_local[slot] = Eigen::Vector3d(cos_el[b] * std::cos(az), cos_el[b] * std::sin(az), sin_el[b]).cast<float>();
       ++out.rays;
       if (fx.self_occlusion) {
         const Eigen::Vector3d oe = R_es * o + t_es, de = R_es * d;

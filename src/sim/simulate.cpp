@@ -242,6 +242,8 @@ std::vector<std::vector<SweepPlan>> plan_sweeps(const SimulateOptions& o, const 
 std::vector<double> scan_sequence(const SimulateOptions& o, const SensorModel& sensor, const World& world,
                                   uint64_t sseed, const std::vector<SweepPlan>& plan, int threads,
                                   const std::function<void()>& one_done) {
+  ScanEffects effects = o.effects;
+  draw_calibration_error(effects, sensor.num_beams(), o.calibration_error, splitmix(sseed ^ 0xCA11B4A7Eull));
   const RayCaster caster(world.static_mesh);
   std::vector<double> points(plan.size(), 0.0);
   std::atomic<std::size_t> next{0};
@@ -255,7 +257,7 @@ std::vector<double> scan_sequence(const SimulateOptions& o, const SensorModel& s
       try {
         const SweepPlan& sp = plan[k];
         ScanResult r =
-            simulate_scan(world, caster, sensor, o.effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
+            simulate_scan(world, caster, sensor, effects, sp.t_ref_s, frame_seed(sseed, static_cast<int>(k)));
         points[k] = static_cast<double>(r.cloud.size());
         if (o.layout == DatasetLayout::kKitti) {
           r.cloud.ring.clear();  // KITTI .bin: x y z reflectance
@@ -342,6 +344,11 @@ void write_description(const SimulateOptions& o, const SensorModel& sensor, cons
       {"motion_distortion", o.effects.motion_distortion}, {"range_noise_m", o.effects.range_noise_m},
       {"random_dropout", o.effects.random_dropout},       {"detection_range_m", o.effects.detection_range_m},
       {"self_occlusion", o.effects.self_occlusion},       {"moving_agents", o.effects.moving_agents}};
+  const CalibrationErrorSigmas& ce = o.calibration_error;
+  if (ce.elevation_deg > 0.0 || ce.azimuth_deg > 0.0 || ce.range_m > 0.0)
+    meta["effects"]["beam_calibration_error"] = {{"elevation_sigma_deg", ce.elevation_deg},
+                                                 {"azimuth_sigma_deg", ce.azimuth_deg},
+                                                 {"range_sigma_m", ce.range_m}};
   meta["world"] = {{"content_radius_m", o.world.content_radius_m}, {"density_scale", o.world.density_scale}};
   // Every sequence in the folder, in order: this run's, and those an earlier run wrote (a dataset grown by adding
   // sequences with --overwrite); each says which seed and scene option made it, as the top level says for this run.

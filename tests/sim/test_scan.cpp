@@ -291,6 +291,105 @@ TEST(Scan, RangeNoiseAndRandomDropout) {
   EXPECT_NEAR(static_cast<double>(half.cloud.size()) / static_cast<double>(all.cloud.size()), 0.5, 0.02);
 }
 
+TEST(Scan, ACalibrationErrorFiresEachBeamOffItsTableAngles) {
+  // Beam b fires at (table elevation + de_b, column azimuth + da_b) and reports its range dr_b long, at the
+  // table's angles. Oracle: the wall ahead is the plane x = x_w in the sensor frame (x_w from the exact scan), so
+  // a ray from the beam's origin o along the fired direction d_f meets it at x_w / d_f.x, and the point must be
+  // o + (x_w / d_f.x + dr_b) d_table.
+  const double t_ref = 2.0;
+  const World w = sim::test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl64e_kitti();
+  const ScanResult exact = simulate_scan(w, rc, s, sim::test::exact_effects(), t_ref, 3);
+  double x_w = 0.0;
+  for (const auto& p : exact.cloud.xyz) x_w = std::max(x_w, static_cast<double>(p.x()));
+  ScanEffects fx = sim::test::exact_effects();
+  for (int b = 0; b < 64; ++b) {
+    fx.beam_elevation_error_deg.push_back(0.3 * std::sin(b));
+    fx.beam_azimuth_error_deg.push_back(0.5 * std::cos(b));
+    fx.beam_range_error_m.push_back(0.05 * std::sin(2.0 * b));
+  }
+  const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 3);
+  auto dir = [](double el_deg, double az) {
+    const double el = el_deg * M_PI / 180.0;
+    return Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+  };
+  int checked = 0;
+  double moved = 0.0;
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+    const int b = r.cloud.ring[i];
+    const Eigen::Vector3d o(0, 0, s.beam_height_offsets_m[b]), p = r.cloud.xyz[i].cast<double>();
+    const double az = std::atan2(p.y() - o.y(), p.x() - o.x());
+    if (s.elevations_deg[b] < -4.0 || p.x() < 10.0 || std::abs(az) > 0.5) continue;  // the wall ahead only
+    const Eigen::Vector3d d_f =
+        dir(s.elevations_deg[b] + fx.beam_elevation_error_deg[b], az + fx.beam_azimuth_error_deg[b] * M_PI / 180.0);
+    const Eigen::Vector3d expected = o + (x_w / d_f.x() + fx.beam_range_error_m[b]) * dir(s.elevations_deg[b], az);
+    ASSERT_LT((p - expected).norm(), 1e-4) << "beam " << b << ": " << p.transpose() << " vs " << expected.transpose();
+    moved = std::max(moved, std::abs(p.x() - x_w));
+    ++checked;
+  }
+  EXPECT_GT(checked, 5000);
+  EXPECT_GT(moved, 0.04);  // the errors do move the wall's points off its plane
+}
+
+TEST(Scan, CalibrationErrorsAreDrawnPerUnitFromTheSeed) {
+  ScanEffects a, b;
+  draw_calibration_error(a, 20000, {0.1, 0.4, 0.03}, 42);
+  draw_calibration_error(b, 20000, {0.1, 0.4, 0.03}, 42);
+  EXPECT_EQ(a.beam_elevation_error_deg, b.beam_elevation_error_deg);
+  EXPECT_EQ(a.beam_range_error_m, b.beam_range_error_m);
+  const std::vector<std::pair<const std::vector<double>*, double>> drawn = {
+      {&a.beam_elevation_error_deg, 0.1}, {&a.beam_azimuth_error_deg, 0.4}, {&a.beam_range_error_m, 0.03}};
+  for (const auto& [v, sigma] : drawn) {
+    ASSERT_EQ(v->size(), 20000u);
+    double sum = 0.0, sum2 = 0.0;
+    for (double e : *v) sum += e, sum2 += e * e;
+    EXPECT_NEAR(sum / 20000.0, 0.0, 4.0 * sigma / std::sqrt(20000.0));
+    EXPECT_NEAR(std::sqrt(sum2 / 20000.0), sigma, 0.03 * sigma);
+  }
+  draw_calibration_error(b, 64, {0.1, 0.4, 0.03}, 43);
+  EXPECT_NE(b.beam_range_error_m.front(), a.beam_range_error_m.front());  // another unit
+  draw_calibration_error(b, 64, {}, 43);                                  // an exact unit
+  EXPECT_TRUE(b.beam_elevation_error_deg.empty() && b.beam_azimuth_error_deg.empty() && b.beam_range_error_m.empty());
+  EXPECT_THROW(draw_calibration_error(b, 64, {-0.1, 0.0, 0.0}, 1), Error);
+  // A table of the wrong length is an error, not a silent misread.
+  const World w = sim::test::corridor_world(0.0, 2.0);
+  RayCaster rc(w.static_mesh);
+  ScanEffects fx = sim::test::exact_effects();
+  fx.beam_range_error_m.assign(32, 0.0);
+  EXPECT_THROW(simulate_scan(w, rc, hdl64e_kitti(), fx, 2.0, 1), Error);
+}
+
+TEST(Realism, SurfaceNoiseSeparatesNoiseAlongARingFromOffsetsBetweenRings) {
+  // A wall at x = 10 m scanned by horizontal rings 5 cm apart: each ring's points lie off the wall by normal noise
+  // of 1 cm around the ring's own offset, +2 or -2 cm alternating (a pattern no tilted plane absorbs). Expected:
+  // noise along a ring 1 cm, offset between rings 2 cm (up to the plane fit and the sampling).
+  PointCloud c;
+  Rng rng(5);
+  std::vector<double> offset;
+  for (int ring = 0; ring < 40; ++ring) offset.push_back(ring % 2 ? 0.02 : -0.02);
+  for (int ring = 0; ring < 40; ++ring)
+    for (double y = -6.0; y <= 6.0; y += 0.02) {
+      c.xyz.emplace_back(static_cast<float>(10.0 + offset[ring] + 0.01 * rng.normal()), static_cast<float>(y),
+                         static_cast<float>(-1.0 + 0.05 * ring));
+      c.ring.push_back(static_cast<uint16_t>(ring));
+    }
+  RealismOptions o;
+  o.num_beams = 40;
+  o.patch_stride = 7;
+  const std::vector<double> elevations(40, 0.0);
+  const ScanStats st = compute_scan_stats(c, elevations, o);
+  ASSERT_GT(st.wall.patches, 500u);
+  EXPECT_NEAR(st.wall.ring_noise_m, 0.01, 0.001);
+  EXPECT_NEAR(st.wall.ring_offset_m, 0.02, 0.003);
+  EXPECT_EQ(st.ground.patches, 0u);  // nothing below the ground height
+  // Without the offsets, what is left between rings is the noise averaged over a ring's points.
+  for (std::size_t i = 0; i < c.size(); ++i) c.xyz[i].x() -= static_cast<float>(offset[c.ring[i]]);
+  const ScanStats flat = compute_scan_stats(c, elevations, o);
+  EXPECT_NEAR(flat.wall.ring_noise_m, 0.01, 0.001);
+  EXPECT_LT(flat.wall.ring_offset_m, 0.005);
+}
+
 TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
   const double t_ref = 2.0;
   const World w = sim::test::corridor_world(0.0, t_ref);

@@ -16,6 +16,10 @@ struct RealismOptions {
   double ground_z_max_m = -1.4;
   std::vector<double> range_edges_m = {0, 5, 10, 15, 20, 30, 40, 50, 60, 80, 120};
   double voxel_size_m = 0.3;
+  /// Surface patches for the noise statistics: every `patch_stride`-th point is a patch centre, the patch is its
+  /// neighbours within `patch_radius_m`.
+  std::size_t patch_stride = 40;
+  double patch_radius_m = 0.5;
 };
 
 /// Beam index of every point of a scan stored ring by ring (KITTI's .bin order, also the simulator's): each ring
@@ -24,6 +28,17 @@ struct RealismOptions {
 /// in order, to increasing beams by their median elevation against `elevations_deg`. Uses `cloud.ring` when the
 /// cloud has it. Throws hdmnet::Error when the segments cannot be matched.
 std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg);
+
+/// How far a scan's points lie off the local surface, split into noise along each ring and offsets between
+/// rings. A patch's plane is fitted to all its points (PCA); per ring the residuals' spread is the ring's noise
+/// and their mean the ring's offset. Range noise shows on walls (the beam meets them near normal incidence);
+/// per-beam calibration errors show as offsets between the rings on the road and on walls, which a scanner
+/// without them would not have beyond the noise averaged over a ring's points.
+struct SurfaceNoise {
+  std::size_t patches = 0;
+  double ring_noise_m = 0.0;   ///< median over patches of the residuals' RMS spread within a ring
+  double ring_offset_m = 0.0;  ///< median over patches of the RMS of the rings' mean residuals
+};
 
 struct ScanStats {
   std::size_t points = 0;
@@ -34,6 +49,8 @@ struct ScanStats {
   double nn_mean_m = 0.0, nn_median_m = 0.0;  ///< nearest-neighbour distance after voxelisation
   double intensity_mean = 0.0;
   double min_range_m = 0.0, median_range_m = 0.0;
+  /// Local plane fits (surface_noise below) on walls (5-20 m away) and on the road (4-12 m).
+  SurfaceNoise wall, ground;
 };
 
 ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>& elevations_deg,

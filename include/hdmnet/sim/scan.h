@@ -31,7 +31,20 @@ struct ScanEffects {
   double intensity_noise = 0.05;
   bool self_occlusion = true;  ///< the ego vehicle's body blocks the beams that would hit it
   bool moving_agents = true;   ///< include moving cars and pedestrians
+  /// The unit's calibration error, per beam (empty: none): beam b fires at its table elevation plus
+  /// `beam_elevation_error_deg[b]` and at the column's azimuth plus `beam_azimuth_error_deg[b]`, while its points
+  /// are computed at the table's angles, and reports ranges `beam_range_error_m[b]` too long. Real scanners keep such
+  /// errors after factory calibration; they show as offsets between neighbouring rings on one surface
+  /// (docs/design/realism.md). draw_calibration_error.
+  std::vector<double> beam_elevation_error_deg, beam_azimuth_error_deg, beam_range_error_m;
 };
+
+/// Fills `effects`' per-beam calibration error with normal draws of the given standard deviations, from `seed`
+/// alone (one unit: the same errors for every sweep of a sequence). Zero deviations leave the error empty.
+struct CalibrationErrorSigmas {
+  double elevation_deg = 0.0, azimuth_deg = 0.0, range_m = 0.0;
+};
+void draw_calibration_error(ScanEffects& effects, int num_beams, const CalibrationErrorSigmas& sigmas, uint64_t seed);
 
 /// Per-point labels that are not written to disk (tests, realism statistics).
 struct PointLabels {

@@ -30,6 +30,9 @@ struct SimulateOptions {
   DatasetLayout layout = DatasetLayout::kKitti;
   bool overwrite = false;  ///< replace the sequences / tables this run writes when DIR holds a dataset
   ScanEffects effects;
+  /// Standard deviations of each sequence's per-beam calibration error (draw_calibration_error; one unit per
+  /// sequence, drawn from its seed). Zero: an exactly calibrated scanner, the scans of before these options.
+  CalibrationErrorSigmas calibration_error;
   WorldOptions world;  ///< density, radius; type and duration are set per sequence
   /// calib.txt whose Tr (and P0..P3) the KITTI layout uses; empty: the calibration of KITTI odometry
   /// sequence 00 (the real Tr velodyne -> cam0).
