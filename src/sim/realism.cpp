@@ -34,6 +34,21 @@ std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std
   }
   starts.push_back(cloud.size());
   const std::size_t S = starts.size() - 1;
+  if (static_cast<int>(S) > num_beams && static_cast<int>(elevations_deg.size()) == num_beams) {
+    // Not stored ring by ring (e.g. a nuScenes sweep written as x y z intensity): each point to the beam of the
+    // nearest table elevation, which the beams' spacing (>= 1/3 deg) leaves unambiguous beyond a few metres.
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const auto& p = cloud.xyz[i];
+      const double e = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
+      double best = std::numeric_limits<double>::infinity();
+      for (int b = 0; b < num_beams; ++b)
+        if (std::abs(e - elevations_deg[static_cast<std::size_t>(b)]) < best) {
+          best = std::abs(e - elevations_deg[static_cast<std::size_t>(b)]);
+          beam[i] = b;
+        }
+    }
+    return beam;
+  }
   std::vector<int> seg_beam(S);
   if (static_cast<int>(S) == num_beams) {
     for (std::size_t k = 0; k < S; ++k) seg_beam[k] = static_cast<int>(k);

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
+#include <random>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/sim/realism.h"
@@ -208,6 +210,27 @@ TEST(Scan, PointsLieOnTheBeamsOfTheElevationTable) {
   std::size_t same = 0;
   for (std::size_t i = 0; i < rec.size(); ++i) same += rec[i] == r.cloud.ring[i];
   EXPECT_GT(static_cast<double>(same) / static_cast<double>(rec.size()), 0.99);
+}
+
+TEST(Scan, BeamsOfAScanNotStoredRingByRingComeFromTheElevationTable) {
+  // A 32-beam sweep in random point order (as a nuScenes sweep written as x y z intensity may be): more ring
+  // segments than beams, so each point goes to the beam of the nearest elevation; 1.33 deg apart, they all do.
+  const double t_ref = 2.0;
+  const World w = sim::test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl32e_nuscenes();
+  const ScanResult r = simulate_scan(w, rc, s, sim::test::exact_effects(), t_ref, 4);
+  std::vector<std::size_t> order(r.cloud.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::mt19937 gen(3);
+  std::shuffle(order.begin(), order.end(), gen);
+  PointCloud shuffled;
+  for (std::size_t i : order) shuffled.xyz.push_back(r.cloud.xyz[i]);
+  const auto rec = recover_beams(shuffled, 32, s.elevations_deg);
+  std::size_t same = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) same += rec[k] == r.cloud.ring[order[k]];
+  EXPECT_GT(static_cast<double>(same) / static_cast<double>(rec.size()), 0.99);
+  EXPECT_THROW(recover_beams(shuffled, 32, {}), Error);  // nothing to match against
 }
 
 TEST(Scan, OnlySurfacesReturnNoSkyNoFartherThanMaxRange) {

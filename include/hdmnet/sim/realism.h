@@ -25,8 +25,9 @@ struct RealismOptions {
 /// Beam index of every point of a scan stored ring by ring (KITTI's .bin order, also the simulator's): each ring
 /// runs counter-clockwise from azimuth 0, so the azimuth (in [0, 2 pi)) drops by more than pi where a ring
 /// starts. When fewer than `num_beams` such segments show (rings without any return), the segments are matched,
-/// in order, to increasing beams by their median elevation against `elevations_deg`. Uses `cloud.ring` when the
-/// cloud has it. Throws hdmnet::Error when the segments cannot be matched.
+/// in order, to increasing beams by their median elevation against `elevations_deg`; when there are more segments
+/// than beams (a file not stored ring by ring), each point goes to the beam of the nearest elevation. Uses
+/// `cloud.ring` when the cloud has it. Throws hdmnet::Error when there is no elevation table to match against.
 std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg);
 
 /// How far a scan's points lie off the local surface, split into noise along each ring and offsets between
