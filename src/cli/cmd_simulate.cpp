@@ -77,6 +77,84 @@ int compare(const SimArgs& a) {
   return 0;
 }
 
+// The scanner's effects and the world's density.
+void add_effect_options(CLI::App* sub, SimArgs& a) {
+  sub->add_flag("--no-motion-distortion", a.no_distortion, "Fire the whole sweep from its middle pose (deskewed)");
+  sub->add_flag("--no-moving-objects", a.no_agents, "Leave out moving cars and pedestrians");
+  sub->add_option("--range-noise", a.range_noise_m, "Range noise standard deviation in metres")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-elevation-error", a.calibration_error.elevation_deg,
+                  "Standard deviation (degrees) of each beam's elevation error: the unit's calibration error, one "
+                  "draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-azimuth-error", a.calibration_error.azimuth_deg,
+                  "Standard deviation (degrees) of each beam's azimuth error, one draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--beam-range-error", a.calibration_error.range_m,
+                  "Standard deviation (metres) of each beam's range offset, one draw per sequence")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--density", a.density, "Scale of the number of roadside objects and agents")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+}
+
+void add_compare_options(CLI::App* sub, SimArgs& a) {
+  sub->add_option("--compare-real", a.compare_real,
+                  "After simulating, print realism statistics of the simulated scans next to the real KITTI-layout "
+                  "dataset at this root");
+  sub->add_option("--real-sequences", a.real_sequences, "Sequences of the real dataset to compare with")
+      ->capture_default_str();
+  sub->add_option("--compare-frames", a.compare_frames, "Scans of each side to compare")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--compare-only", a.compare_only, "Do not simulate: compare the dataset already at --out");
+  sub->add_option("--bev", a.bev_png, "With --compare-real: write a bird's-eye PNG of a simulated and a real scan");
+}
+
+sim::SimulateOptions simulate_options(const SimArgs& a) {
+  sim::SimulateOptions o;
+  o.out_dir = a.out;
+  o.sequences = io::parse_sequence_list(a.sequences);
+  o.frames = a.frames;
+  o.seed = a.seed;
+  o.sensor = a.sensor;
+  o.scene = a.scene;
+  o.threads = a.threads;
+  o.layout = sim::parse_layout(a.layout);
+  o.overwrite = a.overwrite;
+  o.effects.motion_distortion = !a.no_distortion;
+  o.effects.moving_agents = !a.no_agents;
+  o.effects.range_noise_m = a.range_noise_m;
+  o.calibration_error = a.calibration_error;
+  o.world.density_scale = a.density;
+  o.calib_path = a.calib;
+  o.nuscenes_version = a.nuscenes_version;
+  o.nuscenes_sweeps = a.nuscenes_sweeps;
+  return o;
+}
+
+// Simulates with a progress bar, then a line per sequence and the total.
+void run_simulate(const SimArgs& a) {
+  const auto t0 = SteadyClock::now();
+  std::unique_ptr<ProgressBar> bar;
+  const auto summary = sim::simulate_dataset(simulate_options(a), [&](std::size_t done, std::size_t total) {
+    if (!bar) bar = std::make_unique<ProgressBar>("simulate", total);
+    bar->update(done);
+  });
+  if (bar) bar->finish();
+  const double dt = seconds_since(t0);
+  for (const auto& s : summary.sequences)
+    std::printf("sequence %s: %-11s %4d scans, %7.1f m driven, %6.0f points/scan, %zu triangles\n",
+                io::sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans, s.path_length_m,
+                s.mean_points, s.triangles);
+  std::printf("wrote %zu scans (%s layout) to %s in %.1f s (%.3f s/scan)\n", summary.scans, a.layout.c_str(),
+              a.out.c_str(), dt, dt / static_cast<double>(std::max<std::size_t>(1, summary.scans)));
+}
+
 }  // namespace
 
 Command add_simulate_command(CLI::App& app) {
@@ -103,81 +181,18 @@ Command add_simulate_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--layout", a->layout, "kitti or nuscenes")->capture_default_str();
   sub->add_flag("--overwrite", a->overwrite, "Replace the sequences (or nuScenes tables) this run writes");
-  sub->add_flag("--no-motion-distortion", a->no_distortion, "Fire the whole sweep from its middle pose (deskewed)");
-  sub->add_flag("--no-moving-objects", a->no_agents, "Leave out moving cars and pedestrians");
-  sub->add_option("--range-noise", a->range_noise_m, "Range noise standard deviation in metres")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--beam-elevation-error", a->calibration_error.elevation_deg,
-                  "Standard deviation (degrees) of each beam's elevation error: the unit's calibration error, one "
-                  "draw per sequence")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--beam-azimuth-error", a->calibration_error.azimuth_deg,
-                  "Standard deviation (degrees) of each beam's azimuth error, one draw per sequence")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--beam-range-error", a->calibration_error.range_m,
-                  "Standard deviation (metres) of each beam's range offset, one draw per sequence")
-      ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--density", a->density, "Scale of the number of roadside objects and agents")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  add_effect_options(sub, *a);
   sub->add_option("--calib", a->calib, "calib.txt whose Tr (velodyne -> cam0) the poses use (default: KITTI 00's)");
   sub->add_option("--nuscenes-version", a->nuscenes_version, "Folder name of the nuScenes tables")
       ->capture_default_str();
   sub->add_flag("--nuscenes-sweeps", a->nuscenes_sweeps, "Also write the 20 Hz non-key-frame sweeps");
-  sub->add_option("--compare-real", a->compare_real,
-                  "After simulating, print realism statistics of the simulated scans next to the real KITTI-layout "
-                  "dataset at this root");
-  sub->add_option("--real-sequences", a->real_sequences, "Sequences of the real dataset to compare with")
-      ->capture_default_str();
-  sub->add_option("--compare-frames", a->compare_frames, "Scans of each side to compare")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
-  sub->add_flag("--compare-only", a->compare_only, "Do not simulate: compare the dataset already at --out");
-  sub->add_option("--bev", a->bev_png, "With --compare-real: write a bird's-eye PNG of a simulated and a real scan");
+  add_compare_options(sub, *a);
 
   return {sub, [a, sub] {
             if (a->layout == "nuscenes" && sub->count("--sensor") == 0) a->sensor = "hdl32e";
             if (!a->compare_real.empty() && a->layout != "kitti")
               throw Error("--compare-real compares KITTI-layout datasets; use it with --layout kitti");
-            if (!a->compare_only) {
-              sim::SimulateOptions o;
-              o.out_dir = a->out;
-              o.sequences = io::parse_sequence_list(a->sequences);
-              o.frames = a->frames;
-              o.seed = a->seed;
-              o.sensor = a->sensor;
-              o.scene = a->scene;
-              o.threads = a->threads;
-              o.layout = sim::parse_layout(a->layout);
-              o.overwrite = a->overwrite;
-              o.effects.motion_distortion = !a->no_distortion;
-              o.effects.moving_agents = !a->no_agents;
-              o.effects.range_noise_m = a->range_noise_m;
-              o.calibration_error = a->calibration_error;
-              o.world.density_scale = a->density;
-              o.calib_path = a->calib;
-              o.nuscenes_version = a->nuscenes_version;
-              o.nuscenes_sweeps = a->nuscenes_sweeps;
-              const auto t0 = SteadyClock::now();
-              std::unique_ptr<ProgressBar> bar;
-              const auto summary = sim::simulate_dataset(o, [&](std::size_t done, std::size_t total) {
-                if (!bar) bar = std::make_unique<ProgressBar>("simulate", total);
-                bar->update(done);
-              });
-              if (bar) bar->finish();
-              const double dt = seconds_since(t0);
-              for (const auto& s : summary.sequences)
-                std::printf("sequence %s: %-11s %4d scans, %7.1f m driven, %6.0f points/scan, %zu triangles\n",
-                            io::sequence_name(s.sequence).c_str(), sim::scene_type_name(s.scene), s.scans,
-                            s.path_length_m, s.mean_points, s.triangles);
-              std::printf("wrote %zu scans (%s layout) to %s in %.1f s (%.3f s/scan)\n", summary.scans,
-                          a->layout.c_str(), a->out.c_str(), dt,
-                          dt / static_cast<double>(std::max<std::size_t>(1, summary.scans)));
-            }
+            if (!a->compare_only) run_simulate(*a);
             if (!a->compare_real.empty()) return compare(*a);
             if (a->compare_only) throw Error("--compare-only needs --compare-real REAL_ROOT");
             return 0;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <iterator>
 #include <string>
 #include <string_view>
 
@@ -143,17 +144,10 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
   return tests;
 }
 
-VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
-                                               const geometry::SuccessCriteria& criteria, double min_confidence,
-                                               double max_success_declined, const std::vector<std::string>& tests,
-                                               const VerificationThresholds& fixed) {
-  if (!(max_success_declined >= 0 && max_success_declined <= 1))
-    throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
-  const auto chosen = [&](const char* name) { return std::find(tests.begin(), tests.end(), name) != tests.end(); };
-  for (const std::string& t : tests)
-    if (std::none_of(kVerificationThresholds.begin(), kVerificationThresholds.end(),
-                     [&](const VerificationThreshold& th) { return t == th.test; }))
-      throw Error("calibrate: unknown verification test '" + t + "' (known: overlap, slip, turn, constraint)");
+namespace {
+
+// The records of `method` with an estimate; throws when there are none or they hold no verification measurements.
+std::vector<const PairRecord*> estimates_of(const std::vector<PairRecord>& records, const std::string& method) {
   std::vector<const PairRecord*> rows;
   bool measured = false;
   for (const auto& r : records) {
@@ -164,11 +158,17 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   if (rows.empty()) throw Error("calibrate: no record of '" + method + "' with an estimate");
   if (!measured)
     throw Error("calibrate: the records of '" + method + "' hold no verification measurements (verify=measure)");
-  const auto success = [&](const PairRecord& r) { return meets(criteria, r); };
+  return rows;
+}
 
-  std::vector<double> overlaps, slips, turns, constraints;  // of the successes
-  for (const PairRecord* r : rows) {
-    if (!success(*r)) continue;
+// Each test's candidate thresholds, in the order of kVerificationThresholds (overlap, slip, turn, constraint):
+// quantiles of the successes' measurements for a chosen test, the fixed threshold alone for the others.
+std::array<std::vector<double>, 4> threshold_candidates(const std::vector<const PairRecord*>& successes,
+                                                        const std::vector<std::string>& tests,
+                                                        const VerificationThresholds& fixed) {
+  const auto chosen = [&](const char* name) { return std::find(tests.begin(), tests.end(), name) != tests.end(); };
+  std::vector<double> overlaps, slips, turns, constraints;
+  for (const PairRecord* r : successes) {
     overlaps.push_back(r->overlap);
     slips.push_back(r->slip_ratio);
     turns.push_back(r->turn_ratio);
@@ -187,15 +187,31 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
     v.insert(v.begin(), 0.0);
     return v;
   };
-  // A test not chosen has one candidate: its fixed threshold.
-  const std::vector<double> o_values =
-      chosen("overlap") ? with_zero(quantile_candidates(overlaps, 0.0, 0.05, 26)) : std::vector{fixed.min_overlap};
-  const std::vector<double> s_values =
-      chosen("slip") ? just_above(quantile_candidates(slips, 0.95, 1.0, 26)) : std::vector{fixed.max_slip_ratio};
-  const std::vector<double> t_values =
-      chosen("turn") ? just_above(quantile_candidates(turns, 0.95, 1.0, 26)) : std::vector{fixed.max_turn_ratio};
-  const std::vector<double> c_values = chosen("constraint") ? with_zero(quantile_candidates(constraints, 0.0, 0.03, 7))
-                                                            : std::vector{fixed.min_constraint};
+  return {chosen("overlap") ? with_zero(quantile_candidates(overlaps, 0.0, 0.05, 26)) : std::vector{fixed.min_overlap},
+          chosen("slip") ? just_above(quantile_candidates(slips, 0.95, 1.0, 26)) : std::vector{fixed.max_slip_ratio},
+          chosen("turn") ? just_above(quantile_candidates(turns, 0.95, 1.0, 26)) : std::vector{fixed.max_turn_ratio},
+          chosen("constraint") ? with_zero(quantile_candidates(constraints, 0.0, 0.03, 7))
+                               : std::vector{fixed.min_constraint}};
+}
+
+}  // namespace
+
+VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
+                                               const geometry::SuccessCriteria& criteria, double min_confidence,
+                                               double max_success_declined, const std::vector<std::string>& tests,
+                                               const VerificationThresholds& fixed) {
+  if (!(max_success_declined >= 0 && max_success_declined <= 1))
+    throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
+  for (const std::string& t : tests)
+    if (std::none_of(kVerificationThresholds.begin(), kVerificationThresholds.end(),
+                     [&](const VerificationThreshold& th) { return t == th.test; }))
+      throw Error("calibrate: unknown verification test '" + t + "' (known: overlap, slip, turn, constraint)");
+  const std::vector<const PairRecord*> rows = estimates_of(records, method);
+  const auto success = [&](const PairRecord& r) { return meets(criteria, r); };
+  std::vector<const PairRecord*> successes;
+  std::copy_if(rows.begin(), rows.end(), std::back_inserter(successes),
+               [&](const PairRecord* r) { return success(*r); });
+  const auto [o_values, s_values, t_values, c_values] = threshold_candidates(successes, tests, fixed);
 
   const std::size_t n = rows.size();
   const auto set_of = [&](const std::function<bool(const PairRecord&)>& pred) {
@@ -223,37 +239,32 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   }
   const auto allowed =
       static_cast<std::size_t>(std::floor(max_success_declined * static_cast<double>(c.successes_kept)));
+  // Every combination of the candidates: fewest failures left valid, then fewest successes declined, within the
+  // budget. When none fits it, the fixed thresholds stay with the chosen tests neutral (their first candidate: 0,
+  // or +inf), and the result says what that declines.
+  std::array<std::size_t, 4> pick{0, 0, 0, 0};
+  auto count = [&](const std::array<std::size_t, 4>& k, const RowSet& among, bool outside) {
+    return count_union_and(by_confidence, o_sets[k[0]], s_sets[k[1]], t_sets[k[2]], c_sets[k[3]], among, outside);
+  };
+  std::pair<std::size_t, std::size_t> best{count(pick, failures, true), count(pick, kept, false)};
   bool found = false;
-  std::pair<std::size_t, std::size_t> best;  // (failures left valid, successes declined)
   for (std::size_t oi = 0; oi < o_sets.size(); ++oi)
     for (std::size_t si = 0; si < s_sets.size(); ++si)
       for (std::size_t ti = 0; ti < t_sets.size(); ++ti)
         for (std::size_t ci = 0; ci < c_sets.size(); ++ci) {
-          const std::size_t lost =
-              count_union_and(by_confidence, o_sets[oi], s_sets[si], t_sets[ti], c_sets[ci], kept, false);
+          const std::array<std::size_t, 4> k{oi, si, ti, ci};
+          const std::size_t lost = count(k, kept, false);
           if (lost > allowed) continue;
-          const std::size_t missed =
-              count_union_and(by_confidence, o_sets[oi], s_sets[si], t_sets[ti], c_sets[ci], failures, true);
-          const std::pair<std::size_t, std::size_t> key{missed, lost};
+          const std::pair<std::size_t, std::size_t> key{count(k, failures, true), lost};
           if (found && !(key < best)) continue;
           found = true;
           best = key;
-          c.min_overlap = o_values[oi];
-          c.max_slip_ratio = s_values[si];
-          c.max_turn_ratio = t_values[ti];
-          c.min_constraint = c_values[ci];
+          pick = k;
         }
-  if (!found) {
-    // The fixed thresholds alone decline more than the budget: keep them, the chosen tests neutral (the first
-    // candidate of each: 0, or +inf), and say what that declines.
-    const std::size_t si = 0, ti = 0;
-    c.min_overlap = o_values.front();
-    c.max_slip_ratio = s_values[si];
-    c.max_turn_ratio = t_values[ti];
-    c.min_constraint = c_values.front();
-    best = {count_union_and(by_confidence, o_sets[0], s_sets[si], t_sets[ti], c_sets[0], failures, true),
-            count_union_and(by_confidence, o_sets[0], s_sets[si], t_sets[ti], c_sets[0], kept, false)};
-  }
+  c.min_overlap = o_values[pick[0]];
+  c.max_slip_ratio = s_values[pick[1]];
+  c.max_turn_ratio = t_values[pick[2]];
+  c.min_constraint = c_values[pick[3]];
   c.failures_valid = best.first;
   c.successes_declined = best.second;
   return c;

@@ -248,65 +248,88 @@ const char* const kOutputs[] = {"pairs.csv",      "summary.json",   "table.md", 
 // ---------------------------------------------------------------------------------------------------------------
 // Merging
 
-EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const std::string& out_dir,
-                             bool allow_partial) {
-  if (shard_dirs.empty()) throw Error("eval-merge: no shard folders given");
-  if (out_dir.empty()) throw Error("eval-merge: no output folder given (`out_dir`)");
-  const auto identity_keys = {"shard", "num_pairs_shard", "threads", "title", "out_dir", "hdmnet_version", "dataset"};
-  json first;
+namespace {
+
+// The shards' records, checked against each other: the same options (paths aside), each shard once, and each
+// complete unless `allow_partial`.
+struct Shards {
+  json first;  ///< the first shard's options
   std::vector<std::string> methods;
+  int count = 0;  ///< shards the run was cut into
   std::set<int> indices;
-  int count = 0;
   std::vector<PairRecord> records;
-  std::set<std::pair<std::string, std::string>> seen;
   std::size_t pairs = 0;
+};
+
+void check_shard_agrees(const Shards& s, const json& o, const std::string& dir, const std::string& first_dir) {
+  const auto identity_keys = {"shard", "num_pairs_shard", "threads", "title", "out_dir", "hdmnet_version", "dataset"};
+  // Shards may run on machines with other mount points: the dataset must agree except for its paths.
+  const std::string d1 = first_difference(without(s.first, identity_keys), without(o, identity_keys));
+  const auto paths = {"root", "pairs_dir"};
+  const std::string d2 = first_difference(without(s.first.at("dataset"), paths), without(o.at("dataset"), paths));
+  if (!d1.empty() || !d2.empty())
+    throw Error("eval-merge: " + dir + " ran with other options than " + first_dir + " (" +
+                (d1.empty() ? "dataset." + d2 : d1) + ")");
+  const int index = o.at("shard").at("index").get<int>(), n = o.at("shard").at("count").get<int>();
+  if (n != s.count)
+    throw Error("eval-merge: " + dir + " is shard " + std::to_string(index) + "/" + std::to_string(n) + " but " +
+                first_dir + " is of " + std::to_string(s.count) + " shards");
+}
+
+Shards read_shards(const std::vector<std::string>& shard_dirs, bool allow_partial) {
+  Shards s;
+  std::set<std::pair<std::string, std::string>> seen;
   for (const auto& dir : shard_dirs) {
     const std::string options_path = (fs::path(dir) / "options.json").string();
     const json o = read_json(options_path);
     if (o.value("command", "") != "eval") throw FileError(options_path, "not the options of an `hdmnet eval` run");
     const int index = o.at("shard").at("index").get<int>(), n = o.at("shard").at("count").get<int>();
-    if (first.is_null()) {
-      first = o;
-      methods = o.at("methods").get<std::vector<std::string>>();
-      count = n;
+    if (s.first.is_null()) {
+      s.first = o;
+      s.methods = o.at("methods").get<std::vector<std::string>>();
+      s.count = n;
     } else {
-      // Shards may run on machines with other mount points: the dataset must agree except for its paths.
-      const std::string d1 = first_difference(without(first, identity_keys), without(o, identity_keys));
-      const auto paths = {"root", "pairs_dir"};
-      const std::string d2 = first_difference(without(first.at("dataset"), paths), without(o.at("dataset"), paths));
-      if (!d1.empty() || !d2.empty())
-        throw Error("eval-merge: " + dir + " ran with other options than " + shard_dirs.front() + " (" +
-                    (d1.empty() ? "dataset." + d2 : d1) + ")");
-      if (n != count)
-        throw Error("eval-merge: " + dir + " is shard " + std::to_string(index) + "/" + std::to_string(n) + " but " +
-                    shard_dirs.front() + " is of " + std::to_string(count) + " shards");
+      check_shard_agrees(s, o, dir, shard_dirs.front());
     }
-    if (!indices.insert(index).second)
+    if (!s.indices.insert(index).second)
       throw Error("eval-merge: shard " + std::to_string(index) + "/" + std::to_string(n) + " is given twice (" + dir +
                   ")");
     const std::size_t expected = o.at("num_pairs_shard").get<std::size_t>();
     const auto content = read_pairs_csv((fs::path(dir) / "pairs.csv").string());
     std::size_t kept = 0;
     for (const auto& r : content.records) {
-      if (std::find(methods.begin(), methods.end(), r.method) == methods.end()) continue;
+      if (std::find(s.methods.begin(), s.methods.end(), r.method) == s.methods.end()) continue;
       if (!seen.insert({r.id, r.method}).second) continue;  // duplicate row of a resumed run, or overlapping shards
-      records.push_back(r);
+      s.records.push_back(r);
       ++kept;
     }
-    if (kept != expected * methods.size() && !allow_partial)
+    if (kept != expected * s.methods.size() && !allow_partial)
       throw Error("eval-merge: shard " + std::to_string(index) + "/" + std::to_string(n) + " in " + dir +
-                  " is incomplete (" + std::to_string(kept) + " of " + std::to_string(expected * methods.size()) +
+                  " is incomplete (" + std::to_string(kept) + " of " + std::to_string(expected * s.methods.size()) +
                   " records): resume it with the same command, or pass `allow_partial`");
-    pairs += expected;
+    s.pairs += expected;
   }
-  if (static_cast<int>(indices.size()) != count && !allow_partial) {
+  if (static_cast<int>(s.indices.size()) != s.count && !allow_partial) {
     std::string missing;
-    for (int i = 0; i < count; ++i)
-      if (!indices.count(i)) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
-    throw Error("eval-merge: shards missing: " + missing + " of " + std::to_string(count) +
+    for (int i = 0; i < s.count; ++i)
+      if (!s.indices.count(i)) missing += (missing.empty() ? "" : ", ") + std::to_string(i);
+    throw Error("eval-merge: shards missing: " + missing + " of " + std::to_string(s.count) +
                 " (pass `allow_partial` to merge what is there)");
   }
+  return s;
+}
 
+}  // namespace
+
+EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const std::string& out_dir,
+                             bool allow_partial) {
+  if (shard_dirs.empty()) throw Error("eval-merge: no shard folders given");
+  if (out_dir.empty()) throw Error("eval-merge: no output folder given (`out_dir`)");
+  const Shards shards = read_shards(shard_dirs, allow_partial);
+  const json& first = shards.first;
+  const std::vector<std::string>& methods = shards.methods;
+  const std::vector<PairRecord>& records = shards.records;
+  const std::size_t pairs = shards.pairs;
   fs::create_directories(out_dir);
   json merged = first;
   merged["shard"] = {{"index", 0}, {"count", 1}};
@@ -329,7 +352,7 @@ EvalReport merge_evaluations(const std::vector<std::string>& shard_dirs, const s
   EvalReport report;
   report.pairs = pairs;
   report.rows_resumed = records.size();
-  report.complete = records.size() == pairs * methods.size() && static_cast<int>(indices.size()) == count;
+  report.complete = records.size() == pairs * methods.size() && static_cast<int>(shards.indices.size()) == shards.count;
   const RecallCurveOptions curves = curves_of(first);
   report.summaries = summarize_records(records, methods, labels_of(first, methods), criteria_of(first), curves);
   write_reports(out_dir, report.summaries, merged, pairs, report.complete, curves, RecallPlotOptions{},

@@ -14,15 +14,14 @@
 
 namespace hdmnet::sim {
 
-std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg) {
-  std::vector<int> beam(cloud.size(), 0);
-  if (cloud.has_ring()) {
-    for (std::size_t i = 0; i < cloud.size(); ++i) beam[i] = cloud.ring[i];
-    return beam;
-  }
-  if (cloud.empty()) return beam;
-  // Ring segments: each ring runs counter-clockwise from azimuth 0, so the azimuth in [0, 2 pi) drops by more
-  // than pi where the next ring starts. A segment needs some points (stray points near azimuth 0 are no ring).
+namespace {
+
+double elevation_deg(const Eigen::Vector3f& p) { return std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI; }
+
+// Ring segments of a cloud stored ring by ring: each ring runs counter-clockwise from azimuth 0, so the azimuth in
+// [0, 2 pi) drops by more than pi where the next ring starts. A segment needs some points (stray points near
+// azimuth 0 are no ring). Returns the segments' first indices and the cloud's size.
+std::vector<std::size_t> ring_starts(const PointCloud& cloud) {
   std::vector<std::size_t> starts{0};
   double prev = -1.0;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
@@ -33,19 +32,74 @@ std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std
     prev = az;
   }
   starts.push_back(cloud.size());
+  return starts;
+}
+
+// Fewer segments than beams (rings without returns): the segments, in order, on strictly increasing beams by their
+// median elevation (far points first: near ones are biased by the emitters' offsets), by dynamic programming.
+std::vector<int> match_segments(const PointCloud& cloud, const std::vector<std::size_t>& starts,
+                                const std::vector<double>& elevations_deg) {
+  const std::size_t S = starts.size() - 1, B = elevations_deg.size();
+  std::vector<double> el(S);
+  for (std::size_t k = 0; k < S; ++k) {
+    std::vector<double> far, all;
+    for (std::size_t i = starts[k]; i < starts[k + 1]; ++i) {
+      const auto& p = cloud.xyz[i];
+      all.push_back(elevation_deg(p));
+      if (std::hypot(p.x(), p.y()) > 8.0) far.push_back(all.back());
+    }
+    auto& v = far.size() >= 20 ? far : all;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    el[k] = v[v.size() / 2];
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  // cost[k][b]: best total error with segment k on beam b.
+  std::vector<std::vector<double>> cost(S, std::vector<double>(B, inf));
+  std::vector<std::vector<int>> from(S, std::vector<int>(B, -1));
+  for (std::size_t b = 0; b < B; ++b) cost[0][b] = std::abs(el[0] - elevations_deg[b]);
+  for (std::size_t k = 1; k < S; ++k) {
+    double best = inf;
+    int arg = -1;
+    for (std::size_t b = 1; b < B; ++b) {
+      if (cost[k - 1][b - 1] < best) {
+        best = cost[k - 1][b - 1];
+        arg = static_cast<int>(b - 1);
+      }
+      if (arg >= 0) {
+        cost[k][b] = best + std::abs(el[k] - elevations_deg[b]);
+        from[k][b] = arg;
+      }
+    }
+  }
+  std::vector<int> seg_beam(S);
+  int b = static_cast<int>(std::min_element(cost[S - 1].begin(), cost[S - 1].end()) - cost[S - 1].begin());
+  for (std::size_t k = S; k-- > 0;) {
+    seg_beam[k] = b;
+    b = from[k][static_cast<std::size_t>(b)];
+  }
+  return seg_beam;
+}
+
+}  // namespace
+
+std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg) {
+  std::vector<int> beam(cloud.size(), 0);
+  if (cloud.has_ring()) {
+    for (std::size_t i = 0; i < cloud.size(); ++i) beam[i] = cloud.ring[i];
+    return beam;
+  }
+  if (cloud.empty()) return beam;
+  const std::vector<std::size_t> starts = ring_starts(cloud);
   const std::size_t S = starts.size() - 1;
-  if (static_cast<int>(S) > num_beams && static_cast<int>(elevations_deg.size()) == num_beams) {
+  const bool table = static_cast<int>(elevations_deg.size()) == num_beams;
+  if (static_cast<int>(S) > num_beams && table) {
     // Not stored ring by ring (e.g. a nuScenes sweep written as x y z intensity): each point to the beam of the
     // nearest table elevation, which the beams' spacing (>= 1/3 deg) leaves unambiguous beyond a few metres.
     for (std::size_t i = 0; i < cloud.size(); ++i) {
-      const auto& p = cloud.xyz[i];
-      const double e = std::atan2(p.z(), std::hypot(p.x(), p.y())) * 180.0 / M_PI;
-      double best = std::numeric_limits<double>::infinity();
-      for (int b = 0; b < num_beams; ++b)
-        if (std::abs(e - elevations_deg[static_cast<std::size_t>(b)]) < best) {
-          best = std::abs(e - elevations_deg[static_cast<std::size_t>(b)]);
-          beam[i] = b;
-        }
+      const double e = elevation_deg(cloud.xyz[i]);
+      const auto nearest = std::min_element(elevations_deg.begin(), elevations_deg.end(),
+                                            [e](double a, double b) { return std::abs(e - a) < std::abs(e - b); });
+      beam[i] = static_cast<int>(nearest - elevations_deg.begin());
     }
     return beam;
   }
@@ -53,50 +107,10 @@ std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std
   if (static_cast<int>(S) == num_beams) {
     for (std::size_t k = 0; k < S; ++k) seg_beam[k] = static_cast<int>(k);
   } else {
-    if (static_cast<int>(elevations_deg.size()) != num_beams || static_cast<int>(S) > num_beams)
+    if (!table)
       throw Error("recover_beams: found " + std::to_string(S) + " ring segments for " + std::to_string(num_beams) +
                   " beams and cannot match them by elevation");
-    // Segments missing (rings without returns): match the segments, in order, to strictly increasing beams by
-    // their median elevation (far points first: near ones are biased by the emitters' offsets).
-    std::vector<double> el(S);
-    for (std::size_t k = 0; k < S; ++k) {
-      std::vector<double> far, all;
-      for (std::size_t i = starts[k]; i < starts[k + 1]; ++i) {
-        const auto& p = cloud.xyz[i];
-        const double d = std::hypot(p.x(), p.y());
-        const double e = std::atan2(p.z(), d) * 180.0 / M_PI;
-        all.push_back(e);
-        if (d > 8.0) far.push_back(e);
-      }
-      auto& v = far.size() >= 20 ? far : all;
-      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-      el[k] = v[v.size() / 2];
-    }
-    const std::size_t B = static_cast<std::size_t>(num_beams);
-    const double inf = std::numeric_limits<double>::infinity();
-    // cost[k][b]: best total error with segment k on beam b.
-    std::vector<std::vector<double>> cost(S, std::vector<double>(B, inf));
-    std::vector<std::vector<int>> from(S, std::vector<int>(B, -1));
-    for (std::size_t b = 0; b < B; ++b) cost[0][b] = std::abs(el[0] - elevations_deg[b]);
-    for (std::size_t k = 1; k < S; ++k) {
-      double best = inf;
-      int arg = -1;
-      for (std::size_t b = 1; b < B; ++b) {
-        if (cost[k - 1][b - 1] < best) {
-          best = cost[k - 1][b - 1];
-          arg = static_cast<int>(b - 1);
-        }
-        if (arg >= 0) {
-          cost[k][b] = best + std::abs(el[k] - elevations_deg[b]);
-          from[k][b] = arg;
-        }
-      }
-    }
-    int b = static_cast<int>(std::min_element(cost[S - 1].begin(), cost[S - 1].end()) - cost[S - 1].begin());
-    for (std::size_t k = S; k-- > 0;) {
-      seg_beam[k] = b;
-      b = from[k][static_cast<std::size_t>(b)];
-    }
+    seg_beam = match_segments(cloud, starts, elevations_deg);
   }
   for (std::size_t k = 0; k < S; ++k)
     for (std::size_t i = starts[k]; i < starts[k + 1]; ++i) beam[i] = seg_beam[k];

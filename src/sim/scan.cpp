@@ -164,9 +164,9 @@ void draw_calibration_error(ScanEffects& fx, int num_beams, const CalibrationErr
   draw(fx.beam_range_error_m, sigmas.range_m);
 }
 
-ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor, const ScanEffects& fx,
-                         double t_ref, uint64_t seed) {
-  sensor.validate();
+namespace {
+
+void check_effects(const SensorModel& sensor, const ScanEffects& fx) {
   if (!(fx.range_noise_m >= 0.0 && fx.random_dropout >= 0.0 && fx.random_dropout <= 1.0 && fx.detection_range_m > 0.0 &&
         fx.detection_softness > 0.0))
     throw Error("simulate_scan: invalid effect parameters");
@@ -174,33 +174,33 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
     if (!v->empty() && static_cast<int>(v->size()) != sensor.num_beams())
       throw Error("simulate_scan: the calibration error has " + std::to_string(v->size()) + " beams, the sensor " +
                   std::to_string(sensor.num_beams()));
-  Rng rng(seed);
+}
+
+// The sweep's columns: each one's firing time as a fraction tau of the sweep, and its azimuth. The scanner turns
+// counter-clockwise seen from above (azimuth increasing), starting behind the car, so it faces forward (azimuth 0)
+// at the middle of the sweep, t_ref (KITTI's cameras are triggered then). The direction is the real scans': static
+// structure behind the car is nearer on the right of the seam than on its left, by speed x sweep time
+// (docs/design/realism.md). A clockwise sensor (SensorModel::counter_clockwise false) turns the other way from the
+// same start.
+struct SweepColumns {
+  std::vector<double> tau;
+  bool counter_clockwise = true;
+  double azimuth(int c) const { return counter_clockwise ? -M_PI + 2.0 * M_PI * tau[c] : M_PI - 2.0 * M_PI * tau[c]; }
+};
+
+// Every ray of the sweep that leaves the ego vehicle, column by column (one stream per column is coherent for
+// Embree), from each column's pose; with the direction each slot b * C + c reports its point along.
+struct SweepRays {
+  std::vector<Ray> rays;
+  std::vector<uint32_t> slot;              // b * C + c of each cast ray
+  std::vector<Eigen::Vector3f> dir_local;  // per slot
+};
+
+SweepRays sweep_rays(const SensorModel& sensor, const ScanEffects& fx, const SweepColumns& columns,
+                     const std::vector<Transform>& pose, Rng& rng, ScanResult& out) {
   const int B = sensor.num_beams(), C = sensor.azimuth_columns;
-  const double T = sensor.sweep_duration_s();
-  const double phase = rng.uniform01();  // firing azimuths are not aligned from sweep to sweep
-
-  // Column times and sensor poses. The scanner turns counter-clockwise seen from above (azimuth increasing),
-  // starting behind the car, so it faces forward (azimuth 0) at the middle of the sweep, t_ref (KITTI's cameras
-  // are triggered then). The direction is the real scans': static structure behind the car is nearer on the
-  // right of the seam than on its left, by speed x sweep time (docs/design/realism.md).
-  // A clockwise sensor (SensorModel::counter_clockwise false) turns the other way from the same start.
-  std::vector<double> tau(C);
-  auto azimuth = [&](int c) {
-    return sensor.counter_clockwise ? -M_PI + 2.0 * M_PI * tau[c] : M_PI - 2.0 * M_PI * tau[c];
-  };
-  std::vector<Transform> pose(C);
-  for (int c = 0; c < C; ++c) {
-    tau[c] = (c + phase) / C;
-    const double t = fx.motion_distortion ? t_ref + (tau[c] - 0.5) * T : t_ref;
-    pose[c] = sensor_pose(world, sensor, t);
-  }
-  ScanResult out;
-  out.T_world_sensor = sensor_pose(world, sensor, t_ref);
-
-  const std::unique_ptr<DynamicScene> dynamic = moving_agents(world, caster, sensor, fx, t_ref, out.T_world_sensor);
-
-  // The rays leave at the true elevations (the table's plus the unit's error); the points are computed at the
-  // table's, as the sensor believes them.
+  // The rays leave at the true angles (the table's plus the unit's error); the points are computed at the table's,
+  // as the sensor believes them.
   std::vector<double> sin_el(B), cos_el(B), sin_fired(B), cos_fired(B);
   for (int b = 0; b < B; ++b) {
     const double el = sensor.elevations_deg[b] * M_PI / 180.0;
@@ -212,17 +212,14 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   }
   const Eigen::Matrix3d R_es = sensor.T_ego_sensor.linear();
   const Eigen::Vector3d t_es = sensor.T_ego_sensor.translation();
-
-  // Rays, column by column (one stream per column is coherent for Embree).
   const std::size_t n = static_cast<std::size_t>(B) * C;
-  std::vector<Ray> rays;
-  rays.reserve(n);
-  std::vector<uint32_t> ray_slot;  // b * C + c of each cast ray
-  ray_slot.reserve(n);
-  std::vector<Eigen::Vector3f> dir_local(n);
+  SweepRays sr;
+  sr.rays.reserve(n);
+  sr.slot.reserve(n);
+  sr.dir_local.resize(n);
   const double jitter = fx.azimuth_jitter_deg * M_PI / 180.0;
   for (int c = 0; c < C; ++c) {
-    const double az0 = azimuth(c);
+    const double az0 = columns.azimuth(c);
     const Eigen::Matrix3d R = pose[c].linear();
     const Eigen::Vector3d t = pose[c].translation();
     for (int b = 0; b < B; ++b) {
@@ -231,7 +228,7 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
       const Eigen::Vector3d d(cos_fired[b] * std::cos(az_fired), cos_fired[b] * std::sin(az_fired), sin_fired[b]);
       const Eigen::Vector3d o(0.0, 0.0, sensor.beam_height_offsets_m[b]);
       const std::size_t slot = static_cast<std::size_t>(b) * C + c;
-      dir_local[slot] = Eigen::Vector3d(cos_el[b] * std::cos(az), cos_el[b] * std::sin(az), sin_el[b]).cast<float>();
+      sr.dir_local[slot] = Eigen::Vector3d(cos_el[b] * std::cos(az), cos_el[b] * std::sin(az), sin_el[b]).cast<float>();
       ++out.rays;
       if (fx.self_occlusion) {
         const Eigen::Vector3d oe = R_es * o + t_es, de = R_es * d;
@@ -246,17 +243,44 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
       r.origin = (R * o + t).cast<float>();
       r.direction = (R * d).normalized().cast<float>();
       r.tfar_m = static_cast<float>(sensor.max_range_m);
-      r.time = static_cast<float>(fx.motion_distortion ? tau[c] : 0.5);
-      rays.push_back(r);
-      ray_slot.push_back(static_cast<uint32_t>(slot));
+      r.time = static_cast<float>(fx.motion_distortion ? columns.tau[c] : 0.5);
+      sr.rays.push_back(r);
+      sr.slot.push_back(static_cast<uint32_t>(slot));
     }
   }
+  return sr;
+}
+
+}  // namespace
+
+ScanResult simulate_scan(const World& world, const RayCaster& caster, const SensorModel& sensor, const ScanEffects& fx,
+                         double t_ref, uint64_t seed) {
+  sensor.validate();
+  check_effects(sensor, fx);
+  Rng rng(seed);
+  const int C = sensor.azimuth_columns;
+  const double T = sensor.sweep_duration_s();
+  const double phase = rng.uniform01();  // firing azimuths are not aligned from sweep to sweep
+  SweepColumns columns;
+  columns.counter_clockwise = sensor.counter_clockwise;
+  columns.tau.resize(C);
+  std::vector<Transform> pose(C);
+  for (int c = 0; c < C; ++c) {
+    columns.tau[c] = (c + phase) / C;
+    const double t = fx.motion_distortion ? t_ref + (columns.tau[c] - 0.5) * T : t_ref;
+    pose[c] = sensor_pose(world, sensor, t);
+  }
+  ScanResult out;
+  out.T_world_sensor = sensor_pose(world, sensor, t_ref);
+
+  const std::unique_ptr<DynamicScene> dynamic = moving_agents(world, caster, sensor, fx, t_ref, out.T_world_sensor);
+  const SweepRays sr = sweep_rays(sensor, fx, columns, pose, rng, out);
   std::vector<Hit> hits;
-  caster.intersect(rays, hits, dynamic.get());
-
-  const std::vector<Return> returns = apply_effects(rays, hits, ray_slot, n, sensor, fx, rng, out);
-
-  write_cloud(returns, dir_local, sensor, azimuth, out);
+  caster.intersect(sr.rays, hits, dynamic.get());
+  const std::size_t n = static_cast<std::size_t>(sensor.num_beams()) * C;
+  const std::vector<Return> returns = apply_effects(sr.rays, hits, sr.slot, n, sensor, fx, rng, out);
+  write_cloud(
+      returns, sr.dir_local, sensor, [&](int c) { return columns.azimuth(c); }, out);
   return out;
 }
 
