@@ -5,6 +5,7 @@ add_library(hdmnet_io
   file_fingerprint.cpp
   io.cpp
   io_pcd.cpp
+  pcd_header.cpp
   io_ply.cpp
   kitti.cpp
   transform_io.cpp

@@ -89,23 +89,13 @@ VerificationOptions VerificationOptions::calibrated() {
   return o;
 }
 
-Verification verify_registration(const PointCloud& source, const PointCloud& target, const Transform& T,
-                                 const VerificationOptions& o) {
-  if (source.empty() || target.empty()) throw Error("verification: an empty cloud");
-  if (!(o.inlier_distance_m > 0) || o.normal_neighbors < 3 || !(o.slip_step_m > 0) || o.source_points == 0)
-    throw Error(
-        "verification: inlier_distance_m and slip_step_m must be > 0, normal_neighbors >= 3, "
-        "source_points >= 1");
-  Verification v;
-  v.measured = true;
-  std::vector<Eigen::Vector3f> subset;
-  for (std::size_t i : geometry::random_sample_indices(source.size(), std::min(o.source_points, source.size()), o.seed))
-    subset.push_back(source.xyz[i]);
-  OverlapProbe probe(target, std::move(subset), o);
+namespace {
 
-  std::vector<uint32_t> matched;
-  v.overlap = probe.overlap(T, &matched);
-  // The translation block of the point-to-plane normal matrix, per inlier.
+// The weakest eigenvalue and eigenvector of the translation block of the point-to-plane normal matrix, per inlier
+// (the target normals at the matched points): how well the scans pin the translation down, and where least.
+void measure_constraint(OverlapProbe& probe, const std::vector<uint32_t>& matched, Verification& v) {
+  v.constraint = 0;
+  if (matched.empty()) return;
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   std::unordered_map<uint32_t, Eigen::Vector3d> normals;
   for (uint32_t j : matched) {
@@ -113,20 +103,19 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
     if (it == normals.end()) it = normals.emplace(j, probe.normal_at(j)).first;
     A += it->second * it->second.transpose();
   }
-  if (!matched.empty()) {
-    A /= static_cast<double>(matched.size());
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
-    v.constraint = std::max(0.0, eig.eigenvalues()(0));
-    v.weakest_direction = eig.eigenvectors().col(0);
-    Eigen::Index k = 0;
-    v.weakest_direction.cwiseAbs().maxCoeff(&k);
-    if (v.weakest_direction(k) < 0) v.weakest_direction = -v.weakest_direction;  // one sign, for messages
-  } else {
-    v.constraint = 0;
-  }
+  A /= static_cast<double>(matched.size());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+  v.constraint = std::max(0.0, eig.eigenvalues()(0));
+  v.weakest_direction = eig.eigenvectors().col(0);
+  Eigen::Index k = 0;
+  v.weakest_direction.cwiseAbs().maxCoeff(&k);
+  if (v.weakest_direction(k) < 0) v.weakest_direction = -v.weakest_direction;  // one sign, for messages
+}
 
-  // The alternatives: shifts along the weakest direction and turns about the source's sensor. Each is scored on a
-  // coarse subset first (kCoarse points, a ratio within a few percent), the best of each kind again on all.
+// The alternatives: shifts along the weakest direction and turns about the source's sensor. Each is scored on a
+// coarse subset first (kCoarse points, a ratio within a few percent), the best of each kind again on all.
+void measure_alternatives(OverlapProbe& probe, const Transform& T, bool matched, const VerificationOptions& o,
+                          Verification& v) {
   constexpr std::size_t kCoarse = 512;
   const double base = std::max(v.overlap, 1e-9);
   auto best_of = [&](const std::vector<std::pair<double, Transform>>& alternatives, double& ratio, double& at) {
@@ -142,7 +131,7 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
     at = alternatives[best].first;
   };
   std::vector<std::pair<double, Transform>> shifts, turns;
-  if (!matched.empty())
+  if (matched)
     for (double s = o.slip_min_m; s <= o.slip_range_m + 1e-9; s += o.slip_step_m)
       for (double sign : {-1.0, 1.0}) {
         Transform S = Transform::Identity();
@@ -157,7 +146,10 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
     }
   best_of(shifts, v.slip_ratio, v.slip_m);
   best_of(turns, v.turn_ratio, v.turn_deg);
+}
 
+// The first test the measurements fail, in words; empty when they pass.
+std::string decline_reason(const Verification& v, const VerificationOptions& o) {
   char buf[240];
   if (v.overlap < o.min_overlap) {
     std::snprintf(buf, sizeof buf, "the scans overlap by %.2f under it, below %.2f", v.overlap, o.min_overlap);
@@ -176,7 +168,29 @@ Verification verify_registration(const PointCloud& source, const PointCloud& tar
   } else {
     buf[0] = '\0';
   }
-  v.reason = buf;
+  return buf;
+}
+
+}  // namespace
+
+Verification verify_registration(const PointCloud& source, const PointCloud& target, const Transform& T,
+                                 const VerificationOptions& o) {
+  if (source.empty() || target.empty()) throw Error("verification: an empty cloud");
+  if (!(o.inlier_distance_m > 0) || o.normal_neighbors < 3 || !(o.slip_step_m > 0) || o.source_points == 0)
+    throw Error(
+        "verification: inlier_distance_m and slip_step_m must be > 0, normal_neighbors >= 3, "
+        "source_points >= 1");
+  Verification v;
+  v.measured = true;
+  std::vector<Eigen::Vector3f> subset;
+  for (std::size_t i : geometry::random_sample_indices(source.size(), std::min(o.source_points, source.size()), o.seed))
+    subset.push_back(source.xyz[i]);
+  OverlapProbe probe(target, std::move(subset), o);
+  std::vector<uint32_t> matched;
+  v.overlap = probe.overlap(T, &matched);
+  measure_constraint(probe, matched, v);
+  measure_alternatives(probe, T, !matched.empty(), o, v);
+  v.reason = decline_reason(v, o);
   return v;
 }
 
