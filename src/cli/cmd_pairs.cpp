@@ -34,6 +34,56 @@ PointCloud refinement_cloud(const std::string& path) {
   return voxel_downsample(kept, 0.2);
 }
 
+// How the refinement moved the pose-derived transforms.
+struct Refinement {
+  std::size_t refined = 0;
+  double sum_dt = 0.0, max_dt = 0.0;  ///< translation changes, metres
+};
+
+// Each pair's transform refined by multiscale point-to-plane ICP on `threads` threads (the first error stops the
+// rest and is rethrown); a pair whose ICP is not valid keeps its pose-derived transform.
+Refinement refine_pairs(const std::vector<ScanPair>& pairs, std::vector<io::PairEntry>& entries, int threads,
+                        const std::string& label) {
+  Refinement out;
+  ProgressBar bar(label, pairs.size());
+  std::atomic<std::size_t> next{0}, done{0};
+  std::mutex mutex;
+  std::exception_ptr error;
+  auto worker = [&] {
+    IcpOptions icp;
+    icp.num_threads = 1;
+    icp.max_iterations = 60;
+    for (std::size_t k; (k = next.fetch_add(1)) < pairs.size();) {
+      try {
+        const PointCloud src = refinement_cloud(pairs[k].source_path);
+        const PointCloud dst = refinement_cloud(pairs[k].target_path);
+        const RegistrationResult r =
+            icp_point_to_plane_multiscale(src, dst, pairs[k].T_target_source, {1.0, 0.5, 0.3}, icp);
+        std::lock_guard<std::mutex> lock(mutex);
+        if (r.valid) {
+          const double dt = (r.T_target_source.translation() - pairs[k].T_target_source.translation()).norm();
+          entries[k].T_target_source = r.T_target_source;
+          ++out.refined;
+          out.sum_dt += dt;
+          out.max_dt = std::max(out.max_dt, dt);
+        }
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!error) error = std::current_exception();
+        next = pairs.size();
+      }
+      bar.update(++done);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  bar.finish();
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
 }  // namespace
 
 Command add_pairs_command(CLI::App& app) {
@@ -70,53 +120,15 @@ Command add_pairs_command(CLI::App& app) {
               for (std::size_t k = 0; k < pairs.size(); ++k)
                 entries[k] = {fs::path(pairs[k].source_path).stem().string(),
                               fs::path(pairs[k].target_path).stem().string(), pairs[k].T_target_source};
-              std::size_t refined = 0;
-              double sum_dt = 0.0, max_dt = 0.0;
-              if (a->refine && !pairs.empty()) {
-                ProgressBar bar("refine " + io::sequence_name(seq), pairs.size());
-                std::atomic<std::size_t> next{0}, done{0};
-                std::mutex mutex;
-                std::exception_ptr error;
-                auto worker = [&] {
-                  IcpOptions icp;
-                  icp.num_threads = 1;
-                  icp.max_iterations = 60;
-                  for (std::size_t k; (k = next.fetch_add(1)) < pairs.size();) {
-                    try {
-                      const PointCloud src = refinement_cloud(pairs[k].source_path);
-                      const PointCloud dst = refinement_cloud(pairs[k].target_path);
-                      const RegistrationResult r =
-                          icp_point_to_plane_multiscale(src, dst, pairs[k].T_target_source, {1.0, 0.5, 0.3}, icp);
-                      std::lock_guard<std::mutex> lock(mutex);
-                      if (r.valid) {
-                        const double dt =
-                            (r.T_target_source.translation() - pairs[k].T_target_source.translation()).norm();
-                        entries[k].T_target_source = r.T_target_source;
-                        ++refined;
-                        sum_dt += dt;
-                        max_dt = std::max(max_dt, dt);
-                      }
-                    } catch (...) {
-                      std::lock_guard<std::mutex> lock(mutex);
-                      if (!error) error = std::current_exception();
-                      next = pairs.size();
-                    }
-                    bar.update(++done);
-                  }
-                };
-                std::vector<std::thread> pool;
-                for (int t = 1; t < a->threads; ++t) pool.emplace_back(worker);
-                worker();
-                for (auto& t : pool) t.join();
-                bar.finish();
-                if (error) std::rethrow_exception(error);
-              }
+              Refinement r;
+              if (a->refine && !pairs.empty())
+                r = refine_pairs(pairs, entries, a->threads, "refine " + io::sequence_name(seq));
               const std::string list = (fs::path(a->out) / (io::sequence_name(seq) + ".txt")).string();
               io::write_pair_list(list, entries);
               std::printf("%s: %zu pairs (gap %d)", list.c_str(), entries.size(), a->gap);
               if (a->refine)
-                std::printf(", %zu refined by ICP (translation changed by %.3f m on average, at most %.3f m)", refined,
-                            refined ? sum_dt / static_cast<double>(refined) : 0.0, max_dt);
+                std::printf(", %zu refined by ICP (translation changed by %.3f m on average, at most %.3f m)",
+                            r.refined, r.refined ? r.sum_dt / static_cast<double>(r.refined) : 0.0, r.max_dt);
               std::printf("\n");
             }
             return 0;

@@ -50,66 +50,57 @@ std::string nuscenes_token(uint64_t seed, const std::string& kind, int64_t a, in
   return buf;
 }
 
-void write_nuscenes_tables(const std::string& root, const std::string& version, uint64_t seed,
-                           const std::vector<NuscenesScene>& scenes) {
-  const fs::path dir = fs::path(root) / version;
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw FileError(dir.string(), "cannot create the tables folder: " + ec.message());
-  const std::string sensor_token = nuscenes_token(seed, "sensor", 0);
-  json log = json::array(), sensor = json::array(), calibrated = json::array(), scene_t = json::array(),
+namespace {
+
+struct Tables {
+  json log = json::array(), sensor = json::array(), calibrated = json::array(), scene = json::array(),
        sample = json::array(), sample_data = json::array(), ego_pose = json::array();
-  sensor.push_back({{"token", sensor_token}, {"channel", "LIDAR_TOP"}, {"modality", "lidar"}});
-  for (std::size_t si = 0; si < scenes.size(); ++si) {
-    const NuscenesScene& sc = scenes[si];
-    const auto s = static_cast<int64_t>(si);
-    const std::string log_token = nuscenes_token(seed, "log", s),
-                      cs_token = nuscenes_token(seed, "calibrated_sensor", s),
-                      scene_token = nuscenes_token(seed, "scene", s);
-    log.push_back({{"token", log_token},
-                   {"logfile", sc.log_name},
-                   {"vehicle", "hdmnet-sim"},
-                   {"date_captured", "2018-08-01"},
-                   {"location", sc.location}});
-    calibrated.push_back({{"token", cs_token},
-                          {"sensor_token", sensor_token},
-                          {"translation", translation_json(sc.T_ego_lidar)},
-                          {"rotation", rotation_json(sc.T_ego_lidar)},
-                          {"camera_intrinsic", json::array()}});
-    // Samples: the key frames, chained by prev / next.
-    std::vector<std::size_t> keys;
-    for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
-      if (sc.sweeps[k].key_frame) keys.push_back(k);
-    if (keys.empty()) throw Error("write_nuscenes_tables: scene " + sc.name + " has no key frames");
-    std::vector<std::string> sample_tokens(keys.size());
-    for (std::size_t k = 0; k < keys.size(); ++k)
-      sample_tokens[k] = nuscenes_token(seed, "sample", s, static_cast<int64_t>(k));
-    for (std::size_t k = 0; k < keys.size(); ++k)
-      sample.push_back({{"token", sample_tokens[k]},
+};
+
+// Tokens of one scene's rows.
+struct SceneTokens {
+  uint64_t seed = 0;
+  int64_t s = 0;  ///< the scene's index
+  std::string log, calibrated_sensor, scene;
+};
+
+// Samples: the key frames, chained by prev / next. Returns their tokens; `keys` are the key frames' sweep indices.
+std::vector<std::string> add_samples(Tables& t, const NuscenesScene& sc, const SceneTokens& tk,
+                                     const std::vector<std::size_t>& keys) {
+  std::vector<std::string> tokens(keys.size());
+  for (std::size_t k = 0; k < keys.size(); ++k)
+    tokens[k] = nuscenes_token(tk.seed, "sample", tk.s, static_cast<int64_t>(k));
+  for (std::size_t k = 0; k < keys.size(); ++k)
+    t.sample.push_back({{"token", tokens[k]},
                         {"timestamp", sc.sweeps[keys[k]].timestamp_us},
-                        {"prev", k > 0 ? sample_tokens[k - 1] : ""},
-                        {"next", k + 1 < keys.size() ? sample_tokens[k + 1] : ""},
-                        {"scene_token", scene_token}});
-    // Sample data: every sweep, chained; a non-key sweep belongs to the key frame closest in time.
-    std::vector<std::string> sd_tokens(sc.sweeps.size());
-    for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
-      sd_tokens[k] = nuscenes_token(seed, "sample_data", s, static_cast<int64_t>(k));
-    for (std::size_t k = 0; k < sc.sweeps.size(); ++k) {
-      const NuscenesSweep& sw = sc.sweeps[k];
-      std::size_t nearest = 0;
-      for (std::size_t q = 1; q < keys.size(); ++q)
-        if (std::llabs(sc.sweeps[keys[q]].timestamp_us - sw.timestamp_us) <
-            std::llabs(sc.sweeps[keys[nearest]].timestamp_us - sw.timestamp_us))
-          nearest = q;
-      const std::string ep_token = nuscenes_token(seed, "ego_pose", s, static_cast<int64_t>(k));
-      ego_pose.push_back({{"token", ep_token},
+                        {"prev", k > 0 ? tokens[k - 1] : ""},
+                        {"next", k + 1 < keys.size() ? tokens[k + 1] : ""},
+                        {"scene_token", tk.scene}});
+  return tokens;
+}
+
+// Sample data and ego poses: every sweep, chained; a non-key sweep belongs to the key frame closest in time.
+void add_sweeps(Tables& t, const NuscenesScene& sc, const SceneTokens& tk, const std::vector<std::size_t>& keys,
+                const std::vector<std::string>& sample_tokens) {
+  std::vector<std::string> sd_tokens(sc.sweeps.size());
+  for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
+    sd_tokens[k] = nuscenes_token(tk.seed, "sample_data", tk.s, static_cast<int64_t>(k));
+  for (std::size_t k = 0; k < sc.sweeps.size(); ++k) {
+    const NuscenesSweep& sw = sc.sweeps[k];
+    std::size_t nearest = 0;
+    for (std::size_t q = 1; q < keys.size(); ++q)
+      if (std::llabs(sc.sweeps[keys[q]].timestamp_us - sw.timestamp_us) <
+          std::llabs(sc.sweeps[keys[nearest]].timestamp_us - sw.timestamp_us))
+        nearest = q;
+    const std::string ep_token = nuscenes_token(tk.seed, "ego_pose", tk.s, static_cast<int64_t>(k));
+    t.ego_pose.push_back({{"token", ep_token},
                           {"timestamp", sw.timestamp_us},
                           {"rotation", rotation_json(sw.T_global_ego)},
                           {"translation", translation_json(sw.T_global_ego)}});
-      sample_data.push_back({{"token", sd_tokens[k]},
+    t.sample_data.push_back({{"token", sd_tokens[k]},
                              {"sample_token", sample_tokens[nearest]},
                              {"ego_pose_token", ep_token},
-                             {"calibrated_sensor_token", cs_token},
+                             {"calibrated_sensor_token", tk.calibrated_sensor},
                              {"timestamp", sw.timestamp_us},
                              {"fileformat", "pcd"},
                              {"is_key_frame", sw.key_frame},
@@ -118,22 +109,56 @@ void write_nuscenes_tables(const std::string& root, const std::string& version, 
                              {"filename", sw.filename},
                              {"prev", k > 0 ? sd_tokens[k - 1] : ""},
                              {"next", k + 1 < sc.sweeps.size() ? sd_tokens[k + 1] : ""}});
-    }
-    scene_t.push_back({{"token", scene_token},
-                       {"log_token", log_token},
+  }
+}
+
+}  // namespace
+
+void write_nuscenes_tables(const std::string& root, const std::string& version, uint64_t seed,
+                           const std::vector<NuscenesScene>& scenes) {
+  const fs::path dir = fs::path(root) / version;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw FileError(dir.string(), "cannot create the tables folder: " + ec.message());
+  const std::string sensor_token = nuscenes_token(seed, "sensor", 0);
+  Tables t;
+  t.sensor.push_back({{"token", sensor_token}, {"channel", "LIDAR_TOP"}, {"modality", "lidar"}});
+  for (std::size_t si = 0; si < scenes.size(); ++si) {
+    const NuscenesScene& sc = scenes[si];
+    const auto s = static_cast<int64_t>(si);
+    const SceneTokens tk{seed, s, nuscenes_token(seed, "log", s), nuscenes_token(seed, "calibrated_sensor", s),
+                         nuscenes_token(seed, "scene", s)};
+    t.log.push_back({{"token", tk.log},
+                     {"logfile", sc.log_name},
+                     {"vehicle", "hdmnet-sim"},
+                     {"date_captured", "2018-08-01"},
+                     {"location", sc.location}});
+    t.calibrated.push_back({{"token", tk.calibrated_sensor},
+                            {"sensor_token", sensor_token},
+                            {"translation", translation_json(sc.T_ego_lidar)},
+                            {"rotation", rotation_json(sc.T_ego_lidar)},
+                            {"camera_intrinsic", json::array()}});
+    std::vector<std::size_t> keys;
+    for (std::size_t k = 0; k < sc.sweeps.size(); ++k)
+      if (sc.sweeps[k].key_frame) keys.push_back(k);
+    if (keys.empty()) throw Error("write_nuscenes_tables: scene " + sc.name + " has no key frames");
+    const std::vector<std::string> sample_tokens = add_samples(t, sc, tk, keys);
+    add_sweeps(t, sc, tk, keys, sample_tokens);
+    t.scene.push_back({{"token", tk.scene},
+                       {"log_token", tk.log},
                        {"nbr_samples", keys.size()},
                        {"first_sample_token", sample_tokens.front()},
                        {"last_sample_token", sample_tokens.back()},
                        {"name", sc.name},
                        {"description", sc.description}});
   }
-  write_table(dir, "log", log);
-  write_table(dir, "sensor", sensor);
-  write_table(dir, "calibrated_sensor", calibrated);
-  write_table(dir, "ego_pose", ego_pose);
-  write_table(dir, "sample_data", sample_data);
-  write_table(dir, "sample", sample);
-  write_table(dir, "scene", scene_t);
+  write_table(dir, "log", t.log);
+  write_table(dir, "sensor", t.sensor);
+  write_table(dir, "calibrated_sensor", t.calibrated);
+  write_table(dir, "ego_pose", t.ego_pose);
+  write_table(dir, "sample_data", t.sample_data);
+  write_table(dir, "sample", t.sample);
+  write_table(dir, "scene", t.scene);
 }
 
 }  // namespace hdmnet::sim::detail
