@@ -3,7 +3,7 @@
 #   measure    the verification's quantities (verify=measure: nothing declined by them) of hdmnet and hdmnet_icp_fast
 #              on simulated validation pairs: sequences 06-07 and the rural 14 of the training data (seed 101),
 #              32-beam 06-07 (seed 103, simulated here), and every 8th pair of 06-07 and 14 turned by 30 to 180 deg
-#   calibrate  scripts/calibrate_verification.py on them: the thresholds (VerificationOptions::calibrated)
+#   calibrate  `hdmnet verification` on them: the thresholds (VerificationOptions::calibrated)
 #   real       the flag as shipped (verify=on) in every mode (hdmnet, hdmnet_icp, hdmnet_icp_fast, hdmnet_robust) on
 #              the real sets of SHARED_DATA, with the source turned by every 30 deg, each with its sensor's model (the
 #              KITTI model on KITTI, the HDL-32E model on nuScenes in its own axes: what --sensor nuscenes picks),
@@ -41,7 +41,7 @@ if stage measure; then
   done
 fi
 if stage calibrate; then
-  python3 scripts/calibrate_verification.py "${OUT}"/calibration/*/ | tee "${OUT}/calibration/thresholds.md"
+  "$HDMNET" verification "${OUT}"/calibration/*/ | tee "${OUT}/calibration/thresholds.md"
 fi
 
 # real SET YAW: every mode on one real set with the source turned by YAW degrees.
@@ -76,14 +76,14 @@ if stage table; then
   {
     echo "**Real scans, each with its sensor's model** (KITTI: the KITTI model; nuScenes: the HDL-32E model)"
     echo
-    python3 scripts/calibrate_verification.py --as-recorded --by-yaw "${OUT}"/real/{kitti00,kitti00_50,nuscenes_lidar_top}/yaw*/
+    "$HDMNET" verification --as-recorded --by-yaw "${OUT}"/real/{kitti00,kitti00_50,nuscenes_lidar_top}/yaw*/
     echo
     echo "**Real nuScenes scans with the KITTI model** (another sensor's model, in the nuScenes mounting)"
     echo
-    python3 scripts/calibrate_verification.py --as-recorded --by-yaw "${OUT}"/real/nuscenes_lidar_top_kitti_model/yaw*/
+    "$HDMNET" verification --as-recorded --by-yaw "${OUT}"/real/nuscenes_lidar_top_kitti_model/yaw*/
     echo
     echo "**Simulated test split** (sequences 08-10, seed 7, unturned)"
     echo
-    python3 scripts/calibrate_verification.py --as-recorded "${OUT}"/test/*/
+    "$HDMNET" verification --as-recorded "${OUT}"/test/*/
   } | tee "${OUT}/flag.md"
 fi

@@ -2,7 +2,7 @@
 # commands that need nothing but the core, the data, the network and the trainer.
 set(HDMNET_CLI_SOURCES cli_util.cpp cmd_info.cpp cmd_convert.cpp cmd_register.cpp cmd_train.cpp cmd_curves.cpp)
 if(NOT HDMNET_TRAIN_ONLY)
-  list(APPEND HDMNET_CLI_SOURCES cmd_demo.cpp cmd_simulate.cpp cmd_pairs.cpp cmd_eval.cpp cmd_calibrate.cpp cmd_visualize.cpp
+  list(APPEND HDMNET_CLI_SOURCES cmd_demo.cpp cmd_simulate.cpp cmd_pairs.cpp cmd_eval.cpp cmd_calibrate.cpp cmd_verification.cpp cmd_visualize.cpp
        figures.cpp)
 endif()
 add_library(hdmnet_cli_commands STATIC ${HDMNET_CLI_SOURCES})

@@ -25,5 +25,6 @@ Command add_eval_command(CLI::App& app);
 Command add_eval_merge_command(CLI::App& app);
 Command add_eval_compare_command(CLI::App& app);
 Command add_calibrate_command(CLI::App& app);
+Command add_verification_command(CLI::App& app);
 
 }  // namespace hdmnet::cli

@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
     hdmnet::cli::add_eval_merge_command(app),
     hdmnet::cli::add_eval_compare_command(app),
     hdmnet::cli::add_calibrate_command(app),
+    hdmnet::cli::add_verification_command(app),
 #endif
   };
 

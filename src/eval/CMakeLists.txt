@@ -4,6 +4,7 @@
 add_library(hdmnet_eval
   records.cpp
   calibration.cpp
+  flag_report.cpp
   evaluate.cpp
   run_evaluation.cpp
 )

@@ -196,17 +196,19 @@ std::array<std::vector<double>, 4> threshold_candidates(const std::vector<const 
 
 }  // namespace
 
-VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
-                                               const geometry::SuccessCriteria& criteria, double min_confidence,
-                                               double max_success_declined, const std::vector<std::string>& tests,
-                                               const VerificationThresholds& fixed) {
+VerificationCalibration choose_verification_thresholds(const std::vector<const PairRecord*>& rows,
+                                                       const geometry::SuccessCriteria& criteria,
+                                                       const std::function<bool(const PairRecord&)>& declined_before,
+                                                       double max_success_declined,
+                                                       const std::vector<std::string>& tests,
+                                                       const VerificationThresholds& fixed) {
   if (!(max_success_declined >= 0 && max_success_declined <= 1))
     throw Error("calibrate: the share of successes that may be declined must be in [0, 1]");
   for (const std::string& t : tests)
     if (std::none_of(kVerificationThresholds.begin(), kVerificationThresholds.end(),
                      [&](const VerificationThreshold& th) { return t == th.test; }))
       throw Error("calibrate: unknown verification test '" + t + "' (known: overlap, slip, turn, constraint)");
-  const std::vector<const PairRecord*> rows = estimates_of(records, method);
+  if (rows.empty()) throw Error("calibrate: no estimate to choose the verification's thresholds on");
   const auto success = [&](const PairRecord& r) { return meets(criteria, r); };
   std::vector<const PairRecord*> successes;
   std::copy_if(rows.begin(), rows.end(), std::back_inserter(successes),
@@ -225,9 +227,9 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
     for (double t : values) v.push_back(set_of([&](const PairRecord& r) { return fails(r, t); }));
     return v;
   };
-  const RowSet by_confidence = set_of([&](const PairRecord& r) { return r.confidence < min_confidence; });
+  const RowSet before = set_of(declined_before);
   const RowSet failures = set_of([&](const PairRecord& r) { return !success(r); });
-  const RowSet kept = set_of([&](const PairRecord& r) { return success(r) && !(r.confidence < min_confidence); });
+  const RowSet kept = set_of([&](const PairRecord& r) { return success(r) && !declined_before(r); });
   const std::vector<RowSet> o_sets = sets_of(fails_overlap, o_values), s_sets = sets_of(fails_slip, s_values),
                             t_sets = sets_of(fails_turn, t_values), c_sets = sets_of(fails_constraint, c_values);
 
@@ -244,7 +246,7 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   // or +inf), and the result says what that declines.
   std::array<std::size_t, 4> pick{0, 0, 0, 0};
   auto count = [&](const std::array<std::size_t, 4>& k, const RowSet& among, bool outside) {
-    return count_union_and(by_confidence, o_sets[k[0]], s_sets[k[1]], t_sets[k[2]], c_sets[k[3]], among, outside);
+    return count_union_and(before, o_sets[k[0]], s_sets[k[1]], t_sets[k[2]], c_sets[k[3]], among, outside);
   };
   std::pair<std::size_t, std::size_t> best{count(pick, failures, true), count(pick, kept, false)};
   bool found = false;
@@ -268,6 +270,21 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
   c.failures_valid = best.first;
   c.successes_declined = best.second;
   return c;
+}
+
+VerificationCalibration calibrate_verification(const std::vector<PairRecord>& records, const std::string& method,
+                                               const geometry::SuccessCriteria& criteria, double min_confidence,
+                                               double max_success_declined, const std::vector<std::string>& tests,
+                                               const VerificationThresholds& fixed) {
+  return choose_verification_thresholds(
+      estimates_of(records, method), criteria, [&](const PairRecord& r) { return r.confidence < min_confidence; },
+      max_success_declined, tests, fixed);
+}
+
+bool passes_verification(const PairRecord& r, const VerificationThresholds& thresholds) {
+  for (std::size_t i = 0; i < kFails.size(); ++i)
+    if (kFails[i].fails(r, thresholds.*kVerificationThresholds[i].value)) return false;
+  return true;
 }
 
 void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title) {

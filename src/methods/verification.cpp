@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <unordered_map>
 
 #include "hdmnet/core/error.h"
@@ -77,14 +78,16 @@ std::string direction_text(const Eigen::Vector3d& v) {
 }  // namespace
 
 VerificationOptions VerificationOptions::calibrated() {
-  // scripts/calibrate_verification.py on 2,960 estimates of the shipped model with its 3 fine passes (hdmnet and
-  // hdmnet_icp_fast, measured with verify=measure) on simulated validation pairs: sequences 06-07 and the rural 14
-  // (seed 101), 32-beam 06-07 (seed 103), and the source turned by 30 to 180 deg; the tests decline at most 2% of the
-  // successes the network kept valid (docs/guide/registering.md "The verification", experiments/verification/run.sh).
+  // `hdmnet verification` on 2,960 estimates of the shipped model with its 3 fine passes (hdmnet and hdmnet_icp_fast,
+  // measured with verify=measure) on simulated validation pairs: sequences 06-07 and the rural 14 (seed 101), 32-beam
+  // 06-07 (seed 103), and the source turned by 30 to 180 deg; the tests decline at most 2% of the successes the
+  // network kept valid (docs/guide/registering.md "The verification", experiments/verification/run.sh; the records
+  // are runs/verification/calibration, and test EvalCli.VerificationReproducesTheShippedThresholds holds the two
+  // together). The turn test catches no failure there that the others miss, so it keeps its neutral +inf.
   VerificationOptions o;
   o.min_overlap = 0.5718;
   o.max_slip_ratio = 1.0864;
-  o.max_turn_ratio = 0.6714;
+  o.max_turn_ratio = std::numeric_limits<double>::infinity();
   o.min_constraint = 0.0130;
   return o;
 }

@@ -10,6 +10,7 @@
 
 #include "eval/mini_kitti.h"
 #include "hdmnet/eval/records.h"
+#include "hdmnet/methods/verification.h"
 #include "hdmnet/model/hdmnet_registration.h"
 #include "test_util.h"
 #include "untrained_checkpoint.h"
@@ -216,6 +217,40 @@ TEST(EvalCli, CalibrateStoresTheVerificationsThresholdsWithTheModel) {
       EXPECT_DOUBLE_EQ(stored.at(name), value.get<double>()) << name;
     }
   EXPECT_TRUE(model::model_metadata_numbers(shipped, model::kVerificationMetadataKey).empty());
+}
+
+}  // namespace
+}  // namespace hdmnet
+
+namespace hdmnet {
+namespace {
+
+TEST(EvalCli, VerificationReproducesTheShippedThresholds) {
+  // The records the compiled-in thresholds were chosen on (runs/verification/calibration) give them again.
+  const fs::path calibration = fs::path(HDMNET_SOURCE_DIR) / "runs/verification/calibration";
+  if (!fs::exists(calibration / "val0607/pairs.csv")) GTEST_SKIP() << calibration << " is absent";
+  std::string folders;
+  for (const auto& e : fs::directory_iterator(calibration))
+    if (fs::exists(e.path() / "pairs.csv")) folders += " " + e.path().string();
+  const CliRun r = run("verification" + folders);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const VerificationOptions o = VerificationOptions::calibrated();
+  char expected[200];
+  std::snprintf(expected, sizeof expected,
+                "  min_overlap %.4f  max_slip_ratio %.4f  max_turn_ratio %.4f  min_constraint %.4f", o.min_overlap,
+                o.max_slip_ratio, o.max_turn_ratio, o.min_constraint);
+  EXPECT_TRUE(contains(r.output, expected)) << r.output;
+  EXPECT_TRUE(contains(r.output, "chosen on 2960 estimates of 9 folders")) << r.output;
+
+  // Given thresholds, scored; a folder that is not a result folder is an error naming its pairs.csv.
+  const CliRun given = run("verification --thresholds 0.5,1.1,1.2,0 " + (calibration / "val0607").string());
+  EXPECT_EQ(given.exit_code, 0) << given.output;
+  EXPECT_TRUE(contains(given.output, "min_overlap 0.5000  max_slip_ratio 1.1000")) << given.output;
+  test::TempDir empty;
+  const CliRun bad = run("verification " + empty.path().string());
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_TRUE(contains(bad.output, (empty.path() / "pairs.csv").string())) << bad.output;
+  EXPECT_NE(run("verification --thresholds 0.5,1.1 " + (calibration / "val0607").string()).exit_code, 0);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/eval/calibration.h"
+#include "hdmnet/eval/flag_report.h"
 #include "hdmnet/eval/records.h"
 #include "hdmnet/methods/default_registry.h"
 #include "test_util.h"
@@ -386,6 +387,47 @@ TEST(ValidityFlag, TheVerificationsThresholdsCatchTheFailuresTheSuccessesLeaveRo
   std::vector<PairRecord> plain = {scored("a", 0.1, 0.5), scored("b", 5.0, 0.5)};
   EXPECT_THROW(calibrate_verification(plain, "m", {}, 0.0), Error);
   EXPECT_THROW(calibrate_verification(r, "other", {}, 0.0), Error);
+}
+
+TEST(ValidityFlag, RecordedResultsAreScoredAndTheirThresholdsChosenAsPooled) {
+  // By hand, at min_overlap 0.5: a success kept (overlap 0.9), a success the method declined, a failure the
+  // overlap test declines (0.2), and a failure whose tests were not measured (NaN passes): valid.
+  std::vector<PairRecord> r = {measured(0.1, 0.5, 0.9, 0.5, 0.5, 0.1), scored("d", 0.1, 0.5, true),
+                               measured(4.0, 0.5, 0.2, 0.5, 0.5, 0.1), scored("n", 4.0, 0.5)};
+  std::vector<const PairRecord*> rows;
+  for (const auto& x : r) rows.push_back(&x);
+  VerificationThresholds th;
+  th.min_overlap = 0.5;
+  const FlagScore s = score_flag(rows, {}, th);
+  EXPECT_EQ(s.estimates, 4u);
+  EXPECT_EQ(s.failures, 2u);
+  EXPECT_EQ(s.failures_valid, 1u);
+  EXPECT_EQ(s.successes, 2u);
+  EXPECT_EQ(s.successes_declined, 1u);
+  EXPECT_DOUBLE_EQ(s.precision(), 0.5);  // declined: one failure, one success
+  EXPECT_DOUBLE_EQ(s.recall(), 0.5);
+  EXPECT_TRUE(std::isnan(score_flag({rows[0]}, {}, th).precision()));  // nothing declined
+  EXPECT_TRUE(std::isnan(score_flag({rows[0]}, {}, th).recall()));     // no failure
+
+  // Pooled: the successes a method declined do not count against the budget, so a threshold may sit above them.
+  // Successes at overlaps 0.60-0.99 kept, one at 0.30 declined by its method; a failure at 0.40 kept.
+  std::vector<PairRecord> pool;
+  for (int i = 0; i < 100; ++i) pool.push_back(measured(0.1, 0.5, 0.60 + 0.0039 * i, 0.5, 0.5, 0.1));
+  pool.push_back(measured(0.1, 0.5, 0.30, 0.5, 0.5, 0.1));
+  pool.back().valid = false;
+  pool.push_back(measured(4.0, 0.5, 0.40, 0.5, 0.5, 0.1));
+  std::vector<const PairRecord*> prow;
+  for (const auto& x : pool) prow.push_back(&x);
+  const VerificationCalibration c = choose_verification_thresholds(
+      prow, {}, [](const PairRecord& x) { return !x.valid; }, 0.0);
+  EXPECT_EQ(c.failures_valid, 0u);
+  EXPECT_EQ(c.successes_declined, 0u);
+  EXPECT_EQ(c.successes_kept, 100u);
+  EXPECT_GT(c.min_overlap, 0.40);
+  EXPECT_LE(c.min_overlap, 0.60);
+  EXPECT_TRUE(passes_verification(pool[0], c));
+  EXPECT_FALSE(passes_verification(pool.back(), c));
+  EXPECT_THROW(choose_verification_thresholds({}, {}, [](const PairRecord&) { return false; }), Error);
 }
 
 TEST(Registry, UnknownMethodsAndOptionsAreErrors) {

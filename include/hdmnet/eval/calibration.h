@@ -2,6 +2,7 @@
 // chosen on records of simulated validation pairs (`hdmnet calibrate`) and stored with the model.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -60,7 +61,7 @@ std::vector<std::string> tests_misfitting(const std::vector<PairRecord>& records
 /// Chooses the thresholds that leave the fewest failures valid while the tests decline at most
 /// `max_success_declined` of the successes the confidence keeps (confidence >= min_confidence); ties go to fewer
 /// successes declined. Candidates are the successes' own values near the ends of their ranges (the lowest 5% of
-/// overlaps, 3% of constraints, the highest 5% of slip and turn ratios), as scripts/calibrate_verification.py picks
+/// overlaps, 3% of constraints, the highest 5% of slip and turn ratios), as `hdmnet verification` picks
 /// them. A record whose test was not measured (NaN) is not declined by it. Only the tests named in `tests`
 /// ("overlap", "slip", "turn", "constraint") are chosen; the others keep their thresholds in `fixed`. Throws Error
 /// when no record of `method` holds an estimate, when none holds the verification's measurements, or for an unknown
@@ -71,6 +72,20 @@ VerificationCalibration calibrate_verification(const std::vector<PairRecord>& re
                                                const std::vector<std::string>& tests = {"overlap", "slip", "turn",
                                                                                         "constraint"},
                                                const VerificationThresholds& fixed = {});
+
+/// The same choice over any set of estimates, e.g. pooled from several methods and result folders (`hdmnet
+/// verification`): `rows` are the records counted (each with an estimate and the verification's measurements), and
+/// `declined_before(r)` says whether r is declined before the tests run (calibrate_verification: a confidence below
+/// the model's threshold; on recorded results: the method did not keep it valid). The successes counted against the
+/// budget are those not declined before.
+VerificationCalibration choose_verification_thresholds(
+    const std::vector<const PairRecord*>& rows, const geometry::SuccessCriteria& criteria,
+    const std::function<bool(const PairRecord&)>& declined_before, double max_success_declined = 0.02,
+    const std::vector<std::string>& tests = {"overlap", "slip", "turn", "constraint"},
+    const VerificationThresholds& fixed = {});
+
+/// Whether a record's measurements pass every test at `thresholds` (a test not measured, NaN, passes).
+bool passes_verification(const PairRecord& r, const VerificationThresholds& thresholds);
 
 /// calibration.png: failures and successes declined against the threshold, the chosen one marked.
 void write_calibration_png(const std::string& path, const ConfidenceCalibration& c, const std::string& title);
