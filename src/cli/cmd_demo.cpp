@@ -301,7 +301,10 @@ int run_demo(const DemoArgs& a) {
   configure_libraries(threads);
   const std::string model_path = resolve_model(a.model);
   const auto t_load = SteadyClock::now();
-  model::HDMNetRegistration net({model_path, "cpu", a.seed});
+  model::HDMNetRegistrationOptions net_options;
+  net_options.model_path = model_path;
+  net_options.seed = a.seed;
+  model::HDMNetRegistration net(net_options);
   const double load_ms = ms_since(t_load);
   warn_if_untrained(net, a);
   std::printf("  model: %s (%s)\n", net.describe().c_str(), model::model_id(model_path).c_str());

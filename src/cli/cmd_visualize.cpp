@@ -50,7 +50,10 @@ Command add_visualize_command(CLI::App& app) {
             make_output_dir(a->out);
             configure_libraries(a->threads);
             const std::string model_path = resolve_model(a->model);
-            model::HDMNetRegistration net({model_path, "cpu", a->seed});
+            model::HDMNetRegistrationOptions net_options;
+            net_options.model_path = model_path;
+            net_options.seed = a->seed;
+            model::HDMNetRegistration net(net_options);
             if (!net.trained()) std::fprintf(stderr, "hdmnet: warning: %s\n", net.describe().c_str());
             const RegistrationDetails d = net.register_scans_detailed(source, target);
             const std::string variant = net.variant();  // an ablation's or HRegNet mode's pictures say so
