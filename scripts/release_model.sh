@@ -55,38 +55,8 @@ for who in candidate shipped; do
     > /dev/null
 done
 passed=0
-python3 - "$RESULTS" "$candidate" "$shipped" <<'PY' || passed=$?
-import csv, sys
-results, candidate, shipped = sys.argv[1:]
-def records(who):
-    with open(f"{results}/gate_{who}/pairs.csv") as f:
-        return {r["id"]: r for r in csv.DictReader(f) if r["method"] == "hdmnet"}
-def cell(pair_id):  # ("06", "10 frames") from "06/000010-000020"
-    seq, frames = pair_id.split("/")
-    a, b = frames.split("-")
-    return seq, "10 frames" if abs(int(b) - int(a)) == 10 else "1-9 frames"
-c, s = records("candidate"), records("shipped")
-lines = [f"# The gate: {candidate} against {shipped}", "",
-         "The network alone, no flag, on every 4th validation pair (seed 101, every spacing 1-10 frames).", "",
-         "| sequence | spacing | pairs | recall, candidate | recall, shipped |", "|---|---|---|---|---|"]
-ok = True
-for key in sorted({cell(i) for i in c}):
-    ids = [i for i in c if cell(i) == key]
-    rc = sum(c[i]["success"] == "1" for i in ids) / len(ids)
-    rs = sum(s[i]["success"] == "1" for i in ids) / len(ids)
-    ok &= rc >= rs
-    lines.append(f"| {key[0]} | {key[1]} | {len(ids)} | {rc:.2%} | {rs:.2%} |")
-both = [i for i in c if c[i]["success"] == "1" and s[i]["success"] == "1"]
-mean = lambda d, k: sum(float(d[i][k]) for i in both) / max(1, len(both))
-rte_c, rte_s, rre_c, rre_s = mean(c, "rte_m"), mean(s, "rte_m"), mean(c, "rre_deg"), mean(s, "rre_deg")
-ok &= rte_c <= rte_s and rre_c <= rre_s
-lines += ["", f"Over the {len(both)} pairs both register: RTE {rte_c:.3f} m against {rte_s:.3f} m, "
-          f"RRE {rre_c:.3f} deg against {rre_s:.3f} deg.", "",
-          "**The candidate passes.**" if ok else "**The candidate does not pass: the shipped model stays.**"]
-open(f"{results}/gate.md", "w").write("\n".join(lines) + "\n")
-print("\n".join(lines))
-sys.exit(0 if ok else 3)
-PY
+python3 scripts/gate.py --out "$RESULTS/gate.md" --title "# The gate: $candidate against $shipped" \
+  "$RESULTS/gate_candidate" "$RESULTS/gate_shipped" || passed=$?
 [ "$passed" -eq 0 ] || exit "$passed"
 [ "$GATE_ONLY" = 1 ] && exit 0
 
