@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <set>
 #include <utility>
 
@@ -93,15 +94,7 @@ std::string count_of(std::size_t a, std::size_t b, bool with_share) {
   return out;
 }
 
-// The records of one group, selected by a predicate over (folder, record).
-template <typename Pred>
-std::vector<const PairRecord*> select(const std::vector<FolderRecords>& folders, Pred pred) {
-  std::vector<const PairRecord*> rows;
-  for (const auto& f : folders)
-    for (const auto& r : f.records)
-      if (pred(f, r)) rows.push_back(&r);
-  return rows;
-}
+using Rows = std::vector<const PairRecord*>;
 
 // A folder's set and yaw: SET/yawDEG, or the folder's own name at yaw 0.
 std::pair<std::string, int> set_and_yaw(const std::string& folder) {
@@ -125,49 +118,43 @@ std::string flag_table(const std::vector<FolderRecords>& folders, const geometry
            count_of(s.successes_declined, s.successes, false) + " | " + percent(s.precision()) + " | " +
            percent(s.recall()) + " |\n";
   };
-  std::set<std::pair<std::string, std::string>> groups;
+  std::map<std::pair<std::string, std::string>, Rows> groups;  // (folder, method), in that order
   for (const auto& f : folders)
-    for (const auto& r : f.records) groups.insert({f.folder, r.method});
-  for (const auto& [folder, method] : groups)
-    row(folder, method,
-        select(folders, [&, &folder = folder, &method = method](const FolderRecords& f, const PairRecord& r) {
-          return f.folder == folder && r.method == method;
-        }));
+    for (const auto& r : f.records) groups[{f.folder, r.method}].push_back(&r);
+  for (const auto& [key, rows] : groups) row(key.first, key.second, rows);
   row("all", "", all_records(folders));
   return out;
 }
 
 std::string flag_tables_by_yaw(const std::vector<FolderRecords>& folders, const geometry::SuccessCriteria& criteria,
                                const VerificationThresholds& thresholds) {
+  // Each record once into its (set, method) group and its yaw.
   std::set<int> yaws;
-  std::set<std::pair<std::string, std::string>> groups;  // (set, method)
-  for (const auto& f : folders)
+  std::map<std::pair<std::string, std::string>, std::map<int, Rows>> groups;
+  Rows all0;  // every set and method at yaw 0
+  for (const auto& f : folders) {
+    const auto [set, yaw] = set_and_yaw(f.folder);
     for (const auto& r : f.records) {
-      yaws.insert(set_and_yaw(f.folder).second);
-      groups.insert({set_and_yaw(f.folder).first, r.method});
+      yaws.insert(yaw);
+      groups[{set, r.method}][yaw].push_back(&r);
+      if (yaw == 0) all0.push_back(&r);
     }
-  auto in_group = [](const std::string& set, const std::string& method) {
-    return [set, method](const FolderRecords& f, const PairRecord& r) {
-      return set == "all" || (set_and_yaw(f.folder).first == set && r.method == method);
-    };
-  };
+  }
   std::string out =
       "Each cell: wrong results reported valid / failures; correct results declined / successes.\n\n| set | mode |";
   for (int y : yaws) out += " " + std::to_string(y) + "° |";
   out += "\n|---|---|";
   for (std::size_t k = 0; k < yaws.size(); ++k) out += "---:|";
   out += "\n";
-  for (const auto& [set, method] : groups) {
-    out += "| " + set + " | " + method + " |";
+  for (const auto& [key, by_yaw] : groups) {
+    out += "| " + key.first + " | " + key.second + " |";
     for (int y : yaws) {
-      const auto rows = select(folders, [&, &set = set, &method = method](const FolderRecords& f, const PairRecord& r) {
-        return in_group(set, method)(f, r) && set_and_yaw(f.folder).second == y;
-      });
-      if (rows.empty()) {
+      const auto it = by_yaw.find(y);
+      if (it == by_yaw.end()) {
         out += "  |";
         continue;
       }
-      const FlagScore s = score_flag(rows, criteria, thresholds);
+      const FlagScore s = score_flag(it->second, criteria, thresholds);
       out += " " + std::to_string(s.failures_valid) + "/" + std::to_string(s.failures) + "; " +
              std::to_string(s.successes_declined) + "/" + std::to_string(s.successes) + " |";
     }
@@ -176,19 +163,20 @@ std::string flag_tables_by_yaw(const std::vector<FolderRecords>& folders, const 
   out +=
       "\n| set | mode | estimates | failures | wrong and valid | precision | recall | correct declined, yaw 0 | "
       "correct declined, all yaws |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
-  std::vector<std::pair<std::string, std::string>> rows_of(groups.begin(), groups.end());
-  rows_of.emplace_back("all", "");
-  for (const auto& [set, method] : rows_of) {
-    const auto rows = select(folders, in_group(set, method));
-    const auto rows0 = select(folders, [&, &set = set, &method = method](const FolderRecords& f, const PairRecord& r) {
-      return in_group(set, method)(f, r) && set_and_yaw(f.folder).second == 0;
-    });
+  auto row = [&](const std::string& set, const std::string& method, const Rows& rows, const Rows& rows0) {
     const FlagScore s = score_flag(rows, criteria, thresholds), s0 = score_flag(rows0, criteria, thresholds);
     out += "| " + set + " | " + method + " | " + std::to_string(s.estimates) + " | " + std::to_string(s.failures) +
            " | " + std::to_string(s.failures_valid) + " | " + percent(s.precision()) + " | " + percent(s.recall()) +
            " | " + count_of(s0.successes_declined, s0.successes, true) + " | " +
            count_of(s.successes_declined, s.successes, true) + " |\n";
+  };
+  for (const auto& [key, by_yaw] : groups) {
+    Rows rows;
+    for (const auto& [yaw, r] : by_yaw) rows.insert(rows.end(), r.begin(), r.end());
+    const auto zero = by_yaw.find(0);
+    row(key.first, key.second, rows, zero == by_yaw.end() ? Rows{} : zero->second);
   }
+  row("all", "", all_records(folders), all0);
   return out;
 }
 

@@ -10,6 +10,7 @@
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/timing.h"
 #include "hdmnet/geometry/knn.h"
+#include "hdmnet/geometry/plane_fit.h"
 #include "hdmnet/geometry/preprocess.h"
 #include "hdmnet/geometry/transform.h"
 #include "hdmnet/model/hdmnet_registration.h"
@@ -48,15 +49,7 @@ class OverlapProbe {
   /// The target's surface normal at point j: the least-variance direction of its nearest neighbours.
   Eigen::Vector3d normal_at(uint32_t j) const {
     const geometry::Neighbors nb = tree_.knn(target_[j], static_cast<std::size_t>(options_.normal_neighbors));
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (uint32_t k : nb.indices) mean += target_[k].cast<double>();
-    mean /= static_cast<double>(nb.indices.size());
-    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-    for (uint32_t k : nb.indices) {
-      const Eigen::Vector3d d = target_[k].cast<double>() - mean;
-      C += d * d.transpose();
-    }
-    return Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvectors().col(0);
+    return geometry::fit_plane(target_, nb.indices).normal;
   }
 
  private:

@@ -6,10 +6,9 @@
 #include <limits>
 #include <map>
 
-#include <Eigen/Eigenvalues>
-
 #include "hdmnet/core/error.h"
 #include "hdmnet/geometry/knn.h"
+#include "hdmnet/geometry/plane_fit.h"
 #include "hdmnet/geometry/preprocess.h"
 
 namespace hdmnet::sim {
@@ -140,16 +139,8 @@ SurfaceNoise surface_noise(const PointCloud& cloud, const std::vector<int>& beam
     if (kind == Surface::kWall ? (d < 5.0 || d > 20.0) : (d < 4.0 || d > 12.0 || q.z() >= o.ground_z_max_m)) continue;
     const geometry::Neighbors nb = tree.radius(q, static_cast<float>(o.patch_radius_m));
     if (nb.indices.size() < 12) continue;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (uint32_t i : nb.indices) mean += cloud.xyz[i].cast<double>();
-    mean /= static_cast<double>(nb.indices.size());
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (uint32_t i : nb.indices) {
-      const Eigen::Vector3d r = cloud.xyz[i].cast<double>() - mean;
-      cov += r * r.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-    const Eigen::Vector3d n = eig.eigenvectors().col(0);
+    const geometry::PlaneFit plane = geometry::fit_plane(cloud.xyz, nb.indices);
+    const Eigen::Vector3d &n = plane.normal, &mean = plane.centroid;
     const double cos10 = std::cos(10.0 * M_PI / 180.0);
     if (kind == Surface::kWall ? std::abs(n.z()) > std::sin(10.0 * M_PI / 180.0) : std::abs(n.z()) < cos10) continue;
     std::map<int, std::vector<double>> by_ring;

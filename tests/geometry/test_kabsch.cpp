@@ -5,6 +5,7 @@
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
 #include "hdmnet/geometry/kabsch.h"
+#include "hdmnet/geometry/plane_fit.h"
 
 using namespace hdmnet;
 
@@ -103,4 +104,23 @@ TEST(Kabsch, BadArgumentsThrow) {
   EXPECT_THROW(geometry::weighted_kabsch(x, x, {1.0, -1.0}), Error);
   EXPECT_THROW(geometry::weighted_kabsch(x, x, {1.0, std::nan("")}), Error);
   EXPECT_THROW(geometry::weighted_kabsch(x, {{0, 0, 0}, {std::nan(""), 0, 0}}, {1.0, 1.0}), Error);
+}
+
+TEST(PlaneFit, RecoversATiltedPlaneFromAChosenSubsetOfPoints) {
+  // Points on z = 0.5 x - 0.25 y + 1 (normal (-0.5, 0.25, 1) normalised), plus one far outlier left out by the
+  // indices: the fit sees only the points it is given.
+  std::vector<Eigen::Vector3f> pts;
+  std::vector<uint32_t> on_plane;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 4; ++j) {
+      const float x = static_cast<float>(i), y = static_cast<float>(j);
+      on_plane.push_back(static_cast<uint32_t>(pts.size()));
+      pts.emplace_back(x, y, 0.5f * x - 0.25f * y + 1.0f);
+    }
+  pts.emplace_back(0.0f, 0.0f, 50.0f);
+  const geometry::PlaneFit f = geometry::fit_plane(pts, on_plane);
+  const Eigen::Vector3d expected = Eigen::Vector3d(-0.5, 0.25, 1.0).normalized();
+  EXPECT_NEAR(std::abs(f.normal.dot(expected)), 1.0, 1e-9);
+  EXPECT_NEAR(f.normal.norm(), 1.0, 1e-12);
+  EXPECT_TRUE(f.centroid.isApprox(Eigen::Vector3d(2.0, 1.5, 0.5 * 2.0 - 0.25 * 1.5 + 1.0), 1e-9));
 }
