@@ -49,10 +49,8 @@ if [ "$FROM" -le 3 ]; then  # steps 1-3; FROM=4 goes on after an exit 4
 for who in candidate shipped; do
   m=$candidate
   [ "$who" = shipped ] && m=$shipped
-  "$HDMNET" eval --overwrite --dataset kitti --root "$VAL" --sequences 06-07,14 --gap 10 --min-gap 1 --shard 0/4 \
-    --methods hdmnet --model "$m" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
-    --threads "$THREADS" --out "$RESULTS/gate_$who" --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")" \
-    > /dev/null
+  eval_validation "$VAL" 4 "$m" "$RESULTS/gate_$who" \
+    --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")"
 done
 passed=0
 python3 scripts/gate.py --out "$RESULTS/gate.md" --title "# The gate: $candidate against $shipped" \

@@ -28,18 +28,15 @@ if stage train; then
     experiments/long_run/run.sh
 fi
 # The network alone with 3 fine passes (the shipped model's), no flag, no verification.
+passes=(--method-option hdmnet.fine_passes=3 --no-progress)
 raw=(--methods hdmnet --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off
      --method-option hdmnet.fine_passes=3 --threads "$THREADS" --no-progress --overwrite)
-validation() {  # validation DATA SHARD MODEL OUT: every spacing 1-10 of 06-07 and 14, every SHARD-th pair
-  "$HDMNET" eval --dataset kitti --root "$1" --sequences 06-07,14 --gap 10 --min-gap 1 --shard "0/$2" --model "$3" \
-    "${raw[@]}" --out "$4" > /dev/null
-}
 if stage eval; then
   need "$RUN/best.pt"
-  validation "$EXACT" 4 "$RUN/best.pt" "$RUN/gate_exact"
-  validation "$EXACT" 4 "$SHIPPED" "$RUN/gate_exact_shipped"
-  validation "$CALIBRATED" 8 "$RUN/best.pt" "$RUN/gate_cal_cand"
-  validation "$CALIBRATED" 8 "$BASE" "$RUN/gate_cal_base"
+  eval_validation "$EXACT" 4 "$RUN/best.pt" "$RUN/gate_exact" "${passes[@]}"
+  eval_validation "$EXACT" 4 "$SHIPPED" "$RUN/gate_exact_shipped" "${passes[@]}"
+  eval_validation "$CALIBRATED" 8 "$RUN/best.pt" "$RUN/gate_cal_cand" "${passes[@]}"
+  eval_validation "$CALIBRATED" 8 "$BASE" "$RUN/gate_cal_base" "${passes[@]}"
   for set in kitti00_50:pairs kitti00:pairs_refined; do
     s=${set%%:*} p=${set##*:}
     for who in cand base; do

@@ -26,6 +26,17 @@ hdmnet_eval() {
   if [ "${OVERWRITE:-0}" = 1 ]; then "$HDMNET" eval --overwrite "$@"; else "$HDMNET" eval "$@"; fi
 }
 
+# eval_validation DATA SHARD MODEL DIR [ARGS...]: the network alone (no flag, no verification), afresh, on every
+# SHARD-th pair of the KITTI model's validation sequences 06-07 and the rural 14 of DATA at every spacing 1-10 frames
+# (the release gate's pairs with SHARD 4), on THREADS threads (default 2); ARGS go to `hdmnet eval`.
+eval_validation() {
+  local data=$1 shard=$2 model=$3 dir=$4
+  shift 4
+  "$HDMNET" eval --overwrite --dataset kitti --root "$data" --sequences 06-07,14 --gap 10 --min-gap 1 \
+    --shard "0/$shard" --methods hdmnet --model "$model" --method-option hdmnet.min_confidence=0 \
+    --method-option hdmnet.verify=off --threads "${THREADS:-2}" --out "$dir" "$@" > /dev/null
+}
+
 # eval_sensor_test MODEL DATA AXES NAME OUT_DIR: the network alone and + ICP, afresh, on the simulated test split
 # that scripts/train_for_sensor.sh made for sensor NAME in DATA (sequences 08-10 and the rural 14), in the sensor's
 # axes AXES (kitti or nuscenes), on THREADS threads (default 2).
