@@ -40,21 +40,4 @@ while [ $# -ge 2 ]; do
   done
 done
 rm -f "${OUT}/gt.txt"
-python3 - "$csv" <<'PY'
-import csv, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-pairs = sorted({r["pair"] for r in rows})
-print(f"{len(pairs)} pairs ({sys.argv[1]})")
-print("| layer | recall | RTE (m) | RRE (deg) | keypoint repeatability (1 m) |")
-print("|---|---|---|---|---|")
-for layer in "321":
-    rs = [r for r in rows if r["layer"] == layer]
-    ok = [r for r in rs if float(r["rte_m"]) < 2 and float(r["rre_deg"]) < 5]
-    mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")
-    print("| %s | %.1f%% | %.3f | %.3f | %.1f%% |" % (
-        {"3": "3 (coarse)", "2": "2", "1": "1 (result)"}[layer], 100 * len(ok) / max(1, len(rs)),
-        mean([float(r["rte_m"]) for r in ok]), mean([float(r["rre_deg"]) for r in ok]),
-        mean([float(r["repeatability"]) for r in rs])))
-top = [int(r["coarse_top5_inliers"]) for r in rows if r["layer"] == "3"]
-print("coarse: %.2f of the 5 most confident correspondences within 1 m of the truth, on average" % (sum(top) / max(1, len(top))))
-PY
+python3 scripts/layer_summary.py "$csv"

@@ -31,27 +31,6 @@ done
 MODEL=$MODEL OUT=$RESULTS/real experiments/layer_diagnosis/run.sh "$SHARED_DATA/kitti00_50" "$SHARED_DATA/kitti00_50/pairs"
 MODEL=$MODEL OUT=$RESULTS/exact experiments/layer_diagnosis/run.sh "$EXACT" "$RESULTS/pairs/$(basename "$EXACT")"
 MODEL=$MODEL OUT=$RESULTS/calibrated experiments/layer_diagnosis/run.sh "$CALIBRATED" "$RESULTS/pairs/$(basename "$CALIBRATED")"
-python3 - "$RESULTS" "$MODEL" <<'PY' | tee "$RESULTS/summary.md"
-import csv, os, sys
-out, model = sys.argv[1:]
-names = {"real": "real kitti00_50", "exact": "simulated, exact scanner", "calibrated": "simulated, calibration error"}
-kinds = {"00": "residential", "06": "highway", "07": "residential", "14": "rural"}
-print(f"{os.path.basename(model)}: each layer's recall, mean RTE (m) / mean RRE (deg) over the pairs it registered"
-      " (2 m, 5 deg), and the median RRE, on pairs 10 frames apart.\n")
-print("| pairs | sequence | pairs | layer 3 (coarse) | layer 2 | layer 1 (result) | layer 1: median RRE |")
-print("|---|---|---:|---|---|---|---:|")
-for name in ("real", "exact", "calibrated"):
-    rows = list(csv.DictReader(open(os.path.join(out, name, "layers.csv"))))
-    seqs = sorted({r["pair"].split("/")[1] for r in rows})
-    for seq in seqs + (["all"] if len(seqs) > 1 else []):
-        cells, n = [], 0
-        for layer in "321":
-            rs = [r for r in rows if r["layer"] == layer and (seq == "all" or r["pair"].split("/")[1] == seq)]
-            ok = [r for r in rs if float(r["rte_m"]) < 2 and float(r["rre_deg"]) < 5]
-            n = len(rs)
-            mean = lambda k: sum(float(r[k]) for r in ok) / max(1, len(ok))
-            cells.append(f"{100 * len(ok) / max(1, len(rs)):.0f}%, {mean('rte_m'):.3f} / {mean('rre_deg'):.3f}")
-            rre = sorted(float(r["rre_deg"]) for r in ok)
-        label = seq if seq == "all" else f"{seq} ({kinds.get(seq, '')})"
-        print(f"| {names[name]} | {label} | {n} | " + " | ".join(cells) + f" | {rre[len(rre) // 2]:.3f} |")
-PY
+python3 scripts/layer_summary.py --by-sequence --model "$MODEL" "real kitti00_50=$RESULTS/real/layers.csv" \
+  "simulated, exact scanner=$RESULTS/exact/layers.csv" "simulated, calibration error=$RESULTS/calibrated/layers.csv" |
+  tee "$RESULTS/summary.md"
