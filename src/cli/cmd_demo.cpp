@@ -357,7 +357,8 @@ Command add_demo_command(CLI::App& app) {
   sub->add_option("--methods", a->methods, "Methods beside HDMNet (see hdmnet eval --list-methods)")
       ->capture_default_str();
   sub->add_option("--seed", a->seed, "Seed of the simulated world, its sweeps and the sampling")->capture_default_str();
-  sub->add_option("--scene", a->scene, "Simulated scene: urban, residential, highway or rural")->capture_default_str();
+  sub->add_option("--scene", a->scene, "Simulated scene: urban, residential, highway, rural or town")
+      ->capture_default_str();
   sub->add_option("--distance", a->distance_m, "Simulated pair: metres between the two sweeps")->capture_default_str();
   sub->add_option("--threads", a->threads, "Threads per method (0 = all cores)")->capture_default_str();
   sub->add_option("--source", a->source, "Your source scan (.bin, .pcd.bin, .pcd, .ply) instead of the simulation");

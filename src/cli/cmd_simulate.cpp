@@ -174,7 +174,7 @@ Command add_simulate_command(CLI::App& app) {
                   "A built-in sensor profile: hdl64e (KITTI), hdl32e (nuScenes; the default of --layout nuscenes), "
                   "vlp16, vlp32c, os1-64, os1-128; or a profile file, FILE.json (sensors/ has the built-in ones)")
       ->capture_default_str();
-  sub->add_option("--scene", a->scene, "urban, residential, highway, rural or mixed (one per sequence)")
+  sub->add_option("--scene", a->scene, "urban, residential, highway, rural, town or mixed (one per sequence)")
       ->capture_default_str();
   sub->add_option("--threads", a->threads, "Worker threads (0: all cores); the output does not depend on it")
       ->capture_default_str()

@@ -16,6 +16,8 @@ const char* scene_type_name(SceneType type) {
       return "highway";
     case SceneType::kRural:
       return "rural";
+    case SceneType::kTown:
+      return "town";
   }
   return "?";
 }
@@ -25,7 +27,8 @@ SceneType parse_scene_type(const std::string& name) {
   if (name == "residential") return SceneType::kResidential;
   if (name == "highway") return SceneType::kHighway;
   if (name == "rural") return SceneType::kRural;
-  throw Error("unknown scene type '" + name + "' (expected urban, residential, highway or rural)");
+  if (name == "town") return SceneType::kTown;
+  throw Error("unknown scene type '" + name + "' (expected urban, residential, highway, rural or town)");
 }
 
 double agent_arc_length(const Agent& a, double t, double s_ego) {

@@ -74,12 +74,13 @@ struct Span {
 /// A scene type as data: its road, its route, its traffic, and what stands beside its roads (the builder's member
 /// that places it). One per type: WorldBuilder::recipe (world_scenes.cpp).
 struct SceneRecipe {
-  // The road (TypeParams), drawn in this order: lanes, lane width, parking lane, sidewalk.
+  // The road (TypeParams), drawn in this order: lanes, lane width, parking lane, sidewalk, verge.
   Either lanes_per_direction;
   Span lane_w_m;
   Either parking_w_m;
   double curb_h_m = 0;
   Span sidewalk_w_m;
+  Span verge_w_m = {2.5, 2.5};  ///< beyond the sidewalk / shoulder (town: the front gardens' edge)
   bool median_barrier = false;
   Material verge_material = Material::kGrass, terrain_material = Material::kGrass;
   double verge_end_h_m = 0;  ///< the verge's outer edge above the road (urban and residential: from the curb)
@@ -269,6 +270,12 @@ class WorldBuilder {
   void highway();
 
   void rural();
+
+  /// Town: apartment rows behind small front gardens with hedges and fences, street trees, parked cars.
+  void town();
+
+  // The front garden of a town building (T: frame at its facade, x along it over [0, W], y towards the road).
+  void front_garden(const Transform& T, double W, double setback);
 
   // --- terrain -------------------------------------------------------------------------------------------------
   double roughness(int64_t ix, int64_t iy) const;

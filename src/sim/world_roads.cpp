@@ -96,7 +96,7 @@ bool WorldBuilder::in_mouth(double s, int side) const {
 }
 
 void WorldBuilder::add_cross_streets() {
-  if (type_ != SceneType::kUrban && type_ != SceneType::kResidential) return;
+  if (type_ != SceneType::kUrban && type_ != SceneType::kResidential && type_ != SceneType::kTown) return;
   const auto& starts = route_->piece_starts();
   TypeParams sp = p_;
   sp.lanes_per_direction = 1;
@@ -206,6 +206,7 @@ void WorldBuilder::lane_markings() {
   switch (type_) {
     case SceneType::kUrban:
     case SceneType::kResidential:
+    case SceneType::kTown:
       if (p_.lanes_per_direction == 1) {
         dashed(*route_, lo, hi, 0.0, 3.0, 6.0, 0.12);
       } else {

@@ -13,6 +13,7 @@ TypeParams params_for(SceneType type, const SceneRecipe& r, Rng& rng) {
   p.parking_w = r.parking_w_m.draw(rng);
   p.curb_h = r.curb_h_m;
   p.sidewalk_w = r.sidewalk_w_m.draw(rng);
+  p.verge_w = r.verge_w_m.draw(rng);
   p.median_barrier = r.median_barrier;
   p.verge_material = r.verge_material;
   p.terrain_material = r.terrain_material;
@@ -43,7 +44,7 @@ TypeParams params_for(SceneType type, const SceneRecipe& r, Rng& rng) {
 CrossSection cross_section(SceneType type, const TypeParams& p, bool mouth_left, bool mouth_right) {
   CrossSection cs;
   const double R = p.road_half, C = p.corridor_half, V = p.verge_w;
-  if (type == SceneType::kUrban || type == SceneType::kResidential) {
+  if (type == SceneType::kUrban || type == SceneType::kResidential || type == SceneType::kTown) {
     const double e = p.curb_h;
     const double er = mouth_right ? -0.02 : e, el = mouth_left ? -0.02 : e;
     const Material side_r = mouth_right ? Material::kAsphalt : Material::kConcrete;

@@ -1,4 +1,4 @@
-// The scene types' recipes: what each puts beside its roads (urban, residential, highway, rural). (WorldBuilder,
+// The scene types' recipes: what each puts beside its roads (urban, residential, highway, rural, town). (WorldBuilder,
 // src/sim/world_builder.h)
 #include <algorithm>
 #include <array>
@@ -11,8 +11,8 @@
 namespace hdmnet::sim::world_detail {
 
 const SceneRecipe& WorldBuilder::recipe(SceneType type) {
-  static const std::array<SceneRecipe, 4> recipes = [] {
-    std::array<SceneRecipe, 4> t;
+  static const std::array<SceneRecipe, 5> recipes = [] {
+    std::array<SceneRecipe, 5> t;
     SceneRecipe& u = t[static_cast<int>(SceneType::kUrban)];
     u.lanes_per_direction = {0.5, 1, 2};
     u.lane_w_m = {3.25, 3.25};
@@ -67,6 +67,25 @@ const SceneRecipe& WorldBuilder::recipe(SceneType type) {
     l.bend_deg = {10, 60}, l.bend_radius_m = {60, 300};
     l.cars_per_lane_km = 2, l.car_speed_mps = {9, 22}, l.pedestrians_per_km = 1;
     l.populate = &WorldBuilder::rural;
+
+    // A residential street of the older towns (KITTI's Karlsruhe): one lane each way between cars parked along
+    // both curbs, a narrow sidewalk, and a garden strip before the apartment rows. Chosen to match real KITTI
+    // scans' statistics (docs/design/realism.md): the walls at 6-12 m beside the road that hold most of the
+    // points above the ground.
+    SceneRecipe& w = t[static_cast<int>(SceneType::kTown)];
+    w.lanes_per_direction = {1, 1, 1};
+    w.lane_w_m = {3.0, 3.3};
+    w.parking_w_m = {0.75, 2.0, 0.0};
+    w.curb_h_m = 0.12;
+    w.sidewalk_w_m = {1.5, 2.5};
+    w.verge_w_m = {0.3, 1.2};
+    w.verge_material = w.terrain_material = Material::kGrass;
+    w.elevation_amp_m = 1.0, w.elevation_wavelength_m = 600, w.hills_amp_m = 0.4, w.roughness = 0.03;
+    w.speed_limit_mps = 10.0, w.stop_probability = 0.1;
+    w.straight_m = {60, 200}, w.corner_p = 0.5, w.corner_radius_m = {14, 22};
+    w.bend_deg = {10, 30}, w.bend_radius_m = {60, 150};
+    w.cars_per_lane_km = 4, w.car_speed_mps = {4, 10}, w.pedestrians_per_km = 20;
+    w.populate = &WorldBuilder::town;
     return t;
   }();
   return recipes.at(static_cast<std::size_t>(type));
@@ -170,6 +189,85 @@ void WorldBuilder::residential() {
   }
   fill_houses(90.0, front + 22.0, o_.content_radius_m - 10.0);
   scatter_vegetation(40.0, 20.0, front + 14.0, 90.0, 0.25, false);
+}
+
+void WorldBuilder::town() {
+  const double front = p_.corridor_half + p_.verge_w;
+  for (int side : {-1, 1}) {
+    double s = s_lo_;
+    while (s < s_hi_) {
+      const double W = rng_.uniform(14.0, 32.0), u = rng_.uniform01();
+      if (u < 0.85) {
+        // An apartment row of 3-5 floors behind a front garden, fenced or hedged along the sidewalk.
+        const double setback = rng_.uniform(1.0, 3.5);
+        objects::BuildingSpec b = objects::random_building(rng_, W - rng_.uniform(0.0, 0.5), 16.0);
+        b.height_m = (3 + static_cast<int>(rng_.uniform_index(3))) * b.floor_height_m + rng_.uniform(0.5, 2.5);
+        b.storefront = rng_.uniform01() < 0.1;
+        b.setback_m = 0.0;
+        const Transform T = roadside_frame(*route_, s + W / 2, side, front + setback, -W / 2);
+        if (try_footprint(T, 0.0, b.width_m, -b.depth_m, 0.0)) {
+          place(objects::building(b), T, 0.0, b.width_m, -b.depth_m, 0.0);
+          ++stats_.buildings;
+          front_garden(T, b.width_m, setback);
+        }
+      } else if (u < 0.95) {
+        // A gateway to the courtyard behind: a few cars and a tree.
+        const int cars = static_cast<int>(rng_.uniform_index(3));
+        for (int c = 0; c < cars; ++c) {
+          Transform T = roadside_frame(*route_, s + 2.5 + c * 3.0, side, front + rng_.uniform(4.0, 10.0));
+          T.linear() = T.linear() * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+          if (try_footprint(T, -2.5, 2.5, -1.0, 1.0)) {
+            place(objects::car(rng_), T, 0, 0, 0, 0, 0.0);
+            ++stats_.parked_cars;
+          }
+        }
+        const auto T = roadside_frame(*route_, s + W / 2, side, front + rng_.uniform(3.0, 12.0));
+        if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+      } else {
+        // A small green.
+        for (int k = 0; k < 3; ++k) {
+          const auto T = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(2.0, 15.0));
+          if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+          const auto Tb = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(0.5, 5.0));
+          if (place_small(objects::bush(rng_), Tb, 0.6)) ++stats_.bushes;
+        }
+      }
+      s += W + (rng_.uniform01() < 0.7 ? rng_.uniform(0.0, 1.0) : rng_.uniform(3.0, 8.0));
+    }
+  }
+  street_furniture(rng_.uniform(25.0, 35.0), rng_.uniform(12.0, 20.0), p_.road_half + 0.5, 5.0);
+  parked_cars(0.6);
+  fill_buildings(100.0, front + 22.0, o_.content_radius_m - 10.0, 1.0);
+  scatter_vegetation(30.0, 30.0, front + 8.0, 80.0, 0.15, false);
+}
+
+void WorldBuilder::front_garden(const Transform& T, double W, double setback) {
+  // The boundary along the sidewalk: a hedge, a fence or open, with a gate of 1.2-2 m.
+  const double u = rng_.uniform01(), yf = setback - 0.4;
+  const double gate = rng_.uniform(0.5, W - 2.5), gate_w = rng_.uniform(1.2, 2.0);
+  auto boundary = [&](double x0, double x1) {
+    if (x1 - x0 < 1.0) return;
+    const Transform Tf = T * Eigen::Translation3d(x0, yf, 0.0);
+    if (u < 0.5) {
+      place(objects::hedge(rng_, x1 - x0, rng_.uniform(0.8, 1.8)), Tf, 0, x1 - x0, 0, 0, 0.05);
+      ++stats_.bushes;
+    } else if (u < 0.8) {
+      place(objects::fence(rng_, x1 - x0, rng_.uniform(0.8, 1.5), 2.0, rng_.uniform01() < 0.5), Tf, 0, x1 - x0, 0, 0,
+            0.05);
+    }
+  };
+  boundary(0.0, gate);
+  boundary(gate + gate_w, W);
+  const int n_bushes = static_cast<int>(rng_.uniform_index(4));
+  for (int k = 0; k < n_bushes; ++k) {
+    const Transform Tb =
+        T * Eigen::Translation3d(rng_.uniform(0.5, W - 0.5), rng_.uniform(0.6, std::max(0.7, yf - 0.5)), 0.0);
+    if (place_small(objects::bush(rng_, rng_.uniform(0.5, 1.1)), Tb, 0.4)) ++stats_.bushes;
+  }
+  if (setback > 2.5 && rng_.uniform01() < 0.4) {
+    const Transform Tt = T * Eigen::Translation3d(rng_.uniform(1.0, W - 1.0), setback * 0.5, 0.0);
+    if (place_small(objects::tree(rng_, false, rng_.uniform(0.6, 1.0)), Tt, 0.6)) ++stats_.trees;
+  }
 }
 
 void WorldBuilder::lot_details(const Transform& T, double W, double setback, double xh, double Wh, double Dh) {

@@ -472,5 +472,5 @@ TEST_P(ScanPointCount, A64BeamScanHasAbout120kPoints) {
 
 INSTANTIATE_TEST_SUITE_P(SceneTypes, ScanPointCount,
                          ::testing::Values(SceneType::kUrban, SceneType::kResidential, SceneType::kHighway,
-                                           SceneType::kRural),
+                                           SceneType::kRural, SceneType::kTown),
                          [](const auto& info) { return std::string(scene_type_name(info.param)); });

@@ -147,7 +147,8 @@ TEST(Simulate, EverySceneTypeBuildsTheSameWorldAsWhenThisTestWasWritten) {
   const std::map<std::string, uint64_t> expected = {{"urban", 9886850634032213664ull},
                                                     {"residential", 8705272047603743911ull},
                                                     {"highway", 3593507493471349595ull},
-                                                    {"rural", 1908440944229018326ull}};
+                                                    {"rural", 1908440944229018326ull},
+                                                    {"town", 9035686964631356351ull}};
   for (const auto& [scene, hash] : expected) {
     WorldOptions o;
     o.type = parse_scene_type(scene);

@@ -25,7 +25,7 @@ struct SimulateOptions {
   int frames = 200;  ///< KITTI layout: scans per sequence (10 Hz); nuScenes: keyframes (samples) per scene
   uint64_t seed = 7;
   std::string sensor = "hdl64e";  ///< a built-in sensor profile (sensor_by_name) or a profile file
-  std::string scene = "mixed";    ///< urban, residential, highway, rural or mixed (one of them per sequence)
+  std::string scene = "mixed";    ///< urban, residential, highway, rural, town or mixed (one per sequence)
   int threads = 1;                ///< worker threads (0: all cores); the output does not depend on it
   DatasetLayout layout = DatasetLayout::kKitti;
   bool overwrite = false;  ///< replace the sequences / tables this run writes when DIR holds a dataset

@@ -16,6 +16,7 @@ enum class SceneType : uint8_t {
   kResidential,  ///< detached houses, front yards, fences and hedges, driveways, parked cars
   kHighway,      ///< multi-lane carriageways, median barrier, guard rails, sound walls, gantries, fast traffic
   kRural,        ///< narrow road over sloped terrain, vegetation, fields with fences, utility poles, farms
+  kTown,         ///< a narrow street of apartment rows behind small front gardens, hedges, street trees, parked cars
 };
 const char* scene_type_name(SceneType type);
 /// "urban", "residential", "highway" or "rural"; throws hdmnet::Error otherwise ("mixed" is the caller's choice
