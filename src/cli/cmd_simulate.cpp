@@ -35,6 +35,7 @@ struct SimArgs {
   std::string compare_real, real_sequences = "00", bev_png;
   bool compare_only = false;
   int compare_frames = 11;
+  double compare_min_range_m = 0.0;
 };
 
 // Up to `n` scans of a KITTI-layout dataset, spread evenly over its sequences' frames.
@@ -56,6 +57,7 @@ int compare(const SimArgs& a) {
   sim::RealismOptions ro;
   ro.num_beams = sensor.num_beams();
   ro.ground_z_max_m = -(sensor.T_ego_sensor.translation().z() - 0.33);
+  ro.min_range_m = a.compare_min_range_m;
   auto stats_of = [&](const std::vector<std::string>& paths) {
     std::vector<sim::ScanStats> v;
     for (const auto& p : paths)
@@ -108,6 +110,10 @@ void add_compare_options(CLI::App* sub, SimArgs& a) {
                   "dataset at this root");
   sub->add_option("--real-sequences", a.real_sequences, "Sequences of the real dataset to compare with")
       ->capture_default_str();
+  sub->add_option("--compare-min-range", a.compare_min_range_m,
+                  "Leave out points closer than this (metres) on both sides: files with a point for every ray")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--compare-frames", a.compare_frames, "Scans of each side to compare")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);

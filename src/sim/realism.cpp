@@ -91,9 +91,10 @@ std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std
   const std::vector<std::size_t> starts = ring_starts(cloud);
   const std::size_t S = starts.size() - 1;
   const bool table = static_cast<int>(elevations_deg.size()) == num_beams;
-  if (static_cast<int>(S) > num_beams && table) {
-    // Not stored ring by ring (e.g. a nuScenes sweep written as x y z intensity): each point to the beam of the
-    // nearest table elevation, which the beams' spacing (>= 1/3 deg) leaves unambiguous beyond a few metres.
+  if (table && (static_cast<int>(S) > num_beams || 2 * static_cast<int>(S) < num_beams)) {
+    // Not stored ring by ring: in random order (more segments than beams) or column by column, as nuScenes sweeps
+    // are (one or two segments: the azimuth wraps once a sweep). Each point to the beam of the nearest table
+    // elevation, which the beams' spacing (>= 1/3 deg) leaves unambiguous beyond a few metres.
     for (std::size_t i = 0; i < cloud.size(); ++i) {
       const double e = elevation_deg(cloud.xyz[i]);
       const auto nearest = std::min_element(elevations_deg.begin(), elevations_deg.end(),
@@ -172,9 +173,13 @@ SurfaceNoise surface_noise(const PointCloud& cloud, const std::vector<int>& beam
 
 }  // namespace
 
-ScanStats compute_scan_stats(const PointCloud& cloud, const std::vector<double>& elevations_deg,
+ScanStats compute_scan_stats(const PointCloud& full_cloud, const std::vector<double>& elevations_deg,
                              const RealismOptions& o) {
   if (o.range_edges_m.size() < 2) throw Error("compute_scan_stats: need at least two range bin edges");
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < full_cloud.size(); ++i)
+    if (full_cloud.xyz[i].cast<double>().norm() >= o.min_range_m) kept.push_back(i);
+  const PointCloud cloud = kept.size() == full_cloud.size() ? full_cloud : full_cloud.select(kept);
   ScanStats s;
   s.points = cloud.size();
   s.range_share.assign(o.range_edges_m.size() - 1, 0.0);

@@ -44,7 +44,7 @@ TEST(Sensor, Hdl32eSpansItsFieldEvenly) {
 
 TEST(Sensor, TheBuiltInProfilesAreTheModelsTheyReplaced) {
   // The two sensors written into code before they became profiles, rebuilt here from their formulas: every number
-  // must come back bit for bit (their simulated scans stay the same for a seed).
+  // must come back bit for bit (their simulated scans stay the same for a seed), except the HDL-32E car's roof.
   const SensorModel k = sensor_by_name("hdl64e");
   ASSERT_EQ(k.num_beams(), 64);
   for (int i = 0; i < 32; ++i) {
@@ -70,7 +70,8 @@ TEST(Sensor, TheBuiltInProfilesAreTheModelsTheyReplaced) {
   EXPECT_EQ(n.T_ego_sensor.translation(), Eigen::Vector3d(0.943713, 0.0, 1.84023));
   EXPECT_EQ(n.azimuth_columns, 1085);
   EXPECT_EQ(n.rotation_hz, 20.0);
-  EXPECT_EQ(n.ego_body[1].max_m, Eigen::Vector3d(2.05, 0.75, 1.56));
+  // Its roof is no longer the one it replaced: measured since on the real sweeps (sensors/hdl32e.json).
+  EXPECT_EQ(n.ego_body[0].max_m, Eigen::Vector3d(3.25, 0.88, 0.95));
 }
 
 TEST(Sensor, EveryBuiltInProfileHasItsDatasheetsBeamsAndNamesItsSource) {
@@ -231,6 +232,20 @@ TEST(Scan, BeamsOfAScanNotStoredRingByRingComeFromTheElevationTable) {
   for (std::size_t k = 0; k < order.size(); ++k) same += rec[k] == r.cloud.ring[order[k]];
   EXPECT_GT(static_cast<double>(same) / static_cast<double>(rec.size()), 0.99);
   EXPECT_THROW(recover_beams(shuffled, 32, {}), Error);  // nothing to match against
+  // Column by column, as nuScenes stores its sweeps: the azimuth wraps once, so there are one or two segments.
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const auto az = [&](std::size_t i) {
+      const double v = std::atan2(r.cloud.xyz[i].y(), r.cloud.xyz[i].x());
+      return v < 0 ? v + 2.0 * M_PI : v;
+    };
+    return az(a) < az(b);
+  });
+  PointCloud by_column;
+  for (std::size_t i : order) by_column.xyz.push_back(r.cloud.xyz[i]);
+  const auto rec_col = recover_beams(by_column, 32, s.elevations_deg);
+  same = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) same += rec_col[k] == r.cloud.ring[order[k]];
+  EXPECT_GT(static_cast<double>(same) / static_cast<double>(rec_col.size()), 0.99);
 }
 
 TEST(Scan, OnlySurfacesReturnNoSkyNoFartherThanMaxRange) {
@@ -413,6 +428,30 @@ TEST(Realism, SurfaceNoiseSeparatesNoiseAlongARingFromOffsetsBetweenRings) {
   EXPECT_LT(flat.wall.ring_offset_m, 0.005);
 }
 
+TEST(Realism, PointsWithinTheMinimumRangeAreLeftOut) {
+  // 300 points at the origin (rays without a return, as nuScenes files hold them) and 700 on a ring at 12 m:
+  // counted by hand, the origin's points are 30% of the scan and all of its 0-5 m bin until they are left out.
+  PointCloud c;
+  for (int i = 0; i < 300; ++i) c.xyz.emplace_back(0.0f, 0.0f, 0.0f);
+  for (int i = 0; i < 700; ++i) {
+    const double a = 2.0 * M_PI * i / 700.0;
+    c.xyz.emplace_back(static_cast<float>(12.0 * std::cos(a)), static_cast<float>(12.0 * std::sin(a)), 0.0f);
+  }
+  RealismOptions o;
+  o.num_beams = 1;
+  const std::vector<double> elevations = {0.0};
+  const ScanStats all = compute_scan_stats(c, elevations, o);
+  EXPECT_EQ(all.points, 1000u);
+  EXPECT_NEAR(all.range_share[0], 0.3, 1e-12);
+  EXPECT_NEAR(all.range_share[2], 0.7, 1e-12);
+  o.min_range_m = 1.0;
+  const ScanStats far = compute_scan_stats(c, elevations, o);
+  EXPECT_EQ(far.points, 700u);
+  EXPECT_NEAR(far.range_share[0], 0.0, 1e-12);
+  EXPECT_NEAR(far.range_share[2], 1.0, 1e-12);
+  EXPECT_NEAR(far.min_range_m, 12.0, 1e-5);
+}
+
 TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
   const double t_ref = 2.0;
   const World w = sim::test::corridor_world(0.0, t_ref);
@@ -432,6 +471,27 @@ TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
   EXPECT_GT(lowest, 0.5);
   EXPECT_LT(lowest, 0.75);
   EXPECT_EQ(per_beam[40], s.azimuth_columns);
+}
+
+TEST(Scan, TheNuScenesCarHidesTheLowestBeamsAheadAndBehindOnly) {
+  // The HDL-32E 0.35 m over a roof 1 m wide, 0.89 m over a body 1.76 m wide and 4.1 m long: by hand, the lowest
+  // beam (-30.67 deg) has dropped 0.30 m where it passes the roof's edge to the side and 0.52 m at the body's, so
+  // it clears both sideways, while ahead and behind it meets the body (its top 1.5 m from the sensor in every
+  // direction). The -12 deg beam clears the roof (1.65 m out) and the body (4.2 m) in every direction. The real
+  // sweeps: 21% of the lowest ring returns beyond 3 m, all of the -12 deg ring (docs/design/realism.md).
+  const double t_ref = 2.0;
+  const World w = sim::test::corridor_world(0.0, t_ref);
+  RayCaster rc(w.static_mesh);
+  const SensorModel s = hdl32e_nuscenes();
+  ScanEffects fx = sim::test::exact_effects();
+  fx.self_occlusion = true;
+  const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 2);
+  std::vector<int> per_beam(32, 0);
+  for (std::size_t i = 0; i < r.cloud.size(); ++i) ++per_beam[r.cloud.ring[i]];
+  const double lowest = static_cast<double>(per_beam[31]) / s.azimuth_columns;
+  EXPECT_GT(lowest, 0.15);
+  EXPECT_LT(lowest, 0.5);
+  EXPECT_EQ(per_beam[17], s.azimuth_columns);
 }
 
 TEST(Scan, MovingCarsAppearOnlyWithAgents) {

@@ -14,6 +14,9 @@ struct RealismOptions {
   /// Ground: points below this height in the sensor frame (KITTI's sensor is 1.73 m above the road, so
   /// -1.4 m keeps a 0.33 m band over a flat road; the same rule for both sides of the comparison).
   double ground_z_max_m = -1.4;
+  /// Points closer than this are left out first: files that hold a point for every ray (nuScenes' LIDAR_TOP puts
+  /// the rays without a return near the origin, and returns from the car's roof within 3 m).
+  double min_range_m = 0.0;
   std::vector<double> range_edges_m = {0, 5, 10, 15, 20, 30, 40, 50, 60, 80, 120};
   double voxel_size_m = 0.3;
   /// Surface patches for the noise statistics: every `patch_stride`-th point is a patch centre, the patch is its
@@ -26,7 +29,8 @@ struct RealismOptions {
 /// runs counter-clockwise from azimuth 0, so the azimuth (in [0, 2 pi)) drops by more than pi where a ring
 /// starts. When fewer than `num_beams` such segments show (rings without any return), the segments are matched,
 /// in order, to increasing beams by their median elevation against `elevations_deg`; when there are more segments
-/// than beams (a file not stored ring by ring), each point goes to the beam of the nearest elevation. Uses
+/// than beams or fewer than half as many (a file not stored ring by ring: in random order, or column by column as
+/// nuScenes sweeps are), each point goes to the beam of the nearest elevation. Uses
 /// `cloud.ring` when the cloud has it. Throws hdmnet::Error when there is no elevation table to match against.
 std::vector<int> recover_beams(const PointCloud& cloud, int num_beams, const std::vector<double>& elevations_deg);
 
