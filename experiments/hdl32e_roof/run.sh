@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The HDL-32E model trained again on scans with the car's roof measured on the real nuScenes sweeps
+# (experiments/hdl32e_roof/README.md): scripts/train_for_sensor.sh from the shipped HDL-32E model, then both models,
+# the network alone without the flag, on the real nuScenes pairs (reported only).
+# Stages (STAGES, default all): train (HOURS, default 1.0), eval, compare.
+#   experiments/hdl32e_roof/run.sh                  # about 1.7 hours on 2 cores
+source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
+STAGES=${STAGES:-train eval compare}
+RESULTS=${RESULTS:-runs/hdl32e_roof}
+SHIPPED=${SHIPPED:-models/hdmnet_hdl32e.pt}
+stage() { [[ " $STAGES " == *" $1 "* ]]; }
+# A fine-tune of the shipped HDL-32E model at a quarter of the recipe's rate (its data now differs near the car only).
+if stage train; then
+  HOURS=${HOURS:-1.0} INIT=$SHIPPED LR=0.0000625 PORT=29581 scripts/train_for_sensor.sh hdl32e "$RESULTS"
+fi
+nus=$SHARED_DATA/nuscenes_lidar_top
+if stage eval; then
+  need "$nus" SHARED_DATA
+  for who in cand shipped; do
+    m=$RESULTS/hdmnet_hdl32e.pt
+    [ "$who" = shipped ] && m=$SHIPPED
+    "$HDMNET" eval --dataset kitti --root "$nus" --sequences 91 --pairs-dir "$nus/pairs" --methods hdmnet --model "$m" \
+      --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off --threads "${THREADS:-2}" \
+      --no-progress --overwrite --out "$RESULTS/real_nuscenes_raw_$who" > /dev/null
+  done
+fi
+if stage compare; then
+  python3 - "$RESULTS" <<'PY' | tee "$RESULTS/comparison.md"
+import json, sys
+out = sys.argv[1]
+def row(name, folder):
+    m = json.load(open(f"{folder}/summary.json"))["methods"]["hdmnet"]
+    f = m["validity_flag"]  # the flag's declined good estimates count as failures in `recall`
+    unflagged = m["recall"] + (f["declined"] - f["declined_failures"]) / m["pairs"]
+    print(f"| {name} | {m['pairs']} | {unflagged:.1%} | {m['rte_mean_m']:.3f} | {m['rre_mean_deg']:.3f} |")
+print("The network alone, without the flag (each model with its own fine passes).")
+print()
+print("| scans, model | pairs | recall | RTE (m) | RRE (°) |")
+print("|---|---:|---:|---:|---:|")
+row("simulated HDL-32E test split (measured roof), shipped HDL-32E model", f"{out}/eval_init")
+row("simulated HDL-32E test split (measured roof), retrained", f"{out}/eval")
+row("real nuScenes, shipped HDL-32E model", f"{out}/real_nuscenes_raw_shipped")
+row("real nuScenes, retrained", f"{out}/real_nuscenes_raw_cand")
+PY
+fi
