@@ -23,6 +23,15 @@ using namespace hdmnet::model;
 namespace {
 HDMNetOptions tiny() { return hdmnet::model::test::tiny_options(); }
 
+// A registration of the checkpoint at `path` (empty: random weights) on the CPU with sampling seed `seed`.
+HDMNetRegistrationOptions on_cpu(const std::string& path, uint64_t seed) {
+  HDMNetRegistrationOptions o;
+  o.model_path = path;
+  o.device = "cpu";
+  o.seed = seed;
+  return o;
+}
+
 // Walls and a floor far from the origin (x around 1000 m): a coordinate change inside (centring, scaling) that
 // were not undone would move the keypoints away from the cloud.
 PointCloud scene(uint64_t seed) {
@@ -49,7 +58,7 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
   const PointCloud target = transformed(scene(2), T);
 
-  HDMNetRegistration reg({dir.file("tiny.pt"), "cpu", 4});
+  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
   const RegistrationDetails d = reg.register_scans_detailed(source, target);
   const RegistrationResult r = hdmnet::register_scans(reg, source, target);
   EXPECT_TRUE(d.result.T_target_source.isApprox(r.T_target_source, 1e-9));
@@ -117,13 +126,13 @@ TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {
   torch::manual_seed(77);
   const auto expected = torch::rand({8});
   torch::manual_seed(77);
-  HDMNetRegistration random_weights({"", "cpu", 3});  // initialised under its own seed
+  HDMNetRegistration random_weights(on_cpu("", 3));  // initialised under its own seed
   EXPECT_FALSE(random_weights.trained());
   EXPECT_NE(random_weights.describe().find("RANDOM WEIGHTS"), std::string::npos);
   EXPECT_TRUE(torch::equal(torch::rand({8}), expected));
   // Two models from the same seed have the same weights: the seed, not the caller's stream, decides them.
   const PointCloud source = scene(1), target = scene(2);
-  HDMNetRegistration again({"", "cpu", 3});
+  HDMNetRegistration again(on_cpu("", 3));
   EXPECT_TRUE(hdmnet::register_scans(random_weights, source, target)
                   .T_target_source.isApprox(hdmnet::register_scans(again, source, target).T_target_source, 1e-12));
 }
@@ -131,7 +140,7 @@ TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {
 TEST(Runtime, RegistrationLeavesLibTorchsThreadCountAlone) {
   // LibTorch's count is process-wide: a registration runs on it and never changes it.
   const int before = hdmnet::model::runtime_threads();
-  HDMNetRegistration random_weights({"", "cpu", 3});
+  HDMNetRegistration random_weights(on_cpu("", 3));
   (void)hdmnet::register_scans(random_weights, scene(1), scene(2));
   EXPECT_EQ(hdmnet::model::runtime_threads(), before);
 }
@@ -188,7 +197,7 @@ TEST(HDMNetRegistration, ItsVariantNamesTheCheckpointsArchitecture) {
   const auto variant_of = [&](const HDMNetOptions& o) {
     HDMNet net(o);
     save_checkpoint(dir.file("v.pt"), net, {{"trained", true}});
-    return HDMNetRegistration({dir.file("v.pt"), "cpu", 4}).variant();
+    return HDMNetRegistration(on_cpu(dir.file("v.pt"), 4)).variant();
   };
   EXPECT_EQ(variant_of(tiny()), "");  // HDMNet itself
   HDMNetOptions o = tiny();
@@ -211,7 +220,7 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   HDMNet net(tiny());
   save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
   const PointCloud source = scene(1), target = scene(2);
-  HDMNetRegistration plain({dir.file("tiny.pt"), "cpu", 4});
+  HDMNetRegistration plain(on_cpu(dir.file("tiny.pt"), 4));
   const RegistrationResult r = hdmnet::register_scans(plain, source, target);
   ASSERT_TRUE(r.valid) << r.message;  // no threshold stored: nothing declined
   EXPECT_EQ(plain.min_confidence(), 0.0);
@@ -219,7 +228,7 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   const double t = r.confidence * 2 + 1e-6;
   write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("calibrated.pt"), kValidityMetadataKey,
                                  "{\"min_confidence\": " + std::to_string(t) + ", \"description\": \"by hand\"}");
-  HDMNetRegistration calibrated({dir.file("calibrated.pt"), "cpu", 4});
+  HDMNetRegistration calibrated(on_cpu(dir.file("calibrated.pt"), 4));
   EXPECT_DOUBLE_EQ(calibrated.min_confidence(), std::stod(std::to_string(t)));
   const RegistrationResult d = hdmnet::register_scans(calibrated, source, target);
   EXPECT_FALSE(d.valid);
@@ -228,7 +237,9 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   EXPECT_NE(d.message.find("below the threshold"), std::string::npos) << d.message;
   EXPECT_NE(d.message.find("by hand"), std::string::npos) << d.message;
   // The caller's threshold wins: 0 never declines.
-  HDMNetRegistration off({dir.file("calibrated.pt"), "cpu", 4, 0.0});
+  HDMNetRegistrationOptions never_declines = on_cpu(dir.file("calibrated.pt"), 4);
+  never_declines.min_confidence = 0.0;
+  HDMNetRegistration off(never_declines);
   EXPECT_TRUE(hdmnet::register_scans(off, source, target).valid);
   EXPECT_THROW(write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("x.pt"), "validity", "{oops"), Error);
 }
@@ -255,14 +266,14 @@ TEST(HDMNetRegistration, ScansOfAnotherSensorThanTheModelsAreSaidToBe) {
   const PointCloud beams64 = rings(64, 2.0, 0.42), beams32 = rings(32, 10.67, 1.33), beams16 = rings(16, 15, 2.0);
   // No sensor record: a checkpoint trained before the trainer wrote one saw HDL-64E scans (0.5 deg).
   save_checkpoint(dir.file("old.pt"), net, {{"trained", true}});
-  const HDMNetRegistration old({dir.file("old.pt")});
+  const HDMNetRegistration old(on_cpu(dir.file("old.pt"), 0));
   EXPECT_EQ(old.sensor_name(), "hdl64e");
   EXPECT_EQ(old.check_scan(beams64), "");
   EXPECT_NE(old.check_scan(beams32).find("1.33 deg apart"), std::string::npos) << old.check_scan(beams32);
   EXPECT_NE(old.check_scan(beams16).find("(hdl64e) 0.50 deg"), std::string::npos) << old.check_scan(beams16);
   // Trained since the trainer records its sensor, on real scans of a sensor not named: nothing to compare with.
   save_checkpoint(dir.file("real.pt"), net, {{"trained", true}, {"sensor_mounting", "kitti"}});
-  const HDMNetRegistration real({dir.file("real.pt")});
+  const HDMNetRegistration real(on_cpu(dir.file("real.pt"), 0));
   EXPECT_EQ(real.sensor_name(), "");
   EXPECT_EQ(real.check_scan(beams16), "");
   // A 32-beam model: the other way round.
@@ -270,14 +281,14 @@ TEST(HDMNetRegistration, ScansOfAnotherSensorThanTheModelsAreSaidToBe) {
   for (int b = 0; b < 32; ++b) elevations.push_back(10.67 - b * 1.3336);
   save_checkpoint(dir.file("hdl32.pt"), net,
                   {{"trained", true}, {"sensor", {{"name", "hdl32e"}, {"beams", 32}, {"elevations_deg", elevations}}}});
-  HDMNetRegistration hdl32({dir.file("hdl32.pt")});
+  HDMNetRegistration hdl32(on_cpu(dir.file("hdl32.pt"), 0));
   EXPECT_EQ(hdl32.sensor_name(), "hdl32e");
   EXPECT_EQ(hdl32.check_scan(beams32), "");
   EXPECT_NE(hdl32.check_scan(beams64).find("0.42 deg apart"), std::string::npos);
   // register_scans passes it on, whatever the result; random weights and beamless clouds say nothing.
   EXPECT_NE(register_scans(hdl32, beams64, beams64).warning, "");
   EXPECT_EQ(register_scans(hdl32, beams32, beams32).warning, "");
-  EXPECT_EQ(HDMNetRegistration({""}).check_scan(beams32), "");
+  EXPECT_EQ(HDMNetRegistration(on_cpu("", 0)).check_scan(beams32), "");
   EXPECT_EQ(old.check_scan(scene(1)), "");  // 20 m walls seen from far away: too few returns within 80 m
 }
 
@@ -313,7 +324,7 @@ TEST(HDMNetRegistration, TheModelsFinePassesAreTheDefaultAndAGivenNumberWins) {
   write_checkpoint_with_metadata(dir.file("plain.pt"), dir.file("bad.pt"), kFinePassesMetadataKey, "-1");
   const PointCloud source = scene(1), target = scene(2);
   auto registered = [&](const std::string& model, int passes) {
-    HDMNetRegistrationOptions o{dir.file(model), "cpu", 4};
+    HDMNetRegistrationOptions o = on_cpu(dir.file(model), 4);
     o.fine_passes = passes;
     HDMNetRegistration reg(o);
     return std::make_pair(reg.fine_passes(), hdmnet::register_scans(reg, source, target).T_target_source);
