@@ -37,15 +37,8 @@ if stage eval; then
   eval_validation "$EXACT" 4 "$SHIPPED" "$RUN/gate_exact_shipped" "${passes[@]}"
   eval_validation "$CALIBRATED" 8 "$RUN/best.pt" "$RUN/gate_cal_cand" "${passes[@]}"
   eval_validation "$CALIBRATED" 8 "$BASE" "$RUN/gate_cal_base" "${passes[@]}"
-  for set in kitti00_50:pairs kitti00:pairs_refined; do
-    s=${set%%:*} p=${set##*:}
-    for who in cand base; do
-      m=$RUN/best.pt
-      [ "$who" = base ] && m=$BASE
-      "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/$s" --sequences 00 --pairs-dir "$SHARED_DATA/$s/$p" \
-        --model "$m" "${raw[@]}" --out "$RUN/real_${s}_$who" > /dev/null
-    done
-  done
+  eval_real_kitti "$RUN/best.pt" "$RUN/real_%s_cand" "${raw[@]}"
+  eval_real_kitti "$BASE" "$RUN/real_%s_base" "${raw[@]}"
 fi
 if stage compare; then
   {
@@ -65,9 +58,7 @@ if stage compare; then
       for who in base cand; do
         name="step 43200"
         [ "$who" = cand ] && name="calibration error"
-        python3 -c "import json, sys; m = json.load(open(sys.argv[1]))['methods']['hdmnet']
-print('| $s | $name | %.1f%% | %.3f | %.3f |' % (100 * m['recall'], m['rte_mean_m'], m['rre_mean_deg']))" \
-          "$RUN/real_${s}_$who/summary.json"
+        summary_row "$s | $name" "$RUN/real_${s}_$who/summary.json"
       done
     done
   } | tee "$RUN/comparison.md"

@@ -42,20 +42,9 @@ if stage eval; then
     "$HDMNET" eval --overwrite --dataset kitti --root "$DATA" --sequences 19 --gap 10 --min-gap 1 --shard 0/4 \
       --model "$m" "${raw[@]}" --out "$RUN/town_$who" > /dev/null
   done
-  for set in kitti00_50:pairs kitti00:pairs_refined; do
-    s=${set%%:*} p=${set##*:}
-    for who in cand base; do
-      m=$RUN/best.pt
-      [ "$who" = base ] && m=$BASE
-      "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/$s" --sequences 00 --pairs-dir "$SHARED_DATA/$s/$p" \
-        --model "$m" "${raw[@]}" --out "$RUN/real_${s}_$who" > /dev/null
-    done
-  done
+  eval_real_kitti "$RUN/best.pt" "$RUN/real_%s_cand" "${raw[@]}"
+  eval_real_kitti "$BASE" "$RUN/real_%s_base" "${raw[@]}"
 fi
-metrics() {  # metrics NAME SUMMARY: one table row of the network's recall, RTE and RRE
-  python3 -c "import json, sys; m = json.load(open(sys.argv[2]))['methods']['hdmnet']
-print('| %s | %.1f%% | %.3f | %.3f |' % (sys.argv[1], 100 * m['recall'], m['rte_mean_m'], m['rre_mean_deg']))" "$@"
-}
 if stage compare; then
   {
     echo "**Simulated validation** (every 4th pair of 06-07 and 14, every spacing; the release gate's pairs)"
@@ -67,17 +56,17 @@ if stage compare; then
     echo
     echo "| model | recall | RTE (m) | RRE (°) |"
     echo "|---|---:|---:|---:|"
-    metrics hdmnet_kitti.pt "$RUN/town_shipped/summary.json"
-    metrics "step 43200" "$RUN/town_base/summary.json"
-    metrics town "$RUN/town_cand/summary.json"
+    summary_row hdmnet_kitti.pt "$RUN/town_shipped/summary.json"
+    summary_row "step 43200" "$RUN/town_base/summary.json"
+    summary_row town "$RUN/town_cand/summary.json"
     echo
     echo "**Real pairs** (reported only), the network alone, 3 fine passes:"
     echo
     echo "| pairs, model | recall | RTE (m) | RRE (°) |"
     echo "|---|---:|---:|---:|"
     for s in kitti00_50 kitti00; do
-      metrics "$s, step 43200" "$RUN/real_${s}_base/summary.json"
-      metrics "$s, town" "$RUN/real_${s}_cand/summary.json"
+      summary_row "$s, step 43200" "$RUN/real_${s}_base/summary.json"
+      summary_row "$s, town" "$RUN/real_${s}_cand/summary.json"
     done
   } | tee "$RUN/comparison.md"
 fi

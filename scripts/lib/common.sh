@@ -37,6 +37,26 @@ eval_validation() {
     --method-option hdmnet.verify=off --threads "${THREADS:-2}" --out "$dir" "$@" > /dev/null
 }
 
+# eval_real_kitti MODEL DIR_PATTERN [ARGS...]: MODEL on the real KITTI pairs of SHARED_DATA, kitti00_50 (its pairs)
+# and kitti00 (its ICP-refined pairs), each into DIR_PATTERN with %s replaced by the set's name (reported only, never
+# chosen on); ARGS go to `hdmnet eval`.
+eval_real_kitti() {
+  local model=$1 pattern=$2 set s p dir
+  shift 2
+  for set in kitti00_50:pairs kitti00:pairs_refined; do
+    s=${set%%:*} p=${set##*:}
+    printf -v dir "$pattern" "$s"
+    "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/$s" --sequences 00 --pairs-dir "$SHARED_DATA/$s/$p" \
+      --model "$model" "$@" --out "$dir" > /dev/null
+  done
+}
+
+# summary_row LABEL SUMMARY_JSON: a Markdown table row "| LABEL | recall | RTE | RRE |" of the hdmnet method.
+summary_row() {
+  python3 -c "import json, sys; m = json.load(open(sys.argv[2]))['methods']['hdmnet']
+print('| %s | %.1f%% | %.3f | %.3f |' % (sys.argv[1], 100 * m['recall'], m['rte_mean_m'], m['rre_mean_deg']))" "$@"
+}
+
 # eval_sensor_test MODEL DATA AXES NAME OUT_DIR: the network alone and + ICP, afresh, on the simulated test split
 # that scripts/train_for_sensor.sh made for sensor NAME in DATA (sequences 08-10 and the rural 14), in the sensor's
 # axes AXES (kitti or nuscenes), on THREADS threads (default 2).

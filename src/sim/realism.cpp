@@ -176,10 +176,15 @@ SurfaceNoise surface_noise(const PointCloud& cloud, const std::vector<int>& beam
 ScanStats compute_scan_stats(const PointCloud& full_cloud, const std::vector<double>& elevations_deg,
                              const RealismOptions& o) {
   if (o.range_edges_m.size() < 2) throw Error("compute_scan_stats: need at least two range bin edges");
-  std::vector<std::size_t> kept;
-  for (std::size_t i = 0; i < full_cloud.size(); ++i)
-    if (full_cloud.xyz[i].cast<double>().norm() >= o.min_range_m) kept.push_back(i);
-  const PointCloud cloud = kept.size() == full_cloud.size() ? full_cloud : full_cloud.select(kept);
+  // The points from min_range_m on: a copy only when the option is set.
+  PointCloud beyond;
+  if (o.min_range_m > 0.0) {
+    std::vector<std::size_t> kept;
+    for (std::size_t i = 0; i < full_cloud.size(); ++i)
+      if (full_cloud.xyz[i].cast<double>().norm() >= o.min_range_m) kept.push_back(i);
+    beyond = full_cloud.select(kept);
+  }
+  const PointCloud& cloud = o.min_range_m > 0.0 ? beyond : full_cloud;
   ScanStats s;
   s.points = cloud.size();
   s.range_share.assign(o.range_edges_m.size() - 1, 0.0);

@@ -20,6 +20,11 @@ namespace hdmnet::sim::world_detail {
 
 inline uint64_t splitmix(uint64_t x) { return splitmix64(x); }
 
+/// The scene types whose roads have curbs, sidewalks and cross streets.
+inline bool is_street(SceneType type) {
+  return type == SceneType::kUrban || type == SceneType::kResidential || type == SceneType::kTown;
+}
+
 inline double smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);
   return x * x * (3.0 - 2.0 * x);
@@ -259,6 +264,11 @@ class WorldBuilder {
   void tree_lines(double share, double lat_min, double lat_max, double conifer_share);
 
   // --- scene types ---------------------------------------------------------------------------------------------
+  // A lot of width W at arc length s beside a street, from `front` (the verge's outer edge) back: a courtyard or
+  // parking lot with up to max_cars - 1 cars side by side and a tree; or a green of `trees` trees and as many bushes.
+  void courtyard(double s, double W, int side, double front, int max_cars, Span car_lateral, Span tree_lateral);
+  void green(double s, double W, int side, double front, int trees, Span tree_lateral, Span bush_lateral);
+
   void urban();
 
   void residential();

@@ -96,7 +96,7 @@ bool WorldBuilder::in_mouth(double s, int side) const {
 }
 
 void WorldBuilder::add_cross_streets() {
-  if (type_ != SceneType::kUrban && type_ != SceneType::kResidential && type_ != SceneType::kTown) return;
+  if (!is_street(type_)) return;
   const auto& starts = route_->piece_starts();
   TypeParams sp = p_;
   sp.lanes_per_direction = 1;

@@ -44,7 +44,7 @@ TypeParams params_for(SceneType type, const SceneRecipe& r, Rng& rng) {
 CrossSection cross_section(SceneType type, const TypeParams& p, bool mouth_left, bool mouth_right) {
   CrossSection cs;
   const double R = p.road_half, C = p.corridor_half, V = p.verge_w;
-  if (type == SceneType::kUrban || type == SceneType::kResidential || type == SceneType::kTown) {
+  if (is_street(type)) {
     const double e = p.curb_h;
     const double er = mouth_right ? -0.02 : e, el = mouth_left ? -0.02 : e;
     const Material side_r = mouth_right ? Material::kAsphalt : Material::kConcrete;

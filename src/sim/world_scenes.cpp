@@ -118,26 +118,9 @@ void WorldBuilder::urban() {
           }
         }
       } else if (u < 0.94) {
-        // A gap: courtyard or parking lot with a few cars and a tree.
-        const int cars = static_cast<int>(rng_.uniform_index(4));
-        for (int c = 0; c < cars; ++c) {
-          Transform T = roadside_frame(*route_, s + 2.5 + c * 3.0, side, front + rng_.uniform(3.0, 8.0));
-          T.linear() = T.linear() * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-          if (try_footprint(T, -2.5, 2.5, -1.0, 1.0)) {
-            place(objects::car(rng_), T, 0, 0, 0, 0, 0.0);
-            ++stats_.parked_cars;
-          }
-        }
-        const auto T = roadside_frame(*route_, s + W / 2, side, front + rng_.uniform(2.0, 10.0));
-        if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+        courtyard(s, W, side, front, 4, {3.0, 8.0}, {2.0, 10.0});  // or a parking lot
       } else {
-        // A small park.
-        for (int k = 0; k < 4; ++k) {
-          const auto T = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(1.0, 20.0));
-          if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
-          const auto Tb = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(0.5, 6.0));
-          if (place_small(objects::bush(rng_), Tb, 0.6)) ++stats_.bushes;
-        }
+        green(s, W, side, front, 4, {1.0, 20.0}, {0.5, 6.0});  // a small park
       }
       s += W + (rng_.uniform01() < 0.8 ? rng_.uniform(0.0, 0.5) : rng_.uniform(2.0, 8.0));
     }
@@ -191,6 +174,30 @@ void WorldBuilder::residential() {
   scatter_vegetation(40.0, 20.0, front + 14.0, 90.0, 0.25, false);
 }
 
+void WorldBuilder::courtyard(double s, double W, int side, double front, int max_cars, Span car_lateral,
+                             Span tree_lateral) {
+  const int cars = static_cast<int>(rng_.uniform_index(static_cast<uint64_t>(max_cars)));
+  for (int c = 0; c < cars; ++c) {
+    Transform T = roadside_frame(*route_, s + 2.5 + c * 3.0, side, front + car_lateral.draw(rng_));
+    T.linear() = T.linear() * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    if (try_footprint(T, -2.5, 2.5, -1.0, 1.0)) {
+      place(objects::car(rng_), T, 0, 0, 0, 0, 0.0);
+      ++stats_.parked_cars;
+    }
+  }
+  const auto T = roadside_frame(*route_, s + W / 2, side, front + tree_lateral.draw(rng_));
+  if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+}
+
+void WorldBuilder::green(double s, double W, int side, double front, int trees, Span tree_lateral, Span bush_lateral) {
+  for (int k = 0; k < trees; ++k) {
+    const auto T = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + tree_lateral.draw(rng_));
+    if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+    const auto Tb = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + bush_lateral.draw(rng_));
+    if (place_small(objects::bush(rng_), Tb, 0.6)) ++stats_.bushes;
+  }
+}
+
 void WorldBuilder::town() {
   const double front = p_.corridor_half + p_.verge_w;
   for (int side : {-1, 1}) {
@@ -211,26 +218,9 @@ void WorldBuilder::town() {
           front_garden(T, b.width_m, setback);
         }
       } else if (u < 0.95) {
-        // A gateway to the courtyard behind: a few cars and a tree.
-        const int cars = static_cast<int>(rng_.uniform_index(3));
-        for (int c = 0; c < cars; ++c) {
-          Transform T = roadside_frame(*route_, s + 2.5 + c * 3.0, side, front + rng_.uniform(4.0, 10.0));
-          T.linear() = T.linear() * Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-          if (try_footprint(T, -2.5, 2.5, -1.0, 1.0)) {
-            place(objects::car(rng_), T, 0, 0, 0, 0, 0.0);
-            ++stats_.parked_cars;
-          }
-        }
-        const auto T = roadside_frame(*route_, s + W / 2, side, front + rng_.uniform(3.0, 12.0));
-        if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
+        courtyard(s, W, side, front, 3, {4.0, 10.0}, {3.0, 12.0});  // a gateway to the courtyard behind
       } else {
-        // A small green.
-        for (int k = 0; k < 3; ++k) {
-          const auto T = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(2.0, 15.0));
-          if (place_small(objects::tree(rng_, false), T, 0.8)) ++stats_.trees;
-          const auto Tb = roadside_frame(*route_, s + rng_.uniform(0, W), side, front + rng_.uniform(0.5, 5.0));
-          if (place_small(objects::bush(rng_), Tb, 0.6)) ++stats_.bushes;
-        }
+        green(s, W, side, front, 3, {2.0, 15.0}, {0.5, 5.0});
       }
       s += W + (rng_.uniform01() < 0.7 ? rng_.uniform(0.0, 1.0) : rng_.uniform(3.0, 8.0));
     }

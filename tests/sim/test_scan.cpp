@@ -452,14 +452,21 @@ TEST(Realism, PointsWithinTheMinimumRangeAreLeftOut) {
   EXPECT_NEAR(far.min_range_m, 12.0, 1e-5);
 }
 
-TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
+namespace {
+// A sweep of sensor `s` in the corridor world with the ego body hiding what it hides and nothing else.
+ScanResult scan_with_ego_body(const SensorModel& s) {
   const double t_ref = 2.0;
   const World w = sim::test::corridor_world(0.0, t_ref);
   RayCaster rc(w.static_mesh);
-  const SensorModel s = hdl64e_kitti();
   ScanEffects fx = sim::test::exact_effects();
   fx.self_occlusion = true;
-  const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 2);
+  return simulate_scan(w, rc, s, fx, t_ref, 2);
+}
+}  // namespace
+
+TEST(Scan, TheEgoVehicleHidesTheLowestBeamsPartly) {
+  const SensorModel s = hdl64e_kitti();
+  const ScanResult r = scan_with_ego_body(s);
   EXPECT_GT(r.blocked_by_ego, 0u);
   std::vector<int> per_beam(64, 0);
   for (std::size_t i = 0; i < r.cloud.size(); ++i) {
@@ -479,13 +486,8 @@ TEST(Scan, TheNuScenesCarHidesTheLowestBeamsAheadAndBehindOnly) {
   // it clears both sideways, while ahead and behind it meets the body (its top 1.5 m from the sensor in every
   // direction). The -12 deg beam clears the roof (1.65 m out) and the body (4.2 m) in every direction. The real
   // sweeps: 21% of the lowest ring returns beyond 3 m, all of the -12 deg ring (docs/design/realism.md).
-  const double t_ref = 2.0;
-  const World w = sim::test::corridor_world(0.0, t_ref);
-  RayCaster rc(w.static_mesh);
   const SensorModel s = hdl32e_nuscenes();
-  ScanEffects fx = sim::test::exact_effects();
-  fx.self_occlusion = true;
-  const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 2);
+  const ScanResult r = scan_with_ego_body(s);
   std::vector<int> per_beam(32, 0);
   for (std::size_t i = 0; i < r.cloud.size(); ++i) ++per_beam[r.cloud.ring[i]];
   const double lowest = static_cast<double>(per_beam[31]) / s.azimuth_columns;
