@@ -49,7 +49,8 @@ HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tenso
 }
 
 HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput target,
-                                           const std::function<void(const char*)>& finished, int fine_passes) {
+                                           const std::function<void(const char*)>& finished, int fine_passes,
+                                           const FineStart* fine_start) {
   TORCH_CHECK(fine_passes >= 1, "HDMNet: fine_passes must be at least 1, got ", fine_passes);
   auto done = [&](const char* part) {
     if (finished) finished(part);
@@ -61,7 +62,15 @@ HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput t
   out.target = std::move(target);
   out.steps[2] = coarse_->forward(point_set(out.source[2]), point_set(out.target[2]));
   done("coarse");
-  out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), out.steps[2]);
+  RegistrationStep first = out.steps[2];
+  if (fine_start) {
+    TORCH_CHECK(fine_start->R.sizes() == first.R.sizes() && fine_start->t.sizes() == first.t.sizes(),
+                "HDMNet: the fine layers' start should be R ", first.R.sizes(), " and t ", first.t.sizes(), ", got ",
+                fine_start->R.sizes(), " and ", fine_start->t.sizes());
+    first.R = fine_start->R.to(first.R.options());
+    first.t = fine_start->t.to(first.t.options());
+  }
+  out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), first);
   done("fine2");
   out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
   done("fine1");

@@ -164,8 +164,10 @@ struct HDMNetRegistration::Impl {
     return mounted ? (T_network_scan.inverse() * p.cast<double>()).cast<float>() : p;
   }
 
-  /// register_pair's forward pass; fills `details` (keypoints, coarse matches) when given.
-  RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details);
+  /// register_pair's forward pass; fills `details` (keypoints, matches) when given; the fine layers start at
+  /// `fine_start` (scans' axes) when given.
+  RegistrationResult run(const PointCloud& source, const PointCloud& target, RegistrationDetails* details,
+                         const std::optional<Transform>& fine_start = std::nullopt);
   /// The result of batch element b: estimate, confidence, and valid / declined by the threshold.
   RegistrationResult result_of(const HDMNetOutput& out, int64_t b) const;
   void check_size(const PointCloud& cloud, const char* what) const;
@@ -186,6 +188,17 @@ HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options)
     m.info.metadata = {{"trained", false}};
     m.net = HDMNet(m.info.options);
     m.net->to(m.device);
+  }
+  if (options.keypoints != std::array<int, 3>{}) {
+    HDMNetOptions sampled = m.net->options();
+    for (std::size_t l = 0; l < 3; ++l) {
+      if (options.keypoints[l] < 0)
+        throw Error("hdmnet: keypoints must be positive (or 0: the model's), got " +
+                    std::to_string(options.keypoints[l]) + " for layer " + std::to_string(l + 1));
+      if (options.keypoints[l] > 0) sampled.layers[l].num_keypoints = options.keypoints[l];
+    }
+    m.net = with_sampling(m.net, sampled);  // validates the counts (each layer at most its input)
+    m.info.options = sampled;
   }
   m.net->eval();
   if (m.options.fine_passes == 0) {
@@ -307,12 +320,24 @@ RegistrationResult HDMNetRegistration::Impl::result_of(const HDMNetOutput& out, 
 }
 
 RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const PointCloud& target,
-                                                 RegistrationDetails* details) {
+                                                 RegistrationDetails* details,
+                                                 const std::optional<Transform>& fine_start) {
   check_size(source, "source");
   check_size(target, "target");
   const auto t0 = SteadyClock::now();
   torch::InferenceMode guard;
-  const HDMNetOutput out = net->forward(input(source), input(target), nullptr, options.fine_passes);
+  std::optional<FineStart> start;
+  if (fine_start) {
+    // In the network's axes: M T M^-1 (in_scan_axes undone).
+    const Transform T = mounted ? Transform(T_network_scan * *fine_start * T_network_scan.inverse()) : *fine_start;
+    const Eigen::Matrix<float, 3, 3, Eigen::RowMajor> R = T.linear().cast<float>();
+    const Eigen::Vector3f t = T.translation().cast<float>();
+    start = FineStart{torch::from_blob(const_cast<float*>(R.data()), {1, 3, 3}, torch::kFloat).clone().to(device),
+                      torch::from_blob(const_cast<float*>(t.data()), {1, 3}, torch::kFloat).clone().to(device)};
+  }
+  auto [s, t] = net->features(input(source), input(target));
+  const HDMNetOutput out =
+      net->register_pyramids(std::move(s), std::move(t), nullptr, options.fine_passes, start ? &*start : nullptr);
   RegistrationResult r = result_of(out, 0);
   r.timings.method_ms = r.timings.network_ms = ms_since(t0);
   if (details) {
@@ -328,13 +353,17 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
       details->source_keypoints[l] = points(out.source[l].keypoints[0]);
       details->target_keypoints[l] = points(out.target[l].keypoints[0]);
     }
-    const std::vector<Eigen::Vector3f> xs = points(out.steps[2].source[0]);
-    const std::vector<Eigen::Vector3f> ys = points(out.steps[2].correspondence[0]);
-    const auto c = out.steps[2].confidence[0].to(torch::kCPU, torch::kDouble).contiguous();
-    const double* cp = c.data_ptr<double>();
-    details->coarse_matches.resize(xs.size());
-    for (std::size_t i = 0; i < xs.size(); ++i)
-      details->coarse_matches[i] = {xs[i].cast<double>(), ys[i].cast<double>(), cp[i]};
+    auto matches = [&](const RegistrationStep& step) {
+      const std::vector<Eigen::Vector3f> xs = points(step.source[0]);
+      const std::vector<Eigen::Vector3f> ys = points(step.correspondence[0]);
+      const auto c = step.confidence[0].to(torch::kCPU, torch::kDouble).contiguous();
+      const double* cp = c.data_ptr<double>();
+      std::vector<KeypointMatch> m(xs.size());
+      for (std::size_t i = 0; i < xs.size(); ++i) m[i] = {xs[i].cast<double>(), ys[i].cast<double>(), cp[i]};
+      return m;
+    };
+    details->coarse_matches = matches(out.steps[2]);
+    details->fine_matches = {matches(out.steps[0]), matches(out.steps[1])};
   }
   return r;
 }
@@ -372,14 +401,15 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
   return results;
 }
 
-RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target) {
+RegistrationDetails HDMNetRegistration::register_scans_detailed(const PointCloud& source, const PointCloud& target,
+                                                                const std::optional<Transform>& fine_start) {
   const auto t0 = SteadyClock::now();
   RegistrationDetails d;
   geometry::PreparedPair in = prepare_pair(source, target, preprocessing());
   d.source = std::move(in.source);
   d.target = std::move(in.target);
   const double prep_ms = ms_since(t0);
-  d.result = impl_->run(d.source, d.target, &d);
+  d.result = impl_->run(d.source, d.target, &d, fine_start);
   d.result.timings.preprocess_ms = prep_ms;
   d.result.timings.end_to_end_ms = prep_ms + d.result.timings.method_ms;
   return d;

@@ -1,9 +1,12 @@
 // HDMNet in a method registry (include/hdmnet/model/methods.h).
 #include "hdmnet/model/methods.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <limits>
 
+#include "hdmnet/core/error.h"
 #include "hdmnet/io/file_fingerprint.h"
 #include "hdmnet/model/hdmnet_registration.h"
 
@@ -23,6 +26,23 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   const std::string mounting = c.get_string("sensor_mounting", "");
   if (!mounting.empty()) o.T_kitti_sensor = sensor_mounting(mounting);
   o.fine_passes = c.get_int("fine_passes", 0);  // 0: the model's own (hdmnet calibrate --fine-passes)
+  // keypoints=N1/N2/N3: each layer's keypoints at test time (0 or absent: the model's).
+  const std::string keypoints = c.get_string("keypoints", "");
+  if (!keypoints.empty()) {
+    std::vector<std::string> parts(1);
+    for (char ch : keypoints) {
+      if (ch == '/')
+        parts.emplace_back();
+      else
+        parts.back().push_back(ch);
+    }
+    const bool counts = parts.size() == 3 && std::all_of(parts.begin(), parts.end(), [](const std::string& p) {
+                          return !p.empty() && p.size() < 8 && std::all_of(p.begin(), p.end(), ::isdigit);
+                        });
+    if (!counts)
+      throw Error("hdmnet: keypoints should be three counts N1/N2/N3 (0 keeps the model's), got '" + keypoints + "'");
+    for (std::size_t l = 0; l < 3; ++l) o.keypoints[l] = std::stoi(parts[l]);
+  }
   return o;
 }
 

@@ -189,6 +189,75 @@ TEST(VisualizeCli, WritesBothPicturesAndScoresAgainstTheGroundTruth) {
     EXPECT_FALSE(contains(entry.path().filename().string(), ".tmp-")) << entry.path();
 }
 
+namespace {
+// The numbers of each line of a text file.
+std::vector<std::vector<double>> number_lines(const std::string& path) {
+  std::vector<std::vector<double>> lines;
+  std::istringstream in(read_bytes(path));
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream l(line);
+    lines.emplace_back();
+    for (double v; l >> v;) lines.back().push_back(v);
+  }
+  return lines;
+}
+}  // namespace
+
+TEST(VisualizeCli, WritesEveryLayersEstimateAndMatchesAndStartsTheFineLayersAtTheTruthWhenAsked) {
+  TempDir dir;
+  write_room_pair(dir);
+  write_bytes(dir.file("gt.txt"), "1 0 0 -0.6\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  const std::string pair = "visualize " + dir.file("a.bin") + " " + dir.file("b.bin") + " --gt " + dir.file("gt.txt");
+  CliRun r = run(pair + " --fine-passes 1 --out " + dir.file("plain"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "wrote " + dir.file("plain") + "/matches.csv")) << r.output;
+  const auto layers = number_lines(dir.file("plain/layers.txt"));
+  ASSERT_EQ(layers.size(), 3u);
+  for (const auto& l : layers) ASSERT_EQ(l.size(), 12u);
+  // Line 1 is the result the command printed (its 4x4, row by row, 9 decimals).
+  std::istringstream printed(r.output.substr(r.output.find("T_target_source =") + 17));
+  for (int i = 0; i < 12; ++i) {
+    double v = 0;
+    printed >> v;
+    EXPECT_NEAR(layers[0][static_cast<std::size_t>(i)], v, 1e-8) << i;
+  }
+  // matches.csv: a header, then layer 1, 2 and 3 rows, each with a confidence in [0, 1].
+  std::istringstream csv(read_bytes(dir.file("plain/matches.csv")));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "layer,source_x,source_y,source_z,target_x,target_y,target_z,confidence");
+  std::vector<int> per_layer(4, 0);
+  int last = 1;
+  while (std::getline(csv, line)) {
+    std::vector<double> v;
+    std::istringstream cells(line);
+    for (std::string c; std::getline(cells, c, ',');) v.push_back(std::stod(c));
+    ASSERT_EQ(v.size(), 8u) << line;
+    const int layer = static_cast<int>(v[0]);
+    ASSERT_TRUE(layer >= last && layer <= 3) << line;  // in layer order
+    last = layer;
+    ++per_layer[static_cast<std::size_t>(layer)];
+    EXPECT_GE(v[7], 0.0);
+    EXPECT_LE(v[7], 1.0);
+  }
+  EXPECT_GT(per_layer[1], per_layer[2]);
+  EXPECT_GT(per_layer[2], per_layer[3]);
+  EXPECT_GT(per_layer[3], 0);
+
+  // Started at the truth, the fine layers move; the coarse layer (same sampling seed) does not.
+  r = run(pair + " --fine-passes 1 --fine-from-gt --out " + dir.file("truth"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(contains(r.output, "the fine layers start at --gt")) << r.output;
+  const auto from_truth = number_lines(dir.file("truth/layers.txt"));
+  ASSERT_EQ(from_truth.size(), 3u);
+  EXPECT_EQ(from_truth[2], layers[2]);
+  // Without a truth to start from, it refuses.
+  r = run("visualize " + dir.file("a.bin") + " " + dir.file("b.bin") + " --fine-from-gt --out " + dir.file("none"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_TRUE(contains(r.output, "--gt")) << r.output;
+  EXPECT_FALSE(fs::exists(dir.file("none")));
+}
+
 TEST(VisualizeCli, BadGroundTruthOrMissingScansFailBeforeAnythingIsWritten) {
   TempDir dir;
   write_room_pair(dir);

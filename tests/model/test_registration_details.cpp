@@ -9,6 +9,8 @@
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/core/random.h"
+#include "hdmnet/geometry/kabsch.h"
+#include "hdmnet/geometry/metrics.h"
 #include "hdmnet/geometry/preprocess.h"
 #include "hdmnet/model/checkpoint.h"
 #include "hdmnet/model/hdmnet_registration.h"
@@ -120,6 +122,80 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
     for (const auto& q : d.target_keypoints[l]) EXPECT_TRUE(inside(q, d.target)) << q.transpose();
   }
   for (const auto& m : d.coarse_matches) EXPECT_TRUE(inside(m.target.cast<float>(), d.target)) << m.target.transpose();
+}
+
+TEST(HDMNetRegistration, EachFineLayersEstimateIsTheWeightedKabschOfItsMatches) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(23);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+  Transform T = Transform::Identity();
+  T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
+  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
+  const RegistrationDetails d = reg.register_scans_detailed(scene(1), transformed(scene(2), T));
+  const std::size_t sizes[2] = {128, 64};
+  for (std::size_t l = 0; l < 2; ++l) {
+    const std::vector<KeypointMatch>& m = d.fine_matches[l];
+    ASSERT_EQ(m.size(), sizes[l]) << "layer " << l + 1;
+    std::vector<Eigen::Vector3d> xs, ys;
+    std::vector<double> w;
+    for (const KeypointMatch& k : m) {
+      xs.push_back(k.source);
+      ys.push_back(k.target);
+      w.push_back(k.confidence);
+    }
+    // The double-precision Kabsch of this library's geometry (not the network's float one) on the layer's matches,
+    // with the source keypoints where the pyramid put them, gives the layer's cumulative estimate.
+    const geometry::KabschResult k = geometry::weighted_kabsch(xs, ys, w);
+    ASSERT_TRUE(k.valid) << k.reason;
+    const Transform& layer = d.layer_T_target_source[l];
+    EXPECT_LT(geometry::rre_deg(k.T_target_source, layer), 0.01) << "layer " << l + 1;
+    EXPECT_LT(geometry::rte_m(k.T_target_source, layer), 0.05) << "layer " << l + 1;
+    for (std::size_t i = 0; i < m.size(); ++i)
+      EXPECT_TRUE(m[i].source.cast<float>().isApprox(d.source_keypoints[l][i], 1e-6f)) << "layer " << l + 1;
+  }
+}
+
+TEST(HDMNetRegistration, TheFineLayersStartWhereTheyAreTold) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(24);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+  const PointCloud source = scene(1), target = scene(2);
+  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
+  const RegistrationDetails plain = reg.register_scans_detailed(source, target);
+  // A start 4 m along the walls from the truth (the identity; the two scans sample the same walls): the fine layers
+  // search their candidates around the source keypoints moved there, so their estimate keeps the source near where
+  // the start puts it (random weights rotate about the origin, 1 km away: compare where the source's centre goes).
+  Transform start = Transform::Identity();
+  start.translation() = Eigen::Vector3d(4.0, 0.0, 0.0);
+  const RegistrationDetails moved = reg.register_scans_detailed(source, target, start);
+  EXPECT_TRUE(moved.layer_T_target_source[2].isApprox(plain.layer_T_target_source[2], 1e-9));  // the coarse layer
+  EXPECT_TRUE(moved.result.T_target_source.isApprox(moved.layer_T_target_source[0], 1e-9));
+  const Eigen::Vector3d centre(1000, 200, 1.25);
+  const Transform& result = moved.result.T_target_source;
+  EXPECT_LT((result * centre - start * centre).norm(), 1.5);
+  EXPECT_GT((result * centre - plain.result.T_target_source * centre).norm(), 2.5);
+  // The same through the network by hand: layer 2 started at the start's R, t.
+  HDMNet back = load_checkpoint(dir.file("tiny.pt"), torch::kCPU);
+  back->eval();
+  torch::InferenceMode guard;
+  geometry::PreprocessOptions p = reg.preprocessing();
+  const PointCloud src_in = preprocess(source, p);
+  p.seed += 1;
+  const PointCloud tgt_in = preprocess(target, p);
+  using hdmnet::model::test::cloud_batch;
+  auto [s, t] = back->features(cloud_batch(src_in), cloud_batch(tgt_in));
+  const Eigen::Matrix<float, 3, 3, Eigen::RowMajor> R = start.linear().cast<float>();
+  const Eigen::Vector3f tr = start.translation().cast<float>();
+  const FineStart fs{torch::from_blob(const_cast<float*>(R.data()), {1, 3, 3}, torch::kFloat).clone(),
+                     torch::from_blob(const_cast<float*>(tr.data()), {1, 3}, torch::kFloat).clone()};
+  const HDMNetOutput out = back->register_pyramids(s, t, nullptr, 1, &fs);
+  for (int a = 0; a < 3; ++a)
+    EXPECT_NEAR(moved.result.T_target_source.translation()[a], out.t()[0][a].item<float>(), 1e-3);
+  // A start of the wrong shape is refused with the shapes named.
+  const FineStart wrong{torch::eye(3).unsqueeze(0), torch::zeros({2, 3})};
+  EXPECT_THROW(back->register_pyramids(s, t, nullptr, 1, &wrong), c10::Error);
 }
 
 TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {
@@ -313,6 +389,32 @@ TEST(HDMNetRegistration, TheModelsSensorMountingIsTheDefaultAndItsShippedFileIsN
   EXPECT_EQ(shipped_model_name("hdl64e"), "hdmnet_kitti.pt");
   EXPECT_EQ(shipped_model_name("nuscenes"), "hdmnet_hdl32e.pt");
   EXPECT_EQ(shipped_model_name("vlp16"), "hdmnet_vlp16.pt");
+}
+
+TEST(HDMNetRegistration, KeypointsGivenAtTestTimeReplaceTheModelsPerLayer) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(25);
+  HDMNet net(tiny());  // 128 / 64 / 32 keypoints
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
+  HDMNetRegistrationOptions o = on_cpu(dir.file("tiny.pt"), 4);
+  o.keypoints = {256, 0, 16};  // 0 keeps the model's
+  HDMNetRegistration reg(o);
+  const RegistrationDetails d = reg.register_scans_detailed(scene(1), scene(2));
+  EXPECT_EQ(d.source_keypoints[0].size(), 256u);
+  EXPECT_EQ(d.source_keypoints[1].size(), 64u);
+  EXPECT_EQ(d.source_keypoints[2].size(), 16u);
+  EXPECT_EQ(d.fine_matches[0].size(), 256u);
+  EXPECT_EQ(d.coarse_matches.size(), 16u);
+  o.keypoints = {100000, 0, 0};  // more than the layer's 512 input points
+  EXPECT_THROW(HDMNetRegistration{o}, hdmnet::Error);
+  // The method registry's N1/N2/N3.
+  MethodConfig c;
+  c.settings = {{"model", dir.file("tiny.pt")}, {"keypoints", "256/0/16"}};
+  EXPECT_EQ(registration_options(c).keypoints, (std::array<int, 3>{256, 0, 16}));
+  for (const char* bad : {"256/64", "256/64/32/16", "256//32", "a/64/32", "-1/64/32"}) {
+    c.settings["keypoints"] = bad;
+    EXPECT_THROW(registration_options(c), hdmnet::Error) << bad;
+  }
 }
 
 TEST(HDMNetRegistration, TheModelsFinePassesAreTheDefaultAndAGivenNumberWins) {

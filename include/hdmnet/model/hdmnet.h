@@ -25,6 +25,14 @@ struct HDMNetOutput {
   const torch::Tensor& t() const { return steps[0].t; }
 };
 
+/// Where the fine layers start instead of the coarse estimate: R [B, 3, 3], t [B, 3], in the network's axes. A
+/// diagnostic (`hdmnet visualize --fine-from-gt`): started at the ground truth, the fine layers show where they
+/// settle by themselves, apart from the error of the coarse layer they otherwise start from.
+struct FineStart {
+  torch::Tensor R;
+  torch::Tensor t;
+};
+
 class HDMNetImpl : public torch::nn::Module {
  public:
   explicit HDMNetImpl(const HDMNetOptions& options);
@@ -41,8 +49,11 @@ class HDMNetImpl : public torch::nn::Module {
   PyramidOutput pyramid_features(const torch::Tensor& xyz);
   /// Registration from pyramids already computed (same batch size): forward() after features(). Lets one target's
   /// pyramid serve several source hypotheses (the robust mode).
+  /// `fine_start`, when given, replaces the coarse estimate where layer 2 starts (the coarse layer still runs: its
+  /// confidences make layer 2's mask, and steps[2] keeps its estimate).
   HDMNetOutput register_pyramids(PyramidOutput source, PyramidOutput target,
-                                 const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1);
+                                 const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1,
+                                 const FineStart* fine_start = nullptr);
 
   const HDMNetOptions& options() const { return options_; }
   FeaturePyramid& pyramid() { return pyramid_; }

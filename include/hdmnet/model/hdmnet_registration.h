@@ -3,6 +3,7 @@
 // a program that registers scans compiles without them.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
@@ -38,6 +39,9 @@ struct HDMNetRegistrationOptions {
   /// kFinePassesMetadataKey, chosen on its simulated validation pairs and stored by `hdmnet calibrate
   /// --fine-passes`), 1 for a model without one.
   int fine_passes = 0;
+  /// Keypoints of layers 1, 2, 3 at test time (the weights do not depend on them: HDMNet's with_sampling); 0 keeps
+  /// the model's own count for that layer.
+  std::array<int, 3> keypoints{};
 };
 
 /// A named mounting for HDMNetRegistrationOptions::T_kitti_sensor: "kitti" (identity) or "nuscenes" (LIDAR_TOP: a
@@ -121,8 +125,11 @@ class HDMNetRegistration : public RegistrationMethod {
   std::vector<RegistrationResult> register_sources(const std::vector<PointCloud>& sources, const PointCloud& target,
                                                    std::size_t batch_size = 4);
   /// hdmnet::register_scans (core/registration.h) plus what the network saw and matched (its input, keypoints of layers
-  /// 1-3, the coarse correspondences with their confidences), in the scans' coordinates: for pictures.
-  RegistrationDetails register_scans_detailed(const PointCloud& source, const PointCloud& target);
+  /// 1-3, every layer's correspondences with their confidences), in the scans' coordinates: for pictures.
+  /// `fine_start` (a diagnostic, in the scans' axes): the fine layers start there instead of at the coarse estimate
+  /// (HDMNet's FineStart); started at the ground truth, they show the error they make by themselves.
+  RegistrationDetails register_scans_detailed(const PointCloud& source, const PointCloud& target,
+                                              const std::optional<Transform>& fine_start = std::nullopt);
 
   /// True when the weights come from a trained checkpoint.
   bool trained() const;

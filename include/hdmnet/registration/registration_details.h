@@ -29,6 +29,9 @@ struct RegistrationDetails {
   std::array<std::vector<Eigen::Vector3f>, 3> source_keypoints, target_keypoints;
   /// The coarse (layer-3) correspondences, one per layer-3 source keypoint.
   std::vector<KeypointMatch> coarse_matches;
+  /// The fine layers' correspondences (index 0 = layer 1, 1 = layer 2), one per source keypoint of the layer, of the
+  /// last fine pass: the weighted Kabsch of each layer's matches is its estimate.
+  std::array<std::vector<KeypointMatch>, 2> fine_matches;
   /// Each layer's cumulative estimate (index 0 = layer 1, the final one; 2 = the coarse layer 3).
   std::array<Transform, 3> layer_T_target_source{Transform::Identity(), Transform::Identity(), Transform::Identity()};
 };
