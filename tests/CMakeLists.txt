@@ -104,6 +104,10 @@ add_test(NAME Docs.WordsOfTheProjectOnly
 add_test(NAME Docs.UpdateDocsOnATreeOfItsOwn
          COMMAND ${HDMNET_DOCS_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/docs)
 set_tests_properties(Docs.UpdateDocsOnATreeOfItsOwn PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+# The error analyses of the experiments (scripts/error_axes.py, scripts/match_residuals.py) on errors made by hand.
+add_test(NAME Scripts.ErrorAnalysesFindTheErrorsMadeByHand
+         COMMAND ${HDMNET_DOCS_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/scripts)
+set_tests_properties(Scripts.ErrorAnalysesFindTheErrorsMadeByHand PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 
 # The Debian package (`make deb`): built with CPack, its contents checked, unpacked into a scratch root and used.
 if(HDMNET_BUILD_PYTHON AND NOT HDMNET_TRAIN_ONLY)
