@@ -59,6 +59,7 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   torch::serialize::InputArchive optimizer_state;
   nlohmann::json resumed_selection;  // what the resumed run's best_val_loss measured
   if (s.o.resume) {
+    s.check_resumed_options();
     s.resume_from(last, optimizer_state, resumed_selection);
   } else {
     s.init_weights();

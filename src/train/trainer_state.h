@@ -144,6 +144,9 @@ struct Trainer::State {
   /// best_val_loss measured (trainer_checkpoint.cpp).
   void resume_from(const std::string& last, torch::serialize::InputArchive& optimizer_state,
                    nlohmann::json& resumed_selection);
+  /// On resume: refuses a command whose learning rate, loss or augmentation differ from those the run went on with
+  /// (its last resume's options in train_log.jsonl, else options.json), which would change the run without a word.
+  void check_resumed_options() const;
   /// Weights from --init (the switches given applied, new layers fresh) or fresh, at the sampling asked for.
   void init_weights();
   /// What learns in this stage, and Adam over it (with the resumed run's state).

@@ -341,6 +341,19 @@ TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
   auto same = turned;
   same.sensor_mounting = "";  // as the run was trained: resumes
   EXPECT_NO_THROW({ train::Trainer t(same); });
+  // Nor its learning rate or its loss: a script's default would replace the run's own without a word.
+  for (const std::string key : {"lr", "alpha"}) {
+    auto other = same;
+    (key == "lr" ? other.lr : other.alpha) *= 8;
+    try {
+      train::Trainer t(other);
+      ADD_FAILURE() << key << ": resumed with another value";
+    } catch (const FileError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("the run was trained with `" + key + "`"), std::string::npos) << what;
+      EXPECT_NE(what.find("options.json"), std::string::npos) << what;  // the run's record, named
+    }
+  }
 }
 
 TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {
