@@ -7,8 +7,8 @@ RESULTS_DIR holds one evaluation's pairs.csv (`hdmnet eval`; --method picks one 
 `hdmnet pairs --out PAIRS_DIR` writes it (NN.txt per sequence: source, target, 3x4 T_target_source), for as many
 spacings as the results have. Over the pairs the method registered (RTE < 2 m and RRE < 5 deg, computed here from
 T_target_source) it prints one Markdown table row: the count, the mean RTE and RRE, then per axis of the source scan's frame (x forward, y left, z up) the mean and the RMS of
-the rotation error's rotation vector (log of R_gt^T R, degrees: x roll, y pitch, z yaw) and of the translation error
-(t - t_gt, metres). A mean near the RMS is a bias the pairs share; a mean near 0 is noise. --header prints the
+the rotation error's rotation vector (log of R_gt^T R, degrees: x roll, y pitch, z yaw; in nuScenes' axes, --axes
+nuscenes, x right is pitch and y forward roll) and of the translation error (t - t_gt, metres). A mean near the RMS is a bias the pairs share; a mean near 0 is noise. --header prints the
 table's header first. Pure Python: no numpy.
 """
 import argparse
@@ -56,6 +56,8 @@ def main():
     ap.add_argument("--sequences", default="", help="only these sequences (comma-separated)")
     ap.add_argument("--gap", type=int, default=0, help="only pairs this many frames apart (0: all)")
     ap.add_argument("--method", default="", help="only this method's rows (default: every row)")
+    ap.add_argument("--axes", choices=["kitti", "nuscenes"], default="kitti",
+                    help="the scans' axes, for the header: kitti (x forward, y left) or nuscenes (x right, y forward)")
     ap.add_argument("--header", action="store_true")
     a = ap.parse_args()
     truth = read_truth(a.pairs)
@@ -95,8 +97,9 @@ def main():
         return "%+.3f / %.3f" % (mean, rms)
 
     if a.header:
-        print("| pairs | n | RTE (m) | RRE (°) | roll x (°) | pitch y (°) | yaw z (°) | x forward (m) | y left (m) "
-              "| z up (m) |")
+        names = (["roll x (°)", "pitch y (°)", "x forward (m)", "y left (m)"] if a.axes == "kitti" else
+                 ["pitch x (°)", "roll y (°)", "x right (m)", "y forward (m)"])
+        print("| pairs | n | RTE (m) | RRE (°) | %s | %s | yaw z (°) | %s | %s | z up (m) |" % tuple(names))
         print("|---|---:|---:|---:|---|---|---|---|---|---|")
     norm = lambda v: math.sqrt(sum(x * x for x in v))
     cells = ["%.3f" % (sum(norm(v) for v in tra) / len(tra)), "%.3f" % (sum(norm(v) for v in rot) / len(rot))]

@@ -10,7 +10,7 @@ layer's source keypoints, virtual correspondences and confidences); PAIRS_DIR ho
 residual is r_i = q_i - T_gt x_i (target frame). A keypoint is ground when it lies below z = -1.3 m in the source
 frame (the sensor 1.73 m above the road). Over the pairs whose estimate is within 5 deg, it prints Markdown rows:
 - `residuals`: the confidence-weighted mean vertical residual (m) of the ground keypoints, and of the others ahead of
-  the source sensor (x > 4 m; apart, those the target sensor sees within 1 deg of its top beam, --top-deg, or above)
+  the source sensor (forward > 4 m; apart, those the target sensor sees within 1 deg of its top beam, --top-deg, or above)
   and behind it; the weighted lateral spread of the keypoints about the forward axis,
   sqrt(mean (y^2 + z^2)) (m; the lever a vertical residual turns into roll with);
 - then the weighted Kabsch estimate's rotation error (mean RRE, and mean / RMS of each axis of its rotation vector,
@@ -102,6 +102,8 @@ def main():
     ap.add_argument("--top-deg", type=float, default=2.0,
                     help="the sensor's highest beam (deg; HDL-64E +2): keypoints seen by the target within 1 deg of "
                          "it or above are reported apart")
+    ap.add_argument("--axes", choices=["kitti", "nuscenes"], default="kitti",
+                    help="the scans' axes: kitti (x forward, y left) or nuscenes (x right, y forward)")
     ap.add_argument("--header", action="store_true")
     a = ap.parse_args()
     truth = read_truth(a.pairs)
@@ -126,8 +128,9 @@ def main():
             continue  # a failed registration: its residuals are not this analysis's subject
         true = [apply(G, x) for x in xs]
         ground = [x[2] < -1.3 for x in xs]
+        forward, lateral = (0, 1) if a.axes == "kitti" else (1, 0)
         for x, q, p, w, g in zip(xs, qs, true, ws, ground):
-            group = "ground" if g else ("ahead" if x[0] > 4 else "behind")
+            group = "ground" if g else ("ahead" if x[forward] > 4 else "behind")
             sums[group][0] += w * (q[2] - p[2])
             sums[group][1] += w
             if group == "ahead":
@@ -135,7 +138,7 @@ def main():
                 top = math.degrees(math.atan2(p[2], math.hypot(p[0], p[1]))) > a.top_deg - 1
                 sums["top" if top else "below top"][0] += w * (q[2] - p[2])
                 sums["top" if top else "below top"][1] += w
-            sums["spread"][0] += w * (x[1] ** 2 + x[2] ** 2)
+            sums["spread"][0] += w * (x[lateral] ** 2 + x[2] ** 2)
             sums["spread"][1] += w
         for i, (_, change) in enumerate(VARIANTS):
             ys = [change(q, p, g) for q, p, g in zip(qs, true, ground)]
@@ -145,7 +148,8 @@ def main():
     label = a.label or "layer %d" % a.layer
     n = len(errors[0])
     if a.header:
-        print("| pairs | n | correspondences | RRE (°) | roll x (°) | pitch y (°) | yaw z (°) |")
+        rp = ("roll x (°) | pitch y (°)" if a.axes == "kitti" else "pitch x (°) | roll y (°)")
+        print("| pairs | n | correspondences | RRE (°) | %s | yaw z (°) |" % rp)
         print("|---|---:|---|---:|---|---|---|")
     for (name, _), e in zip(VARIANTS, errors):
         rre = sum(math.sqrt(sum(c * c for c in v)) for v in e) / n
