@@ -28,7 +28,6 @@ if stage train; then
     TRAIN_SEQUENCES=00-05,11-13,15-18 VAL_SEQUENCES=06-07,14,19 experiments/long_run/run.sh
 fi
 # The network alone with 3 fine passes (the shipped model's), no flag, no verification.
-passes=(--method-option hdmnet.fine_passes=3 --no-progress)
 raw=(--methods hdmnet --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off
      --method-option hdmnet.fine_passes=3 --threads "$THREADS" --no-progress --overwrite)
 if stage eval; then
@@ -38,9 +37,7 @@ if stage eval; then
     m=$RUN/best.pt
     [ "$who" = base ] && m=$BASE
     [ "$who" = shipped ] && m=$SHIPPED
-    eval_validation "$DATA" 4 "$m" "$RUN/gate_$who" "${passes[@]}"
-    "$HDMNET" eval --overwrite --dataset kitti --root "$DATA" --sequences 19 --gap 10 --min-gap 1 --shard 0/4 \
-      --model "$m" "${raw[@]}" --out "$RUN/town_$who" > /dev/null
+    eval_gate_and_town "$DATA" "$m" "$RUN/%s_$who"
   done
   eval_real_kitti "$RUN/best.pt" "$RUN/real_%s_cand" "${raw[@]}"
   eval_real_kitti "$BASE" "$RUN/real_%s_base" "${raw[@]}"

@@ -51,6 +51,19 @@ eval_real_kitti() {
   done
 }
 
+# eval_gate_and_town DATA MODEL DIR_PATTERN: MODEL alone (3 fine passes, the shipped model's; no flag, no verification)
+# on the release gate's pairs (eval_validation, every 4th) into DIR_PATTERN with %s replaced by "gate", and on every
+# 4th pair of the town validation drive 19 of DATA at every spacing 1-10 frames, by "town"; on THREADS threads.
+eval_gate_and_town() {
+  local data=$1 model=$2 pattern=$3 gate town
+  printf -v gate "$pattern" gate
+  printf -v town "$pattern" town
+  eval_validation "$data" 4 "$model" "$gate" --method-option hdmnet.fine_passes=3 --no-progress
+  "$HDMNET" eval --overwrite --dataset kitti --root "$data" --sequences 19 --gap 10 --min-gap 1 --shard 0/4 \
+    --model "$model" --methods hdmnet --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
+    --method-option hdmnet.fine_passes=3 --threads "${THREADS:-2}" --no-progress --out "$town" > /dev/null
+}
+
 # summary_row LABEL SUMMARY_JSON: a Markdown table row "| LABEL | recall | RTE | RRE |" of the hdmnet method.
 summary_row() {
   python3 -c "import json, sys; m = json.load(open(sys.argv[2]))['methods']['hdmnet']
