@@ -92,11 +92,11 @@ if stage checks; then
     "$HDMNET" eval "${raw[@]}" --method-option hdmnet.keypoints=$kp --out "$RESULTS/keypoints_${kp//\//_}" > /dev/null
   done
 fi
-for gap in 1 2 3 4 5 6 7 8 9 10; do
+[ -f "$RESULTS/spacings/pairs.csv" ] && for gap in 1 2 3 4 5 6 7 8 9 10; do
   [ -f "$RESULTS/pairs/gap$gap/19.txt" ] ||
     "$HDMNET" pairs --root "$DATA" --sequences 07,19 --gap $gap --out "$RESULTS/pairs/gap$gap" > /dev/null
 done
-{
+[ -f "$RESULTS/spacings/pairs.csv" ] && {
   echo "$MODEL, $PASSES fine pass(es), the network alone: every 4th pair of 07 and 19, by spacing (frames) and, at 10"
   echo "frames, with other keypoint counts (layers 1/2/3) than the 1024/512/256 it was trained with."
   echo
