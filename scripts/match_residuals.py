@@ -25,10 +25,7 @@ import math
 import os
 import sys
 
-
-def matrix_3x4(values):
-    v = [float(x) for x in values]
-    return [v[0:4], v[4:8], v[8:12]]
+from error_axes import read_truth, rotation_vector_deg  # the pair lists and the rotation vector, one way
 
 
 def apply(T, p):
@@ -67,22 +64,9 @@ def horn(xs, ys, ws):
 
 
 def rotation_error_deg(T, G):
-    """The rotation vector of R_gt^T R in degrees (x roll, y pitch, z yaw; small angles)."""
+    """The rotation vector of R_gt^T R in degrees (x roll, y pitch, z yaw), as error_axes.py splits it."""
     E = [[sum(G[k][i] * T[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-    return [math.degrees((E[2][1] - E[1][2]) / 2), math.degrees((E[0][2] - E[2][0]) / 2),
-            math.degrees((E[1][0] - E[0][1]) / 2)]
-
-
-def read_truth(d):
-    truth = {}
-    for name in os.listdir(d):
-        if name.endswith(".txt"):
-            with open(os.path.join(d, name)) as f:
-                for line in f:
-                    p = line.split()
-                    if len(p) >= 14:
-                        truth["%s_%06d-%06d" % (name[:-4], int(p[0]), int(p[1]))] = matrix_3x4(p[2:14])
-    return truth
+    return rotation_vector_deg(E)
 
 
 VARIANTS = [
@@ -106,13 +90,14 @@ def main():
                     help="the scans' axes: kitti (x forward, y left) or nuscenes (x right, y forward)")
     ap.add_argument("--header", action="store_true")
     a = ap.parse_args()
-    truth = read_truth(a.pairs)
+    truth = read_truth([a.pairs])
     sums = {k: [0.0, 0.0] for k in ("ground", "ahead", "behind", "spread", "top", "below top")}
     errors = [[] for _ in VARIANTS]
     for d in a.dirs:
-        key = os.path.basename(os.path.normpath(d))
+        name = os.path.basename(os.path.normpath(d))  # SEQ_SRC-DST, as fine_from_truth names the folders
+        key = name.replace("_", "/", 1)
         if key not in truth:
-            sys.exit("match_residuals.py: no ground truth for %s in %s" % (key, a.pairs))
+            sys.exit("match_residuals.py: no ground truth for %s in %s" % (name, a.pairs))
         G = truth[key]
         xs, qs, ws = [], [], []
         with open(os.path.join(d, "matches.csv")) as f:

@@ -160,6 +160,10 @@ struct HDMNetRegistration::Impl {
   Transform in_scan_axes(const Transform& T) const {
     return mounted ? Transform(T_network_scan.inverse() * T * T_network_scan) : T;
   }
+  /// An estimate in the scans' axes in the network's: M T M^-1 (in_scan_axes undone).
+  Transform in_network_axes(const Transform& T) const {
+    return mounted ? Transform(T_network_scan * T * T_network_scan.inverse()) : T;
+  }
   Eigen::Vector3f point_in_scan_axes(const Eigen::Vector3f& p) const {
     return mounted ? (T_network_scan.inverse() * p.cast<double>()).cast<float>() : p;
   }
@@ -328,8 +332,7 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
   torch::InferenceMode guard;
   std::optional<FineStart> start;
   if (fine_start) {
-    // In the network's axes: M T M^-1 (in_scan_axes undone).
-    const Transform T = mounted ? Transform(T_network_scan * *fine_start * T_network_scan.inverse()) : *fine_start;
+    const Transform T = in_network_axes(*fine_start);
     const Eigen::Matrix<float, 3, 3, Eigen::RowMajor> R = T.linear().cast<float>();
     const Eigen::Vector3f t = T.translation().cast<float>();
     start = FineStart{torch::from_blob(const_cast<float*>(R.data()), {1, 3, 3}, torch::kFloat).clone().to(device),

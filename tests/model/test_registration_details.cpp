@@ -47,20 +47,27 @@ PointCloud scene(uint64_t seed) {
   return c;
 }
 
+// A tiny network of random weights drawn under `seed`, saved at dir/tiny.pt with metadata {"trained": trained}: its
+// path.
+std::string tiny_checkpoint(hdmnet::test::TempDir& dir, uint64_t seed, bool trained) {
+  torch::manual_seed(seed);
+  HDMNet net(tiny());
+  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", trained}});
+  return dir.file("tiny.pt");
+}
+
 }  // namespace
 
 TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(21);
-  HDMNet net(tiny());
-  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+  const std::string model = tiny_checkpoint(dir, 21, false);
 
   const PointCloud source = scene(1);
   Transform T = Transform::Identity();
   T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
   const PointCloud target = transformed(scene(2), T);
 
-  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
+  HDMNetRegistration reg(on_cpu(model, 4));
   const RegistrationDetails d = reg.register_scans_detailed(source, target);
   const RegistrationResult r = hdmnet::register_scans(reg, source, target);
   EXPECT_TRUE(d.result.T_target_source.isApprox(r.T_target_source, 1e-9));
@@ -80,7 +87,7 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
   EXPECT_EQ(d.target.xyz, tgt_in.xyz);
 
   // The same checkpoint run by hand on those inputs gives the same keypoints and coarse matches.
-  HDMNet back = load_checkpoint(dir.file("tiny.pt"), torch::kCPU);
+  HDMNet back = load_checkpoint(model, torch::kCPU);
   back->eval();
   torch::InferenceMode guard;
   using hdmnet::model::test::cloud_batch;
@@ -126,12 +133,10 @@ TEST(HDMNetRegistration, DetailsAreTheNetworksTensorsInTheScansCoordinates) {
 
 TEST(HDMNetRegistration, EachFineLayersEstimateIsTheWeightedKabschOfItsMatches) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(23);
-  HDMNet net(tiny());
-  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+  const std::string model = tiny_checkpoint(dir, 23, false);
   Transform T = Transform::Identity();
   T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
-  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
+  HDMNetRegistration reg(on_cpu(model, 4));
   const RegistrationDetails d = reg.register_scans_detailed(scene(1), transformed(scene(2), T));
   const std::size_t sizes[2] = {128, 64};
   for (std::size_t l = 0; l < 2; ++l) {
@@ -158,11 +163,9 @@ TEST(HDMNetRegistration, EachFineLayersEstimateIsTheWeightedKabschOfItsMatches) 
 
 TEST(HDMNetRegistration, TheFineLayersStartWhereTheyAreTold) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(24);
-  HDMNet net(tiny());
-  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", false}});
+  const std::string model = tiny_checkpoint(dir, 24, false);
   const PointCloud source = scene(1), target = scene(2);
-  HDMNetRegistration reg(on_cpu(dir.file("tiny.pt"), 4));
+  HDMNetRegistration reg(on_cpu(model, 4));
   const RegistrationDetails plain = reg.register_scans_detailed(source, target);
   // A start 4 m along the walls from the truth (the identity; the two scans sample the same walls): the fine layers
   // search their candidates around the source keypoints moved there, so their estimate keeps the source near where
@@ -177,7 +180,7 @@ TEST(HDMNetRegistration, TheFineLayersStartWhereTheyAreTold) {
   EXPECT_LT((result * centre - start * centre).norm(), 1.5);
   EXPECT_GT((result * centre - plain.result.T_target_source * centre).norm(), 2.5);
   // The same through the network by hand: layer 2 started at the start's R, t.
-  HDMNet back = load_checkpoint(dir.file("tiny.pt"), torch::kCPU);
+  HDMNet back = load_checkpoint(model, torch::kCPU);
   back->eval();
   torch::InferenceMode guard;
   geometry::PreprocessOptions p = reg.preprocessing();
@@ -292,17 +295,15 @@ TEST(HDMNetRegistration, ItsVariantNamesTheCheckpointsArchitecture) {
 
 TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(22);
-  HDMNet net(tiny());
-  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
+  const std::string model = tiny_checkpoint(dir, 22, true);
   const PointCloud source = scene(1), target = scene(2);
-  HDMNetRegistration plain(on_cpu(dir.file("tiny.pt"), 4));
+  HDMNetRegistration plain(on_cpu(model, 4));
   const RegistrationResult r = hdmnet::register_scans(plain, source, target);
   ASSERT_TRUE(r.valid) << r.message;  // no threshold stored: nothing declined
   EXPECT_EQ(plain.min_confidence(), 0.0);
   // A threshold above the result's confidence, stored with the model: the same estimate, declined, with the reason.
   const double t = r.confidence * 2 + 1e-6;
-  write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("calibrated.pt"), kValidityMetadataKey,
+  write_checkpoint_with_metadata(model, dir.file("calibrated.pt"), kValidityMetadataKey,
                                  "{\"min_confidence\": " + std::to_string(t) + ", \"description\": \"by hand\"}");
   HDMNetRegistration calibrated(on_cpu(dir.file("calibrated.pt"), 4));
   EXPECT_DOUBLE_EQ(calibrated.min_confidence(), std::stod(std::to_string(t)));
@@ -317,7 +318,7 @@ TEST(HDMNetRegistration, BelowTheCalibratedConfidenceTheEstimateIsDeclined) {
   never_declines.min_confidence = 0.0;
   HDMNetRegistration off(never_declines);
   EXPECT_TRUE(hdmnet::register_scans(off, source, target).valid);
-  EXPECT_THROW(write_checkpoint_with_metadata(dir.file("tiny.pt"), dir.file("x.pt"), "validity", "{oops"), Error);
+  EXPECT_THROW(write_checkpoint_with_metadata(model, dir.file("x.pt"), "validity", "{oops"), Error);
 }
 
 namespace {
@@ -393,10 +394,8 @@ TEST(HDMNetRegistration, TheModelsSensorMountingIsTheDefaultAndItsShippedFileIsN
 
 TEST(HDMNetRegistration, KeypointsGivenAtTestTimeReplaceTheModelsPerLayer) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(25);
-  HDMNet net(tiny());  // 128 / 64 / 32 keypoints
-  save_checkpoint(dir.file("tiny.pt"), net, {{"trained", true}});
-  HDMNetRegistrationOptions o = on_cpu(dir.file("tiny.pt"), 4);
+  const std::string model = tiny_checkpoint(dir, 25, true);  // 128 / 64 / 32 keypoints
+  HDMNetRegistrationOptions o = on_cpu(model, 4);
   o.keypoints = {256, 0, 16};  // 0 keeps the model's
   HDMNetRegistration reg(o);
   const RegistrationDetails d = reg.register_scans_detailed(scene(1), scene(2));
@@ -409,7 +408,7 @@ TEST(HDMNetRegistration, KeypointsGivenAtTestTimeReplaceTheModelsPerLayer) {
   EXPECT_THROW(HDMNetRegistration{o}, hdmnet::Error);
   // The method registry's N1/N2/N3.
   MethodConfig c;
-  c.settings = {{"model", dir.file("tiny.pt")}, {"keypoints", "256/0/16"}};
+  c.settings = {{"model", model}, {"keypoints", "256/0/16"}};
   EXPECT_EQ(registration_options(c).keypoints, (std::array<int, 3>{256, 0, 16}));
   for (const char* bad : {"256/64", "256/64/32/16", "256//32", "a/64/32", "-1/64/32"}) {
     c.settings["keypoints"] = bad;
