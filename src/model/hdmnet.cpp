@@ -45,13 +45,15 @@ HDMNetOutput HDMNetImpl::forward(const torch::Tensor& source, const torch::Tenso
                                  const std::function<void(const char*)>& finished, int fine_passes) {
   auto [s, t] = features(source, target);
   if (finished) finished("pyramid");
-  return register_pyramids(std::move(s), std::move(t), finished, fine_passes);
+  FineControls fine;
+  fine.passes = fine_passes;
+  return register_pyramids(std::move(s), std::move(t), finished, fine);
 }
 
 HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput target,
-                                           const std::function<void(const char*)>& finished, int fine_passes,
-                                           const FineStart* fine_start) {
-  TORCH_CHECK(fine_passes >= 1, "HDMNet: fine_passes must be at least 1, got ", fine_passes);
+                                           const std::function<void(const char*)>& finished, const FineControls& fine) {
+  TORCH_CHECK(fine.passes >= 1, "HDMNet: fine_passes must be at least 1, got ", fine.passes);
+  const FineStart* fine_start = fine.start;
   auto done = [&](const char* part) {
     if (finished) finished(part);
   };
@@ -70,17 +72,20 @@ HDMNetOutput HDMNetImpl::register_pyramids(PyramidOutput source, PyramidOutput t
     first.R = fine_start->R.to(first.R.options());
     first.t = fine_start->t.to(first.t.options());
   }
-  out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), first);
+  if (fine.view_limit.defined())
+    TORCH_CHECK(fine.view_limit.dim() == 1 && fine.view_limit.size(0) == first.R.size(0),
+                "HDMNet: the view limit should be [", first.R.size(0), "], got ", fine.view_limit.sizes());
+  out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), first, fine.view_limit);
   done("fine2");
-  out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
+  out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1], fine.view_limit);
   done("fine1");
-  for (int pass = 1; pass < fine_passes; ++pass) {
+  for (int pass = 1; pass < fine.passes; ++pass) {
     // Layer 2 as trained sees the coarse layer's keypoints and confidences; only the estimate it starts from moves.
     RegistrationStep start = out.steps[2];
     start.R = out.steps[0].R;
     start.t = out.steps[0].t;
-    out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), start);
-    out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1]);
+    out.steps[1] = fine2_->forward(point_set(out.source[1]), point_set(out.target[1]), start, fine.view_limit);
+    out.steps[0] = fine1_->forward(point_set(out.source[0]), point_set(out.target[0]), out.steps[1], fine.view_limit);
   }
   return out;
 }

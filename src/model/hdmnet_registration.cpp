@@ -156,6 +156,14 @@ struct HDMNetRegistration::Impl {
   torch::Tensor input(const PointCloud& cloud) const {
     return to_tensor(mounted ? transformed(cloud, T_network_scan) : cloud, device);
   }
+  /// The fine layers' test-time controls for a target as the network takes it ([1, N, 3]): the passes, and the view
+  /// limit when the options ask for one (the network's axes keep the sensor at the origin, z up).
+  FineControls fine_controls(const torch::Tensor& target_in) const {
+    FineControls fine;
+    fine.passes = options.fine_passes;
+    if (options.view_margin_deg > 0) fine.view_limit = top_of_view(target_in) - options.view_margin_deg * M_PI / 180;
+    return fine;
+  }
   /// An estimate in the network's axes back in the scans': M^-1 T' M.
   Transform in_scan_axes(const Transform& T) const {
     return mounted ? Transform(T_network_scan.inverse() * T * T_network_scan) : T;
@@ -179,6 +187,9 @@ struct HDMNetRegistration::Impl {
 
 HDMNetRegistration::HDMNetRegistration(const HDMNetRegistrationOptions& options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
+  if (!(options.view_margin_deg >= 0 && options.view_margin_deg < 90))
+    throw Error("hdmnet: view_margin_deg must be in [0, 90) degrees (0: no view limit), got " +
+                std::to_string(options.view_margin_deg));
   if (options.fine_passes < 0)
     throw Error("hdmnet: fine_passes must be at least 1 (or 0: the model's own), got " +
                 std::to_string(options.fine_passes));
@@ -338,9 +349,11 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
     start = FineStart{torch::from_blob(const_cast<float*>(R.data()), {1, 3, 3}, torch::kFloat).clone().to(device),
                       torch::from_blob(const_cast<float*>(t.data()), {1, 3}, torch::kFloat).clone().to(device)};
   }
-  auto [s, t] = net->features(input(source), input(target));
-  const HDMNetOutput out =
-      net->register_pyramids(std::move(s), std::move(t), nullptr, options.fine_passes, start ? &*start : nullptr);
+  const torch::Tensor target_in = input(target);
+  auto [s, t] = net->features(input(source), target_in);
+  FineControls fine = fine_controls(target_in);
+  fine.start = start ? &*start : nullptr;
+  const HDMNetOutput out = net->register_pyramids(std::move(s), std::move(t), nullptr, fine);
   RegistrationResult r = result_of(out, 0);
   r.timings.method_ms = r.timings.network_ms = ms_since(t0);
   if (details) {
@@ -359,7 +372,7 @@ RegistrationResult HDMNetRegistration::Impl::run(const PointCloud& source, const
     auto matches = [&](const RegistrationStep& step) {
       const std::vector<Eigen::Vector3f> xs = points(step.source[0]);
       const std::vector<Eigen::Vector3f> ys = points(step.correspondence[0]);
-      const auto c = step.confidence[0].to(torch::kCPU, torch::kDouble).contiguous();
+      const auto c = step.kabsch_weight()[0].to(torch::kCPU, torch::kDouble).contiguous();
       const double* cp = c.data_ptr<double>();
       std::vector<KeypointMatch> m(xs.size());
       for (std::size_t i = 0; i < xs.size(); ++i) m[i] = {xs[i].cast<double>(), ys[i].cast<double>(), cp[i]};
@@ -379,7 +392,9 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
   if (batch_size == 0) throw Error("hdmnet: register_sources needs a batch size of at least 1");
   torch::InferenceMode guard;
   const auto t0 = SteadyClock::now();
-  const PyramidOutput target_pyramid = m.net->pyramid_features(m.input(target));
+  const torch::Tensor target_in = m.input(target);
+  const PyramidOutput target_pyramid = m.net->pyramid_features(target_in);
+  const FineControls fine = m.fine_controls(target_in);
   std::vector<RegistrationResult> results;
   results.reserve(sources.size());
   for (std::size_t begin = 0; begin < sources.size(); begin += batch_size) {
@@ -394,8 +409,10 @@ std::vector<RegistrationResult> HDMNetRegistration::register_sources(const std::
       target_b[l] = {t.keypoints.expand({B, -1, -1}), t.sigma.expand({B, -1}), t.descriptors.expand({B, -1, -1}),
                      t.features.expand({B, -1, -1})};
     }
-    const HDMNetOutput out = m.net->register_pyramids(m.net->pyramid_features(torch::cat(batch, 0)), target_b, nullptr,
-                                                      m.options.fine_passes);
+    FineControls fine_b = fine;
+    if (fine.view_limit.defined()) fine_b.view_limit = fine.view_limit.expand({B});
+    const HDMNetOutput out =
+        m.net->register_pyramids(m.net->pyramid_features(torch::cat(batch, 0)), target_b, nullptr, fine_b);
     for (int64_t b = 0; b < B; ++b) results.push_back(m.result_of(out, b));
   }
   // Each hypothesis is charged an equal share of the whole call (the target's pyramid included).

@@ -26,6 +26,8 @@ model::HDMNetRegistrationOptions model::registration_options(MethodConfig& c) {
   const std::string mounting = c.get_string("sensor_mounting", "");
   if (!mounting.empty()) o.T_kitti_sensor = sensor_mounting(mounting);
   o.fine_passes = c.get_int("fine_passes", 0);  // 0: the model's own (hdmnet calibrate --fine-passes)
+  // The fine layers' view limit: the margin (deg) below the top of the target's view; 0 or absent: none.
+  o.view_margin_deg = c.get_double("view_margin_deg", 0.0);
   // keypoints=N1/N2/N3: each layer's keypoints at test time (0 or absent: the model's).
   const std::string keypoints = c.get_string("keypoints", "");
   if (!keypoints.empty()) {

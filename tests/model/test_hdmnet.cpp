@@ -2,7 +2,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
 #include <set>
+#include <vector>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/model/checkpoint.h"
@@ -412,4 +415,98 @@ TEST(HDMNet, FinePassesRerunLayersTwoAndOneFromTheirOwnEstimate) {
   EXPECT_TRUE(torch::equal(thrice.steps[2].R, once.steps[2].R));  // the coarse layer runs once
   EXPECT_FALSE(torch::allclose(thrice.R(), once.R()));
   EXPECT_THROW(n->forward(src, tgt, nullptr, 0), c10::Error);
+}
+
+TEST(HDMNet, TopOfViewIsTheQuantileOfTheFarReturnsElevations) {
+  // Cloud 0: 200 returns 10 m away at elevations -10 + 0.07 i deg, and 50 returns 3 m away at 40 deg (too near to
+  // count). Cloud 1: only near returns.
+  const int64_t far = 200, near = 50;
+  auto xyz = torch::zeros({2, far + near, 3}, torch::kDouble);
+  std::vector<double> elevations;
+  for (int64_t i = 0; i < far + near; ++i) {
+    const double azimuth = 0.1 * static_cast<double>(i);
+    const double e = i < far ? (-10 + 0.07 * static_cast<double>(i)) * M_PI / 180 : 40 * M_PI / 180;
+    const double r = i < far ? 10.0 : 3.0;
+    if (i < far) elevations.push_back(e);
+    for (int64_t b = 0; b < 2; ++b) {
+      const double rb = b == 0 ? r : 3.0;
+      xyz[b][i][0] = rb * std::cos(azimuth);
+      xyz[b][i][1] = rb * std::sin(azimuth);
+      xyz[b][i][2] = rb * std::tan(e);
+    }
+  }
+  // By hand: the 0.99 quantile of the 200 sorted far elevations, linearly interpolated between ranks 197 and 198.
+  std::sort(elevations.begin(), elevations.end());
+  const double pos = 0.99 * (far - 1), expected = elevations[197] + (pos - 197) * (elevations[198] - elevations[197]);
+  const auto top = top_of_view(xyz);
+  ASSERT_EQ(top.sizes(), torch::IntArrayRef({2}));
+  EXPECT_NEAR(top[0].item<double>(), expected, 1e-9);
+  EXPECT_TRUE(std::isnan(top[1].item<double>()));
+  EXPECT_THROW(top_of_view(xyz, 1.5), c10::Error);
+}
+
+TEST(HDMNet, TheViewLimitLeavesOutOfTheKabschTheKeypointsTheTargetSeesAboveIt) {
+  auto [src, tgt] = pair(2, 512, 7);
+  torch::manual_seed(13);
+  HDMNet n(tiny());
+  n->eval();
+  torch::InferenceMode g;
+  auto [s, t] = n->features(src, tgt);
+  auto child = [&](const std::string& name) { return n->named_children()[name]; };
+  const auto coarse = std::dynamic_pointer_cast<CoarseRegistrationImpl>(child("coarse"));
+  const auto fine2 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine2"));
+  ASSERT_TRUE(coarse && fine2);
+  const RegistrationStep c = coarse->forward(point_set(s[2]), point_set(t[2]));
+  const RegistrationStep plain = fine2->forward(point_set(s[1]), point_set(t[1]), c);
+  // The source keypoints moved by the coarse estimate, and their elevations from the target's sensor, by hand.
+  const auto src_kp = s[1].keypoints.to(torch::kDouble);
+  const int64_t B = src_kp.size(0), N = src_kp.size(1);
+  std::vector<std::vector<double>> elevation(B, std::vector<double>(N));
+  for (int64_t b = 0; b < B; ++b) {
+    const auto R = c.R[b].to(torch::kDouble), tr = c.t[b].to(torch::kDouble);
+    for (int64_t i = 0; i < N; ++i) {
+      const auto p = torch::matmul(R, src_kp[b][i]) + tr;
+      elevation[b][i] = std::atan2(p[2].item<double>(), std::hypot(p[0].item<double>(), p[1].item<double>()));
+    }
+  }
+  // A limit at the 80th percentile of each cloud's moved elevations: the keypoints above it weigh 0 where the rest
+  // keep more than half the confidence, and otherwise nothing is left out.
+  auto limit = torch::zeros({B});
+  for (int64_t b = 0; b < B; ++b) {
+    std::vector<double> e = elevation[b];
+    std::nth_element(e.begin(), e.begin() + N * 8 / 10, e.end());
+    limit[b] = e[static_cast<std::size_t>(N * 8 / 10)];
+  }
+  const RegistrationStep limited = fine2->forward(point_set(s[1]), point_set(t[1]), c, limit);
+  EXPECT_TRUE(torch::equal(limited.confidence, plain.confidence));  // the matching is untouched
+  int dropped = 0;
+  for (int64_t b = 0; b < B; ++b) {
+    double total = 0, kept = 0;
+    for (int64_t i = 0; i < N; ++i) {
+      const double w = plain.confidence[b][i].item<double>();
+      total += w;
+      if (elevation[b][i] <= limit[b].item<double>()) kept += w;
+    }
+    const bool used = kept > 0.5 * total;
+    for (int64_t i = 0; i < N; ++i) {
+      if (std::abs(elevation[b][i] - limit[b].item<double>()) < 1e-6) continue;  // float rounding at the limit
+      const bool above = elevation[b][i] > limit[b].item<double>();
+      const double expected = used && above ? 0.0 : plain.confidence[b][i].item<double>();
+      EXPECT_NEAR(limited.weight[b][i].item<double>(), expected, 1e-7) << b << " " << i;
+      dropped += used && above;
+    }
+  }
+  EXPECT_GT(dropped, 0);
+  EXPECT_FALSE(torch::allclose(limited.R, plain.R));
+  // A limit below every keypoint would leave out all the confidence, and a NaN one knows no view: neither leaves
+  // anything out, so the estimate is the plain one.
+  for (const double none : {-M_PI / 2, static_cast<double>(NAN)}) {
+    const RegistrationStep all = fine2->forward(point_set(s[1]), point_set(t[1]), c, torch::full({B}, none));
+    EXPECT_TRUE(torch::equal(all.weight, plain.confidence)) << none;
+    EXPECT_TRUE(torch::allclose(all.R, plain.R, 1e-6, 1e-7)) << none;
+  }
+  // Through the whole network: a limit of the wrong shape is refused.
+  FineControls wrong;
+  wrong.view_limit = torch::zeros({B + 1});
+  EXPECT_THROW(n->register_pyramids(s, t, nullptr, wrong), c10::Error);
 }

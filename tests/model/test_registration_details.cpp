@@ -136,29 +136,49 @@ TEST(HDMNetRegistration, EachFineLayersEstimateIsTheWeightedKabschOfItsMatches) 
   const std::string model = tiny_checkpoint(dir, 23, false);
   Transform T = Transform::Identity();
   T.translation() = Eigen::Vector3d(1.5, -0.5, 0.0);
-  HDMNetRegistration reg(on_cpu(model, 4));
-  const RegistrationDetails d = reg.register_scans_detailed(scene(1), transformed(scene(2), T));
-  const std::size_t sizes[2] = {128, 64};
-  for (std::size_t l = 0; l < 2; ++l) {
-    const std::vector<KeypointMatch>& m = d.fine_matches[l];
-    ASSERT_EQ(m.size(), sizes[l]) << "layer " << l + 1;
-    std::vector<Eigen::Vector3d> xs, ys;
-    std::vector<double> w;
-    for (const KeypointMatch& k : m) {
-      xs.push_back(k.source);
-      ys.push_back(k.target);
-      w.push_back(k.confidence);
+  // With the view limit too (the walls are 1 km away, 0 to 0.29 deg up: 0.1 deg below the top of that view, a share
+  // of the wall keypoints is left out of the Kabsch steps, with weight 0 in the matches).
+  for (const double margin : {0.0, 0.1}) {
+    HDMNetRegistrationOptions o = on_cpu(model, 4);
+    o.view_margin_deg = margin;
+    HDMNetRegistration reg(o);
+    const RegistrationDetails d = reg.register_scans_detailed(scene(1), transformed(scene(2), T));
+    const std::size_t sizes[2] = {128, 64};
+    std::size_t weightless = 0;
+    for (std::size_t l = 0; l < 2; ++l) {
+      const std::vector<KeypointMatch>& m = d.fine_matches[l];
+      ASSERT_EQ(m.size(), sizes[l]) << "layer " << l + 1;
+      std::vector<Eigen::Vector3d> xs, ys;
+      std::vector<double> w;
+      for (const KeypointMatch& k : m) {
+        xs.push_back(k.source);
+        ys.push_back(k.target);
+        w.push_back(k.confidence);
+      }
+      // The double-precision Kabsch of this library's geometry (not the network's float one) on the layer's matches,
+      // with the source keypoints where the pyramid put them, gives the layer's cumulative estimate.
+      const geometry::KabschResult k = geometry::weighted_kabsch(xs, ys, w);
+      ASSERT_TRUE(k.valid) << k.reason;
+      const Transform& layer = d.layer_T_target_source[l];
+      EXPECT_LT(geometry::rre_deg(k.T_target_source, layer), 0.01) << "layer " << l + 1;
+      EXPECT_LT(geometry::rte_m(k.T_target_source, layer), 0.05) << "layer " << l + 1;
+      for (std::size_t i = 0; i < m.size(); ++i) {
+        EXPECT_TRUE(m[i].source.cast<float>().isApprox(d.source_keypoints[l][i], 1e-6f)) << "layer " << l + 1;
+        weightless += m[i].confidence == 0;
+      }
     }
-    // The double-precision Kabsch of this library's geometry (not the network's float one) on the layer's matches,
-    // with the source keypoints where the pyramid put them, gives the layer's cumulative estimate.
-    const geometry::KabschResult k = geometry::weighted_kabsch(xs, ys, w);
-    ASSERT_TRUE(k.valid) << k.reason;
-    const Transform& layer = d.layer_T_target_source[l];
-    EXPECT_LT(geometry::rre_deg(k.T_target_source, layer), 0.01) << "layer " << l + 1;
-    EXPECT_LT(geometry::rte_m(k.T_target_source, layer), 0.05) << "layer " << l + 1;
-    for (std::size_t i = 0; i < m.size(); ++i)
-      EXPECT_TRUE(m[i].source.cast<float>().isApprox(d.source_keypoints[l][i], 1e-6f)) << "layer " << l + 1;
+    if (margin > 0)
+      EXPECT_GT(weightless, 0u);
+    else
+      EXPECT_EQ(weightless, 0u);
   }
+  // The method registry's view_margin_deg; a negative margin is refused.
+  MethodConfig c;
+  c.settings = {{"model", model}, {"view_margin_deg", "1.5"}};
+  EXPECT_EQ(registration_options(c).view_margin_deg, 1.5);
+  HDMNetRegistrationOptions bad = on_cpu(model, 4);
+  bad.view_margin_deg = -1;
+  EXPECT_THROW(HDMNetRegistration{bad}, hdmnet::Error);
 }
 
 TEST(HDMNetRegistration, TheFineLayersStartWhereTheyAreTold) {
@@ -193,12 +213,15 @@ TEST(HDMNetRegistration, TheFineLayersStartWhereTheyAreTold) {
   const Eigen::Vector3f tr = start.translation().cast<float>();
   const FineStart fs{torch::from_blob(const_cast<float*>(R.data()), {1, 3, 3}, torch::kFloat).clone(),
                      torch::from_blob(const_cast<float*>(tr.data()), {1, 3}, torch::kFloat).clone()};
-  const HDMNetOutput out = back->register_pyramids(s, t, nullptr, 1, &fs);
+  FineControls fine;
+  fine.start = &fs;
+  const HDMNetOutput out = back->register_pyramids(s, t, nullptr, fine);
   for (int a = 0; a < 3; ++a)
     EXPECT_NEAR(moved.result.T_target_source.translation()[a], out.t()[0][a].item<float>(), 1e-3);
   // A start of the wrong shape is refused with the shapes named.
   const FineStart wrong{torch::eye(3).unsqueeze(0), torch::zeros({2, 3})};
-  EXPECT_THROW(back->register_pyramids(s, t, nullptr, 1, &wrong), c10::Error);
+  fine.start = &wrong;
+  EXPECT_THROW(back->register_pyramids(s, t, nullptr, fine), c10::Error);
 }
 
 TEST(HDMNetRegistration, RandomWeightsLeaveTheCallersRandomStreamAlone) {

@@ -33,13 +33,25 @@ struct FineStart {
   torch::Tensor t;
 };
 
+/// How the fine layers run at test time; the defaults run them as trained.
+struct FineControls {
+  /// > 1 runs the fine layers again from their own result (test-time iteration, untrained: each pass starts layer 2
+  /// from the previous layer-1 estimate, with the coarse layer's confidences as its mask).
+  int passes = 1;
+  /// When given, replaces the coarse estimate where layer 2 starts (the coarse layer still runs: its confidences
+  /// make layer 2's mask, and steps[2] keeps its estimate).
+  const FineStart* start = nullptr;
+  /// [B] radians, when defined: each fine layer's Kabsch step leaves out the source keypoints the target would see
+  /// above it (FineRegistrationImpl::forward; top_of_view of the target less a margin).
+  torch::Tensor view_limit;
+};
+
 class HDMNetImpl : public torch::nn::Module {
  public:
   explicit HDMNetImpl(const HDMNetOptions& options);
   /// source, target [B, N, 3] float on the module's device -> every layer's T_target_source.
   /// `finished`, when given, is called after each part ("pyramid", "coarse", "fine2", "fine1"): a profiler's hook.
-  /// `fine_passes` > 1 runs the fine layers again from their own result (test-time iteration, untrained: each pass
-  /// starts layer 2 from the previous layer-1 estimate, with the coarse layer's confidences as its mask).
+  /// `fine_passes`: FineControls::passes.
   HDMNetOutput forward(const torch::Tensor& source, const torch::Tensor& target,
                        const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1);
   /// Only the feature pyramid of both clouds (training stages 1a and 1b).
@@ -49,11 +61,9 @@ class HDMNetImpl : public torch::nn::Module {
   PyramidOutput pyramid_features(const torch::Tensor& xyz);
   /// Registration from pyramids already computed (same batch size): forward() after features(). Lets one target's
   /// pyramid serve several source hypotheses (the robust mode).
-  /// `fine_start`, when given, replaces the coarse estimate where layer 2 starts (the coarse layer still runs: its
-  /// confidences make layer 2's mask, and steps[2] keeps its estimate).
   HDMNetOutput register_pyramids(PyramidOutput source, PyramidOutput target,
-                                 const std::function<void(const char* part)>& finished = nullptr, int fine_passes = 1,
-                                 const FineStart* fine_start = nullptr);
+                                 const std::function<void(const char* part)>& finished = nullptr,
+                                 const FineControls& fine = {});
 
   const HDMNetOptions& options() const { return options_; }
   FeaturePyramid& pyramid() { return pyramid_; }

@@ -39,6 +39,12 @@ struct HDMNetRegistrationOptions {
   /// kFinePassesMetadataKey, chosen on its simulated validation pairs and stored by `hdmnet calibrate
   /// --fine-passes`), 1 for a model without one.
   int fine_passes = 0;
+  /// The view limit of the fine layers (test-time, untrained; 0: none, as trained). Above the top of the target's
+  /// view (the elevation 99% of its points 5 m or more away lie below: model::top_of_view) less this margin
+  /// (degrees), the source keypoints the target would see are left out of the fine layers' Kabsch steps: the target
+  /// has keypoints only below them, and their correspondences come out low (docs/experiments.md "The top of the
+  /// target's view").
+  double view_margin_deg = 0;
   /// Keypoints of layers 1, 2, 3 at test time (the weights do not depend on them: HDMNet's with_sampling); 0 keeps
   /// the model's own count for that layer.
   std::array<int, 3> keypoints{};

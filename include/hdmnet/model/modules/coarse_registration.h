@@ -17,6 +17,10 @@ struct RegistrationStep {
   torch::Tensor source;          ///< [B, N, 3] source keypoints of this layer (untransformed)
   torch::Tensor correspondence;  ///< [B, N, 3] virtual correspondences in the target frame
   torch::Tensor confidence;      ///< [B, N]
+  /// [B, N] the weights of the layer's Kabsch step: the confidences, less those of the source keypoints the view
+  /// limit leaves out (FineRegistrationImpl::forward). Undefined: the confidences themselves.
+  torch::Tensor weight;
+  const torch::Tensor& kabsch_weight() const { return weight.defined() ? weight : confidence; }
 };
 
 /// Feature-consistency similarity (eq. 2-3): cos(d_i, d_j) / max over the cluster of cos(d_i, d_m), eps 1e-6.
