@@ -10,7 +10,9 @@
 # 4.8% of the successes over every spacing, but 62 of the 474 (13%) of 06-07 at 10 frames, 26% on the highway 06.
 # Calibrated at the widest spacing, the threshold declines fewer at the shorter ones.
 # Writes OUT/{calibration,sim0810,kitti00,kitti00_50}/ (summary.json: methods.hdmnet.validity_flag).
-# Usage: [MODEL=M.pt] [OUT=runs/validity] scripts/calibrate_validity.sh   (MODEL is rewritten with its threshold)
+# FINE_PASSES=N calibrates with N passes of the fine layers and stores them with the model (default: the model's own).
+# Usage: [MODEL=M.pt] [OUT=runs/validity] [FINE_PASSES=N] scripts/calibrate_validity.sh
+#   (MODEL is rewritten with its threshold)
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 MODEL=${MODEL:-models/hdmnet_kitti.pt}
 VAL=${VAL:-$DATA_ROOT/sim_train}
@@ -24,10 +26,11 @@ need "$MODEL" MODEL
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
 [ -f "$VAL/poses/14.txt" ] ||
   "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
-gaps=()
-[ "$MIN_GAP" -gt 0 ] && gaps=(--min-gap "$MIN_GAP")
+flags=()
+[ "$MIN_GAP" -gt 0 ] && flags=(--min-gap "$MIN_GAP")
+[ -n "${FINE_PASSES:-}" ] && flags+=(--fine-passes "$FINE_PASSES")
 [ -f "$SIM/poses/10.txt" ] || "$HDMNET" simulate --out "$SIM" --sequences 08-10 --frames 180 --threads 2
-"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${gaps[@]+"${gaps[@]}"} --out "${OUT}/calibration" \
+"$HDMNET" calibrate --model "$MODEL" --root "$VAL" --sequences "$VAL_SEQUENCES" ${flags[@]+"${flags[@]}"} --out "${OUT}/calibration" \
   --write-model "$MODEL" --threads "$THREADS"
 hdmnet_eval --dataset kitti --root "$SIM" --sequences 08-10 --methods hdmnet --model "$MODEL" --method-option hdmnet.verify=off \
   --out "${OUT}/sim0810" --threads "$THREADS" --title "Simulated 08-10, seed 7"

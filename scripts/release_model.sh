@@ -8,10 +8,12 @@
 #      scans play no part). The candidate passes when its recall is at least the shipped model's on each of the three
 #      sequences, both at the benchmark's spacing (10 frames) and at the shorter ones, and its mean RTE and RRE over
 #      the pairs both register are no higher. Otherwise the script stops
-#      (exit code 3) and nothing is changed.
+#      (exit code 3) and nothing is changed. Each model runs its fine layers as it would ship: the shipped model
+#      with its own passes, the candidate with FINE_PASSES (default: its own, else the shipped model's; a training
+#      checkpoint stores none, and one pass would put it at a disadvantage it would not ship with).
 #   2. The candidate becomes models/hdmnet_kitti.pt; the shipped model is kept as models/hdmnet_kitti.previous.pt
 #      until the script ends (restore it with `mv models/hdmnet_kitti.previous.pt models/hdmnet_kitti.pt`).
-#   3. Its validity threshold is calibrated (scripts/calibrate_validity.sh), and the verification's thresholds are
+#   3. Its validity threshold is calibrated with those passes, which are stored with it (scripts/calibrate_validity.sh), and the verification's thresholds are
 #      measured for it (experiments/verification/run.sh, stages measure and calibrate). They are code
 #      (src/methods/verification.cpp, VerificationOptions::calibrated): when they change, the script stops (exit
 #      code 4) for them to be written there and built; `FROM=4 scripts/release_model.sh CANDIDATE.pt` then runs
@@ -27,7 +29,7 @@
 #      results; `scripts/update_docs.py --check` must then pass.
 # The comparison of step 1 is in RESULTS/gate.md (default runs/release).
 #
-# Usage: [RESULTS=runs/release] [GATE_ONLY=1] [FROM=4] scripts/release_model.sh CANDIDATE.pt
+# Usage: [RESULTS=runs/release] [GATE_ONLY=1] [FROM=4] [FINE_PASSES=N] scripts/release_model.sh CANDIDATE.pt
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 [ $# -eq 1 ] || { sed -n '/^# Usage:/p' "$0" >&2; exit 2; }
 candidate=$1
@@ -40,6 +42,9 @@ THREADS=${THREADS:-2}
 export OVERWRITE=1  # every result below is measured afresh: the result folders hold the previous model's
 need "$candidate"
 need "$shipped"
+FINE_PASSES=${FINE_PASSES:-$(model_fine_passes "$candidate")}
+FINE_PASSES=${FINE_PASSES:-$(model_fine_passes "$shipped")}
+FINE_PASSES=${FINE_PASSES:-1}
 [ -f "$VAL/poses/07.txt" ] || "$HDMNET" simulate --out "$VAL" --sequences 00-07 --frames 250 --seed 101 --threads 2
 [ -f "$VAL/poses/14.txt" ] ||
   "$HDMNET" simulate --out "$VAL" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
@@ -47,9 +52,9 @@ need "$shipped"
 if [ "$FROM" -le 3 ]; then  # steps 1-3; FROM=4 goes on after an exit 4
 # 1. The gate.
 for who in candidate shipped; do
-  m=$candidate
-  [ "$who" = shipped ] && m=$shipped
-  eval_validation "$VAL" 4 "$m" "$RESULTS/gate_$who" \
+  m=$candidate passes=(--method-option hdmnet.fine_passes="$FINE_PASSES")
+  [ "$who" = shipped ] && m=$shipped passes=()  # its own
+  eval_validation "$VAL" 4 "$m" "$RESULTS/gate_$who" "${passes[@]}" \
     --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")"
 done
 passed=0
@@ -64,7 +69,7 @@ python3 scripts/gate.py --out "$RESULTS/gate.md" --title "# The gate: $candidate
 cp "$shipped" models/hdmnet_kitti.previous.pt
 cp "$candidate" "$shipped"
 export HDMNET_MODEL=$shipped MODEL=$shipped
-scripts/calibrate_validity.sh
+FINE_PASSES=$FINE_PASSES scripts/calibrate_validity.sh
 thresholds=runs/verification/calibration/thresholds.md
 before=$(sed -n 2p "$thresholds")
 STAGES="measure calibrate" experiments/verification/run.sh
@@ -96,9 +101,8 @@ fi
   --methods hdmnet,hdmnet_icp,icp_p2p,icp_p2pl,fgr,ransac --threads "$THREADS" --overwrite \
   --out runs/paper_tables/nuscenes_sim
 scripts/cross_sensor.sh "$shipped"
-passes=$(python3 -c "import sys; sys.path.insert(0, 'scripts'); import update_docs as u
-print(u.checkpoint_metadata(sys.argv[1]).get('fine_passes', 1))" "$shipped")
-MODELS=kitti CHOSEN_kitti=$passes experiments/fine_passes/run.sh
+passes=$(model_fine_passes "$shipped")
+MODELS=kitti CHOSEN_kitti=${passes:-1} experiments/fine_passes/run.sh
 eval_sensor_test "$shipped" "$DATA_ROOT/sensor_hdl32e/test" nuscenes hdl32e runs/hdl32e/eval_init
 
 # 5. The docs.

@@ -28,7 +28,8 @@
 # Usage: [HOURS=1.5] [INIT=models/hdmnet_kitti.pt] scripts/train_for_sensor.sh SENSOR OUT
 # Other variables: FRAMES (200), VAL_FRAMES (100), NUM_POINTS (default 16384 for 64 beams or more, else 8192),
 # LR (0.00025, halved every 2000 steps), PORT (29545), THREADS (2: calibration and evaluation), FINE_PASSES_TRIED
-# ("1 2 3": the numbers of passes of the fine layers compared on the validation pairs).
+# ("1 2 3": the numbers of passes of the fine layers compared on the validation pairs), EXTRA (more flags for
+# `hdmnet train`, e.g. EXTRA="--alpha 9"; a resumed run refuses loss weights other than its own).
 source "$(dirname "${BASH_SOURCE[0]}")/lib/common.sh"
 source scripts/lib/sensor_splits.sh
 [ $# -eq 2 ] || { sed -n '/^# Usage:/,/^# Other/p' "$0" >&2; exit 2; }
@@ -80,6 +81,8 @@ args=(train --stage full --root "$data/train" --train-sequences 00-05,11-12 --va
       --max-val-pairs 40 --val-both-directions --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1
       --max-hours "$HOURS" --out "$run")
 if [ -f "$run/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points "$NUM_POINTS"); fi
+read -ra extra <<< "${EXTRA:-}"  # split into flags on purpose
+args+=("${extra[@]}")
 scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
 [ -f "$run/best.pt" ] || {
   echo "$HDMNET_SCRIPT: $run has not validated yet (every 200 steps): run it again, or with more HOURS" >&2

@@ -2,7 +2,9 @@
 # The HDL-32E model trained again on scans with the car's roof measured on the real nuScenes sweeps
 # (experiments/hdl32e_roof/README.md): scripts/train_for_sensor.sh from the shipped HDL-32E model, then both models,
 # the network alone without the flag, on the real nuScenes pairs (reported only).
-# Stages (STAGES, default all): train (HOURS, default 1.0), eval, compare.
+# Stages (STAGES, default all): train (HOURS, default 1.0), eval, compare. EXTRA: more flags for the training (the
+# rotation loss's: EXTRA="--alpha 9" RESULTS=runs/hdl32e_rot); SEEDS: the sampling seeds of the real pairs' evaluation
+# (default 0; 15 pairs resolve about 0.03 deg, so several seeds tell two models apart better).
 #   experiments/hdl32e_roof/run.sh                  # about 1.7 hours on 2 cores
 source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
 STAGES=${STAGES:-train eval compare}
@@ -11,7 +13,7 @@ SHIPPED=${SHIPPED:-models/hdmnet_hdl32e.pt}
 stage() { [[ " $STAGES " == *" $1 "* ]]; }
 # A fine-tune of the shipped HDL-32E model at a quarter of the recipe's rate (its data now differs near the car only).
 if stage train; then
-  HOURS=${HOURS:-1.0} INIT=$SHIPPED LR=0.0000625 PORT=29581 scripts/train_for_sensor.sh hdl32e "$RESULTS"
+  HOURS=${HOURS:-1.0} INIT=$SHIPPED LR=0.0000625 PORT=29581 EXTRA=${EXTRA:-} scripts/train_for_sensor.sh hdl32e "$RESULTS"
 fi
 nus=$SHARED_DATA/nuscenes_lidar_top
 if stage eval; then
@@ -19,14 +21,18 @@ if stage eval; then
   for who in cand shipped; do
     m=$RESULTS/hdmnet_hdl32e.pt
     [ "$who" = shipped ] && m=$SHIPPED
-    "$HDMNET" eval --dataset kitti --root "$nus" --sequences 91 --pairs-dir "$nus/pairs" --methods hdmnet --model "$m" \
-      --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off --threads "${THREADS:-2}" \
-      --no-progress --overwrite --out "$RESULTS/real_nuscenes_raw_$who" > /dev/null
+    for seed in ${SEEDS:-0}; do
+      dir=$RESULTS/real_nuscenes_raw_$who
+      [ "$seed" = 0 ] || dir=${dir}_seed$seed
+      "$HDMNET" eval --dataset kitti --root "$nus" --sequences 91 --pairs-dir "$nus/pairs" --methods hdmnet \
+        --model "$m" --seed "$seed" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
+        --threads "${THREADS:-2}" --no-progress --overwrite --out "$dir" > /dev/null
+    done
   done
 fi
 if stage compare; then
   python3 - "$RESULTS" <<'PY' | tee "$RESULTS/comparison.md"
-import json, sys
+import glob, json, sys
 out = sys.argv[1]
 def row(name, folder):
     m = json.load(open(f"{folder}/summary.json"))["methods"]["hdmnet"]
@@ -39,7 +45,9 @@ print("| scans, model | pairs | recall | RTE (m) | RRE (°) |")
 print("|---|---:|---:|---:|---:|")
 row("simulated HDL-32E test split (measured roof), shipped HDL-32E model", f"{out}/eval_init")
 row("simulated HDL-32E test split (measured roof), retrained", f"{out}/eval")
-row("real nuScenes, shipped HDL-32E model", f"{out}/real_nuscenes_raw_shipped")
-row("real nuScenes, retrained", f"{out}/real_nuscenes_raw_cand")
+for who, name in (("shipped", "shipped HDL-32E model"), ("cand", "retrained")):
+    row(f"real nuScenes, {name}", f"{out}/real_nuscenes_raw_{who}")
+    for folder in sorted(glob.glob(f"{out}/real_nuscenes_raw_{who}_seed*")):
+        row(f"real nuScenes, {name}, seed {folder.rsplit('_seed', 1)[1]}", folder)
 PY
 fi
