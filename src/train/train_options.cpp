@@ -90,6 +90,39 @@ nlohmann::json TrainOptions::to_json() const {
           {"val_min_gap", val_min_gap}};
 }
 
+const std::vector<std::string>& options_kept_on_resume() {
+  static const std::vector<std::string> keys = {"lr",
+                                                "lr_gamma",
+                                                "lr_step_epochs",
+                                                "alpha",
+                                                "batch_size",
+                                                "descriptor_loss",
+                                                "detector_loss_weight",
+                                                "full_matching_weight",
+                                                "matching_temperature",
+                                                "grad_clip_norm",
+                                                "coarse_confidence_weight",
+                                                "coarse_position_weight",
+                                                "train_detector",
+                                                "freeze_batch_norm",
+                                                "augment_yaw_deg",
+                                                "augment_tilt_deg",
+                                                "augment_reverse"};
+  return keys;
+}
+
+const std::vector<std::string>& options_free_on_resume() {
+  static const std::vector<std::string> keys = {
+      // Held by checks of their own: the architecture against the checkpoint's, the mounting against its metadata.
+      "stage", "model", "sensor_mounting",
+      // Read only when a run starts (a resumed run keeps its sizes).
+      "init_checkpoint", "num_points", "keypoints",
+      // How long, on what pairs in what order, how often.
+      "train_data", "val_data", "seed", "epochs", "choose_best_afresh", "device", "checkpoint_every_steps",
+      "max_steps_per_epoch", "max_val_pairs", "val_both_directions", "val_min_gap"};
+  return keys;
+}
+
 PhaseClock::PhaseClock() : last_(SteadyClock::now()) {}
 
 void PhaseClock::restart() { last_ = SteadyClock::now(); }

@@ -120,25 +120,6 @@ void Trainer::State::resume_from(const std::string& last, torch::serialize::Inpu
 }
 
 void Trainer::State::check_resumed_options() const {
-  // What a resume may not change: how the run learns (a script's default learning rate over the run's own, a
-  // forgotten loss weight). What it may: how long, how often it checkpoints, logs and validates, threads, data.
-  static const char* const kFixed[] = {"lr",
-                                       "lr_gamma",
-                                       "lr_step_epochs",
-                                       "alpha",
-                                       "batch_size",
-                                       "descriptor_loss",
-                                       "detector_loss_weight",
-                                       "full_matching_weight",
-                                       "matching_temperature",
-                                       "grad_clip_norm",
-                                       "coarse_confidence_weight",
-                                       "coarse_position_weight",
-                                       "train_detector",
-                                       "freeze_batch_norm",
-                                       "augment_yaw_deg",
-                                       "augment_tilt_deg",
-                                       "augment_reverse"};
   const fs::path dir(o.out_dir);
   nlohmann::json run;  // the options the run last went on with
   std::string source = (dir / "train_log.jsonl").string();
@@ -156,9 +137,9 @@ void Trainer::State::check_resumed_options() const {
     if (!run.is_object()) throw FileError(source, "not a JSON object");
   }
   const nlohmann::json now = o.to_json();
-  for (const char* key : kFixed) {
+  for (const std::string& key : options_kept_on_resume()) {
     if (!run.contains(key) || !now.contains(key) || run.at(key) == now.at(key)) continue;
-    throw FileError(source, std::string("`resume`: the run was trained with `") + key + "` " + run.at(key).dump() +
+    throw FileError(source, "`resume`: the run was trained with `" + key + "` " + run.at(key).dump() +
                                 ", this command gives " + now.at(key).dump() +
                                 ": give the same, or start a new run from its last.pt with `init`");
   }

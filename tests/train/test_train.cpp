@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <set>
 
 #include "hdmnet/core/error.h"
 #include "hdmnet/model/checkpoint.h"
@@ -354,6 +355,17 @@ TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
       EXPECT_NE(what.find("options.json"), std::string::npos) << what;  // the run's record, named
     }
   }
+}
+
+TEST(Train, EveryOptionIsEitherKeptOrFreeOnResume) {
+  // The run's options as options.json records them: each key is in exactly one of the two lists, so that an option
+  // added to TrainOptions::to_json without a choice fails here rather than resuming with the command's value.
+  std::set<std::string> keys, listed;
+  const nlohmann::json options = train::TrainOptions{}.to_json();
+  for (const auto& [key, value] : options.items()) keys.insert(key);
+  for (const auto* list : {&train::options_kept_on_resume(), &train::options_free_on_resume()})
+    for (const std::string& key : *list) EXPECT_TRUE(listed.insert(key).second) << key << " is listed twice";
+  EXPECT_EQ(listed, keys);
 }
 
 TEST(Train, BenchmarkTimesEveryPhaseAndWritesNothing) {

@@ -114,6 +114,14 @@ struct TrainOptions {
   nlohmann::json to_json() const;
 };
 
+/// The keys of TrainOptions::to_json() that `resume` refuses to change: how the run learns (the rate and its
+/// schedule, the losses, the batch, the augmentation). A script's default would otherwise replace the run's own.
+const std::vector<std::string>& options_kept_on_resume();
+/// The other keys of TrainOptions::to_json(): what a resume may change (how long, how often it checkpoints, logs and
+/// validates, the data, threads), or what is held by checks of its own (the architecture against the checkpoint,
+/// the sensor mounting). Every key is in one of the two lists, so that an option added later is a choice.
+const std::vector<std::string>& options_free_on_resume();
+
 struct EpochValidation {
   double loss = 0;
   double recall = 0, rte_mean_m = 0, rre_mean_deg = 0;
