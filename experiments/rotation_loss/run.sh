@@ -15,8 +15,12 @@ RUN=${RUN:-runs/rot_loss}
 BASE=${BASE:-runs/town/best.pt}
 SHIPPED=${SHIPPED:-models/hdmnet_kitti.pt}
 ALPHA=${ALPHA:-9}
+BASE_NAME=${BASE_NAME:-town (alpha 1.8)}  # the start's name in the comparison
 THREADS=${THREADS:-2}
 stage() { [[ " $STAGES " == *" $1 "* ]]; }
+# The models compared, in the tables' order, and their names; a start that is the shipped model is compared once.
+whos=(shipped base cand) names=("$(basename "$SHIPPED")" "$BASE_NAME" "alpha $ALPHA")
+[ "$BASE" -ef "$SHIPPED" ] && whos=(shipped cand) names=("${names[0]}" "${names[2]}")
 need "$DATA/poses/19.txt" DATA
 if stage train; then
   need "$BASE" BASE
@@ -28,7 +32,7 @@ raw=(--methods hdmnet --method-option hdmnet.min_confidence=0 --method-option hd
      --method-option hdmnet.fine_passes=3 --threads "$THREADS" --no-progress --overwrite)
 if stage eval; then
   need "$RUN/best.pt"
-  for who in cand base shipped; do
+  for who in "${whos[@]}"; do
     m=$RUN/best.pt
     [ "$who" = base ] && m=$BASE
     [ "$who" = shipped ] && m=$SHIPPED
@@ -43,21 +47,19 @@ if stage compare; then
     [ -f "$RUN/pairs/gap$gap/19.txt" ] ||
       "$HDMNET" pairs --root "$DATA" --sequences 06,07,14,19 --gap $gap --out "$RUN/pairs/gap$gap" > /dev/null
   done
-  names=("hdmnet_kitti.pt" "town (alpha 1.8)" "alpha $ALPHA")
   {
     echo "**Simulated validation** (every 4th pair of 06-07 and 14, every spacing; the release gate's pairs)"
     echo
-    python3 scripts/gate.py --table --names "$(IFS=,; echo "${names[*]}")" "$RUN/gate_shipped" "$RUN/gate_base" \
-      "$RUN/gate_cand"
+    python3 scripts/gate.py --table --names "$(IFS=,; echo "${names[*]}")" "${whos[@]/#/$RUN/gate_}"
     echo
     echo "**By axis** (scripts/error_axes.py: mean / RMS over the pairs each registers), the same pairs at 10 frames,"
     echo "the town drive 19 (every 4th pair, every spacing) and the real kitti00_50 pairs, the network alone, 3 passes:"
     echo
-    # rows LABEL PREFIX TRUTH... [-- ARGS]: one row per model of RUN/PREFIX_{shipped,base,cand}.
+    # rows LABEL PREFIX TRUTH...: one row per model of RUN/PREFIX_WHO.
     rows() {
       local label=$1 prefix=$2 i=0 who
       shift 2
-      for who in shipped base cand; do
+      for who in "${whos[@]}"; do
         python3 scripts/error_axes.py $first "${extra[@]}" --label "$label, ${names[$i]}" "$RUN/${prefix}_$who" "$@"
         first=
         i=$((i + 1))
