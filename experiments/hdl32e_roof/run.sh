@@ -18,6 +18,12 @@ fi
 nus=$SHARED_DATA/nuscenes_lidar_top
 if stage eval; then
   need "$nus" SHARED_DATA
+  # The shipped model on the validation pairs its fine passes were chosen on (RESULTS/fine_passes/pN: the candidate).
+  "$HDMNET" eval --dataset kitti --root "$DATA_ROOT/sensor_hdl32e/val" --sequences 06-07,13 --gap 10 --methods hdmnet \
+    --model "$SHIPPED" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
+    --method-option hdmnet.sensor_mounting=nuscenes --out "$RESULTS/fine_passes/shipped" --overwrite \
+    --threads "${THREADS:-2}" --no-progress \
+    --title "Simulated hdl32e validation pairs, the shipped HDL-32E model (its own fine passes)" > /dev/null
   for who in cand shipped; do
     m=$RESULTS/hdmnet_hdl32e.pt
     [ "$who" = shipped ] && m=$SHIPPED
