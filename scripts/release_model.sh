@@ -54,7 +54,7 @@ if [ "$FROM" -le 3 ]; then  # steps 1-3; FROM=4 goes on after an exit 4
 for who in candidate shipped; do
   m=$candidate passes=(--method-option hdmnet.fine_passes="$FINE_PASSES")
   [ "$who" = shipped ] && m=$shipped passes=()  # its own
-  eval_validation "$VAL" 4 "$m" "$RESULTS/gate_$who" "${passes[@]}" \
+  eval_validation "$VAL" 4 "$m" "$RESULTS/gate_$who" ${passes[@]+"${passes[@]}"} \
     --title "Validation 06-07 and 14, every spacing, every 4th pair: $(basename "$m")"
 done
 passed=0

@@ -82,7 +82,7 @@ args=(train --stage full --root "$data/train" --train-sequences 00-05,11-12 --va
       --max-hours "$HOURS" --out "$run")
 if [ -f "$run/last.pt" ]; then args+=(--resume); else args+=(--init "$INIT" --num-points "$NUM_POINTS"); fi
 read -ra extra <<< "${EXTRA:-}"  # split into flags on purpose
-args+=("${extra[@]}")
+args+=(${extra[@]+"${extra[@]}"})
 scripts/two_ranks.sh "$run" "$PORT" "$HDMNET" "${args[@]}"
 [ -f "$run/best.pt" ] || {
   echo "$HDMNET_SCRIPT: $run has not validated yet (every 200 steps): run it again, or with more HOURS" >&2

@@ -18,6 +18,7 @@ fi
 nus=$SHARED_DATA/nuscenes_lidar_top
 if stage eval; then
   need "$nus" SHARED_DATA
+  need "$DATA_ROOT/sensor_hdl32e/val/poses/13.txt" DATA_ROOT
   # The shipped model on the validation pairs its fine passes were chosen on (RESULTS/fine_passes/pN: the candidate).
   "$HDMNET" eval --dataset kitti --root "$DATA_ROOT/sensor_hdl32e/val" --sequences 06-07,13 --gap 10 --methods hdmnet \
     --model "$SHIPPED" --method-option hdmnet.min_confidence=0 --method-option hdmnet.verify=off \
@@ -37,9 +38,9 @@ if stage eval; then
   done
 fi
 if stage compare; then
-  python3 - "$RESULTS" <<'PY' | tee "$RESULTS/comparison.md"
-import glob, json, sys
-out = sys.argv[1]
+  python3 - "$RESULTS" ${SEEDS:-0} <<'PY' | tee "$RESULTS/comparison.md"
+import json, sys
+out, seeds = sys.argv[1], sys.argv[2:]
 def row(name, folder):
     m = json.load(open(f"{folder}/summary.json"))["methods"]["hdmnet"]
     f = m["validity_flag"]  # the flag's declined good estimates count as failures in `recall`
@@ -52,8 +53,8 @@ print("|---|---:|---:|---:|---:|")
 row("simulated HDL-32E test split (measured roof), shipped HDL-32E model", f"{out}/eval_init")
 row("simulated HDL-32E test split (measured roof), retrained", f"{out}/eval")
 for who, name in (("shipped", "shipped HDL-32E model"), ("cand", "retrained")):
-    row(f"real nuScenes, {name}", f"{out}/real_nuscenes_raw_{who}")
-    for folder in sorted(glob.glob(f"{out}/real_nuscenes_raw_{who}_seed*")):
-        row(f"real nuScenes, {name}, seed {folder.rsplit('_seed', 1)[1]}", folder)
+    for seed in seeds:  # the folders of the seeds asked for (seed 0 without a suffix)
+        suffix, label = ("", "") if seed == "0" else (f"_seed{seed}", f", seed {seed}")
+        row(f"real nuScenes, {name}{label}", f"{out}/real_nuscenes_raw_{who}{suffix}")
 PY
 fi

@@ -82,17 +82,17 @@ eval_sensor_test() {
 
 # need PATH [VARIABLE]: stop with a message naming PATH when it does not exist; with VARIABLE, also name the variable
 # to set (e.g. `need "$SHARED_DATA/kitti00" SHARED_DATA`).
-# model_fine_passes MODEL: the passes of the fine layers stored with MODEL (metadata fine_passes, written by
-# `hdmnet calibrate --fine-passes`); empty when it stores none (a training checkpoint).
-model_fine_passes() {
-  python3 -c "import sys; sys.path.insert(0, 'scripts'); import update_docs as u
-print(u.checkpoint_metadata(sys.argv[1]).get('fine_passes', ''))" "$1"
-}
-
 need() {
   [ -e "$1" ] && return 0
   local msg="$HDMNET_SCRIPT: $1 not found"
   [ $# -ge 2 ] && msg+=" (set $2; it is now '${!2-}')"
   echo "$msg" >&2
   exit 1
+}
+
+# model_fine_passes MODEL: the passes of the fine layers stored with MODEL (metadata fine_passes, written by
+# `hdmnet calibrate --fine-passes`); empty when it stores none (a training checkpoint).
+model_fine_passes() {
+  python3 -c "import sys; sys.path.insert(0, 'scripts'); import update_docs as u
+print(u.checkpoint_metadata(sys.argv[1]).get('fine_passes', ''))" "$1"
 }

@@ -40,7 +40,7 @@ struct HDMNetRegistrationOptions {
   /// --fine-passes`), 1 for a model without one.
   int fine_passes = 0;
   /// The view limit of the fine layers (test-time, untrained; 0: none, as trained). Above the top of the target's
-  /// view (the elevation 99% of its points 5 m or more away lie below: model::top_of_view) less this margin
+  /// view (the elevation 99% of its points more than 5 m away lie below: model::top_of_view) less this margin
   /// (degrees), the source keypoints the target would see are left out of the fine layers' Kabsch steps: the target
   /// has keypoints only below them, and their correspondences come out low (docs/experiments.md "The top of the
   /// target's view").

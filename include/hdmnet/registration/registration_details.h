@@ -14,8 +14,8 @@
 
 namespace hdmnet {
 
-/// One correspondence: a source keypoint (source frame), its virtual correspondence (target frame), the
-/// network's confidence in it.
+/// One correspondence: a source keypoint (source frame), its virtual correspondence (target frame), its weight in
+/// the layer's Kabsch step: the network's confidence in it (0 where the fine layers' view limit left it out).
 struct KeypointMatch {
   Eigen::Vector3d source = Eigen::Vector3d::Zero();
   Eigen::Vector3d target = Eigen::Vector3d::Zero();
