@@ -36,9 +36,9 @@ raw=(--methods hdmnet --method-option hdmnet.min_confidence=0 --method-option hd
           truth=$RESULTS/pairs
           label="simulated validation at 10 frames"
         else
-          "$HDMNET" eval --dataset kitti --root "$SHARED_DATA/kitti00_50" --sequences 00 \
-            --pairs-dir "$SHARED_DATA/kitti00_50/pairs" --model "$model" "${raw[@]}" \
-            --method-option hdmnet.view_margin_deg="$m" --out "$dir" > /dev/null
+          # kitti00_50 is the set reported; eval_real_kitti registers kitti00's pairs too.
+          eval_real_kitti "$model" "$RESULTS/real_%s_${name}_m$m" "${raw[@]}" --method-option hdmnet.view_margin_deg="$m"
+          dir=$RESULTS/real_kitti00_50_${name}_m$m
           truth=$SHARED_DATA/kitti00_50/pairs
           label="real kitti00_50"
         fi

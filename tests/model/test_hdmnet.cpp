@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <set>
 #include <vector>
 
@@ -30,6 +31,17 @@ std::set<std::string> names(HDMNet& net) {
   std::set<std::string> s;
   for (const auto& p : net->named_parameters()) s.insert(p.key());
   return s;
+}
+// The registration modules of a network, to compose its forward pass by hand.
+struct Modules {
+  std::shared_ptr<CoarseRegistrationImpl> coarse;
+  std::shared_ptr<FineRegistrationImpl> fine2, fine1;
+};
+Modules modules(HDMNet& n) {
+  auto child = [&](const std::string& name) { return n->named_children()[name]; };
+  return {std::dynamic_pointer_cast<CoarseRegistrationImpl>(child("coarse")),
+          std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine2")),
+          std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine1"))};
 }
 bool any_name_contains(const std::set<std::string>& s, const std::string& part) {
   for (const auto& n : s)
@@ -396,10 +408,7 @@ TEST(HDMNet, FinePassesRerunLayersTwoAndOneFromTheirOwnEstimate) {
   // The reference, composed by hand from the modules: the coarse step, then layers 2 and 1 three times, each time
   // from the last layer-1 estimate with the coarse step's keypoints and confidences.
   auto [s, t] = n->features(src, tgt);
-  auto child = [&](const std::string& name) { return n->named_children()[name]; };
-  const auto coarse = std::dynamic_pointer_cast<CoarseRegistrationImpl>(child("coarse"));
-  const auto fine2 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine2"));
-  const auto fine1 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine1"));
+  const auto [coarse, fine2, fine1] = modules(n);
   ASSERT_TRUE(coarse && fine2 && fine1);
   const RegistrationStep c = coarse->forward(point_set(s[2]), point_set(t[2]));
   RegistrationStep start = c, l1;
@@ -452,9 +461,7 @@ TEST(HDMNet, TheViewLimitLeavesOutOfTheKabschTheKeypointsTheTargetSeesAboveIt) {
   n->eval();
   torch::InferenceMode g;
   auto [s, t] = n->features(src, tgt);
-  auto child = [&](const std::string& name) { return n->named_children()[name]; };
-  const auto coarse = std::dynamic_pointer_cast<CoarseRegistrationImpl>(child("coarse"));
-  const auto fine2 = std::dynamic_pointer_cast<FineRegistrationImpl>(child("fine2"));
+  const auto [coarse, fine2, fine1] = modules(n);
   ASSERT_TRUE(coarse && fine2);
   const RegistrationStep c = coarse->forward(point_set(s[2]), point_set(t[2]));
   const RegistrationStep plain = fine2->forward(point_set(s[1]), point_set(t[1]), c);
