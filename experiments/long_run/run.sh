@@ -28,14 +28,16 @@ VAL_SEQUENCES=${VAL_SEQUENCES:-06-07,14}
 LR=${LR:-0.0005}  # halved every 10,000 steps from the run's first step
 PORT=${PORT:-29541}
 EXTRA=${EXTRA:-}  # more flags for this invocation, e.g. EXTRA=--choose-best-afresh
+FINE_LAYERS_ONLY=${FINE_LAYERS_ONLY:-0}  # 1: the fine layers alone learn (--fine-layers-only; the detector stays)
 
 [ -f "$DATA/poses/07.txt" ] || "$HDMNET" simulate --out "$DATA" --sequences 00-07 --frames 250 --seed 101 --threads 2
 [ -f "$DATA/poses/14.txt" ] ||
   "$HDMNET" simulate --out "$DATA" --sequences 11-14 --frames 250 --seed 101 --scene rural --overwrite --threads 2
 args=(train --stage full --root "$DATA" --train-sequences "$TRAIN_SEQUENCES" --val-sequences "$VAL_SEQUENCES"
       --gap 10 --batch-size 2 --lr "$LR" --lr-step-epochs 50 --descriptor-loss nce --full-matching-weight 1
-      --augment-yaw-deg 20 --augment-reverse --train-detector --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
+      --augment-yaw-deg 20 --augment-reverse --epochs 1000 --max-steps-per-epoch 200 --max-val-pairs 40 --val-both-directions
       --checkpoint-every 50 --log-every 10 --threads 1 --loader-threads 1 --max-hours "$MAX_HOURS" --out "$RUN")
+if [ "$FINE_LAYERS_ONLY" = 1 ]; then args+=(--fine-layers-only); else args+=(--train-detector); fi
 [ "$MIN_GAP" -gt 0 ] && args+=(--min-gap "$MIN_GAP" --gap-share "$GAP_SHARE")
 [ "$VAL_MIN_GAP" -gt 0 ] && args+=(--val-min-gap "$VAL_MIN_GAP")
 if [ -f "$RUN/last.pt" ]; then

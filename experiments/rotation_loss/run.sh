@@ -16,10 +16,11 @@ BASE=${BASE:-runs/town/best.pt}
 SHIPPED=${SHIPPED:-models/hdmnet_kitti.pt}
 ALPHA=${ALPHA:-9}
 BASE_NAME=${BASE_NAME:-town (alpha 1.8)}  # the start's name in the comparison
+CAND_NAME=${CAND_NAME:-alpha $ALPHA}         # the fine-tune's (FINE_LAYERS_ONLY=1: the fine layers alone learn)
 THREADS=${THREADS:-2}
 stage() { [[ " $STAGES " == *" $1 "* ]]; }
 # The models compared, in the tables' order, and their names; a start that is the shipped model is compared once.
-whos=(shipped base cand) names=("$(basename "$SHIPPED")" "$BASE_NAME" "alpha $ALPHA")
+whos=(shipped base cand) names=("$(basename "$SHIPPED")" "$BASE_NAME" "$CAND_NAME")
 [ "$BASE" -ef "$SHIPPED" ] && whos=(shipped cand) names=("${names[0]}" "${names[2]}")
 need "$DATA/poses/19.txt" DATA
 if stage train; then

@@ -158,6 +158,9 @@ void add_optimisation_options(CLI::App* sub, TrainArgs& a) {
                   "Stage full: add this times the coarse confidences' cross-entropy against within 1 m (0 = spec)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_flag("--fine-layers-only", a.o.fine_layers_only,
+                "Stage full: only the fine layers (2 and 1) learn, from the registration loss; the pyramid and the "
+                "coarse layer keep the start's weights");
   sub->add_option("--grad-clip", a.o.grad_clip_norm, "Gradient-norm clip (0 = off)")->capture_default_str();
   sub->add_flag("--freeze-bn", a.o.freeze_batch_norm, "BatchNorm on running statistics");
 }

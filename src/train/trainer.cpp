@@ -37,6 +37,13 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
   if (s.o.batch_size <= 0) throw Error("train: batch size must be positive");
   if (s.o.descriptor_loss != "matching" && s.o.descriptor_loss != "nce")
     throw Error("train: `descriptor_loss` must be matching or nce, got '" + s.o.descriptor_loss + "'");
+  if (s.o.fine_layers_only && s.o.stage != Stage::kFull)
+    throw Error("train: `fine_layers_only` is for stage full (the fine layers learn only there)");
+  if (s.o.fine_layers_only &&
+      (s.o.train_detector || s.o.coarse_position_weight > 0 || s.o.coarse_confidence_weight > 0))
+    throw Error(
+        "train: `fine_layers_only` keeps the detector and the coarse layer as they are: drop `train_detector` "
+        "and the coarse weights");
   // Fresh weights (a new model, the layers --init lacks) are drawn from LibTorch's generator seeded with the run's
   // seed, while the trainer is built; no step draws from it (the loader and the augmentations have their own).
   const model::ScopedTorchSeed torch_seed(s.o.seed);

@@ -96,6 +96,11 @@ struct Trainer::State {
   // keypoints and from its own chamfer loss, which pulls each keypoint towards a counterpart in the other scan
   // (keypoint repeatability: the coarse layer can only match keypoints that repeat).
   bool detector_learns() const { return o.stage == Stage::kFull && o.train_detector; }
+  /// Whether the parameter (by its name in the network) learns in this run: TrainOptions::fine_layers_only keeps
+  /// everything but the fine layers.
+  bool learns_with_fine_layers_only(const std::string& name) const {
+    return !o.fine_layers_only || name.rfind("fine", 0) == 0;
+  }
   /// The axes the network trains in (checkpoint metadata "sensor_axes"): KITTI's when the scans are turned into them
   /// (--sensor-mounting), else the data's own.
   std::string sensor_axes() const;

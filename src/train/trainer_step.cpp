@@ -80,6 +80,9 @@ void Trainer::State::set_modes() {
   if (o.stage != Stage::kDetector && !detector_learns())  // the paper freezes the detector in stages 1b and 2
     for (auto& m : net->pyramid()->named_children())
       if (m.key().rfind("detector", 0) == 0) m.value()->eval();
+  if (o.fine_layers_only)  // the pyramid's and the coarse layer's BatchNorm statistics stay the start's
+    for (auto& m : net->named_children())
+      if (!learns_with_fine_layers_only(m.key())) m.value()->eval();
 }
 
 torch::Tensor Trainer::State::loss_of(const Batch& b, HDMNetOutput* out_full, PhaseClock* clock) {
@@ -100,7 +103,9 @@ torch::Tensor Trainer::State::loss_of(const Batch& b, HDMNetOutput* out_full, Ph
     const auto nn = shared_neighbours(s, t, detector_learns() && nce && o.full_matching_weight > 0);
     const auto* shared = nn ? &*nn : nullptr;
     loss = model::registration_loss(*out_full, b.R, b.t, o.alpha);
-    if (o.full_matching_weight > 0) loss = loss + o.full_matching_weight * descriptor_loss(s, t, b, shared);
+    // With the descriptors frozen their loss teaches nothing (TrainOptions::fine_layers_only).
+    if (o.full_matching_weight > 0 && !o.fine_layers_only)
+      loss = loss + o.full_matching_weight * descriptor_loss(s, t, b, shared);
     if (detector_learns())
       loss = loss + o.detector_loss_weight * model::probabilistic_chamfer_loss(s, t, b.R, b.t, shared);
     if (o.coarse_position_weight > 0 || o.coarse_confidence_weight > 0) {
@@ -170,10 +175,13 @@ void Trainer::State::make_optimizer(const std::string& last, torch::serialize::I
   // What learns in this stage (docs/design/model.md "Training stages"): the detector alone in 1a; everything but the
   // detector in 1b and 2.
   std::set<const void*> detector;
+  // With fine_layers_only, the fine layers alone.
   for (const auto& p : net->pyramid()->detector_parameters()) detector.insert(p.unsafeGetTensorImpl());
-  for (auto& p : net->parameters()) {
+  for (auto& item : net->named_parameters()) {
+    auto& p = item.value();
     const bool is_detector = detector.count(p.unsafeGetTensorImpl()) > 0;
-    const bool learn = o.stage == Stage::kDetector ? is_detector : !is_detector || detector_learns();
+    const bool learn = (o.stage == Stage::kDetector ? is_detector : !is_detector || detector_learns()) &&
+                       learns_with_fine_layers_only(item.key());
     p.set_requires_grad(learn);
     if (learn) trainable.push_back(p);
   }

@@ -301,6 +301,44 @@ TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   }
 }
 
+TEST(Train, FineLayersOnlyMovesTheFineLayersAndKeepsEveryOtherWeightAndStatistic) {
+  hdmnet::test::TempDir dir;
+  torch::manual_seed(3);
+  model::HDMNet start(model::test::tiny_options());
+  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  // Every parameter and buffer (BatchNorm statistics included) by name.
+  auto named = [](const std::string& checkpoint) {
+    auto net = model::load_checkpoint(checkpoint, torch::kCPU);
+    std::map<std::string, torch::Tensor> w;
+    for (auto& p : net->named_parameters()) w[p.key()] = p.value().detach().clone();
+    for (auto& b : net->named_buffers()) w[b.key()] = b.value().detach().clone().to(torch::kDouble);
+    return w;
+  };
+  auto o = options(dir.file("fine"), 2);
+  o.init_checkpoint = dir.file("start.pt");
+  o.max_steps_per_epoch = 2;
+  o.full_matching_weight = 1;  // a descriptor loss asked for changes nothing either
+  o.fine_layers_only = true;
+  train::Trainer t(o);
+  EXPECT_TRUE(t.run());
+  const auto before = named(dir.file("start.pt")), after = named(dir.file("fine/last.pt"));
+  ASSERT_EQ(before.size(), after.size());
+  double fine_moved = 0;
+  for (const auto& [name, w0] : before) {
+    const double d = (after.at(name).to(torch::kDouble) - w0.to(torch::kDouble)).abs().max().item<double>();
+    if (name.rfind("fine", 0) == 0)
+      fine_moved = std::max(fine_moved, d);
+    else
+      EXPECT_EQ(d, 0.0) << name;
+  }
+  EXPECT_GT(fine_moved, 1e-6);
+  // The detector and the coarse layer cannot learn in the same run.
+  auto bad = options(dir.file("bad"), 2);
+  bad.fine_layers_only = true;
+  bad.train_detector = true;
+  EXPECT_THROW(train::Trainer{bad}, Error);
+}
+
 TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
   // Table 2's protocol: one stage-1 checkpoint, then stage full with a switch off. The switch must hold (it was once
   // silently replaced by --init's options), the pyramid must start from the checkpoint, and a resumed run with a

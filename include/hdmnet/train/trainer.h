@@ -80,6 +80,11 @@ struct TrainOptions {
   /// coarse_confidence_weight; 0 = the spec (the transform's loss alone).
   double coarse_position_weight = 0.0;
   double coarse_confidence_weight = 0.0;
+  /// Stage full only (our addition): the fine layers (2 and 1) alone learn, from the registration loss alone; the
+  /// feature pyramid and the coarse layer keep their weights and BatchNorm statistics, so the coarse estimate, and
+  /// the pairs it registers, stay the start's. For a loss that reweighs what the fine layers decide (`alpha`)
+  /// without retraining what decides whether a pair registers at all.
+  bool fine_layers_only = false;
   /// The descriptor objective: "matching" (the paper's) or "nce" (model::contrastive_descriptor_loss, our addition).
   std::string descriptor_loss = "matching";
   double grad_clip_norm = 10.0;    ///< 0 = no clipping
