@@ -66,6 +66,20 @@ if [ -z "${NUM_POINTS:-}" ]; then
   if [ "$beams" -ge 64 ]; then NUM_POINTS=16384; else NUM_POINTS=8192; fi
 fi
 echo "$HDMNET_SCRIPT: $name, $beams beams, scans in $axes axes; data in $data, model in $dest"
+# Data simulated before the profile changed (its sensor record or effects differ from the probe's) would train and
+# measure another sensor than the one named: refused, not reused.
+for split in train val test; do
+  [ -f "$data/$split/simulation.json" ] || continue
+  python3 - "$probe/sim/simulation.json" "$data/$split/simulation.json" <<'PY' || exit 1
+import json, sys
+now, was = (json.load(open(p)) for p in sys.argv[1:])
+for key in ("sensor", "effects"):
+    if now[key] != was.get(key):
+        sys.exit(f"train_for_sensor.sh: {sys.argv[2]}: simulated with another {key} than the profile gives now "
+                 f"({json.dumps(was.get(key))[:200]} against {json.dumps(now[key])[:200]}): move that data away "
+                 "to simulate it afresh")
+PY
+done
 
 simulate_split "$sensor" "$data/train" 101 "$FRAMES" 00-05 mixed
 simulate_split "$sensor" "$data/train" 101 "$FRAMES" 11-12 rural --overwrite

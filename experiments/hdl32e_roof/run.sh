@@ -9,7 +9,9 @@
 source "$(dirname "${BASH_SOURCE[0]}")/../../scripts/lib/common.sh"
 STAGES=${STAGES:-train eval compare}
 RESULTS=${RESULTS:-runs/hdl32e_roof}
-SHIPPED=${SHIPPED:-models/hdmnet_hdl32e.pt}
+SHIPPED=${SHIPPED:-models/hdmnet_hdl32e.pt}  # the start, and the model compared with
+START_NAME=${START_NAME:-shipped HDL-32E model} CAND_NAME=${CAND_NAME:-retrained}  # their names in the comparison
+SPLIT_NAME=${SPLIT_NAME:-measured roof}  # what the simulated test split's scans have
 stage() { [[ " $STAGES " == *" $1 "* ]]; }
 # A fine-tune of the shipped HDL-32E model at a quarter of the recipe's rate (its data now differs near the car only).
 if stage train; then
@@ -38,9 +40,9 @@ if stage eval; then
   done
 fi
 if stage compare; then
-  python3 - "$RESULTS" ${SEEDS:-0} <<'PY' | tee "$RESULTS/comparison.md"
+  python3 - "$RESULTS" "$START_NAME" "$CAND_NAME" "$SPLIT_NAME" ${SEEDS:-0} <<'PY' | tee "$RESULTS/comparison.md"
 import json, sys
-out, seeds = sys.argv[1], sys.argv[2:]
+out, start, cand, split, seeds = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
 def row(name, folder):
     m = json.load(open(f"{folder}/summary.json"))["methods"]["hdmnet"]
     f = m["validity_flag"]  # the flag's declined good estimates count as failures in `recall`
@@ -50,9 +52,9 @@ print("The network alone, without the flag (each model with its own fine passes)
 print()
 print("| scans, model | pairs | recall | RTE (m) | RRE (°) |")
 print("|---|---:|---:|---:|---:|")
-row("simulated HDL-32E test split (measured roof), shipped HDL-32E model", f"{out}/eval_init")
-row("simulated HDL-32E test split (measured roof), retrained", f"{out}/eval")
-for who, name in (("shipped", "shipped HDL-32E model"), ("cand", "retrained")):
+row(f"simulated HDL-32E test split ({split}), {start}", f"{out}/eval_init")
+row(f"simulated HDL-32E test split ({split}), {cand}", f"{out}/eval")
+for who, name in (("shipped", start), ("cand", cand)):
     for seed in seeds:  # the folders of the seeds asked for (seed 0 without a suffix)
         suffix, label = ("", "") if seed == "0" else (f"_seed{seed}", f", seed {seed}")
         row(f"real nuScenes, {name}{label}", f"{out}/real_nuscenes_raw_{who}{suffix}")

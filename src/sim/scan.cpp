@@ -261,13 +261,17 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   const int C = sensor.azimuth_columns;
   const double T = sensor.sweep_duration_s();
   const double phase = rng.uniform01();  // firing azimuths are not aligned from sweep to sweep
+  // Each column fires from the ego pose at its own time, unless the sensor's sweeps come deskewed: then every point is
+  // reported from the pose at t_ref, while the other road users still move during the sweep (a deskewed sweep
+  // compensates the ego motion only).
+  const bool ego_moves = fx.motion_distortion && !sensor.deskewed;
   SweepColumns columns;
   columns.counter_clockwise = sensor.counter_clockwise;
   columns.tau.resize(C);
   std::vector<Transform> pose(C);
   for (int c = 0; c < C; ++c) {
     columns.tau[c] = (c + phase) / C;
-    const double t = fx.motion_distortion ? t_ref + (columns.tau[c] - 0.5) * T : t_ref;
+    const double t = ego_moves ? t_ref + (columns.tau[c] - 0.5) * T : t_ref;
     pose[c] = sensor_pose(world, sensor, t);
   }
   ScanResult out;

@@ -104,8 +104,8 @@ SensorModel parse_sensor_profile(const std::string& json_text, const std::string
   SensorModel s;
   try {
     check_keys(j,
-               {"name", "description", "source", "beams", "azimuth_columns", "rotation_hz", "rotation", "range_m",
-                "mounting", "ego_body"},
+               {"name", "description", "source", "beams", "azimuth_columns", "rotation_hz", "rotation", "deskewed",
+                "range_m", "mounting", "ego_body"},
                what, "the profile");
     s.name = j.at("name").get<std::string>();
     s.source = j.value("source", std::string());
@@ -116,6 +116,7 @@ SensorModel parse_sensor_profile(const std::string& json_text, const std::string
     if (rotation != "counter-clockwise" && rotation != "clockwise")
       throw FileError(what, "rotation must be counter-clockwise or clockwise, got '" + rotation + "'");
     s.counter_clockwise = rotation == "counter-clockwise";
+    s.deskewed = j.value("deskewed", false);
     const json& r = j.at("range_m");
     check_keys(r, {"min", "max"}, what, "range_m");
     s.min_range_m = r.at("min").get<double>();

@@ -340,10 +340,10 @@ void write_description(const SimulateOptions& o, const SensorModel& sensor, cons
   meta["sensor"] = sensor_record(sensor);
   meta["frames"] = o.frames;
   meta["scene"] = o.scene;
-  meta["effects"] = {
-      {"motion_distortion", o.effects.motion_distortion}, {"range_noise_m", o.effects.range_noise_m},
-      {"random_dropout", o.effects.random_dropout},       {"detection_range_m", o.effects.detection_range_m},
-      {"self_occlusion", o.effects.self_occlusion},       {"moving_agents", o.effects.moving_agents}};
+  meta["effects"] = {{"motion_distortion", o.effects.motion_distortion}, {"deskewed", sensor.deskewed},
+                     {"range_noise_m", o.effects.range_noise_m},         {"random_dropout", o.effects.random_dropout},
+                     {"detection_range_m", o.effects.detection_range_m}, {"self_occlusion", o.effects.self_occlusion},
+                     {"moving_agents", o.effects.moving_agents}};
   const CalibrationErrorSigmas& ce = o.calibration_error;
   if (ce.elevation_deg > 0.0 || ce.azimuth_deg > 0.0 || ce.range_m > 0.0)
     meta["effects"]["beam_calibration_error"] = {{"elevation_sigma_deg", ce.elevation_deg},

@@ -70,8 +70,12 @@ TEST(Sensor, TheBuiltInProfilesAreTheModelsTheyReplaced) {
   EXPECT_EQ(n.T_ego_sensor.translation(), Eigen::Vector3d(0.943713, 0.0, 1.84023));
   EXPECT_EQ(n.azimuth_columns, 1085);
   EXPECT_EQ(n.rotation_hz, 20.0);
-  // Its roof is no longer the one it replaced: measured since on the real sweeps (sensors/hdl32e.json).
+  // Its roof is no longer the one it replaced, nor its sweeps: measured since on the real ones (sensors/hdl32e.json,
+  // docs/design/realism.md), they turn clockwise and come deskewed.
   EXPECT_EQ(n.ego_body[0].max_m, Eigen::Vector3d(3.25, 0.88, 0.95));
+  EXPECT_FALSE(n.counter_clockwise);
+  EXPECT_TRUE(n.deskewed);
+  EXPECT_FALSE(k.deskewed);  // KITTI's are not
 }
 
 TEST(Sensor, EveryBuiltInProfileHasItsDatasheetsBeamsAndNamesItsSource) {
@@ -114,6 +118,7 @@ TEST(Sensor, AProfileFileIsReadAndABadOneIsAClearError) {
   EXPECT_EQ(s.elevations_deg, (std::vector<double>{10, 0, -10, -20}));
   EXPECT_EQ(s.beam_height_offsets_m, std::vector<double>(4, 0.0));
   EXPECT_FALSE(s.counter_clockwise);
+  EXPECT_FALSE(s.deskewed);  // the default
   EXPECT_DOUBLE_EQ(s.sweep_duration_s(), 0.2);
   EXPECT_TRUE(s.ego_body.empty());
   auto error_of = [&](const std::string& text) {
@@ -132,6 +137,9 @@ TEST(Sensor, AProfileFileIsReadAndABadOneIsAClearError) {
   EXPECT_NE(error_of(R"({"name": "x"})").find("not a sensor profile"), std::string::npos);
   EXPECT_NE(error_of(good.substr(0, good.find("\"rotation\"")) + "\"rotation\": \"sideways\"}").find("rotation"),
             std::string::npos);
+  hdmnet::test::write_bytes(path, good.substr(0, good.size() - 1) + R"(, "deskewed": true})");
+  EXPECT_TRUE(sensor_by_name(path).deskewed);
+  EXPECT_NE(error_of(good.substr(0, good.size() - 1) + R"(, "deskewed": "yes"})").find(path), std::string::npos);
   EXPECT_NE(error_of("{}").find(path), std::string::npos);  // the file is named
   EXPECT_THROW(sensor_by_name(dir.file("absent.json")), FileError);
 }
@@ -271,16 +279,19 @@ TEST(Scan, MotionDistortionShowsAsTheSeamBehindTheCar) {
   // At 10 m/s a 0.1 s sweep starts 0.5 m behind and ends 0.5 m ahead of the pose at its middle: the wall behind
   // the car appears 0.5 m nearer on the right (start of the counter-clockwise sweep) and 0.5 m farther on the
   // left (its end).
-  // A clockwise sensor starts behind the car too, on the other side: the seam's sides swap.
+  // A clockwise sensor starts behind the car too, on the other side: the seam's sides swap. A deskewed sensor's
+  // sweeps (nuScenes') show no seam, distortion or not.
   const double v = 10.0, t_ref = 2.0;
   const World w = sim::test::corridor_world(v, t_ref);
   RayCaster rc(w.static_mesh);
   for (bool ccw : {true, false})
-    for (bool distortion : {true, false}) {
+    for (int mode = 0; mode < 3; ++mode) {
+      const bool distortion = mode == 1;
       SensorModel s = hdl64e_kitti();
       s.counter_clockwise = ccw;
+      s.deskewed = mode == 2;
       ScanEffects fx = sim::test::exact_effects();
-      fx.motion_distortion = distortion;
+      fx.motion_distortion = mode != 0;
       const ScanResult r = simulate_scan(w, rc, s, fx, t_ref, 9);
       double front = 0, left_rear = 0, right_rear = 0;
       int nf = 0, nl = 0, nr = 0;

@@ -33,6 +33,10 @@ struct SensorModel {
   /// The turning direction seen from above: counter-clockwise (azimuth increasing with time, as the real KITTI
   /// scans' seam shows) or clockwise.
   bool counter_clockwise = true;
+  /// The sweeps arrive motion-compensated: every point in the sensor frame of one instant, as nuScenes' LIDAR_TOP
+  /// sweeps are (measured on the real ones: docs/design/realism.md). The simulator then reports each sweep as a rigid
+  /// snapshot whatever ScanEffects::motion_distortion says.
+  bool deskewed = false;
   double min_range_m = 2.0;
   double max_range_m = 120.0;
   /// T_ego_sensor: the sensor frame in the ego-vehicle frame (KITTI: 1.73 m above the road, axes aligned).
@@ -52,7 +56,8 @@ struct SensorModel {
 
 /// A sensor profile from its JSON text; `what` names it in errors (FileError). Fields: name, description, source,
 /// beams {elevations_deg: [...] highest first, or uniform: {top_deg, bottom_deg, count}; height_offsets_m: one value
-/// or one per beam}, azimuth_columns, rotation_hz, rotation ("counter-clockwise" or "clockwise"), range_m {min, max},
+/// or one per beam}, azimuth_columns, rotation_hz, rotation ("counter-clockwise" or "clockwise"), deskewed (true or false, the default),
+/// range_m {min, max},
 /// mounting {translation_m: [x, y, z], rotation_wxyz: [w, x, y, z]} (the sensor in the ego frame: x forward, y
 /// left, z up, origin on the road), ego_body [{min_m, max_m}, ...]. Unknown fields are errors (a typo is not
 /// silently ignored).
