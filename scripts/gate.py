@@ -49,6 +49,8 @@ def main():
     ap.add_argument("--names", default="", help="comma-separated names of the runs (default: the folders)")
     ap.add_argument("--out", default="", help="the gate: write the verdict of FOLDERS[0] against FOLDERS[1] here")
     ap.add_argument("--title", default="", help="the gate's first line")
+    ap.add_argument("--pairs", default="every 4th validation pair (seed 101, every spacing 1-10 frames)",
+                    help="which pairs the runs hold, for the gate's text")
     ap.add_argument("--table", action="store_true", help="print the comparison of every folder, no verdict")
     args = ap.parse_args()
     names = args.names.split(",") if args.names else args.folders
@@ -67,8 +69,7 @@ def main():
     lines += [f"Over the {both} pairs both register: RTE {means[0][0]:.3f} m against {means[1][0]:.3f} m, "
               f"RRE {means[0][1]:.3f} deg against {means[1][1]:.3f} deg.", "",
               "**The candidate passes.**" if ok else "**The candidate does not pass: the shipped model stays.**"]
-    text = [args.title, "", "The network alone, no flag, on every 4th validation pair (seed 101, every spacing 1-10 "
-            "frames).", ""] + lines
+    text = [args.title, "", f"The network alone, no flag, on {args.pairs}.", ""] + lines
     open(args.out, "w").write("\n".join(text) + "\n")
     print("\n".join(text))
     return 0 if ok else 3
