@@ -120,9 +120,11 @@ std::vector<Return> apply_effects(const std::vector<Ray>& rays, const std::vecto
 }
 
 // The returns as the sweep's cloud and labels, ring by ring from the highest beam, each ring counter-clockwise
-// from azimuth 0 (KITTI's order). `azimuth(c)`: column c's azimuth.
+// from azimuth 0 (KITTI's order). `azimuth(c)`: column c's azimuth. `to_reference`, when not empty: per column, the
+// transform from the sensor frame it fired in to the sweep's reference frame (a deskewed sweep).
 void write_cloud(const std::vector<Return>& returns, const std::vector<Eigen::Vector3f>& dir_local,
-                 const SensorModel& sensor, const std::function<double(int)>& azimuth, ScanResult& out) {
+                 const SensorModel& sensor, const std::function<double(int)>& azimuth,
+                 const std::vector<Eigen::Isometry3f>& to_reference, ScanResult& out) {
   const int B = sensor.num_beams(), C = sensor.azimuth_columns;
   const std::size_t n = static_cast<std::size_t>(B) * C;
   std::vector<int> columns(C);
@@ -139,7 +141,8 @@ void write_cloud(const std::vector<Return>& returns, const std::vector<Eigen::Ve
       const std::size_t slot = static_cast<std::size_t>(b) * C + c;
       const Return& ret = returns[slot];
       if (ret.range <= 0.0f) continue;
-      out.cloud.xyz.push_back(o + ret.range * dir_local[slot]);
+      const Eigen::Vector3f p = o + ret.range * dir_local[slot];
+      out.cloud.xyz.push_back(to_reference.empty() ? p : to_reference[c] * p);
       out.cloud.intensity.push_back(ret.intensity);
       out.cloud.ring.push_back(static_cast<uint16_t>(b));
       out.labels.material.push_back(ret.material);
@@ -261,17 +264,13 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   const int C = sensor.azimuth_columns;
   const double T = sensor.sweep_duration_s();
   const double phase = rng.uniform01();  // firing azimuths are not aligned from sweep to sweep
-  // Each column fires from the ego pose at its own time, unless the sensor's sweeps come deskewed: then every point is
-  // reported from the pose at t_ref, while the other road users still move during the sweep (a deskewed sweep
-  // compensates the ego motion only).
-  const bool ego_moves = fx.motion_distortion && !sensor.deskewed;
   SweepColumns columns;
   columns.counter_clockwise = sensor.counter_clockwise;
   columns.tau.resize(C);
   std::vector<Transform> pose(C);
   for (int c = 0; c < C; ++c) {
     columns.tau[c] = (c + phase) / C;
-    const double t = ego_moves ? t_ref + (columns.tau[c] - 0.5) * T : t_ref;
+    const double t = fx.motion_distortion ? t_ref + (columns.tau[c] - 0.5) * T : t_ref;
     pose[c] = sensor_pose(world, sensor, t);
   }
   ScanResult out;
@@ -283,8 +282,15 @@ ScanResult simulate_scan(const World& world, const RayCaster& caster, const Sens
   caster.intersect(sr.rays, hits, dynamic.get());
   const std::size_t n = static_cast<std::size_t>(sensor.num_beams()) * C;
   const std::vector<Return> returns = apply_effects(sr.rays, hits, sr.slot, n, sensor, fx, rng, out);
+  // Each column fires from the pose at its own time and reports its points in that frame, unless the sensor's sweeps
+  // come deskewed: then they are moved into the frame at t_ref, as nuScenes moves its sweeps' (to their end: the
+  // same up to the reference time, which the ground truth follows). The world is then rigid, but where the beams met
+  // it is still a moving sensor's: the rings on the road do not close where the sweep starts and ends.
+  std::vector<Eigen::Isometry3f> to_reference;
+  if (fx.motion_distortion && sensor.deskewed)
+    for (int c = 0; c < C; ++c) to_reference.push_back((out.T_world_sensor.inverse() * pose[c]).cast<float>());
   write_cloud(
-      returns, sr.dir_local, sensor, [&](int c) { return columns.azimuth(c); }, out);
+      returns, sr.dir_local, sensor, [&](int c) { return columns.azimuth(c); }, to_reference, out);
   return out;
 }
 

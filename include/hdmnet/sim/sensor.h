@@ -33,9 +33,10 @@ struct SensorModel {
   /// The turning direction seen from above: counter-clockwise (azimuth increasing with time, as the real KITTI
   /// scans' seam shows) or clockwise.
   bool counter_clockwise = true;
-  /// The sweeps arrive motion-compensated: every point in the sensor frame of one instant, as nuScenes' LIDAR_TOP
-  /// sweeps are (measured on the real ones: docs/design/realism.md). The simulator then reports each sweep as a rigid
-  /// snapshot whatever ScanEffects::motion_distortion says.
+  /// The sweeps arrive motion-compensated: every point moved into the sensor frame of one instant, as nuScenes'
+  /// LIDAR_TOP sweeps are (measured on the real ones: docs/design/realism.md). The simulator still fires each column
+  /// from the pose at its own time (ScanEffects::motion_distortion), then moves its points into the frame at the
+  /// sweep's reference time.
   bool deskewed = false;
   double min_range_m = 2.0;
   double max_range_m = 120.0;
