@@ -308,6 +308,22 @@ TEST(Scan, MotionDistortionShowsAsTheSeamBehindTheCar) {
       EXPECT_NEAR(front / nf, 20.0, 0.02) << "distortion " << distortion << ", ccw " << ccw;
       EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
       EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
+      // Where the beams met the road is a moving sensor's whenever the sensor moves: the lowest ring behind the car,
+      // a circle in the frame each column fired from, is moved apart at the seam in a deskewed sweep (by the sweep's
+      // travel, v T: its start from half of it behind, its end from half of it ahead), and only there.
+      const int lowest = s.num_beams() - 1;
+      double ring_left = 0, ring_right = 0;
+      int rl = 0, rr = 0;
+      for (std::size_t i = 0; i < r.cloud.size(); ++i) {
+        const auto& p = r.cloud.xyz[i];
+        if (r.cloud.ring[i] != lowest || p.x() > 0 || std::abs(p.y()) > 1.0) continue;
+        if (p.y() > 0) ring_left += p.x(), ++rl;
+        if (p.y() < 0) ring_right += p.x(), ++rr;
+      }
+      ASSERT_GT(rl, 5);
+      ASSERT_GT(rr, 5);
+      const double ring_step = s.deskewed ? v * s.sweep_duration_s() * (ccw ? 1 : -1) : 0.0;
+      EXPECT_NEAR(ring_left / rl - ring_right / rr, ring_step, 0.05) << "mode " << mode << ", ccw " << ccw;
     }
 }
 
