@@ -57,11 +57,10 @@ struct SensorModel {
 
 /// A sensor profile from its JSON text; `what` names it in errors (FileError). Fields: name, description, source,
 /// beams {elevations_deg: [...] highest first, or uniform: {top_deg, bottom_deg, count}; height_offsets_m: one value
-/// or one per beam}, azimuth_columns, rotation_hz, rotation ("counter-clockwise" or "clockwise"), deskewed (true or false, the default),
-/// range_m {min, max},
-/// mounting {translation_m: [x, y, z], rotation_wxyz: [w, x, y, z]} (the sensor in the ego frame: x forward, y
-/// left, z up, origin on the road), ego_body [{min_m, max_m}, ...]. Unknown fields are errors (a typo is not
-/// silently ignored).
+/// or one per beam}, azimuth_columns, rotation_hz, rotation ("counter-clockwise" or "clockwise"), deskewed (true or
+/// false, the default), range_m {min, max}, mounting {translation_m: [x, y, z], rotation_wxyz: [w, x, y, z]} (the
+/// sensor in the ego frame: x forward, y left, z up, origin on the road), ego_body [{min_m, max_m}, ...]. Unknown
+/// fields are errors (a typo is not silently ignored).
 SensorModel parse_sensor_profile(const std::string& json_text, const std::string& what);
 /// A profile file; FileError naming it when it cannot be read or is not a valid profile.
 SensorModel read_sensor_profile(const std::string& path);
