@@ -104,7 +104,9 @@ add_test(NAME Docs.WordsOfTheProjectOnly
 add_test(NAME Docs.UpdateDocsOnATreeOfItsOwn
          COMMAND ${HDMNET_DOCS_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/docs)
 set_tests_properties(Docs.UpdateDocsOnATreeOfItsOwn PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
-# The error analyses of the experiments (scripts/error_axes.py, scripts/match_residuals.py) on errors made by hand.
+
+# The analyses of the experiments (scripts/error_axes.py, scripts/match_residuals.py, scripts/sweep_deskew.py) on
+# errors and sweeps made by hand.
 add_test(NAME Scripts.ErrorAnalysesFindTheErrorsMadeByHand
          COMMAND ${HDMNET_DOCS_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/scripts)
 set_tests_properties(Scripts.ErrorAnalysesFindTheErrorsMadeByHand PROPERTIES ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
