@@ -81,7 +81,9 @@ int compare(const SimArgs& a) {
 
 // The scanner's effects and the world's density.
 void add_effect_options(CLI::App* sub, SimArgs& a) {
-  sub->add_flag("--no-motion-distortion", a.no_distortion, "Fire the whole sweep from its middle pose (deskewed)");
+  sub->add_flag(
+      "--no-motion-distortion", a.no_distortion,
+      "Fire the whole sweep from its middle pose (a snapshot; a deskewed sensor still fires from a moving one)");
   sub->add_flag("--no-moving-objects", a.no_agents, "Leave out moving cars and pedestrians");
   sub->add_option("--range-noise", a.range_noise_m, "Range noise standard deviation in metres")
       ->capture_default_str()

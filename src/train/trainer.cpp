@@ -39,6 +39,9 @@ Trainer::Trainer(TrainOptions options, std::unique_ptr<Distributed> distributed)
     throw Error("train: `descriptor_loss` must be matching or nce, got '" + s.o.descriptor_loss + "'");
   if (s.o.fine_layers_only && s.o.stage != Stage::kFull)
     throw Error("train: `fine_layers_only` is for stage full (the fine layers learn only there)");
+  if (s.o.fine_layers_only && s.o.init_checkpoint.empty() && !s.o.resume)
+    throw Error(
+        "train: `fine_layers_only` keeps the pyramid and the coarse layer as they start: give `init_checkpoint`");
   if (s.o.fine_layers_only &&
       (s.o.train_detector || s.o.coarse_position_weight > 0 || s.o.coarse_confidence_weight > 0))
     throw Error(

@@ -305,9 +305,9 @@ TEST(Scan, MotionDistortionShowsAsTheSeamBehindTheCar) {
       ASSERT_GT(nl, 10);
       ASSERT_GT(nr, 10);
       const double shift = (distortion ? 0.5 * v * s.sweep_duration_s() : 0.0) * (ccw ? 1 : -1);
-      EXPECT_NEAR(front / nf, 20.0, 0.02) << "distortion " << distortion << ", ccw " << ccw;
-      EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
-      EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "distortion " << distortion << ", ccw " << ccw;
+      EXPECT_NEAR(front / nf, 20.0, 0.02) << "mode " << mode << ", ccw " << ccw;
+      EXPECT_NEAR(right_rear / nr, -20.0 + shift, 0.02) << "mode " << mode << ", ccw " << ccw;
+      EXPECT_NEAR(left_rear / nl, -20.0 - shift, 0.02) << "mode " << mode << ", ccw " << ccw;
       // Where the beams met the road is a moving sensor's whenever the sensor moves: the lowest ring behind the car,
       // a circle in the frame each column fired from, is moved apart at the seam in a deskewed sweep (by the sweep's
       // travel, v T: its start from half of it behind, its end from half of it ahead), and only there.

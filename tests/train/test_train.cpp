@@ -317,7 +317,7 @@ TEST(Train, FineLayersOnlyMovesTheFineLayersAndKeepsEveryOtherWeightAndStatistic
   auto o = options(dir.file("fine"), 2);
   o.init_checkpoint = dir.file("start.pt");
   o.max_steps_per_epoch = 2;
-  o.full_matching_weight = 1;  // a descriptor loss asked for changes nothing either
+  o.full_matching_weight = 1;  // asked for, and left out: the descriptors it would train are kept
   o.fine_layers_only = true;
   train::Trainer t(o);
   EXPECT_TRUE(t.run());
@@ -337,6 +337,9 @@ TEST(Train, FineLayersOnlyMovesTheFineLayersAndKeepsEveryOtherWeightAndStatistic
   bad.fine_layers_only = true;
   bad.train_detector = true;
   EXPECT_THROW(train::Trainer{bad}, Error);
+  auto fresh = options(dir.file("fresh"), 2);  // nothing to keep: the pyramid would stay at random weights
+  fresh.fine_layers_only = true;
+  EXPECT_THROW(train::Trainer{fresh}, Error);
 }
 
 TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
