@@ -76,7 +76,8 @@ if [ "$name" = hdl32e ] && [ -d "$nus" ]; then
   "$HDMNET" eval --dataset kitti --root "$nus" --sequences 91 --pairs-dir "$nus/pairs" \
     --methods hdmnet,hdmnet_icp,hdmnet_robust --model "$shipped" --threads "$THREADS" --overwrite \
     --out runs/paper_tables/nuscenes_real_hdl32e
-  MODELS=hdl32e PASSES= CHOSEN_hdl32e="$passes" experiments/fine_passes/run.sh
+  # The real pairs with 1, 2 and 3 passes, whichever the model ships with: the docs list each.
+  for p in 2 3; do MODELS=hdl32e PASSES= CHOSEN_hdl32e=$p experiments/fine_passes/run.sh; done
   STAGES="real table" SETS=nuscenes_lidar_top experiments/verification/run.sh
 fi
 
