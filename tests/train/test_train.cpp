@@ -77,6 +77,14 @@ double max_difference(const std::vector<torch::Tensor>& a, const std::vector<tor
   return d;
 }
 
+// A tiny model with seed 3's weights, saved to `path` as a trained checkpoint: the start of the fine-tuning tests.
+model::HDMNet save_start(const std::string& path) {
+  torch::manual_seed(3);
+  model::HDMNet start(model::test::tiny_options());
+  model::save_checkpoint(path, start, {{"trained", true}});
+  return start;
+}
+
 std::string read_text(const std::string& path) {
   std::ifstream f(path);
   return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
@@ -276,9 +284,7 @@ TEST(Train, ShorterSpacingsValidateTooAndBestIsChosenAfreshOnTheirWeightedLosses
 TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
   hdmnet::test::TempDir dir;
   // A common starting point, then two steps of stage full with and without --train-detector.
-  torch::manual_seed(3);
-  model::HDMNet start(model::test::tiny_options());
-  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  save_start(dir.file("start.pt"));
   auto detector_weights = [](const std::string& checkpoint) {
     auto net = model::load_checkpoint(checkpoint, torch::kCPU);
     std::vector<torch::Tensor> w;
@@ -303,9 +309,7 @@ TEST(Train, TheDetectorLearnsInStageFullOnlyWhenAsked) {
 
 TEST(Train, FineLayersOnlyMovesTheFineLayersAndKeepsEveryOtherWeightAndStatistic) {
   hdmnet::test::TempDir dir;
-  torch::manual_seed(3);
-  model::HDMNet start(model::test::tiny_options());
-  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  save_start(dir.file("start.pt"));
   // Every parameter and buffer (BatchNorm statistics included) by name.
   auto named = [](const std::string& checkpoint) {
     auto net = model::load_checkpoint(checkpoint, torch::kCPU);
@@ -347,9 +351,7 @@ TEST(Train, AblationSwitchesApplyOnTopOfInitAndKeepThePyramid) {
   // silently replaced by --init's options), the pyramid must start from the checkpoint, and a resumed run with a
   // contradicting switch is refused.
   hdmnet::test::TempDir dir;
-  torch::manual_seed(3);
-  model::HDMNet start(model::test::tiny_options());
-  model::save_checkpoint(dir.file("start.pt"), start, {{"trained", true}});
+  model::HDMNet start = save_start(dir.file("start.pt"));
   auto o = options(dir.file("no_fs"), 2);
   o.init_checkpoint = dir.file("start.pt");
   o.max_steps_per_epoch = 1;
